@@ -1,0 +1,33 @@
+"""robodyn: the dynamics of robot manipulators, textbook-faithful, on Pinocchio.
+
+    tau = M(q) qdd + V(q, qd) + F(qd) + G(q)
+"""
+
+from robodyn import arms
+from robodyn.errors import (
+    InertiaError,
+    InputError,
+    RobodynError,
+    SingularInertiaError,
+    UnknownRobotError,
+    URDFError,
+)
+from robodyn.loading import available, from_urdf_string, load
+from robodyn.manipulator import Manipulator
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "InertiaError",
+    "InputError",
+    "Manipulator",
+    "RobodynError",
+    "SingularInertiaError",
+    "URDFError",
+    "UnknownRobotError",
+    "__version__",
+    "arms",
+    "available",
+    "from_urdf_string",
+    "load",
+]

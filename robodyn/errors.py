@@ -1,0 +1,93 @@
+"""The errors robodyn raises: :class:`RobodynError` and a few subclasses.
+
+Every error for a bad model or a bad argument is a ``RobodynError`` (itself a ``ValueError``).
+Messages say what was expected, what came and what is valid; the offending values are kept
+as attributes so that callers can react without parsing text.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+class RobodynError(ValueError):
+    """Base of every error robodyn raises for a bad model or a bad argument."""
+
+
+class URDFError(RobodynError):
+    """The URDF cannot be used: unreadable XML, not a URDF, or an inconsistent model.
+
+    Attributes:
+        element: the URDF element at fault, e.g. ``"joint 'elbow'"``, or None for the whole file.
+    """
+
+    def __init__(self, message: str, element: str | None = None) -> None:
+        super().__init__(message)
+        self.element = element
+
+
+class InertiaError(URDFError):
+    """A link's mass or inertia is not physical (negative, non-finite, not PSD, ...).
+
+    Attributes:
+        link: the link's name.
+        value: the offending value (a mass in [kg] or a 3x3 inertia in [kg m^2]).
+    """
+
+    def __init__(self, message: str, link: str, value: object) -> None:
+        super().__init__(message, element=f"link '{link}'")
+        self.link = link
+        self.value = value
+
+
+class UnknownRobotError(RobodynError):
+    """``rd.load`` got a name that is neither a textbook arm, a robot of example-robot-data,
+    nor an existing file.
+
+    Attributes:
+        name: the name asked for.
+        close_matches: known names that look like it.
+        known: every name ``rd.load`` accepts.
+    """
+
+    def __init__(self, name: str, known: Sequence[str], close_matches: Sequence[str]) -> None:
+        hint = (
+            f"did you mean {', '.join(repr(m) for m in close_matches)}? "
+            if close_matches
+            else ""
+        )
+        super().__init__(
+            f"unknown robot {name!r}: {hint}expected a textbook arm, a robot of "
+            f"example-robot-data or a path to a .urdf file; known names: {', '.join(known)}"
+        )
+        self.name = name
+        self.known = list(known)
+        self.close_matches = list(close_matches)
+
+
+class InputError(RobodynError):
+    """An argument has the wrong shape or type, or holds NaN or infinity.
+
+    Attributes:
+        argument: the argument's name, e.g. ``"qd"``.
+        expected: what was expected, e.g. ``"shape (6,)"``.
+        got: what came, e.g. ``"shape (5,)"``.
+    """
+
+    def __init__(self, message: str, argument: str, expected: str, got: str) -> None:
+        super().__init__(message)
+        self.argument = argument
+        self.expected = expected
+        self.got = got
+
+
+class SingularInertiaError(RobodynError):
+    """The inertia matrix M(q) is singular where it must be inverted (forward dynamics).
+
+    Attributes:
+        q: the joint positions at which M is singular, shape (n,).
+    """
+
+    def __init__(self, message: str, q: object) -> None:
+        super().__init__(message)
+        self.q = q

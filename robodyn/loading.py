@@ -1,0 +1,96 @@
+"""Resolve a robot name or a URDF file to a :class:`Manipulator`.
+
+``rd.load`` takes a textbook arm's name (read from models/<name>.urdf), a robot of the installed
+example-robot-data by its name there, or a path to a URDF file.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+from pathlib import Path
+
+from robodyn.arms import ARM_NAMES
+from robodyn.errors import UnknownRobotError, URDFError
+from robodyn.manipulator import Manipulator
+from robodyn.urdf import example_robot_names, example_robot_path
+
+
+def models_dir() -> Path:
+    """The folder holding the textbook arms' URDFs (inside the installed package, or the
+    repository's models/ when run from a checkout)."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "models", here.parent / "models"):
+        if (candidate / "elbow.urdf").is_file():
+            return candidate
+    raise FileNotFoundError(f"robodyn's models folder is missing (looked in {here})")
+
+
+def available() -> list[str]:
+    """Sorted names that :func:`load` accepts: the textbook arms and example-robot-data's
+    URDF robots."""
+    return sorted({*ARM_NAMES, *example_robot_names()})
+
+
+def load(robot: str | os.PathLike[str], *, gravity: float = 9.81) -> Manipulator:
+    """Load a robot as a fixed-base manipulator.
+
+    Args:
+        robot: a name from :func:`available` (``"elbow"``, ``"ur5"``, ...) or a path to a URDF
+            file (str or pathlib.Path).
+        gravity: gravitational acceleration g >= 0, [m/s^2], along the world's -z.
+
+    Raises:
+        UnknownRobotError: ``robot`` is neither a known name nor a path.
+        FileNotFoundError: the path names no file.
+        URDFError: the file cannot be read as a URDF.
+        InertiaError: a link's mass or inertia is not physical.
+    """
+    if isinstance(robot, str) and robot in ARM_NAMES:
+        return _load_file(models_dir() / f"{robot}.urdf", robot, gravity)
+    if isinstance(robot, str) and not _looks_like_path(robot):
+        names = example_robot_names()
+        if robot in names:
+            return _load_file(example_robot_path(robot), robot, gravity)
+        known = sorted({*ARM_NAMES, *names})
+        raise UnknownRobotError(robot, known, difflib.get_close_matches(robot, known, n=3))
+    if not isinstance(robot, (str, os.PathLike)):
+        raise URDFError(
+            f"rd.load expected a robot name or a path (str or pathlib.Path), "
+            f"got {type(robot).__name__}"
+        )
+    path = Path(robot)
+    if not path.exists():
+        raise FileNotFoundError(f"no URDF file at {str(path)!r} (resolved: {path.resolve()})")
+    return _load_file(path, None, gravity)
+
+
+def from_urdf_string(
+    text: str | bytes, *, name: str | None = None, gravity: float = 9.81
+) -> Manipulator:
+    """Load URDF text as a fixed-base manipulator.
+
+    Args:
+        text: the URDF document.
+        name: the robot's name; defaults to the URDF's ``<robot name=...>``.
+        gravity: gravitational acceleration g >= 0, [m/s^2], along the world's -z.
+
+    Raises:
+        URDFError: the text is malformed, not a URDF, or an inconsistent model.
+        InertiaError: a link's mass or inertia is not physical.
+    """
+    return Manipulator(text, name=name, gravity=gravity)
+
+
+def _looks_like_path(text: str) -> bool:
+    return text.endswith((".urdf", ".xml")) or os.sep in text or "/" in text or Path(text).exists()
+
+
+def _load_file(path: Path, name: str | None, gravity: float) -> Manipulator:
+    if path.is_dir():
+        raise URDFError(f"{str(path)!r} is a folder; expected a URDF file")
+    try:
+        data = path.read_bytes()
+    except PermissionError as err:
+        raise URDFError(f"cannot read {str(path)!r}: permission denied") from err
+    return Manipulator(data, name=name, gravity=gravity, source=str(path))

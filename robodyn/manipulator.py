@@ -1,0 +1,417 @@
+"""The Lagrange-Euler dynamics of a fixed-base manipulator, on Pinocchio.
+
+    tau = M(q) qdd + V(q, qd) + F(qd) + G(q)
+
+M is the joint-space inertia matrix (Pinocchio's CRBA, armature included), V the Coriolis and
+centripetal vector (no gravity), F joint friction and G gravity. Pinocchio's
+``nonLinearEffects`` is ``C(q, qd) qd + G(q)``; robodyn computes V in one pass as the
+nonlinear effects of a zero-gravity twin of the model, so V never pays for a second gravity pass.
+
+Friction is viscous plus Coulomb, from the URDF's ``<dynamics damping=... friction=...>``:
+``F(qd) = damping * qd + friction * sign(qd)``, with ``sign(0) = 0``: at rest a joint feels no
+friction (stiction is not modelled). Pinocchio stores these coefficients but its algorithms
+ignore them, so robodyn adds F itself in inverse and forward dynamics.
+
+Conventions: ``q`` has one entry per joint degree of freedom (n of them), in Pinocchio's joint
+order (``joint_names``): an angle in [rad] for revolute and continuous joints (Pinocchio stores
+a continuous joint as (cos, sin); robodyn converts), a displacement in [m] for prismatic
+joints. Gravity acts along the world's -z axis.
+
+A Manipulator is not thread-safe: it reuses one ``pinocchio.Data`` per model.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from robodyn.errors import InputError, SingularInertiaError, URDFError
+from robodyn.urdf import ParsedURDF, parse_urdf
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
+
+_ndarray = np.ndarray
+_F64 = np.dtype(np.float64)
+_crba = pin.crba
+_nle = pin.nonLinearEffects
+_gravity = pin.computeGeneralizedGravity
+_coriolis = pin.computeCoriolisMatrix
+_rnea = pin.rnea
+_aba = pin.aba
+_CPP_LOCATION = re.compile(r"\s*at line \d+ in \S+")
+
+
+class Manipulator:
+    """A fixed-base manipulator: its URDF, its Pinocchio model and its dynamics.
+
+    Build one with :func:`robodyn.load`, :func:`robodyn.from_urdf_string` or the textbook arms
+    of :mod:`robodyn.arms`; the constructor takes URDF text.
+
+    Args:
+        urdf: URDF text (or an already validated :class:`~robodyn.urdf.ParsedURDF`).
+        name: the robot's name; defaults to the URDF's ``<robot name=...>``.
+        gravity: gravitational acceleration g >= 0 in [m/s^2], acting along the world's -z.
+        source: how to name the URDF in error messages (a path, say).
+
+    Raises:
+        URDFError: the URDF is malformed, not a URDF, or an inconsistent model.
+        InertiaError: a link's mass or inertia is not physical.
+        InputError: gravity is not a finite number >= 0.
+    """
+
+    def __init__(
+        self,
+        urdf: str | bytes | ParsedURDF,
+        *,
+        name: str | None = None,
+        gravity: float = 9.81,
+        source: str = "URDF text",
+    ) -> None:
+        parsed = urdf if isinstance(urdf, ParsedURDF) else parse_urdf(urdf, source)
+        g = check_scalar(gravity, "gravity", minimum=0.0)
+        model = _build_model(parsed, source)
+        model.name = name or parsed.name
+        model.gravity = pin.Motion(np.array([0.0, 0.0, -g]), np.zeros(3))
+        self._parsed = parsed
+        self._model = model
+        self._data = model.createData()
+        # V = nonLinearEffects without gravity: one pass on a zero-gravity twin of the model.
+        self._model_no_gravity = pin.Model(model)
+        self._model_no_gravity.gravity = pin.Motion.Zero()
+        self._data_no_gravity = self._model_no_gravity.createData()
+
+        self.name: str = model.name
+        self.n: int = model.nv
+        self.joint_names: list[str] = list(model.names)[1:]
+        self._shape = (self.n,)
+        joints = [parsed.joint(j) for j in self.joint_names]
+        self._damping = np.array([j.damping for j in joints], dtype=float)
+        self._friction = np.array([j.friction for j in joints], dtype=float)
+        model.damping = self._damping.copy()
+        model.friction = self._friction.copy()
+        self._has_damping = bool(self._damping.any())
+        self._has_coulomb = bool(self._friction.any())
+        self._joint_types = [j.type for j in joints]
+        self._setup_configuration_map()
+
+    # --- description ---------------------------------------------------------------------
+
+    @property
+    def model(self) -> pin.Model:
+        """The ``pinocchio.Model`` behind this arm (for power users; treat it as read-only:
+        robodyn keeps a zero-gravity twin of it for V)."""
+        return self._model
+
+    @property
+    def urdf(self) -> str:
+        """The URDF text this arm was built from."""
+        return self._parsed.text
+
+    @property
+    def joint_types(self) -> list[str]:
+        """URDF type of each joint: ``"revolute"``, ``"continuous"`` or ``"prismatic"``."""
+        return list(self._joint_types)
+
+    @property
+    def gravity(self) -> Vector:
+        """Gravitational acceleration in the world frame, shape (3,), [m/s^2]."""
+        return np.array(self._model.gravity.linear, dtype=float)
+
+    @property
+    def damping(self) -> Vector:
+        """Viscous friction coefficient of each joint, shape (n,), [N m s/rad] or [N s/m]."""
+        return self._damping.copy()
+
+    @property
+    def friction(self) -> Vector:
+        """Coulomb friction of each joint, shape (n,), [N m] or [N]."""
+        return self._friction.copy()
+
+    @property
+    def position_limits(self) -> tuple[Vector, Vector]:
+        """(lower, upper) joint limits, each shape (n,), [rad] or [m]; +-inf for continuous
+        joints."""
+        return self._lower.copy(), self._upper.copy()
+
+    def __repr__(self) -> str:
+        return f"Manipulator({self.name!r}, n={self.n}, joints={self.joint_names})"
+
+    # --- dynamics --------------------------------------------------------------------------
+
+    def M(self, q: ArrayLike) -> Matrix:
+        """Inertia matrix M(q), shape (n, n), symmetric positive definite for a physical arm.
+
+        Args:
+            q: joint positions, shape (n,), [rad] or [m] per joint.
+        """
+        return _crba(self._model, self._data, self._config(q))
+
+    def V(self, q: ArrayLike, qd: ArrayLike) -> Vector:
+        """Coriolis and centripetal vector V(q, qd) = C(q, qd) qd, shape (n,), no gravity.
+
+        Args:
+            q: joint positions, shape (n,), [rad] or [m].
+            qd: joint velocities, shape (n,), [rad/s] or [m/s].
+        """
+        # Pinocchio's nonLinearEffects is C qd + G; on the zero-gravity twin it is V alone.
+        return _nle(
+            self._model_no_gravity, self._data_no_gravity, self._config(q), self._vector(qd, "qd")
+        )
+
+    def C(self, q: ArrayLike, qd: ArrayLike) -> Matrix:
+        """Coriolis matrix C(q, qd), shape (n, n): ``C @ qd == V`` and Mdot - 2C is
+        skew-symmetric.
+
+        Args:
+            q: joint positions, shape (n,), [rad] or [m].
+            qd: joint velocities, shape (n,), [rad/s] or [m/s].
+        """
+        return _coriolis(self._model, self._data, self._config(q), self._vector(qd, "qd"))
+
+    def G(self, q: ArrayLike) -> Vector:
+        """Gravity vector G(q) = dP/dq, shape (n,), [N m] or [N].
+
+        Args:
+            q: joint positions, shape (n,), [rad] or [m].
+        """
+        return _gravity(self._model, self._data, self._config(q))
+
+    def F(self, qd: ArrayLike) -> Vector:
+        """Joint friction F(qd) = damping * qd + friction * sign(qd), shape (n,), [N m] or [N].
+
+        ``sign(0) = 0``: a joint at rest feels no friction.
+
+        Args:
+            qd: joint velocities, shape (n,), [rad/s] or [m/s].
+        """
+        qd = self._vector(qd, "qd")
+        return self._damping * qd + self._friction * np.sign(qd)
+
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Vector:
+        """Joint torques tau = M qdd + V + F + G, shape (n,), [N m] or [N].
+
+        Args:
+            q: joint positions, shape (n,), [rad] or [m].
+            qd: joint velocities, shape (n,), [rad/s] or [m/s].
+            qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
+        """
+        qd = self._vector(qd, "qd")
+        tau = _rnea(self._model, self._data, self._config(q), qd, self._vector(qdd, "qdd"))
+        if self._has_damping:
+            tau += self._damping * qd
+        if self._has_coulomb:
+            tau += self._friction * np.sign(qd)
+        return tau
+
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> Vector:
+        """Joint accelerations qdd = M^-1 (tau - V - F - G), shape (n,), [rad/s^2] or [m/s^2].
+
+        Args:
+            q: joint positions, shape (n,), [rad] or [m].
+            qd: joint velocities, shape (n,), [rad/s] or [m/s].
+            tau: joint torques, shape (n,), [N m] or [N].
+
+        Raises:
+            SingularInertiaError: M(q) is singular (e.g. the polar arm at r = 0).
+        """
+        qd = self._vector(qd, "qd")
+        tau = self._vector(tau, "tau")
+        if self._has_damping:
+            tau = tau - self._damping * qd
+        if self._has_coulomb:
+            tau = tau - self._friction * np.sign(qd)
+        qdd = _aba(self._model, self._data, self._config(q), qd, tau)
+        total = sum(qdd.tolist())
+        if total - total != 0.0 and not np.isfinite(qdd).all():
+            raise self._singular(q)
+        return qdd
+
+    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> float:
+        """Kinetic energy T = qd^T M(q) qd / 2 in [J]."""
+        qd = self._vector(qd, "qd")
+        return 0.5 * float(qd @ (self.M(q) @ qd))
+
+    def potential_energy(self, q: ArrayLike) -> float:
+        """Potential energy P(q) in [J], zero for every mass at height z = 0 of the world."""
+        return float(pin.computePotentialEnergy(self._model, self._data, self._config(q)))
+
+    # --- argument checks -------------------------------------------------------------------
+
+    def _vector(self, x: Any, name: str) -> Vector:
+        """``x`` as a finite float64 array of shape (n,); a float64 array passes uncopied."""
+        if x.__class__ is not _ndarray or x.dtype is not _F64 or x.shape != self._shape:
+            x = self._coerce(x, name)
+        total = sum(x.tolist())  # NaN or inf anywhere makes the sum non-finite
+        if total - total != 0.0 and not np.isfinite(x).all():
+            bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(x))]
+            raise InputError(
+                f"{name} holds NaN or infinity at joint{'s' if len(bad) > 1 else ''} "
+                f"{', '.join(bad)}; expected finite numbers",
+                argument=name,
+                expected="finite numbers",
+                got=np.array2string(x, precision=4),
+            )
+        return x
+
+    def _coerce(self, x: Any, name: str) -> Vector:
+        expected = f"shape {self._shape}"
+        try:
+            raw = np.asarray(x)
+        except (TypeError, ValueError) as err:  # ragged nesting
+            raise self._input_error(name, expected, f"{type(x).__name__} {x!r:.60}") from err
+        if raw.dtype.kind not in "biuf":
+            try:
+                raw = raw.astype(np.float64)
+            except (TypeError, ValueError) as err:
+                raise InputError(
+                    f"{name} must hold real numbers, got {type(x).__name__} {x!r:.60}",
+                    argument=name,
+                    expected="real numbers",
+                    got=repr(x)[:60],
+                ) from err
+        if raw.shape != self._shape:
+            raise self._input_error(name, expected, f"shape {raw.shape}")
+        return np.ascontiguousarray(raw, dtype=np.float64)
+
+    def _input_error(self, name: str, expected: str, got: str) -> InputError:
+        joints = ", ".join(self.joint_names[:8]) + (", ..." if self.n > 8 else "")
+        return InputError(
+            f"{name} has {got}, expected {expected} for {self.name} (joints: {joints})",
+            argument=name,
+            expected=expected,
+            got=got,
+        )
+
+    def _singular(self, q: Any) -> SingularInertiaError:
+        q = np.asarray(q, dtype=float)
+        return SingularInertiaError(
+            f"M(q) of {self.name} is singular at q = {np.array2string(q, precision=6)}: "
+            "forward dynamics needs an invertible inertia matrix (a joint whose motion moves "
+            "no mass, e.g. the polar arm at r = 0)",
+            q=q,
+        )
+
+    # --- q (one angle per continuous joint) <-> Pinocchio's configuration -------------------
+
+    def _setup_configuration_map(self) -> None:
+        model = self._model
+        lower, upper = [], []
+        self._cont_v, self._cos_q, self._sin_q, self._lin_v, self._lin_q = [], [], [], [], []
+        for joint, jtype in zip(list(model.joints)[1:], self._joint_types):
+            iq, iv = joint.idx_q, joint.idx_v
+            if jtype == "continuous":
+                self._cont_v.append(iv)
+                self._cos_q.append(iq)
+                self._sin_q.append(iq + 1)
+                lower.append(-math.inf)
+                upper.append(math.inf)
+            else:
+                self._lin_v.append(iv)
+                self._lin_q.append(iq)
+                lower.append(float(model.lowerPositionLimit[iq]))
+                upper.append(float(model.upperPositionLimit[iq]))
+        self._lower = np.array(lower, dtype=float)
+        self._upper = np.array(upper, dtype=float)
+        self._identity_map = model.nq == model.nv
+
+    def _config(self, q: Any) -> Vector:
+        """Checked q, shape (n,), as Pinocchio's configuration vector, shape (nq,)."""
+        q = self._vector(q, "q")
+        if self._identity_map:
+            return q
+        return self.to_pinocchio(q)
+
+    def to_pinocchio(self, q: ArrayLike) -> Vector:
+        """Pinocchio's configuration, shape (model.nq,), for joint positions q, shape (n,):
+        a continuous joint's angle becomes (cos, sin)."""
+        q = self._vector(q, "q")
+        config = np.empty(self._model.nq)
+        config[self._lin_q] = q[self._lin_v]
+        angles = q[self._cont_v]
+        config[self._cos_q] = np.cos(angles)
+        config[self._sin_q] = np.sin(angles)
+        return config
+
+    def from_pinocchio(self, config: ArrayLike) -> Vector:
+        """Joint positions q, shape (n,), from Pinocchio's configuration, shape (model.nq,)."""
+        config = np.asarray(config, dtype=float)
+        if config.shape != (self._model.nq,):
+            raise self._input_error("config", f"shape ({self._model.nq},)", f"shape {config.shape}")
+        q = np.empty(self.n)
+        q[self._lin_v] = config[self._lin_q]
+        q[self._cont_v] = np.arctan2(config[self._sin_q], config[self._cos_q])
+        return q
+
+
+def check_scalar(value: Any, name: str, minimum: float | None = None, strict: bool = False) -> float:
+    """``value`` as a finite float, at least ``minimum`` (above it if ``strict``).
+
+    Raises:
+        InputError: not a real number, not finite, or out of range.
+    """
+    bound = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = math.nan
+    if isinstance(value, bool) or not math.isfinite(x) or (
+        minimum is not None and (x <= minimum if strict else x < minimum)
+    ):
+        raise InputError(
+            f"{name} must be a finite number{bound}, got {value!r}",
+            argument=name,
+            expected=f"finite number{bound}",
+            got=repr(value),
+        )
+    return x
+
+
+def _build_model(parsed: ParsedURDF, source: str) -> pin.Model:
+    """Pinocchio's fixed-base model of a validated URDF, its parser's errors in our words."""
+    with _captured_stderr() as stderr:
+        try:
+            return pin.buildModelFromXML(parsed.xml)
+        except (RuntimeError, ValueError) as err:
+            failure = err
+    reason = _parser_reason(stderr.getvalue()) or "its URDF parser rejected the model"
+    raise URDFError(f"{source}: Pinocchio cannot build robot {parsed.name!r}: {reason}") from failure
+
+
+class _Captured:
+    def __init__(self) -> None:
+        self.text = ""
+
+    def getvalue(self) -> str:
+        return self.text
+
+
+@contextmanager
+def _captured_stderr() -> Iterator[_Captured]:
+    """Collect what C++ code writes to file descriptor 2 (urdfdom prints its errors there)."""
+    captured = _Captured()
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        saved = os.dup(2)
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            captured.text = sink.read().decode("utf-8", errors="replace")
+
+
+def _parser_reason(text: str) -> str:
+    """urdfdom's error lines without its C++ source locations."""
+    lines = (_CPP_LOCATION.sub("", line).strip() for line in text.splitlines())
+    return "; ".join(line.removeprefix("Error:").strip() for line in lines if line)

@@ -1,0 +1,376 @@
+"""Read and validate URDF text before Pinocchio sees it; name the robots of example-robot-data.
+
+The XML is parsed with lxml, with entities, DTDs and network access off. Validation checks what a
+dynamics model needs: unique link and joint names, joints naming links that exist, one tree with
+one root, supported joint types, finite numbers, non-negative masses and physical inertias
+(positive semi-definite, principal moments obeying the triangle inequality; point masses with zero
+inertia are fine). Geometry is not loaded: dynamics needs no meshes.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from lxml import etree
+
+from robodyn.errors import InertiaError, URDFError
+
+#: Joint types robodyn models, each with its number of degrees of freedom.
+SUPPORTED_JOINT_TYPES = {"revolute": 1, "continuous": 1, "prismatic": 1, "fixed": 0}
+#: URDF joint types that exist but make no fixed-base manipulator.
+UNSUPPORTED_JOINT_TYPES = ("floating", "planar")
+#: Relative tolerance of the inertia checks (URDFs print inertias to a few digits).
+INERTIA_RTOL = 1e-6
+
+_PARSER = etree.XMLParser(
+    resolve_entities=False,
+    no_network=True,
+    load_dtd=False,
+    remove_comments=True,
+    remove_pis=True,
+    huge_tree=False,
+)
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """One URDF joint as robodyn reads it.
+
+    Attributes:
+        name: joint name.
+        type: one of ``SUPPORTED_JOINT_TYPES``.
+        parent, child: link names.
+        damping: viscous friction coefficient, [N m s/rad] or [N s/m].
+        friction: Coulomb friction torque or force, [N m] or [N].
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    damping: float = 0.0
+    friction: float = 0.0
+
+
+@dataclass(frozen=True)
+class ParsedURDF:
+    """A validated URDF.
+
+    Attributes:
+        name: the robot's name (``<robot name=...>``).
+        text: the URDF text as given.
+        xml: the validated XML re-serialized without comments or DTD, for Pinocchio.
+        links: link names in file order.
+        joints: joints in file order.
+    """
+
+    name: str
+    text: str
+    xml: str
+    links: tuple[str, ...]
+    joints: tuple[JointSpec, ...]
+
+    def joint(self, name: str) -> JointSpec:
+        """The joint called ``name``."""
+        for joint in self.joints:
+            if joint.name == name:
+                return joint
+        raise URDFError(f"URDF {self.name!r} has no joint {name!r}", element=f"joint '{name}'")
+
+
+def parse_urdf(text: str | bytes, source: str = "URDF text") -> ParsedURDF:
+    """Parse and validate URDF text.
+
+    Args:
+        text: the URDF document.
+        source: how to name the document in messages, e.g. a file path.
+
+    Raises:
+        URDFError: the text is not well-formed XML, not a URDF, or an inconsistent model.
+        InertiaError: a link's mass or inertia is not physical.
+    """
+    if isinstance(text, str):
+        data = text.encode("utf-8")
+    elif isinstance(text, bytes):
+        data = text
+        text = data.decode("utf-8", errors="replace")
+    else:
+        raise URDFError(f"{source}: expected URDF text (str or bytes), got {type(text).__name__}")
+    if not data.strip():
+        raise URDFError(f"{source} is empty: expected a URDF document (<robot name=...>...)")
+    try:
+        root = etree.fromstring(data, _PARSER)
+    except etree.XMLSyntaxError as err:
+        raise URDFError(f"{source} is not well-formed XML: {err}") from err
+    if root is None:
+        raise URDFError(f"{source} holds no XML element: expected <robot name=...>")
+    docinfo = root.getroottree().docinfo
+    if docinfo.internalDTD is not None or any(_entities(root)):
+        raise URDFError(
+            f"{source} declares or uses XML entities: robodyn reads URDF with entities "
+            "disabled; expand them before loading"
+        )
+    tag = etree.QName(root).localname
+    if tag != "robot":
+        raise URDFError(f"{source} is not a URDF: expected a <robot> root element, got <{tag}>")
+    if any(etree.QName(el).namespace and "xacro" in etree.QName(el).namespace for el in root.iter()):
+        raise URDFError(f"{source} is a xacro file, not a URDF: run xacro on it first")
+    name = root.get("name")
+    if not name:
+        raise URDFError(f"{source}: <robot> has no name attribute; expected <robot name=...>")
+
+    links = _read_links(root)
+    joints = tuple(_read_joint(el, links) for el in root.iterfind("joint"))
+    _check_tree(links, joints)
+    xml = etree.tostring(root, encoding="unicode")
+    return ParsedURDF(name=name, text=text, xml=xml, links=tuple(links), joints=joints)
+
+
+def _entities(root: etree._Element) -> Iterator[object]:
+    return (node for node in root.iter() if isinstance(node, etree._Entity))
+
+
+def _floats(el: etree._Element, attr: str, count: int, where: str, default: str) -> list[float]:
+    """Parse ``count`` finite floats from attribute ``attr`` of ``el``."""
+    raw = el.get(attr, default)
+    try:
+        values = [float(tok) for tok in raw.split()]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise URDFError(
+            f"{where}: <{el.tag} {attr}={raw!r}> expected {count} finite number"
+            f"{'s' if count > 1 else ''}",
+            element=where,
+        )
+    return values
+
+
+def _float(el: etree._Element, attr: str, where: str, default: str | None = None) -> float:
+    raw = el.get(attr, default)
+    if raw is None:
+        raise URDFError(f"{where}: <{el.tag}> has no {attr} attribute", element=where)
+    return _floats(el, attr, 1, where, raw)[0]
+
+
+def _check_origin(parent: etree._Element, where: str) -> None:
+    origin = parent.find("origin")
+    if origin is not None:
+        _floats(origin, "xyz", 3, where, "0 0 0")
+        _floats(origin, "rpy", 3, where, "0 0 0")
+
+
+def _read_links(root: etree._Element) -> list[str]:
+    names: list[str] = []
+    for el in root.iterfind("link"):
+        name = el.get("name")
+        if not name:
+            raise URDFError("a <link> has no name attribute", element="link")
+        if name in names:
+            raise URDFError(f"link {name!r} is defined twice", element=f"link '{name}'")
+        names.append(name)
+        inertial = el.find("inertial")
+        if inertial is not None:
+            _check_inertial(inertial, name)
+    if not names:
+        raise URDFError("the URDF defines no <link>: a robot needs at least one")
+    return names
+
+
+def _check_inertial(inertial: etree._Element, link: str) -> None:
+    where = f"link '{link}'"
+    _check_origin(inertial, where)
+    mass_el = inertial.find("mass")
+    if mass_el is None:
+        raise URDFError(f"{where}: <inertial> has no <mass value=...>", element=where)
+    raw = mass_el.get("value")
+    try:
+        mass = float(raw) if raw is not None else math.nan
+    except ValueError:
+        mass = math.nan
+    if not (math.isfinite(mass) and mass >= 0.0):
+        raise InertiaError(
+            f"{where}: mass {raw!r} is not physical; expected a finite mass >= 0 [kg]", link, raw
+        )
+    inertia_el = inertial.find("inertia")
+    if inertia_el is None:
+        raise URDFError(f"{where}: <inertial> has no <inertia ixx=... izz=...>", element=where)
+    ixx, ixy, ixz, iyy, iyz, izz = (
+        _float(inertia_el, attr, where) for attr in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    )
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    check_inertia(inertia, link)
+
+
+def check_inertia(inertia: np.ndarray, link: str) -> None:
+    """Check that a 3x3 rotational inertia [kg m^2] is physical.
+
+    Raises:
+        InertiaError: not positive semi-definite, or principal moments breaking the triangle
+            inequality (I1 + I2 >= I3), beyond a relative tolerance of ``INERTIA_RTOL``.
+    """
+    moments = np.linalg.eigvalsh(inertia)  # ascending
+    tol = INERTIA_RTOL * max(float(np.abs(moments).max()), 1e-12)
+    where = f"link '{link}'"
+    if moments[0] < -tol:
+        raise InertiaError(
+            f"{where}: inertia is not positive semi-definite (principal moments "
+            f"{_fmt(moments)} kg m^2); expected all >= 0",
+            link,
+            inertia,
+        )
+    if moments[0] + moments[1] < moments[2] - tol:
+        raise InertiaError(
+            f"{where}: inertia breaks the triangle inequality (principal moments "
+            f"{_fmt(moments)} kg m^2, {moments[0]:.6g} + {moments[1]:.6g} < {moments[2]:.6g}); "
+            "no rigid body has it",
+            link,
+            inertia,
+        )
+
+
+def _fmt(values: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
+
+
+def _read_joint(el: etree._Element, links: list[str]) -> JointSpec:
+    name = el.get("name")
+    if not name:
+        raise URDFError("a <joint> has no name attribute", element="joint")
+    where = f"joint '{name}'"
+    jtype = el.get("type")
+    if jtype in UNSUPPORTED_JOINT_TYPES:
+        raise URDFError(
+            f"{where} is of type {jtype!r}: robodyn models fixed-base manipulators; "
+            f"valid joint types are {', '.join(SUPPORTED_JOINT_TYPES)}",
+            element=where,
+        )
+    if jtype not in SUPPORTED_JOINT_TYPES:
+        raise URDFError(
+            f"{where} has type {jtype!r}; valid joint types are {', '.join(SUPPORTED_JOINT_TYPES)}",
+            element=where,
+        )
+    ends = {}
+    for end in ("parent", "child"):
+        end_el = el.find(end)
+        link = end_el.get("link") if end_el is not None else None
+        if not link:
+            raise URDFError(f"{where} has no <{end} link=...>", element=where)
+        if link not in links:
+            raise URDFError(
+                f"{where} names {end} link {link!r}, which the URDF does not define; "
+                f"links: {', '.join(links)}",
+                element=where,
+            )
+        ends[end] = link
+    if ends["parent"] == ends["child"]:
+        raise URDFError(f"{where} connects link {ends['child']!r} to itself", element=where)
+    _check_origin(el, where)
+    if jtype != "fixed":
+        axis_el = el.find("axis")
+        if axis_el is not None:
+            axis = _floats(axis_el, "xyz", 3, where, "1 0 0")
+            if math.hypot(*axis) < 1e-12:
+                raise URDFError(f"{where}: axis {axis} has zero length", element=where)
+    limit = el.find("limit")
+    if jtype in ("revolute", "prismatic"):
+        if limit is None:
+            raise URDFError(
+                f"{where} is {jtype} but has no <limit lower upper effort velocity>", element=where
+            )
+        lower = _float(limit, "lower", where, "0")
+        upper = _float(limit, "upper", where, "0")
+        if lower > upper:
+            raise URDFError(
+                f"{where}: limit lower={lower:g} is above upper={upper:g}", element=where
+            )
+    if limit is not None:
+        for attr in ("effort", "velocity"):
+            if _float(limit, attr, where) < 0.0:
+                raise URDFError(f"{where}: limit {attr} must be >= 0", element=where)
+    damping = friction = 0.0
+    dynamics = el.find("dynamics")
+    if dynamics is not None:
+        damping = _float(dynamics, "damping", where, "0")
+        friction = _float(dynamics, "friction", where, "0")
+        if damping < 0.0 or friction < 0.0:
+            raise URDFError(
+                f"{where}: <dynamics damping={damping:g} friction={friction:g}> must both be "
+                ">= 0 (friction dissipates energy)",
+                element=where,
+            )
+    return JointSpec(name, jtype, ends["parent"], ends["child"], damping, friction)
+
+
+def _check_tree(links: list[str], joints: tuple[JointSpec, ...]) -> None:
+    """One root link, every link reached from it exactly once."""
+    names = [j.name for j in joints]
+    for joint_name in names:
+        if names.count(joint_name) > 1:
+            raise URDFError(f"joint {joint_name!r} is defined twice", element=f"joint '{joint_name}'")
+    parent_of: dict[str, str] = {}
+    for joint in joints:
+        if joint.child in parent_of:
+            raise URDFError(
+                f"link {joint.child!r} is the child of two joints ({parent_of[joint.child]!r} "
+                f"and {joint.name!r}); a URDF is a tree",
+                element=f"joint '{joint.name}'",
+            )
+        parent_of[joint.child] = joint.name
+    roots = [link for link in links if link not in parent_of]
+    if len(roots) != 1:
+        detail = ", ".join(roots) if roots else "none (the joints form a loop)"
+        raise URDFError(f"a URDF needs exactly one root link; root links found: {detail}")
+    children: dict[str, list[str]] = {}
+    for joint in joints:
+        children.setdefault(joint.parent, []).append(joint.child)
+    seen, stack = set(), [roots[0]]
+    while stack:
+        link = stack.pop()
+        seen.add(link)
+        stack.extend(children.get(link, []))
+    unreached = [link for link in links if link not in seen]
+    if unreached:
+        raise URDFError(
+            f"links {', '.join(unreached)} are not connected to the root link {roots[0]!r} "
+            "(the joints form a loop)"
+        )
+
+
+# --- example-robot-data ------------------------------------------------------------------------
+
+
+def example_robot_names() -> list[str]:
+    """Names of the URDF robots of the installed example-robot-data, sorted."""
+    return sorted(_example_robot_loaders())
+
+
+def example_robot_path(name: str) -> Path:
+    """Path of the URDF file of example-robot-data's robot ``name``.
+
+    Raises:
+        KeyError: example-robot-data has no URDF robot of that name.
+    """
+    loader = _example_robot_loaders()[name]
+    from example_robot_data.utils import getModelPath
+
+    subpath = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    model_dir = loader.model_path or getModelPath(subpath)
+    return Path(model_dir, subpath)
+
+
+def _example_robot_loaders() -> dict[str, type]:
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - a declared dependency
+        return {}
+    return {
+        name: loader
+        for name, loader in ROBOTS.items()
+        if getattr(loader, "urdf_filename", "") and not getattr(loader, "sdf_filename", "")
+    }
