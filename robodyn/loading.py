@@ -32,13 +32,17 @@ def available() -> list[str]:
     return sorted({*ARM_NAMES, *example_robot_names()})
 
 
-def load(robot: str | os.PathLike[str], *, gravity: float = 9.81) -> Manipulator:
+def load(
+    robot: str | os.PathLike[str], *, gravity: float = 9.81, validate_inertia: bool = True
+) -> Manipulator:
     """Load a robot as a fixed-base manipulator.
 
     Args:
         robot: a name from :func:`available` (``"elbow"``, ``"ur5"``, ...) or a path to a URDF
             file (str or pathlib.Path).
         gravity: gravitational acceleration g >= 0, [m/s^2], along the world's -z.
+        validate_inertia: reject moving links whose inertia is not physical (some published
+            URDFs have them); masses are always checked.
 
     Raises:
         UnknownRobotError: ``robot`` is neither a known name nor a path.
@@ -47,11 +51,11 @@ def load(robot: str | os.PathLike[str], *, gravity: float = 9.81) -> Manipulator
         InertiaError: a link's mass or inertia is not physical.
     """
     if isinstance(robot, str) and robot in ARM_NAMES:
-        return _load_file(models_dir() / f"{robot}.urdf", robot, gravity)
+        return _load_file(models_dir() / f"{robot}.urdf", robot, gravity, validate_inertia)
     if isinstance(robot, str) and not _looks_like_path(robot):
         names = example_robot_names()
         if robot in names:
-            return _load_file(example_robot_path(robot), robot, gravity)
+            return _load_file(example_robot_path(robot), robot, gravity, validate_inertia)
         known = sorted({*ARM_NAMES, *names})
         raise UnknownRobotError(robot, known, difflib.get_close_matches(robot, known, n=3))
     if not isinstance(robot, (str, os.PathLike)):
@@ -62,11 +66,15 @@ def load(robot: str | os.PathLike[str], *, gravity: float = 9.81) -> Manipulator
     path = Path(robot)
     if not path.exists():
         raise FileNotFoundError(f"no URDF file at {str(path)!r} (resolved: {path.resolve()})")
-    return _load_file(path, None, gravity)
+    return _load_file(path, None, gravity, validate_inertia)
 
 
 def from_urdf_string(
-    text: str | bytes, *, name: str | None = None, gravity: float = 9.81
+    text: str | bytes,
+    *,
+    name: str | None = None,
+    gravity: float = 9.81,
+    validate_inertia: bool = True,
 ) -> Manipulator:
     """Load URDF text as a fixed-base manipulator.
 
@@ -74,23 +82,26 @@ def from_urdf_string(
         text: the URDF document.
         name: the robot's name; defaults to the URDF's ``<robot name=...>``.
         gravity: gravitational acceleration g >= 0, [m/s^2], along the world's -z.
+        validate_inertia: reject moving links whose inertia is not physical.
 
     Raises:
         URDFError: the text is malformed, not a URDF, or an inconsistent model.
         InertiaError: a link's mass or inertia is not physical.
     """
-    return Manipulator(text, name=name, gravity=gravity)
+    return Manipulator(text, name=name, gravity=gravity, validate_inertia=validate_inertia)
 
 
 def _looks_like_path(text: str) -> bool:
     return text.endswith((".urdf", ".xml")) or os.sep in text or "/" in text or Path(text).exists()
 
 
-def _load_file(path: Path, name: str | None, gravity: float) -> Manipulator:
+def _load_file(path: Path, name: str | None, gravity: float, validate_inertia: bool) -> Manipulator:
     if path.is_dir():
         raise URDFError(f"{str(path)!r} is a folder; expected a URDF file")
     try:
         data = path.read_bytes()
     except PermissionError as err:
         raise URDFError(f"cannot read {str(path)!r}: permission denied") from err
-    return Manipulator(data, name=name, gravity=gravity, source=str(path))
+    return Manipulator(
+        data, name=name, gravity=gravity, source=str(path), validate_inertia=validate_inertia
+    )

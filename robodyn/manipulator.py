@@ -62,6 +62,8 @@ class Manipulator:
         name: the robot's name; defaults to the URDF's ``<robot name=...>``.
         gravity: gravitational acceleration g >= 0 in [m/s^2], acting along the world's -z.
         source: how to name the URDF in error messages (a path, say).
+        validate_inertia: reject moving links whose inertia is not physical (not positive
+            semi-definite, or breaking the triangle inequality); masses are always checked.
 
     Raises:
         URDFError: the URDF is malformed, not a URDF, or an inconsistent model.
@@ -76,8 +78,12 @@ class Manipulator:
         name: str | None = None,
         gravity: float = 9.81,
         source: str = "URDF text",
+        validate_inertia: bool = True,
     ) -> None:
-        parsed = urdf if isinstance(urdf, ParsedURDF) else parse_urdf(urdf, source)
+        if isinstance(urdf, ParsedURDF):
+            parsed = urdf
+        else:
+            parsed = parse_urdf(urdf, source, validate_inertia=validate_inertia)
         g = check_scalar(gravity, "gravity", minimum=0.0)
         model = _build_model(parsed, source)
         model.name = name or parsed.name
@@ -271,6 +277,8 @@ class Manipulator:
             raise self._input_error(name, expected, f"{type(x).__name__} {x!r:.60}") from err
         if raw.dtype.kind not in "biuf":
             try:
+                if raw.dtype.kind != "O":  # strings, complex numbers, dates, ...
+                    raise TypeError(raw.dtype)
                 raw = raw.astype(np.float64)
             except (TypeError, ValueError) as err:
                 raise InputError(

@@ -24,8 +24,11 @@ from robodyn.errors import InertiaError, URDFError
 SUPPORTED_JOINT_TYPES = {"revolute": 1, "continuous": 1, "prismatic": 1, "fixed": 0}
 #: URDF joint types that exist but make no fixed-base manipulator.
 UNSUPPORTED_JOINT_TYPES = ("floating", "planar")
-#: Relative tolerance of the inertia checks (URDFs print inertias to a few digits).
+#: Tolerances of the inertia checks: relative (URDFs print inertias to a few digits) and
+#: absolute, in [kg m^2] (moments below it are rounding noise).
 INERTIA_RTOL = 1e-6
+INERTIA_ATOL = 1e-9
+_ESCAPE = "; pass validate_inertia=False to load it anyway"
 
 _PARSER = etree.XMLParser(
     resolve_entities=False,
@@ -83,12 +86,17 @@ class ParsedURDF:
         raise URDFError(f"URDF {self.name!r} has no joint {name!r}", element=f"joint '{name}'")
 
 
-def parse_urdf(text: str | bytes, source: str = "URDF text") -> ParsedURDF:
+def parse_urdf(
+    text: str | bytes, source: str = "URDF text", validate_inertia: bool = True
+) -> ParsedURDF:
     """Parse and validate URDF text.
 
     Args:
         text: the URDF document.
         source: how to name the document in messages, e.g. a file path.
+        validate_inertia: check that every moving link's inertia is physical (positive
+            semi-definite, triangle inequality). Links welded to the world are never checked:
+            their inertia does not enter a fixed-base arm's dynamics. Masses are always checked.
 
     Raises:
         URDFError: the text is not well-formed XML, not a URDF, or an inconsistent model.
@@ -124,9 +132,15 @@ def parse_urdf(text: str | bytes, source: str = "URDF text") -> ParsedURDF:
     if not name:
         raise URDFError(f"{source}: <robot> has no name attribute; expected <robot name=...>")
 
-    links = _read_links(root)
+    link_elements = _link_elements(root)
+    links = list(link_elements)
     joints = tuple(_read_joint(el, links) for el in root.iterfind("joint"))
-    _check_tree(links, joints)
+    root_link = _check_tree(links, joints)
+    welded = _welded_to(root_link, joints)
+    for link, el in link_elements.items():
+        inertial = el.find("inertial")
+        if inertial is not None:
+            _check_inertial(inertial, link, physical=validate_inertia and link not in welded)
     xml = etree.tostring(root, encoding="unicode")
     return ParsedURDF(name=name, text=text, xml=xml, links=tuple(links), joints=joints)
 
@@ -165,24 +179,21 @@ def _check_origin(parent: etree._Element, where: str) -> None:
         _floats(origin, "rpy", 3, where, "0 0 0")
 
 
-def _read_links(root: etree._Element) -> list[str]:
-    names: list[str] = []
+def _link_elements(root: etree._Element) -> dict[str, etree._Element]:
+    links: dict[str, etree._Element] = {}
     for el in root.iterfind("link"):
         name = el.get("name")
         if not name:
             raise URDFError("a <link> has no name attribute", element="link")
-        if name in names:
+        if name in links:
             raise URDFError(f"link {name!r} is defined twice", element=f"link '{name}'")
-        names.append(name)
-        inertial = el.find("inertial")
-        if inertial is not None:
-            _check_inertial(inertial, name)
-    if not names:
+        links[name] = el
+    if not links:
         raise URDFError("the URDF defines no <link>: a robot needs at least one")
-    return names
+    return links
 
 
-def _check_inertial(inertial: etree._Element, link: str) -> None:
+def _check_inertial(inertial: etree._Element, link: str, physical: bool) -> None:
     where = f"link '{link}'"
     _check_origin(inertial, where)
     mass_el = inertial.find("mass")
@@ -203,8 +214,8 @@ def _check_inertial(inertial: etree._Element, link: str) -> None:
     ixx, ixy, ixz, iyy, iyz, izz = (
         _float(inertia_el, attr, where) for attr in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     )
-    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    check_inertia(inertia, link)
+    if physical:
+        check_inertia(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]), link)
 
 
 def check_inertia(inertia: np.ndarray, link: str) -> None:
@@ -215,12 +226,12 @@ def check_inertia(inertia: np.ndarray, link: str) -> None:
             inequality (I1 + I2 >= I3), beyond a relative tolerance of ``INERTIA_RTOL``.
     """
     moments = np.linalg.eigvalsh(inertia)  # ascending
-    tol = INERTIA_RTOL * max(float(np.abs(moments).max()), 1e-12)
+    tol = max(INERTIA_RTOL * float(np.abs(moments).max()), INERTIA_ATOL)
     where = f"link '{link}'"
     if moments[0] < -tol:
         raise InertiaError(
             f"{where}: inertia is not positive semi-definite (principal moments "
-            f"{_fmt(moments)} kg m^2); expected all >= 0",
+            f"{_fmt(moments)} kg m^2); expected all >= 0{_ESCAPE}",
             link,
             inertia,
         )
@@ -228,7 +239,7 @@ def check_inertia(inertia: np.ndarray, link: str) -> None:
         raise InertiaError(
             f"{where}: inertia breaks the triangle inequality (principal moments "
             f"{_fmt(moments)} kg m^2, {moments[0]:.6g} + {moments[1]:.6g} < {moments[2]:.6g}); "
-            "no rigid body has it",
+            f"no rigid body has it{_ESCAPE}",
             link,
             inertia,
         )
@@ -307,8 +318,8 @@ def _read_joint(el: etree._Element, links: list[str]) -> JointSpec:
     return JointSpec(name, jtype, ends["parent"], ends["child"], damping, friction)
 
 
-def _check_tree(links: list[str], joints: tuple[JointSpec, ...]) -> None:
-    """One root link, every link reached from it exactly once."""
+def _check_tree(links: list[str], joints: tuple[JointSpec, ...]) -> str:
+    """One root link, every link reached from it exactly once; returns the root link."""
     names = [j.name for j in joints]
     for joint_name in names:
         if names.count(joint_name) > 1:
@@ -340,6 +351,19 @@ def _check_tree(links: list[str], joints: tuple[JointSpec, ...]) -> None:
             f"links {', '.join(unreached)} are not connected to the root link {roots[0]!r} "
             "(the joints form a loop)"
         )
+    return roots[0]
+
+
+def _welded_to(root_link: str, joints: tuple[JointSpec, ...]) -> set[str]:
+    """Links joined to ``root_link`` by fixed joints only (they never move)."""
+    welded, grew = {root_link}, True
+    while grew:
+        grew = False
+        for joint in joints:
+            if joint.type == "fixed" and joint.parent in welded and joint.child not in welded:
+                welded.add(joint.child)
+                grew = True
+    return welded
 
 
 # --- example-robot-data ------------------------------------------------------------------------
