@@ -160,7 +160,7 @@ class Manipulator:
         Args:
             q: joint positions, shape (n,), [rad] or [m] per joint.
         """
-        return _crba(self._model, self._data, self._config(q))
+        return _crba(self._model, self._data, self._config(q, "q"))
 
     def V(self, q: ArrayLike, qd: ArrayLike) -> Vector:
         """Coriolis and centripetal vector V(q, qd) = C(q, qd) qd, shape (n,), no gravity.
@@ -171,7 +171,7 @@ class Manipulator:
         """
         # Pinocchio's nonLinearEffects is C qd + G; on the zero-gravity twin it is V alone.
         return _nle(
-            self._model_no_gravity, self._data_no_gravity, self._config(q), self._vector(qd, "qd")
+            self._model_no_gravity, self._data_no_gravity, self._config(q, "q"), self._vector(qd, "qd")
         )
 
     def C(self, q: ArrayLike, qd: ArrayLike) -> Matrix:
@@ -182,7 +182,7 @@ class Manipulator:
             q: joint positions, shape (n,), [rad] or [m].
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
         """
-        return _coriolis(self._model, self._data, self._config(q), self._vector(qd, "qd"))
+        return _coriolis(self._model, self._data, self._config(q, "q"), self._vector(qd, "qd"))
 
     def G(self, q: ArrayLike) -> Vector:
         """Gravity vector G(q) = dP/dq, shape (n,), [N m] or [N].
@@ -190,7 +190,7 @@ class Manipulator:
         Args:
             q: joint positions, shape (n,), [rad] or [m].
         """
-        return _gravity(self._model, self._data, self._config(q))
+        return _gravity(self._model, self._data, self._config(q, "q"))
 
     def F(self, qd: ArrayLike) -> Vector:
         """Joint friction F(qd) = damping * qd + friction * sign(qd), shape (n,), [N m] or [N].
@@ -212,7 +212,7 @@ class Manipulator:
             qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
         """
         qd = self._vector(qd, "qd")
-        tau = _rnea(self._model, self._data, self._config(q), qd, self._vector(qdd, "qdd"))
+        tau = _rnea(self._model, self._data, self._config(q, "q"), qd, self._vector(qdd, "qdd"))
         if self._has_damping:
             tau += self._damping * qd
         if self._has_coulomb:
@@ -236,7 +236,7 @@ class Manipulator:
             tau = tau - self._damping * qd
         if self._has_coulomb:
             tau = tau - self._friction * np.sign(qd)
-        qdd = _aba(self._model, self._data, self._config(q), qd, tau)
+        qdd = _aba(self._model, self._data, self._config(q, "q"), qd, tau)
         total = sum(qdd.tolist())
         if total - total != 0.0 and not np.isfinite(qdd).all():
             raise self._singular(q)
@@ -249,16 +249,30 @@ class Manipulator:
 
     def potential_energy(self, q: ArrayLike) -> float:
         """Potential energy P(q) in [J], zero for every mass at height z = 0 of the world."""
-        return float(pin.computePotentialEnergy(self._model, self._data, self._config(q)))
+        return float(pin.computePotentialEnergy(self._model, self._data, self._config(q, "q")))
 
     # --- argument checks -------------------------------------------------------------------
 
     def _vector(self, x: Any, name: str) -> Vector:
-        """``x`` as a finite float64 array of shape (n,); a float64 array passes uncopied."""
-        if x.__class__ is not _ndarray or x.dtype is not _F64 or x.shape != self._shape:
-            x = self._coerce(x, name)
-        total = sum(x.tolist())  # NaN or inf anywhere makes the sum non-finite
-        if total - total != 0.0 and not np.isfinite(x).all():
+        """``x`` as a finite float64 array of shape (n,); such an array passes uncopied.
+
+        The fast path costs about 0.25 us: a float64 array's values as a list, and their sum,
+        which is finite only if every value is (a 2-D array's rows make ``sum`` fail).
+        """
+        try:
+            if x.dtype is _F64:
+                values = x.tolist()
+                total = sum(values)
+                if total - total == 0.0 and len(values) == self.n:
+                    return x
+        except (AttributeError, TypeError):
+            pass
+        return self._checked(x, name)
+
+    def _checked(self, x: Any, name: str) -> Vector:
+        """The slow path of :meth:`_vector`: convert, or raise saying what is wrong."""
+        x = self._coerce(x, name)
+        if not np.isfinite(x).all():
             bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(x))]
             raise InputError(
                 f"{name} holds NaN or infinity at joint{'s' if len(bad) > 1 else ''} "
@@ -314,10 +328,12 @@ class Manipulator:
     def _setup_configuration_map(self) -> None:
         model = self._model
         lower, upper = [], []
+        # Pinocchio orders joints' q and v entries alike, so a walk in joint order maps them.
+        self._continuous = [jtype == "continuous" for jtype in self._joint_types]
         self._cont_v, self._cos_q, self._sin_q, self._lin_v, self._lin_q = [], [], [], [], []
-        for joint, jtype in zip(list(model.joints)[1:], self._joint_types):
+        for joint, continuous in zip(list(model.joints)[1:], self._continuous):
             iq, iv = joint.idx_q, joint.idx_v
-            if jtype == "continuous":
+            if continuous:
                 self._cont_v.append(iv)
                 self._cos_q.append(iq)
                 self._sin_q.append(iq + 1)
@@ -330,25 +346,24 @@ class Manipulator:
                 upper.append(float(model.upperPositionLimit[iq]))
         self._lower = np.array(lower, dtype=float)
         self._upper = np.array(upper, dtype=float)
-        self._identity_map = model.nq == model.nv
+        # _config(q, "q"): checked q as Pinocchio's configuration; q itself when nq == nv.
+        self._config = self._vector if model.nq == model.nv else self._config_via_map
 
-    def _config(self, q: Any) -> Vector:
-        """Checked q, shape (n,), as Pinocchio's configuration vector, shape (nq,)."""
-        q = self._vector(q, "q")
-        if self._identity_map:
-            return q
-        return self.to_pinocchio(q)
+    def _config_via_map(self, q: Any, name: str) -> Vector:
+        """Checked q, shape (n,), as Pinocchio's configuration vector, shape (nq,); used as
+        ``_config`` when some joint is continuous (otherwise ``_config`` is ``_vector``)."""
+        config: list[float] = []
+        for angle, continuous in zip(self._vector(q, name).tolist(), self._continuous):
+            if continuous:
+                config += (math.cos(angle), math.sin(angle))
+            else:
+                config.append(angle)
+        return np.array(config)
 
     def to_pinocchio(self, q: ArrayLike) -> Vector:
         """Pinocchio's configuration, shape (model.nq,), for joint positions q, shape (n,):
         a continuous joint's angle becomes (cos, sin)."""
-        q = self._vector(q, "q")
-        config = np.empty(self._model.nq)
-        config[self._lin_q] = q[self._lin_v]
-        angles = q[self._cont_v]
-        config[self._cos_q] = np.cos(angles)
-        config[self._sin_q] = np.sin(angles)
-        return config
+        return self._config_via_map(q, "q")
 
     def from_pinocchio(self, config: ArrayLike) -> Vector:
         """Joint positions q, shape (n,), from Pinocchio's configuration, shape (model.nq,)."""

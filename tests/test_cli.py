@@ -1,0 +1,103 @@
+"""The robodyn command line."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import robodyn as rd
+from robodyn.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_dynamics_prints_m_v_g_readably(capsys):
+    code, out, _ = run(capsys, "dynamics", "elbow", "--q", "0.3", "0.5", "--qd", "1", "-1")
+    assert code == 0
+    assert "elbow: 2 joints (theta1 [rad], theta2 [rad])" in out
+    for label in ("M(q) =", "V(q, qd)", "G(q)", "C(q, qd) =", "F(qd)"):
+        assert label in out
+    assert "4.755165" in out  # M11 = (m1 + m2) a1^2 + m2 a2^2 + 2 m2 a1 a2 cos(theta2)
+    assert not any(line.startswith("tau ") for line in out.splitlines()[2:])
+
+
+def test_dynamics_json_matches_the_api(capsys):
+    code, out, _ = run(capsys, "dynamics", "polar", "--q", "0.4", "1.2", "--qd", "0.5", "2",
+                       "--qdd", "1", "-1", "--json")
+    assert code == 0
+    doc = json.loads(out)
+    arm = rd.load("polar")
+    q, qd, qdd = np.array([0.4, 1.2]), np.array([0.5, 2.0]), np.array([1.0, -1.0])
+    assert doc["robot"] == "polar" and doc["joints"] == ["theta", "r"]
+    np.testing.assert_allclose(doc["M"], arm.M(q))
+    np.testing.assert_allclose(doc["V"], arm.V(q, qd))
+    np.testing.assert_allclose(doc["G"], arm.G(q))
+    np.testing.assert_allclose(doc["C"], arm.C(q, qd))
+    np.testing.assert_allclose(doc["tau"], arm.inverse_dynamics(q, qd, qdd))
+
+
+def test_dynamics_without_qd_takes_zero_velocity(capsys):
+    code, out, _ = run(capsys, "dynamics", "cylindrical", "--q", "0", "1", "0.5", "--json")
+    doc = json.loads(out)
+    assert code == 0 and doc["qd"] == [0.0, 0.0, 0.0] and "C" not in doc and "tau" not in doc
+    np.testing.assert_allclose(doc["G"], [0.0, 2 * 9.81, 0.0])
+
+
+def test_dynamics_accepts_a_urdf_path_and_gravity(capsys, tmp_path):
+    path = tmp_path / "arm.urdf"
+    path.write_text(rd.arms.elbow_urdf(m1=2.0))
+    code, out, _ = run(capsys, "dynamics", str(path), "--q", "0", "0", "--gravity", "1",
+                       "--json")
+    assert code == 0
+    np.testing.assert_allclose(json.loads(out)["G"], [2.0 + 1.0 + 1.0, 1.0])
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["dynamics", "ur5", "--q", "1", "2"], r"q has shape \(2,\), expected shape \(6,\) for ur5"),
+        (["dynamics", "ur6", "--q", "1"], "unknown robot 'ur6': did you mean 'ur5'"),
+        (["dynamics", "elbow", "--q", "nan", "0"], "q holds NaN or infinity at joint theta1"),
+        (["dynamics", "no/such.urdf", "--q", "0"], "no URDF file at"),
+        (["dynamics", "elbow", "--q", "0", "0", "--gravity", "-1"], "gravity must be"),
+    ],
+)
+def test_bad_input_exits_2_with_the_message_and_no_traceback(capsys, argv, message):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == ""
+    assert "Traceback" not in err
+    assert re.search(message, err), err
+
+
+def test_bad_usage_exits_2(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["dynamics", "elbow", "--q", "a", "b"])
+    assert info.value.code == 2
+    assert "invalid float value: 'a'" in capsys.readouterr().err
+
+
+def test_list_prints_the_available_names(capsys):
+    code, out, _ = run(capsys, "list")
+    assert code == 0 and out.split() == rd.available()
+
+
+def test_console_script_runs_as_a_program():
+    out = subprocess.run(
+        [sys.executable, "-m", "robodyn.cli", "dynamics", "elbow", "--q", "0.3", "0.5"],
+        capture_output=True, text=True,
+    )
+    assert out.returncode == 0 and "M(q) =" in out.stdout
+    bad = subprocess.run(
+        [sys.executable, "-m", "robodyn.cli", "dynamics", "elbow", "--q", "1"],
+        capture_output=True, text=True,
+    )
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr and "expected" in bad.stderr
