@@ -28,6 +28,9 @@ UNSUPPORTED_JOINT_TYPES = ("floating", "planar")
 #: absolute, in [kg m^2] (moments below it are rounding noise).
 INERTIA_RTOL = 1e-6
 INERTIA_ATOL = 1e-9
+#: Largest magnitude of a URDF number robodyn accepts ([m], [kg], [kg m^2], ...): beyond it,
+#: products in the dynamics could overflow to infinity.
+MAX_MAGNITUDE = 1e9
 _ESCAPE = "; pass validate_inertia=False to load it anyway"
 
 _PARSER = etree.XMLParser(
@@ -150,16 +153,16 @@ def _entities(root: etree._Element) -> Iterator[object]:
 
 
 def _floats(el: etree._Element, attr: str, count: int, where: str, default: str) -> list[float]:
-    """Parse ``count`` finite floats from attribute ``attr`` of ``el``."""
+    """Parse ``count`` finite floats of magnitude <= MAX_MAGNITUDE from attribute ``attr``."""
     raw = el.get(attr, default)
     try:
         values = [float(tok) for tok in raw.split()]
     except ValueError:
         values = []
-    if len(values) != count or not all(math.isfinite(v) for v in values):
+    if len(values) != count or not all(abs(v) <= MAX_MAGNITUDE for v in values):  # NaN fails
         raise URDFError(
             f"{where}: <{el.tag} {attr}={raw!r}> expected {count} finite number"
-            f"{'s' if count > 1 else ''}",
+            f"{'s' if count > 1 else ''} of magnitude <= {MAX_MAGNITUDE:g}",
             element=where,
         )
     return values
@@ -204,9 +207,12 @@ def _check_inertial(inertial: etree._Element, link: str, physical: bool) -> None
         mass = float(raw) if raw is not None else math.nan
     except ValueError:
         mass = math.nan
-    if not (math.isfinite(mass) and mass >= 0.0):
+    if not 0.0 <= mass <= MAX_MAGNITUDE:  # NaN fails
         raise InertiaError(
-            f"{where}: mass {raw!r} is not physical; expected a finite mass >= 0 [kg]", link, raw
+            f"{where}: mass {raw!r} is not physical; expected a finite mass >= 0 [kg] "
+            f"(at most {MAX_MAGNITUDE:g})",
+            link,
+            raw,
         )
     inertia_el = inertial.find("inertia")
     if inertia_el is None:
