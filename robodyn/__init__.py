@@ -1,6 +1,6 @@
 """robodyn: the dynamics of robot manipulators, textbook-faithful, on Pinocchio.
 
-    tau = M(q) qdd + V(q, qd) + F(qd) + G(q)
+tau = M(q) qdd + V(q, qd) + F(qd) + G(q)
 """
 
 from robodyn import arms

@@ -21,7 +21,7 @@ with ``python -c "import robodyn; robodyn.arms.write_models('models')"``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from lxml import etree
@@ -130,14 +130,40 @@ def polar_urdf(
     _base(robot)
     arm = _link(robot, "sleeve")
     _visual(arm, "box", size=(0.12, 0.06, 0.06), color="link")
-    _joint(robot, "theta", "revolute", "base", "sleeve", rpy=_VERTICAL_PLANE, axis="0 0 1",
-           limit=(-math.pi, math.pi), damping=d[0], friction=f[0])
+    _joint(
+        robot,
+        "theta",
+        "revolute",
+        "base",
+        "sleeve",
+        rpy=_VERTICAL_PLANE,
+        axis="0 0 1",
+        limit=(-math.pi, math.pi),
+        damping=d[0],
+        friction=f[0],
+    )
     slider = _link(robot, "slider", mass=m)
-    _visual(slider, "cylinder", radius=_LINK_RADIUS, length=r_max, xyz=(-r_max / 2, 0, 0),
-            rpy=_ALONG_X, color="link")
+    _visual(
+        slider,
+        "cylinder",
+        radius=_LINK_RADIUS,
+        length=r_max,
+        xyz=(-r_max / 2, 0, 0),
+        rpy=_ALONG_X,
+        color="link",
+    )
     _visual(slider, "sphere", radius=_mass_radius(m), color="mass")
-    _joint(robot, "r", "prismatic", "sleeve", "slider", axis="1 0 0", limit=(r_min, r_max),
-           damping=d[1], friction=f[1])
+    _joint(
+        robot,
+        "r",
+        "prismatic",
+        "sleeve",
+        "slider",
+        axis="1 0 0",
+        limit=(r_min, r_max),
+        damping=d[1],
+        friction=f[1],
+    )
     _tool(robot, "slider", (0.0, 0.0, 0.0))
     return _text(robot)
 
@@ -159,15 +185,36 @@ def elbow_urdf(
     robot = _robot("elbow", call)
     _base(robot)
     for i, (mass, length, parent, xyz, rpy) in enumerate(
-        [(m1, a1, "base", (0.0, 0.0, 0.0), _VERTICAL_PLANE), (m2, a2, "link1", (a1, 0.0, 0.0), None)],
+        [
+            (m1, a1, "base", (0.0, 0.0, 0.0), _VERTICAL_PLANE),
+            (m2, a2, "link1", (a1, 0.0, 0.0), None),
+        ],
         start=1,
     ):
         link = _link(robot, f"link{i}", mass=mass, com=(length, 0.0, 0.0))
-        _visual(link, "cylinder", radius=_LINK_RADIUS, length=length, xyz=(length / 2, 0, 0),
-                rpy=_ALONG_X, color="link")
+        _visual(
+            link,
+            "cylinder",
+            radius=_LINK_RADIUS,
+            length=length,
+            xyz=(length / 2, 0, 0),
+            rpy=_ALONG_X,
+            color="link",
+        )
         _visual(link, "sphere", radius=_mass_radius(mass), xyz=(length, 0, 0), color="mass")
-        _joint(robot, f"theta{i}", "revolute", parent, f"link{i}", xyz=xyz, rpy=rpy,
-               axis="0 0 1", limit=(-math.pi, math.pi), damping=d[i - 1], friction=f[i - 1])
+        _joint(
+            robot,
+            f"theta{i}",
+            "revolute",
+            parent,
+            f"link{i}",
+            xyz=xyz,
+            rpy=rpy,
+            axis="0 0 1",
+            limit=(-math.pi, math.pi),
+            damping=d[i - 1],
+            friction=f[i - 1],
+        )
     _tool(robot, "link2", (a2, 0.0, 0.0))
     return _text(robot)
 
@@ -190,25 +237,69 @@ def cylindrical_urdf(
     disk_mass = 2.0 * J / _DISK_RADIUS**2  # a uniform disk: J = mass radius^2 / 2
     column = _link(robot, "column", mass=disk_mass, inertia=(J / 2, J / 2, J))
     _visual(column, "cylinder", radius=_DISK_RADIUS, length=0.04, xyz=(0, 0, 0.02), color="base")
-    _visual(column, "cylinder", radius=_LINK_RADIUS * 1.5, length=h_max, xyz=(0, 0, h_max / 2),
-            color="link")
-    _joint(robot, "theta", "revolute", "base", "column", axis="0 0 1", limit=(-math.pi, math.pi),
-           damping=d[0], friction=f[0])
+    _visual(
+        column,
+        "cylinder",
+        radius=_LINK_RADIUS * 1.5,
+        length=h_max,
+        xyz=(0, 0, h_max / 2),
+        color="link",
+    )
+    _joint(
+        robot,
+        "theta",
+        "revolute",
+        "base",
+        "column",
+        axis="0 0 1",
+        limit=(-math.pi, math.pi),
+        damping=d[0],
+        friction=f[0],
+    )
     carriage = _link(robot, "carriage", mass=m1)
     _visual(carriage, "box", size=(0.12, 0.12, 0.08), color="mass")
-    _joint(robot, "h", "prismatic", "column", "carriage", axis="0 0 1", limit=(0.0, h_max),
-           damping=d[1], friction=f[1])
+    _joint(
+        robot,
+        "h",
+        "prismatic",
+        "column",
+        "carriage",
+        axis="0 0 1",
+        limit=(0.0, h_max),
+        damping=d[1],
+        friction=f[1],
+    )
     arm = _link(robot, "arm", mass=m2)
-    _visual(arm, "cylinder", radius=_LINK_RADIUS, length=r_max, xyz=(-r_max / 2, 0, 0),
-            rpy=_ALONG_X, color="link")
+    _visual(
+        arm,
+        "cylinder",
+        radius=_LINK_RADIUS,
+        length=r_max,
+        xyz=(-r_max / 2, 0, 0),
+        rpy=_ALONG_X,
+        color="link",
+    )
     _visual(arm, "sphere", radius=_mass_radius(m2), color="mass")
-    _joint(robot, "r", "prismatic", "carriage", "arm", axis="1 0 0", limit=(r_min, r_max),
-           damping=d[2], friction=f[2])
+    _joint(
+        robot,
+        "r",
+        "prismatic",
+        "carriage",
+        "arm",
+        axis="1 0 0",
+        limit=(r_min, r_max),
+        damping=d[2],
+        friction=f[2],
+    )
     _tool(robot, "arm", (0.0, 0.0, 0.0))
     return _text(robot)
 
 
-_WRITERS = {"polar": polar_urdf, "elbow": elbow_urdf, "cylindrical": cylindrical_urdf}
+_WRITERS: dict[str, Callable[[], str]] = {
+    "polar": polar_urdf,
+    "elbow": elbow_urdf,
+    "cylindrical": cylindrical_urdf,
+}
 
 
 def default_urdf(name: str) -> str:
@@ -283,8 +374,16 @@ def _link(
         etree.SubElement(inertial, "origin", xyz=_vec(com), rpy="0 0 0")
         etree.SubElement(inertial, "mass", value=_num(mass))
         ixx, iyy, izz = inertia
-        etree.SubElement(inertial, "inertia", ixx=_num(ixx), ixy="0", ixz="0", iyy=_num(iyy),
-                         iyz="0", izz=_num(izz))
+        etree.SubElement(
+            inertial,
+            "inertia",
+            ixx=_num(ixx),
+            ixy="0",
+            ixz="0",
+            iyy=_num(iyy),
+            iyz="0",
+            izz=_num(izz),
+        )
     return link
 
 
@@ -299,7 +398,7 @@ def _visual(
     visual = etree.SubElement(link, "visual")
     etree.SubElement(visual, "origin", xyz=_vec(xyz), rpy=rpy or "0 0 0")
     geometry = etree.SubElement(visual, "geometry")
-    attrs = {k: _vec(v) if isinstance(v, tuple) else _num(v) for k, v in size.items()}
+    attrs = {k: _num(v) if isinstance(v, (int, float)) else _vec(v) for k, v in size.items()}
     etree.SubElement(geometry, shape, **attrs)
     etree.SubElement(visual, "material", name=color)
 
@@ -322,8 +421,14 @@ def _joint(
     etree.SubElement(joint, "child", link=child)
     etree.SubElement(joint, "origin", xyz=_vec(xyz), rpy=rpy or "0 0 0")
     etree.SubElement(joint, "axis", xyz=axis)
-    etree.SubElement(joint, "limit", lower=_num(limit[0]), upper=_num(limit[1]),
-                     effort=_num(_EFFORT), velocity=_num(_VELOCITY))
+    etree.SubElement(
+        joint,
+        "limit",
+        lower=_num(limit[0]),
+        upper=_num(limit[1]),
+        effort=_num(_EFFORT),
+        velocity=_num(_VELOCITY),
+    )
     etree.SubElement(joint, "dynamics", damping=_num(damping), friction=_num(friction))
 
 
@@ -338,4 +443,3 @@ def _tool(robot: etree._Element, parent: str, xyz: Sequence[float]) -> None:
 
 def _text(robot: etree._Element) -> str:
     return etree.tostring(robot, pretty_print=True, xml_declaration=True, encoding="utf-8").decode()
-

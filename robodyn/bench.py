@@ -55,10 +55,20 @@ def time_calls(robot: str, rounds: int = 15, number: int = 20000, seed: int = 0)
     tau = arm.inverse_dynamics(q, qd, qdd)
     model = pin.Model(arm.model)
     namespace = dict(
-        arm=arm, q=q, config=arm.to_pinocchio(q), qd=qd, qdd=qdd, tau=tau,
-        model=model, data=model.createData(), crba=pin.crba, nle=pin.nonLinearEffects,
-        coriolis=pin.computeCoriolisMatrix, gravity=pin.computeGeneralizedGravity,
-        rnea=pin.rnea, aba=pin.aba,
+        arm=arm,
+        q=q,
+        config=arm.to_pinocchio(q),
+        qd=qd,
+        qdd=qdd,
+        tau=tau,
+        model=model,
+        data=model.createData(),
+        crba=pin.crba,
+        nle=pin.nonLinearEffects,
+        coriolis=pin.computeCoriolisMatrix,
+        gravity=pin.computeGeneralizedGravity,
+        rnea=pin.rnea,
+        aba=pin.aba,
     )
     timings = []
     for call, (ours, raw) in CALLS.items():
@@ -95,20 +105,27 @@ def environment() -> str:
 def report(robots: list[str], rounds: int, number: int, startup: bool = True) -> str:
     """The benchmark as Markdown tables."""
     lines = [environment(), f"{rounds} interleaved rounds of {number} calls; medians", ""]
-    lines += ["| robot | call | robodyn [us] | raw Pinocchio [us] | ratio |",
-              "|---|---|---:|---:|---:|"]
+    lines += [
+        "| robot | call | robodyn [us] | raw Pinocchio [us] | ratio |",
+        "|---|---|---:|---:|---:|",
+    ]
     worst = None
     for robot in robots:
         for t in time_calls(robot, rounds, number):
             worst = t if worst is None or t.ratio > worst.ratio else worst
-            lines.append(f"| {t.robot} | {t.call} | {t.robodyn_us:.3f} | {t.raw_us:.3f} | "
-                         f"{t.ratio:.2f} |")
+            lines.append(
+                f"| {t.robot} | {t.call} | {t.robodyn_us:.3f} | {t.raw_us:.3f} | {t.ratio:.2f} |"
+            )
     if worst is not None:
         lines += ["", f"worst ratio: {worst.ratio:.2f} ({worst.robot} {worst.call})"]
     if startup:
         t_pin = time_startup("import pinocchio")
         t_rd = time_startup("import robodyn as rd; rd.load('ur5')")
-        lines += ["", "| fresh process | wall [s] |", "|---|---:|",
-                  f"| python -c \"import pinocchio\" | {t_pin:.3f} |",
-                  f"| python -c \"import robodyn as rd; rd.load('ur5')\" | {t_rd:.3f} |"]
+        lines += [
+            "",
+            "| fresh process | wall [s] |",
+            "|---|---:|",
+            f'| python -c "import pinocchio" | {t_pin:.3f} |',
+            f"| python -c \"import robodyn as rd; rd.load('ur5')\" | {t_rd:.3f} |",
+        ]
     return "\n".join(lines)

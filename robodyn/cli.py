@@ -47,12 +47,28 @@ def _parser() -> argparse.ArgumentParser:
         "C and F need --qd; tau needs --qdd (qd defaults to 0).",
     )
     _add_arm(dyn)
-    dyn.add_argument("--q", type=float, nargs="+", required=True, metavar="Q",
-                     help="joint positions, one per joint, [rad] or [m]")
-    dyn.add_argument("--qd", type=float, nargs="+", metavar="QD",
-                     help="joint velocities, [rad/s] or [m/s] (default 0)")
-    dyn.add_argument("--qdd", type=float, nargs="+", metavar="QDD",
-                     help="joint accelerations, [rad/s^2] or [m/s^2]; adds tau")
+    dyn.add_argument(
+        "--q",
+        type=float,
+        nargs="+",
+        required=True,
+        metavar="Q",
+        help="joint positions, one per joint, [rad] or [m]",
+    )
+    dyn.add_argument(
+        "--qd",
+        type=float,
+        nargs="+",
+        metavar="QD",
+        help="joint velocities, [rad/s] or [m/s] (default 0)",
+    )
+    dyn.add_argument(
+        "--qdd",
+        type=float,
+        nargs="+",
+        metavar="QDD",
+        help="joint accelerations, [rad/s^2] or [m/s^2]; adds tau",
+    )
     dyn.add_argument("--json", action="store_true", help="print JSON for scripts")
     dyn.set_defaults(run=_dynamics)
 
@@ -73,11 +89,19 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _add_arm(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("arm", metavar="ARM",
-                        help="a textbook arm (polar, elbow, cylindrical), a robot of "
-                        "example-robot-data (ur5, panda, ...; see 'robodyn list') or a URDF file")
-    parser.add_argument("--gravity", type=float, default=9.81, metavar="G",
-                        help="gravitational acceleration along -z, [m/s^2] (default 9.81)")
+    parser.add_argument(
+        "arm",
+        metavar="ARM",
+        help="a textbook arm (polar, elbow, cylindrical), a robot of "
+        "example-robot-data (ur5, panda, ...; see 'robodyn list') or a URDF file",
+    )
+    parser.add_argument(
+        "--gravity",
+        type=float,
+        default=9.81,
+        metavar="G",
+        help="gravitational acceleration along -z, [m/s^2] (default 9.81)",
+    )
 
 
 def _load(args: argparse.Namespace):  # -> Manipulator
@@ -106,13 +130,20 @@ def _dynamics(args: argparse.Namespace) -> int:
         print(json.dumps(document, indent=2))
         return EXIT_OK
     units = ", ".join(
-        f"{name} [{_UNITS.get(kind, 'rad')}]" for name, kind in zip(arm.joint_names, arm.joint_types)
+        f"{name} [{_UNITS.get(kind, 'rad')}]"
+        for name, kind in zip(arm.joint_names, arm.joint_types)
     )
     print(f"{arm.name}: {arm.n} joints ({units}), g = {-arm.gravity[2]:g} m/s^2")
     print("tau = M(q) qdd + V(q, qd) + F(qd) + G(q)")
     labels = {
-        "q": "q", "qd": "qd" if args.qd is not None else "qd (not given)", "M": "M(q)",
-        "V": "V(q, qd)", "G": "G(q)", "C": "C(q, qd)", "F": "F(qd)", "qdd": "qdd",
+        "q": "q",
+        "qd": "qd" if args.qd is not None else "qd (not given)",
+        "M": "M(q)",
+        "V": "V(q, qd)",
+        "G": "G(q)",
+        "C": "C(q, qd)",
+        "F": "F(qd)",
+        "qdd": "qdd",
         "tau": "tau",
     }
     for key, value in terms.items():

@@ -52,9 +52,7 @@ class UnknownRobotError(RobodynError):
 
     def __init__(self, name: str, known: Sequence[str], close_matches: Sequence[str]) -> None:
         hint = (
-            f"did you mean {', '.join(repr(m) for m in close_matches)}? "
-            if close_matches
-            else ""
+            f"did you mean {', '.join(repr(m) for m in close_matches)}? " if close_matches else ""
         )
         super().__init__(
             f"unknown robot {name!r}: {hint}expected a textbook arm, a robot of "

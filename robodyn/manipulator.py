@@ -171,7 +171,10 @@ class Manipulator:
         """
         # Pinocchio's nonLinearEffects is C qd + G; on the zero-gravity twin it is V alone.
         return _nle(
-            self._model_no_gravity, self._data_no_gravity, self._config(q, "q"), self._vector(qd, "qd")
+            self._model_no_gravity,
+            self._data_no_gravity,
+            self._config(q, "q"),
+            self._vector(qd, "qd"),
         )
 
     def C(self, q: ArrayLike, qd: ArrayLike) -> Matrix:
@@ -376,7 +379,9 @@ class Manipulator:
         return q
 
 
-def check_scalar(value: Any, name: str, minimum: float | None = None, strict: bool = False) -> float:
+def check_scalar(
+    value: Any, name: str, minimum: float | None = None, strict: bool = False
+) -> float:
     """``value`` as a finite float, at least ``minimum`` (above it if ``strict``).
 
     Raises:
@@ -387,8 +392,10 @@ def check_scalar(value: Any, name: str, minimum: float | None = None, strict: bo
         x = float(value)
     except (TypeError, ValueError):
         x = math.nan
-    if isinstance(value, bool) or not math.isfinite(x) or (
-        minimum is not None and (x <= minimum if strict else x < minimum)
+    if (
+        isinstance(value, bool)
+        or not math.isfinite(x)
+        or (minimum is not None and (x <= minimum if strict else x < minimum))
     ):
         raise InputError(
             f"{name} must be a finite number{bound}, got {value!r}",
@@ -407,7 +414,9 @@ def _build_model(parsed: ParsedURDF, source: str) -> pin.Model:
         except (RuntimeError, ValueError) as err:
             failure = err
     reason = _parser_reason(stderr.getvalue()) or "its URDF parser rejected the model"
-    raise URDFError(f"{source}: Pinocchio cannot build robot {parsed.name!r}: {reason}") from failure
+    raise URDFError(
+        f"{source}: Pinocchio cannot build robot {parsed.name!r}: {reason}"
+    ) from failure
 
 
 class _Captured:

@@ -14,6 +14,7 @@ import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from lxml import etree
@@ -129,7 +130,9 @@ def parse_urdf(
     tag = etree.QName(root).localname
     if tag != "robot":
         raise URDFError(f"{source} is not a URDF: expected a <robot> root element, got <{tag}>")
-    if any(etree.QName(el).namespace and "xacro" in etree.QName(el).namespace for el in root.iter()):
+    if any(
+        etree.QName(el).namespace and "xacro" in etree.QName(el).namespace for el in root.iter()
+    ):
         raise URDFError(f"{source} is a xacro file, not a URDF: run xacro on it first")
     name = root.get("name")
     if not name:
@@ -329,7 +332,9 @@ def _check_tree(links: list[str], joints: tuple[JointSpec, ...]) -> str:
     names = [j.name for j in joints]
     for joint_name in names:
         if names.count(joint_name) > 1:
-            raise URDFError(f"joint {joint_name!r} is defined twice", element=f"joint '{joint_name}'")
+            raise URDFError(
+                f"joint {joint_name!r} is defined twice", element=f"joint '{joint_name}'"
+            )
     parent_of: dict[str, str] = {}
     for joint in joints:
         if joint.child in parent_of:
@@ -394,7 +399,7 @@ def example_robot_path(name: str) -> Path:
     return Path(model_dir, subpath)
 
 
-def _example_robot_loaders() -> dict[str, type]:
+def _example_robot_loaders() -> dict[str, Any]:
     try:
         from example_robot_data.robots_loader import ROBOTS
     except ImportError:  # pragma: no cover - a declared dependency

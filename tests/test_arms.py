@@ -100,8 +100,11 @@ def _states(arm, rng, count=10):
         yield rng.uniform(lower, upper), 2 * rng.standard_normal(arm.n)
 
 
-@pytest.mark.parametrize(("name", "params"), CASES, ids=[f"{n}-{i}" for n, s in
-                         PARAMETER_SETS.items() for i in range(len(s))])
+@pytest.mark.parametrize(
+    ("name", "params"),
+    CASES,
+    ids=[f"{n}-{i}" for n, s in PARAMETER_SETS.items() for i in range(len(s))],
+)
 def test_textbook_arm_matches_closed_form_from_its_energies(name, params, rng):
     arm = getattr(arms, name)(**params)
     M_, C_, V_, G_, T_, P_ = closed_form(name)

@@ -31,8 +31,21 @@ def test_dynamics_prints_m_v_g_readably(capsys):
 
 
 def test_dynamics_json_matches_the_api(capsys):
-    code, out, _ = run(capsys, "dynamics", "polar", "--q", "0.4", "1.2", "--qd", "0.5", "2",
-                       "--qdd", "1", "-1", "--json")
+    code, out, _ = run(
+        capsys,
+        "dynamics",
+        "polar",
+        "--q",
+        "0.4",
+        "1.2",
+        "--qd",
+        "0.5",
+        "2",
+        "--qdd",
+        "1",
+        "-1",
+        "--json",
+    )
     assert code == 0
     doc = json.loads(out)
     arm = rd.load("polar")
@@ -55,8 +68,7 @@ def test_dynamics_without_qd_takes_zero_velocity(capsys):
 def test_dynamics_accepts_a_urdf_path_and_gravity(capsys, tmp_path):
     path = tmp_path / "arm.urdf"
     path.write_text(rd.arms.elbow_urdf(m1=2.0))
-    code, out, _ = run(capsys, "dynamics", str(path), "--q", "0", "0", "--gravity", "1",
-                       "--json")
+    code, out, _ = run(capsys, "dynamics", str(path), "--q", "0", "0", "--gravity", "1", "--json")
     assert code == 0
     np.testing.assert_allclose(json.loads(out)["G"], [2.0 + 1.0 + 1.0, 1.0])
 
@@ -64,7 +76,10 @@ def test_dynamics_accepts_a_urdf_path_and_gravity(capsys, tmp_path):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["dynamics", "ur5", "--q", "1", "2"], r"q has shape \(2,\), expected shape \(6,\) for ur5"),
+        (
+            ["dynamics", "ur5", "--q", "1", "2"],
+            r"q has shape \(2,\), expected shape \(6,\) for ur5",
+        ),
         (["dynamics", "ur6", "--q", "1"], "unknown robot 'ur6': did you mean 'ur5'"),
         (["dynamics", "elbow", "--q", "nan", "0"], "q holds NaN or infinity at joint theta1"),
         (["dynamics", "no/such.urdf", "--q", "0"], "no URDF file at"),
@@ -93,11 +108,13 @@ def test_list_prints_the_available_names(capsys):
 def test_console_script_runs_as_a_program():
     out = subprocess.run(
         [sys.executable, "-m", "robodyn.cli", "dynamics", "elbow", "--q", "0.3", "0.5"],
-        capture_output=True, text=True,
+        capture_output=True,
+        text=True,
     )
     assert out.returncode == 0 and "M(q) =" in out.stdout
     bad = subprocess.run(
         [sys.executable, "-m", "robodyn.cli", "dynamics", "elbow", "--q", "1"],
-        capture_output=True, text=True,
+        capture_output=True,
+        text=True,
     )
     assert bad.returncode == 2 and "Traceback" not in bad.stderr and "expected" in bad.stderr

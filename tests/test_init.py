@@ -22,8 +22,13 @@ def test_all_is_sorted():
 
 def test_robodyn_error_is_a_value_error():
     assert issubclass(rd.RobodynError, ValueError)
-    for name in ("URDFError", "InertiaError", "InputError", "UnknownRobotError",
-                 "SingularInertiaError"):
+    for name in (
+        "URDFError",
+        "InertiaError",
+        "InputError",
+        "UnknownRobotError",
+        "SingularInertiaError",
+    ):
         assert issubclass(getattr(rd, name), rd.RobodynError)
 
 

@@ -113,8 +113,13 @@ def test_inputs_are_not_modified(arm, rng):
 def test_vectors_may_be_lists_tuples_or_int_arrays():
     arm = rd.arms.elbow()
     expected = arm.M(np.array([1.0, 0.0]))
-    for q in ([1, 0], (1.0, 0.0), np.array([1, 0]), np.array([1.0, 0.0], dtype=np.float32),
-              np.array([1.0, 9.0, 0.0])[::2]):
+    for q in (
+        [1, 0],
+        (1.0, 0.0),
+        np.array([1, 0]),
+        np.array([1.0, 0.0], dtype=np.float32),
+        np.array([1.0, 9.0, 0.0])[::2],
+    ):
         np.testing.assert_allclose(arm.M(q), expected)
 
 
@@ -186,8 +191,11 @@ def ur5():
 
 
 def test_mass_matrix_rejects_q_of_wrong_length(ur5):
-    with pytest.raises(rd.InputError, match=r"q has shape \(5,\), expected shape \(6,\) for ur5 "
-                       r"\(joints: shoulder_pan_joint"):
+    with pytest.raises(
+        rd.InputError,
+        match=r"q has shape \(5,\), expected shape \(6,\) for ur5 "
+        r"\(joints: shoulder_pan_joint",
+    ):
         ur5.M(np.zeros(5))
 
 
@@ -224,7 +232,10 @@ def test_input_error_keeps_the_offending_values(ur5):
     with pytest.raises(rd.InputError) as info:
         ur5.M([0.0] * 3)
     assert (info.value.argument, info.value.expected, info.value.got) == (
-        "q", "shape (6,)", "shape (3,)")
+        "q",
+        "shape (6,)",
+        "shape (3,)",
+    )
 
 
 def test_forward_dynamics_rejects_a_singular_mass_matrix():

@@ -14,10 +14,14 @@ import robodyn as rd
 from robodyn import arms
 from robodyn.urdf import check_inertia, example_robot_names, parse_urdf
 
-LINK = '<link name="{name}"><inertial><mass value="{mass}"/><inertia ixx="{ixx}" ixy="{ixy}" ' \
-       'ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial></link>'
-JOINT = ('<joint name="{name}" type="{type}"><parent link="{parent}"/><child link="{child}"/>'
-         '<axis xyz="{axis}"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
+LINK = (
+    '<link name="{name}"><inertial><mass value="{mass}"/><inertia ixx="{ixx}" ixy="{ixy}" '
+    'ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial></link>'
+)
+JOINT = (
+    '<joint name="{name}" type="{type}"><parent link="{parent}"/><child link="{child}"/>'
+    '<axis xyz="{axis}"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+)
 
 
 def robot(links=None, joints=None, name="r"):
@@ -44,16 +48,31 @@ def test_minimal_robot_loads():
         ("", rd.URDFError, "is empty"),
         ("<robot name='x'><link name='a'>", rd.URDFError, "not well-formed XML"),
         ("garbage", rd.URDFError, "not well-formed XML"),
-        ("<html><body/></html>", rd.URDFError, r"not a URDF: expected a <robot> root element, "
-                                               r"got <html>"),
+        (
+            "<html><body/></html>",
+            rd.URDFError,
+            r"not a URDF: expected a <robot> root element, "
+            r"got <html>",
+        ),
         ("<robot><link name='a'/></robot>", rd.URDFError, "<robot> has no name"),
         ("<robot name='x'/>", rd.URDFError, "defines no <link>"),
-        ('<robot name="x" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:property '
-         'name="a" value="1"/><link name="a"/></robot>', rd.URDFError, "xacro"),
-        ('<!DOCTYPE r [<!ENTITY big "x">]><robot name="x"><link name="&big;"/></robot>',
-         rd.URDFError, "entities"),
-        ('<!DOCTYPE r [<!ENTITY ext SYSTEM "file:///etc/passwd">]><robot name="x">'
-         '<link name="a">&ext;</link></robot>', rd.URDFError, "entities"),
+        (
+            '<robot name="x" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:property '
+            'name="a" value="1"/><link name="a"/></robot>',
+            rd.URDFError,
+            "xacro",
+        ),
+        (
+            '<!DOCTYPE r [<!ENTITY big "x">]><robot name="x"><link name="&big;"/></robot>',
+            rd.URDFError,
+            "entities",
+        ),
+        (
+            '<!DOCTYPE r [<!ENTITY ext SYSTEM "file:///etc/passwd">]><robot name="x">'
+            '<link name="a">&ext;</link></robot>',
+            rd.URDFError,
+            "entities",
+        ),
     ],
 )
 def test_unusable_documents_are_rejected(text, error, match):
@@ -75,29 +94,54 @@ def test_bytes_with_an_encoding_declaration_load():
     ("links", "joints", "match"),
     [
         ([dict(name="base"), dict(name="base")], [], "link 'base' is defined twice"),
-        (None, [dict(name="j1", parent="base", child="ghost")],
-         "joint 'j1' names child link 'ghost', which the URDF does not define; links: base, l1"),
+        (
+            None,
+            [dict(name="j1", parent="base", child="ghost")],
+            "joint 'j1' names child link 'ghost', which the URDF does not define; links: base, l1",
+        ),
         (None, [dict(name="j1", parent="nowhere", child="l1")], "parent link 'nowhere'"),
-        (None, [dict(name="j1", parent="base", child="l1", type="planar")],
-         "type 'planar': robodyn models fixed-base manipulators; valid joint types are revolute"),
+        (
+            None,
+            [dict(name="j1", parent="base", child="l1", type="planar")],
+            "type 'planar': robodyn models fixed-base manipulators; valid joint types are revolute",
+        ),
         (None, [dict(name="j1", parent="base", child="l1", type="floating")], "fixed-base"),
-        (None, [dict(name="j1", parent="base", child="l1", type="hinge")],
-         "joint 'j1' has type 'hinge'; valid joint types"),
+        (
+            None,
+            [dict(name="j1", parent="base", child="l1", type="hinge")],
+            "joint 'j1' has type 'hinge'; valid joint types",
+        ),
         (None, [dict(name="j1", parent="base", child="l1", axis="0 0 0")], "zero length"),
-        (None, [dict(name="j1", parent="base", child="l1", axis="0 nan 1")],
-         "expected 3 finite numbers"),
+        (
+            None,
+            [dict(name="j1", parent="base", child="l1", axis="0 nan 1")],
+            "expected 3 finite numbers",
+        ),
         (None, [dict(name="j1", parent="base", child="l1", axis="0 1")], "expected 3 finite"),
         (None, [dict(name="j1", parent="l1", child="l1")], "connects link 'l1' to itself"),
-        ([dict(name="base"), dict(name="l1"), dict(name="l2")],
-         [dict(name="j1", parent="base", child="l2"), dict(name="j2", parent="l1", child="l2")],
-         "link 'l2' is the child of two joints"),
-        ([dict(name="base"), dict(name="l1")], [], "exactly one root link; root links found: "
-                                                   "base, l1"),
-        ([dict(name="a"), dict(name="b")],
-         [dict(name="j1", parent="a", child="b"), dict(name="j2", parent="b", child="a")],
-         "the joints form a loop"),
-        (None, [dict(name="j1", parent="base", child="l1"),
-                dict(name="j1", parent="base", child="l1")], "defined twice|child of two"),
+        (
+            [dict(name="base"), dict(name="l1"), dict(name="l2")],
+            [dict(name="j1", parent="base", child="l2"), dict(name="j2", parent="l1", child="l2")],
+            "link 'l2' is the child of two joints",
+        ),
+        (
+            [dict(name="base"), dict(name="l1")],
+            [],
+            "exactly one root link; root links found: base, l1",
+        ),
+        (
+            [dict(name="a"), dict(name="b")],
+            [dict(name="j1", parent="a", child="b"), dict(name="j2", parent="b", child="a")],
+            "the joints form a loop",
+        ),
+        (
+            None,
+            [
+                dict(name="j1", parent="base", child="l1"),
+                dict(name="j1", parent="base", child="l1"),
+            ],
+            "defined twice|child of two",
+        ),
     ],
 )
 def test_inconsistent_models_are_rejected(links, joints, match):
@@ -177,7 +221,9 @@ def test_check_inertia_accepts_a_rod_and_a_disk():
 def test_parsed_urdf_keeps_joint_friction():
     parsed = parse_urdf(arms.elbow_urdf(damping=[0.1, 0.2], friction=0.3))
     assert [(j.name, j.damping, j.friction) for j in parsed.joints[:2]] == [
-        ("theta1", 0.1, 0.3), ("theta2", 0.2, 0.3)]
+        ("theta1", 0.1, 0.3),
+        ("theta2", 0.2, 0.3),
+    ]
     with pytest.raises(rd.URDFError, match="has no joint 'nope'"):
         parsed.joint("nope")
 
@@ -197,7 +243,7 @@ def test_every_example_robot_loads_or_names_its_non_physical_link():
 SEED_URDFS = [arms.elbow_urdf(), arms.polar_urdf(), arms.cylindrical_urdf()]
 NUMBERS = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
-    st.integers(-10**6, 10**6).map(str),
+    st.integers(-(10**6), 10**6).map(str),
     st.sampled_from(["", " ", "1 2", "1 2 3 4", "nan nan nan", "-0", "1e400", "x", "0 0 0"]),
     st.text(max_size=8),
 )
@@ -262,8 +308,11 @@ def test_fuzz_arbitrary_text_loads_or_raises_robodyn_error(text):
 
 def test_pinocchio_parser_errors_are_translated_without_cpp_paths(capfd):
     text = robot().replace("</joint>", '<calibration rising="x"/></joint>')
-    with pytest.raises(rd.URDFError, match=r"Pinocchio cannot build robot 'r': rising value "
-                       r"\(x\) is not a valid float") as info:
+    with pytest.raises(
+        rd.URDFError,
+        match=r"Pinocchio cannot build robot 'r': rising value "
+        r"\(x\) is not a valid float",
+    ) as info:
         rd.from_urdf_string(text)
     assert ".cpp" not in str(info.value) and "/project/" not in str(info.value)
     assert capfd.readouterr().err == ""  # urdfdom's own printout is captured, not shown
