@@ -142,29 +142,7 @@ def polar_urdf(
         damping=d[0],
         friction=f[0],
     )
-    slider = _link(robot, "slider", mass=m)
-    _visual(
-        slider,
-        "cylinder",
-        radius=_LINK_RADIUS,
-        length=r_max,
-        xyz=(-r_max / 2, 0, 0),
-        rpy=_ALONG_X,
-        color="link",
-    )
-    _visual(slider, "sphere", radius=_mass_radius(m), color="mass")
-    _joint(
-        robot,
-        "r",
-        "prismatic",
-        "sleeve",
-        "slider",
-        axis="1 0 0",
-        limit=(r_min, r_max),
-        damping=d[1],
-        friction=f[1],
-    )
-    _tool(robot, "slider", (0.0, 0.0, 0.0))
+    _radial_slider(robot, "sleeve", "slider", m, (r_min, r_max), d[1], f[1])
     return _text(robot)
 
 
@@ -269,29 +247,7 @@ def cylindrical_urdf(
         damping=d[1],
         friction=f[1],
     )
-    arm = _link(robot, "arm", mass=m2)
-    _visual(
-        arm,
-        "cylinder",
-        radius=_LINK_RADIUS,
-        length=r_max,
-        xyz=(-r_max / 2, 0, 0),
-        rpy=_ALONG_X,
-        color="link",
-    )
-    _visual(arm, "sphere", radius=_mass_radius(m2), color="mass")
-    _joint(
-        robot,
-        "r",
-        "prismatic",
-        "carriage",
-        "arm",
-        axis="1 0 0",
-        limit=(r_min, r_max),
-        damping=d[2],
-        friction=f[2],
-    )
-    _tool(robot, "arm", (0.0, 0.0, 0.0))
+    _radial_slider(robot, "carriage", "arm", m2, (r_min, r_max), d[2], f[2])
     return _text(robot)
 
 
@@ -430,6 +386,27 @@ def _joint(
         velocity=_num(_VELOCITY),
     )
     etree.SubElement(joint, "dynamics", damping=_num(damping), friction=_num(friction))
+
+
+def _radial_slider(
+    robot: etree._Element,
+    parent: str,
+    child: str,
+    mass: float,
+    r_range: tuple[float, float],
+    damping: float,
+    friction: float,
+) -> None:
+    """Joint ``r``: a point mass on a prismatic joint along the parent's x axis, drawn with a rod
+    of length r_max that slides through the parent; the tool frame sits at the mass."""
+    r_max = r_range[1]
+    slider = _link(robot, child, mass=mass)
+    _visual(slider, "cylinder", radius=_LINK_RADIUS, length=r_max, xyz=(-r_max / 2, 0, 0),
+            rpy=_ALONG_X, color="link")  # fmt: skip
+    _visual(slider, "sphere", radius=_mass_radius(mass), color="mass")
+    _joint(robot, "r", "prismatic", parent, child, axis="1 0 0", limit=r_range, damping=damping,
+           friction=friction)  # fmt: skip
+    _tool(robot, child, (0.0, 0.0, 0.0))
 
 
 def _tool(robot: etree._Element, parent: str, xyz: Sequence[float]) -> None:
