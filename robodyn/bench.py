@@ -29,14 +29,23 @@ CALLS = {
 }
 
 
+#: the raw calls plus friction computed with NumPy, for arms whose URDF has friction
+WITH_FRICTION = {
+    "ID": "rnea(model, data, config, qd, qdd) + damping * qd + coulomb * sign(qd)",
+    "FD": "aba(model, data, config, qd, tau - damping * qd - coulomb * sign(qd))",
+}
+
+
 @dataclass(frozen=True)
 class Timing:
-    """Median per-call times over interleaved rounds, [us]."""
+    """Median per-call times over interleaved rounds, [us]; ``raw_friction_us`` is the raw
+    call plus friction in NumPy (None where the arm has none or the call involves none)."""
 
     robot: str
     call: str
     robodyn_us: float
     raw_us: float
+    raw_friction_us: float | None = None
 
     @property
     def ratio(self) -> float:
@@ -69,11 +78,18 @@ def time_calls(robot: str, rounds: int = 15, number: int = 20000, seed: int = 0)
         gravity=pin.computeGeneralizedGravity,
         rnea=pin.rnea,
         aba=pin.aba,
+        damping=arm.damping,
+        coulomb=arm.friction,
+        sign=np.sign,
     )
+    has_friction = bool(arm.damping.any() or arm.friction.any())
     timings = []
     for call, (ours, raw) in CALLS.items():
-        timers = [timeit.Timer(ours, globals=namespace), timeit.Timer(raw, globals=namespace)]
-        samples: list[list[float]] = [[], []]
+        statements = [ours, raw]
+        if has_friction and call in WITH_FRICTION:
+            statements.append(WITH_FRICTION[call])
+        timers = [timeit.Timer(s, globals=namespace) for s in statements]
+        samples: list[list[float]] = [[] for _ in timers]
         for _ in range(rounds):
             for k, timer in enumerate(timers):
                 samples[k].append(timer.timeit(number) / number * 1e6)
@@ -106,15 +122,22 @@ def report(robots: list[str], rounds: int, number: int, startup: bool = True) ->
     """The benchmark as Markdown tables."""
     lines = [environment(), f"{rounds} interleaved rounds of {number} calls; medians", ""]
     lines += [
-        "| robot | call | robodyn [us] | raw Pinocchio [us] | ratio |",
-        "|---|---|---:|---:|---:|",
+        "| robot | call | robodyn [us] | raw Pinocchio [us] | ratio | raw + friction [us] "
+        "| ratio |",
+        "|---|---|---:|---:|---:|---:|---:|",
     ]
     worst = None
     for robot in robots:
         for t in time_calls(robot, rounds, number):
             worst = t if worst is None or t.ratio > worst.ratio else worst
+            friction = (
+                f"{t.raw_friction_us:.3f} | {t.robodyn_us / t.raw_friction_us:.2f}"
+                if t.raw_friction_us
+                else "- | -"
+            )
             lines.append(
-                f"| {t.robot} | {t.call} | {t.robodyn_us:.3f} | {t.raw_us:.3f} | {t.ratio:.2f} |"
+                f"| {t.robot} | {t.call} | {t.robodyn_us:.3f} | {t.raw_us:.3f} | {t.ratio:.2f} "
+                f"| {friction} |"
             )
     if worst is not None:
         lines += ["", f"worst ratio: {worst.ratio:.2f} ({worst.robot} {worst.call})"]
