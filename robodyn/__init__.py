@@ -12,15 +12,20 @@ from robodyn.errors import (
     UnknownRobotError,
     URDFError,
 )
+from robodyn.identification import Identification, identify
 from robodyn.loading import available, from_urdf_string, load
 from robodyn.manipulator import Manipulator
+from robodyn.properties import PropertyCheck, PropertyReport, check_properties
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Identification",
     "InertiaError",
     "InputError",
     "Manipulator",
+    "PropertyCheck",
+    "PropertyReport",
     "RobodynError",
     "SingularInertiaError",
     "URDFError",
@@ -28,6 +33,8 @@ __all__ = [
     "__version__",
     "arms",
     "available",
+    "check_properties",
     "from_urdf_string",
+    "identify",
     "load",
 ]

@@ -72,6 +72,19 @@ def _parser() -> argparse.ArgumentParser:
     dyn.add_argument("--json", action="store_true", help="print JSON for scripts")
     dyn.set_defaults(run=_dynamics)
 
+    check = commands.add_parser(
+        "check",
+        help="check the properties of the dynamics (Table 2.3-1) on random states",
+        description="Check and quantify the properties of the arm's dynamics (the book's Table "
+        "2.3-1) on random states: exit 0 when every property holds, 1 when one fails.",
+    )
+    _add_arm(check)
+    check.add_argument("--samples", type=int, default=500, metavar="N",
+                       help="random states to check (default 500)")  # fmt: skip
+    check.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    check.add_argument("--json", action="store_true", help="print JSON for scripts")
+    check.set_defaults(run=_check)
+
     bench = commands.add_parser(
         "bench",
         help="time robodyn's dynamics against the raw Pinocchio calls",
@@ -102,12 +115,18 @@ def _add_arm(parser: argparse.ArgumentParser) -> None:
         metavar="G",
         help="gravitational acceleration along -z, [m/s^2] (default 9.81)",
     )
+    parser.add_argument(
+        "--no-validate-inertia",
+        dest="validate_inertia",
+        action="store_false",
+        help="load moving links whose inertia is not physical (some published URDFs have them)",
+    )
 
 
 def _load(args: argparse.Namespace):  # -> Manipulator
     from robodyn.loading import load
 
-    return load(args.arm, gravity=args.gravity)
+    return load(args.arm, gravity=args.gravity, validate_inertia=args.validate_inertia)
 
 
 def _dynamics(args: argparse.Namespace) -> int:
@@ -158,6 +177,15 @@ def _format(label: str, value: np.ndarray) -> str:
         return f"{label:<16}= {text}"
     indent = "\n    "
     return f"{label} =" + indent + indent.join(text.splitlines())
+
+
+def _check(args: argparse.Namespace) -> int:
+    from robodyn.properties import check_properties
+
+    arm = _load(args)
+    report = check_properties(arm, samples=args.samples, seed=args.seed, progress=not args.json)
+    print(report.to_json() if args.json else report)
+    return EXIT_OK if report.ok else EXIT_CHECK_FAILED
 
 
 def _bench(args: argparse.Namespace) -> int:

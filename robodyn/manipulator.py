@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from robodyn import identification
 from robodyn.errors import InputError, SingularInertiaError, URDFError
 from robodyn.urdf import ParsedURDF, parse_urdf
 
@@ -253,6 +254,32 @@ class Manipulator:
     def potential_energy(self, q: ArrayLike) -> float:
         """Potential energy P(q) in [J], zero for every mass at height z = 0 of the world."""
         return float(pin.computePotentialEnergy(self._model, self._data, self._config(q, "q")))
+
+    # --- linearity in the parameters (robodyn.identification) ------------------------------
+
+    def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Matrix:
+        """W(q, qd, qdd), shape (n, p), with ``W @ arm.parameters() == inverse_dynamics``.
+
+        Args:
+            q: joint positions, shape (n,), [rad] or [m].
+            qd: joint velocities, shape (n,), [rad/s] or [m/s].
+            qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
+        """
+        return identification.regressor(self, q, qd, qdd)
+
+    def parameters(self) -> Vector:
+        """phi, shape (p,) with p = 13 n: per joint, the 10 inertial parameters of the body it
+        moves, then per joint damping, friction and armature (see robodyn.identification)."""
+        return identification.parameters(self)
+
+    def parameter_names(self) -> list[str]:
+        """Names of the entries of :meth:`parameters`, e.g. ``"link1.m"``, ``"theta1.damping"``."""
+        return identification.parameter_names(self)
+
+    @property
+    def body_names(self) -> list[str]:
+        """The link each joint moves (its child link), in joint order."""
+        return [self._parsed.joint(j).child for j in self.joint_names]
 
     # --- argument checks -------------------------------------------------------------------
 

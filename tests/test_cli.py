@@ -118,3 +118,39 @@ def test_console_script_runs_as_a_program():
         text=True,
     )
     assert bad.returncode == 2 and "Traceback" not in bad.stderr and "expected" in bad.stderr
+
+
+def test_check_passes_on_the_elbow_arm(capsys):
+    code, out, _ = run(capsys, "check", "elbow", "--samples", "50")
+    assert code == 0
+    assert "all properties hold" in out and "Mdot - 2C skew-symmetric" in out
+
+
+def test_check_json_is_the_report(capsys):
+    code, out, _ = run(capsys, "check", "polar", "--samples", "20", "--seed", "4", "--json")
+    doc = json.loads(out)
+    assert code == 0 and doc["ok"] is True and doc["seed"] == 4 and len(doc["items"]) == 9
+
+
+NON_PHYSICAL = """<robot name="bad">
+  <link name="base"/>
+  <link name="rotor"><inertial><mass value="1"/>
+    <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="-0.5"/></inertial></link>
+  <joint name="spin" type="continuous"><parent link="base"/><child link="rotor"/>
+    <axis xyz="0 0 1"/></joint>
+</robot>"""
+
+
+def test_check_fails_with_exit_1_naming_the_property(capsys, tmp_path):
+    path = tmp_path / "bad.urdf"
+    path.write_text(NON_PHYSICAL)
+    code, _, err = run(capsys, "check", str(path), "--samples", "10")
+    assert code == 2 and "not positive semi-definite" in err and "validate_inertia" in err
+    code, out, _ = run(capsys, "check", str(path), "--samples", "10", "--no-validate-inertia")
+    assert code == 1
+    assert "FAILED: inertia" in out
+
+
+def test_check_rejects_zero_samples(capsys):
+    code, _, err = run(capsys, "check", "elbow", "--samples", "0")
+    assert code == 2 and "samples must be a positive integer, got 0" in err

@@ -263,3 +263,18 @@ def test_gravity_must_be_finite_and_non_negative():
 
 def test_repr_names_the_robot_and_its_joints(ur5):
     assert repr(ur5).startswith("Manipulator('ur5', n=6, joints=['shoulder_pan_joint'")
+
+
+def test_a_one_joint_arm_keeps_matrix_shapes():
+    arm = rd.from_urdf_string(
+        '<robot name="one"><link name="base"/><link name="l"><inertial><mass value="1"/>'
+        '<origin xyz="0.5 0 0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'
+        '</inertial></link><joint name="j" type="revolute"><parent link="base"/>'
+        '<child link="l"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
+    q = np.array([0.3])
+    assert arm.M(q).shape == (1, 1) and arm.C(q, q).shape == (1, 1)
+    assert arm.V(q, q).shape == arm.G(q).shape == arm.F(q).shape == (1,)
+    assert arm.regressor(q, q, q).shape == (1, 13)
+    np.testing.assert_allclose(arm.M(q), [[0.25]])
