@@ -3,11 +3,12 @@
 tau = M(q) qdd + V(q, qd) + F(qd) + G(q)
 """
 
-from robodyn import arms
+from robodyn import arms, control, trajectory
 from robodyn.errors import (
     InertiaError,
     InputError,
     RobodynError,
+    SimulationError,
     SingularInertiaError,
     UnknownRobotError,
     URDFError,
@@ -16,6 +17,7 @@ from robodyn.identification import Identification, identify
 from robodyn.loading import available, from_urdf_string, load
 from robodyn.manipulator import Manipulator
 from robodyn.properties import PropertyCheck, PropertyReport, check_properties
+from robodyn.simulate import Trajectory, simulate
 
 __version__ = "0.1.0"
 
@@ -27,14 +29,19 @@ __all__ = [
     "PropertyCheck",
     "PropertyReport",
     "RobodynError",
+    "SimulationError",
     "SingularInertiaError",
+    "Trajectory",
     "URDFError",
     "UnknownRobotError",
     "__version__",
     "arms",
     "available",
     "check_properties",
+    "control",
     "from_urdf_string",
     "identify",
     "load",
+    "simulate",
+    "trajectory",
 ]

@@ -401,11 +401,27 @@ def _radial_slider(
     of length r_max that slides through the parent; the tool frame sits at the mass."""
     r_max = r_range[1]
     slider = _link(robot, child, mass=mass)
-    _visual(slider, "cylinder", radius=_LINK_RADIUS, length=r_max, xyz=(-r_max / 2, 0, 0),
-            rpy=_ALONG_X, color="link")  # fmt: skip
+    _visual(
+        slider,
+        "cylinder",
+        radius=_LINK_RADIUS,
+        length=r_max,
+        xyz=(-r_max / 2, 0, 0),
+        rpy=_ALONG_X,
+        color="link",
+    )
     _visual(slider, "sphere", radius=_mass_radius(mass), color="mass")
-    _joint(robot, "r", "prismatic", parent, child, axis="1 0 0", limit=r_range, damping=damping,
-           friction=friction)  # fmt: skip
+    _joint(
+        robot,
+        "r",
+        "prismatic",
+        parent,
+        child,
+        axis="1 0 0",
+        limit=r_range,
+        damping=damping,
+        friction=friction,
+    )
     _tool(robot, child, (0.0, 0.0, 0.0))
 
 

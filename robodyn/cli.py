@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -79,11 +80,63 @@ def _parser() -> argparse.ArgumentParser:
         "2.3-1) on random states: exit 0 when every property holds, 1 when one fails.",
     )
     _add_arm(check)
-    check.add_argument("--samples", type=int, default=500, metavar="N",
-                       help="random states to check (default 500)")  # fmt: skip
+    check.add_argument(
+        "--samples", type=int, default=500, metavar="N", help="random states to check (default 500)"
+    )
     check.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
     check.add_argument("--json", action="store_true", help="print JSON for scripts")
     check.set_defaults(run=_check)
+
+    sim = commands.add_parser(
+        "simulate",
+        help="simulate an arm under control (RK4 at 1 kHz by default)",
+        description="Simulate ARM from q0 under a controller: computed torque tracking a "
+        "quintic from q0 to q1 (default), PD or PD plus gravity regulating to q1, or free "
+        "motion (none). Prints a summary; --out, --csv and --plot write the trajectory.",
+    )
+    _add_arm(sim)
+    sim.add_argument(
+        "--duration", type=float, default=2.0, metavar="S", help="simulated time [s] (default 2)"
+    )
+    sim.add_argument(
+        "--dt",
+        type=float,
+        default=1e-3,
+        metavar="S",
+        help="step and sample spacing [s] (default 0.001)",
+    )
+    sim.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
+    sim.add_argument(
+        "--control-dt",
+        type=float,
+        default=None,
+        metavar="S",
+        help="sample and hold the control law every S seconds (default: continuous)",
+    )
+    sim.add_argument(
+        "--method",
+        default="rk4",
+        help="rk4 (default) or a scipy solve_ivp method (RK45, DOP853, Radau, ...)",
+    )
+    sim.add_argument(
+        "--q0",
+        type=float,
+        nargs="+",
+        metavar="Q",
+        help="initial joint positions (default: the middle of the limits, 0 for angles)",
+    )
+    sim.add_argument(
+        "--q1",
+        type=float,
+        nargs="+",
+        metavar="Q",
+        help="goal joint positions (default: q0 plus a quarter of each range, at most 1 rad)",
+    )
+    sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory (.npz)")
+    sim.add_argument("--csv", metavar="RUN.csv", help="write the trajectory as CSV")
+    sim.add_argument("--plot", metavar="RUN.png", help="plot q, tau and energy to a PNG")
+    sim.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    sim.set_defaults(run=_simulate)
 
     bench = commands.add_parser(
         "bench",
@@ -186,6 +239,80 @@ def _check(args: argparse.Namespace) -> int:
     report = check_properties(arm, samples=args.samples, seed=args.seed, progress=not args.json)
     print(report.to_json() if args.json else report)
     return EXIT_OK if report.ok else EXIT_CHECK_FAILED
+
+
+CONTROLLERS = ("computed-torque", "pd-gravity", "pd", "none")
+
+
+def default_goal(arm) -> tuple[np.ndarray, np.ndarray]:  # (Manipulator) -> (q0, q1)
+    """Start and goal of the CLI's default motion: q0 in the middle of the limits (0 for
+    unlimited angles); q1 moves each joint by a quarter of its range (at most 1 rad or 1 m),
+    alternately up and down by 3/4 of that, inside the limits."""
+    lower, upper = arm.position_limits
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    q0 = np.where(finite, (lower + upper) / 2, 0.0)
+    span = np.where(finite, upper - lower, 4.0)
+    sign = np.where(np.arange(arm.n) % 2 == 0, 1.0, -0.75)
+    q1 = np.clip(q0 + sign * np.minimum(span / 4, 1.0), lower, upper)
+    return q0, q1
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    import time
+
+    from robodyn.control import PD, ComputedTorque, PDGravity
+    from robodyn.simulate import simulate
+    from robodyn.trajectory import quintic
+
+    arm = _load(args)
+    q0, q1 = default_goal(arm)
+    q0 = np.array(args.q0, dtype=float) if args.q0 is not None else q0
+    q1 = np.array(args.q1, dtype=float) if args.q1 is not None else q1
+    q0, q1 = arm._vector(q0, "q0"), arm._vector(q1, "q1")
+    reference = None
+    controller: Any
+    if args.controller == "computed-torque":
+        reference = quintic(q0, q1, 0.75 * args.duration if args.duration > 0 else 1.0)
+        controller = ComputedTorque(arm, reference, Kp=100.0, Kv=20.0)
+        what = f"computed torque tracking a quintic to q1 in {reference.duration:g} s"
+    elif args.controller in ("pd", "pd-gravity"):
+        scale = np.diag(arm.M(q1))  # gains sized to each joint's inertia
+        if args.controller == "pd":
+            controller = PD(100.0 * scale, 20.0 * scale, q1)
+        else:
+            controller = PDGravity(arm, 100.0 * scale, 20.0 * scale, q1)
+        what = f"{args.controller} regulating to q1"
+    else:
+        controller, what = None, "free motion"
+    start = time.perf_counter()
+    traj = simulate(
+        arm,
+        q0,
+        np.zeros(arm.n),
+        args.duration,
+        dt=args.dt,
+        controller=controller,
+        control_dt=args.control_dt,
+        method=args.method,
+        progress=args.progress,
+    )
+    wall = time.perf_counter() - start
+    steps = len(traj) - 1
+    print(f"{arm.name}: {steps} steps of {traj.t[1] - traj.t[0]:g} s ({args.method}), {what}")
+    print(_format("q0", q0))
+    if args.controller != "none":
+        print(_format("q1", q1))
+    print(_format("final q", traj.q[-1]))
+    if args.controller != "none":
+        print(f"{'final |q - q1|':<16}= {np.abs(traj.q[-1] - q1).max():.3g}")
+    print(f"{'energy':<16}= {traj.energy[0]:.6g} J -> {traj.energy[-1]:.6g} J")
+    print(f"{'wall time':<16}= {wall:.3g} s ({wall / steps * 1e6:.1f} us per step)")
+    for path, write in ((args.out, traj.save), (args.csv, traj.to_csv)):
+        if path:
+            print(f"wrote {write(path)}")
+    if args.plot:
+        print(f"wrote {traj.plot(args.plot, reference)}")
+    return EXIT_OK
 
 
 def _bench(args: argparse.Namespace) -> int:

@@ -89,3 +89,19 @@ class SingularInertiaError(RobodynError):
     def __init__(self, message: str, q: object) -> None:
         super().__init__(message)
         self.q = q
+
+
+class SimulationError(RobodynError):
+    """A simulation stopped: M(q) became singular, the state diverged, or it left the model.
+
+    Attributes:
+        t: the time [s] at which it stopped.
+        q: joint positions there, shape (n,).
+        qd: joint velocities there, shape (n,).
+    """
+
+    def __init__(self, message: str, t: float, q: object, qd: object) -> None:
+        super().__init__(message)
+        self.t = t
+        self.q = q
+        self.qd = qd

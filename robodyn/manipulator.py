@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn import identification
+from robodyn import identification, statespace
 from robodyn.errors import InputError, SingularInertiaError, URDFError
 from robodyn.urdf import ParsedURDF, parse_urdf
 
@@ -246,6 +246,16 @@ class Manipulator:
             raise self._singular(q)
         return qdd
 
+    def _acceleration(self, q: Vector, qd: Vector, tau: Vector) -> Vector:
+        """forward_dynamics without argument checks, for robodyn's integrators, which made
+        the (float64, shape (n,)) arguments themselves; non-finite where M(q) is singular."""
+        if self._has_damping:
+            tau = tau - self._damping * qd
+        if self._has_coulomb:
+            tau = tau - self._friction * np.sign(qd)
+        config = q if self._identity_map else self._config_via_map(q, "q")
+        return _aba(self._model, self._data, config, qd, tau)
+
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> float:
         """Kinetic energy T = qd^T M(q) qd / 2 in [J]."""
         qd = self._vector(qd, "qd")
@@ -254,6 +264,40 @@ class Manipulator:
     def potential_energy(self, q: ArrayLike) -> float:
         """Potential energy P(q) in [J], zero for every mass at height z = 0 of the world."""
         return float(pin.computePotentialEnergy(self._model, self._data, self._config(q, "q")))
+
+    # --- state-variable forms (robodyn.statespace) ---------------------------------------
+
+    def state_space(self, x: ArrayLike) -> tuple[Vector, Matrix]:
+        """(f, g) with xdot = f(x) + g(x) u for x = [q; qd], shape (2n,): f shape (2n,),
+        g shape (2n, n); friction is part of f.
+
+        Raises:
+            SingularInertiaError: M(q) is singular.
+        """
+        return statespace.state_space(self, x)
+
+    def linearize(
+        self, q0: ArrayLike, qd0: ArrayLike | None = None, u0: ArrayLike | None = None
+    ) -> tuple[Matrix, Matrix]:
+        """(A, B), shapes (2n, 2n) and (2n, n), of xdot = f + g u about (q0, qd0, u0), from
+        Pinocchio's analytic ABA derivatives. qd0 defaults to 0; u0 to the torque holding the
+        state, ID(q0, qd0, 0)."""
+        return statespace.linearize(self, q0, qd0, u0)
+
+    def momentum(self, q: ArrayLike, qd: ArrayLike) -> Vector:
+        """Generalized momentum p = M(q) qd, shape (n,)."""
+        return statespace.momentum(self, q, qd)
+
+    def hamiltonian(self, q: ArrayLike, p: ArrayLike) -> float:
+        """H(q, p) = p^T M(q)^-1 p / 2 + P(q), [J]."""
+        return statespace.hamiltonian(self, q, p)
+
+    def hamiltonian_dynamics(
+        self, q: ArrayLike, p: ArrayLike, tau: ArrayLike
+    ) -> tuple[Vector, Vector]:
+        """(qdot, pdot), each shape (n,): qdot = dH/dp = M^-1 p and
+        pdot = -dH/dq + tau - F(qdot), computed analytically as C^T qdot - G + tau - F."""
+        return statespace.hamiltonian_dynamics(self, q, p, tau)
 
     # --- linearity in the parameters (robodyn.identification) ------------------------------
 
@@ -377,7 +421,8 @@ class Manipulator:
         self._lower = np.array(lower, dtype=float)
         self._upper = np.array(upper, dtype=float)
         # _config(q, "q"): checked q as Pinocchio's configuration; q itself when nq == nv.
-        self._config = self._vector if model.nq == model.nv else self._config_via_map
+        self._identity_map = model.nq == model.nv
+        self._config = self._vector if self._identity_map else self._config_via_map
 
     def _config_via_map(self, q: Any, name: str) -> Vector:
         """Checked q, shape (n,), as Pinocchio's configuration vector, shape (nq,); used as

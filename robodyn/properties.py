@@ -149,11 +149,16 @@ class PropertyReport:
         if notes:
             lines += ["", "notes:", *notes]
         failed = self.failed
-        lines += ["", "all properties hold" if not failed else
-                  f"FAILED: {', '.join(item.name for item in failed)}"]  # fmt: skip
+        lines += [
+            "",
+            "all properties hold"
+            if not failed
+            else f"FAILED: {', '.join(item.name for item in failed)}",
+        ]
         for item in failed:
-            sample = ", ".join(f"{k} = {np.array2string(np.array(v), precision=4)}"
-                               for k, v in item.worst.items())  # fmt: skip
+            sample = ", ".join(
+                f"{k} = {np.array2string(np.array(v), precision=4)}" for k, v in item.worst.items()
+            )
             lines.append(f"  {item.name}: worst at {sample}")
         return "\n".join(lines)
 
@@ -266,10 +271,13 @@ def _christoffel(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, d
 
 def _gravity(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict[str, float]]:
     G = arm.G(s.q)
-    gradient = np.array([
-        (arm.potential_energy(s.q + STEP * e) - arm.potential_energy(s.q - STEP * e)) / (2 * STEP)
-        for e in np.eye(arm.n)
-    ])  # fmt: skip
+    gradient = np.array(
+        [
+            (arm.potential_energy(s.q + STEP * e) - arm.potential_energy(s.q - STEP * e))
+            / (2 * STEP)
+            for e in np.eye(arm.n)
+        ]
+    )
     return _relative(G, gradient), {"g_b": float(np.linalg.norm(G))}
 
 
@@ -300,8 +308,13 @@ def _dissipation(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, d
 _Measure = Callable[["Manipulator", _State, np.ndarray], tuple[float, dict[str, float]]]
 #: name, title, measure, tolerance, how figures combine over samples
 _SPECS: list[tuple[str, str, _Measure, float, dict[str, Callable[[float, float], float]]]] = [
-    ("inertia", "M symmetric positive definite, m1 I <= M <= m2 I", _inertia, 1e-12,
-     {"m1": min, "m2": max}),
+    (
+        "inertia",
+        "M symmetric positive definite, m1 I <= M <= m2 I",
+        _inertia,
+        1e-12,
+        {"m1": min, "m2": max},
+    ),
     ("coriolis_vector", "C(q, qd) qd = V(q, qd)", _coriolis_vector, 1e-10, {}),
     ("skew_symmetry", "Mdot - 2C skew-symmetric", _skew, 1e-6, {}),
     ("v_bound", "V quadratic in qd, ||V|| <= v_b ||qd||^2", _v_bound, 1e-10, {"v_b": max}),
@@ -309,16 +322,27 @@ _SPECS: list[tuple[str, str, _Measure, float, dict[str, Callable[[float, float],
     ("gravity", "G = dP/dq, ||G|| <= g_b", _gravity, 1e-6, {"g_b": max}),
     ("linearity", "M qdd + V + F + G = W(q, qd, qdd) phi", _linearity, 1e-10, {}),
     ("energy_balance", "dH/dt = qd^T (tau - F) (passivity)", _energy, 1e-6, {}),
-    ("dissipation", "friction dissipates: qd^T F(qd) >= 0", _dissipation, 1e-12,
-     {"min qd^T F": min}),
-]  # fmt: skip
+    (
+        "dissipation",
+        "friction dissipates: qd^T F(qd) >= 0",
+        _dissipation,
+        1e-12,
+        {"min qd^T F": min},
+    ),
+]
 
 
 class _Tracker:
     """Runs one measure over the samples, keeping the worst error and the combined figures."""
 
-    def __init__(self, name: str, title: str, measure: _Measure, tolerance: float,
-                 combine: dict[str, Callable[[float, float], float]]) -> None:  # fmt: skip
+    def __init__(
+        self,
+        name: str,
+        title: str,
+        measure: _Measure,
+        tolerance: float,
+        combine: dict[str, Callable[[float, float], float]],
+    ) -> None:
         self.name, self.title, self.measure, self.tolerance = name, title, measure, tolerance
         self.combine = combine
         self.error = -math.inf
@@ -337,8 +361,9 @@ class _Tracker:
 
     def result(self) -> PropertyCheck:
         ok = self.error <= self.tolerance
-        return PropertyCheck(self.name, self.title, ok, self.error, self.tolerance,
-                             dict(self.figures), self.worst)  # fmt: skip
+        return PropertyCheck(
+            self.name, self.title, ok, self.error, self.tolerance, dict(self.figures), self.worst
+        )
 
 
 def _with_note(item: PropertyCheck, arm: Manipulator) -> PropertyCheck:
@@ -353,16 +378,20 @@ def _with_note(item: PropertyCheck, arm: Manipulator) -> PropertyCheck:
         "inertia": "bounds hold for every q (M depends on q through sines and cosines only)"
         if not prismatic
         else f"m2 grows with the prismatic joints' reach: bounds hold over {ranges}",
-        "v_bound": "v_b bounds V over all q" if not prismatic
+        "v_bound": "v_b bounds V over all q"
+        if not prismatic
         else f"v_b depends on the prismatic joints' range ({ranges})",
-        "gravity": "g_b bounds G over all q" if not prismatic
+        "gravity": "g_b bounds G over all q"
+        if not prismatic
         else f"g_b depends on the prismatic joints' range ({ranges})",
-        "dissipation": "" if (arm.damping.any() or arm.friction.any())
+        "dissipation": ""
+        if (arm.damping.any() or arm.friction.any())
         else "the arm has no friction (F = 0)",
-    }  # fmt: skip
+    }
     note = notes.get(item.name, "")
-    return PropertyCheck(item.name, item.title, item.ok, item.error, item.tolerance,
-                         item.figures, item.worst, note)  # fmt: skip
+    return PropertyCheck(
+        item.name, item.title, item.ok, item.error, item.tolerance, item.figures, item.worst, note
+    )
 
 
 def _json_number(x: float) -> float | str:

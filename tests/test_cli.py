@@ -154,3 +154,65 @@ def test_check_fails_with_exit_1_naming_the_property(capsys, tmp_path):
 def test_check_rejects_zero_samples(capsys):
     code, _, err = run(capsys, "check", "elbow", "--samples", "0")
     assert code == 2 and "samples must be a positive integer, got 0" in err
+
+
+def test_simulate_runs_the_default_computed_torque_motion(capsys, tmp_path):
+    out, plot = tmp_path / "run.npz", tmp_path / "run.png"
+    code, text, _ = run(
+        capsys,
+        "simulate",
+        "elbow",
+        "--duration",
+        "1",
+        "--out",
+        str(out),
+        "--plot",
+        str(plot),
+        "--no-progress",
+    )
+    assert code == 0
+    assert "elbow: 1000 steps of 0.001 s (rk4), computed torque tracking a quintic" in text
+    traj = rd.Trajectory.load(out)
+    assert traj.robot == "elbow" and len(traj) == 1001
+    assert plot.read_bytes()[:4] == b"\x89PNG"
+    final_error = float(re.search(r"final \|q - q1\|\s+= (\S+)", text).group(1))
+    assert final_error < 1e-5
+
+
+@pytest.mark.parametrize("controller", ["pd", "pd-gravity", "none"])
+def test_simulate_takes_every_controller(capsys, controller, tmp_path):
+    code, text, _ = run(
+        capsys,
+        "simulate",
+        "polar",
+        "--duration",
+        "0.2",
+        "--controller",
+        controller,
+        "--csv",
+        str(tmp_path / "run.csv"),
+        "--no-progress",
+    )
+    assert code == 0 and "wrote" in text
+    assert (tmp_path / "run.csv").read_text().startswith("t,q_theta,q_r")
+
+
+def test_simulate_reports_a_stop_with_exit_2(capsys):
+    code, _, err = run(
+        capsys,
+        "simulate",
+        "polar",
+        "--q0",
+        "1.5707963",
+        "0.3",
+        "--controller",
+        "none",
+        "--no-progress",
+    )
+    assert code == 2 and "r reached 0" in err
+
+
+def test_simulate_rejects_an_unknown_controller(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "elbow", "--controller", "lqr"])
+    assert info.value.code == 2

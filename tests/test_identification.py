@@ -73,8 +73,7 @@ def test_identification_from_noisy_samples_degrades_gracefully(rng):
     result = rd.identify(arm, q, qd, qdd, noisy)
     assert 0.8 * sigma < result.residual_rms < 1.1 * sigma
     fresh = _samples(arm, rng, 50)
-    errors = np.array([arm.regressor(*s) @ result.parameters - t
-                       for *s, t in zip(*fresh)])  # fmt: skip
+    errors = np.array([arm.regressor(*s) @ result.parameters - t for *s, t in zip(*fresh)])
     assert np.sqrt(np.mean(errors**2)) < sigma  # better than one measurement
 
 

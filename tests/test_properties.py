@@ -16,9 +16,16 @@ def test_every_property_holds_on_every_model(arm):
     report = rd.check_properties(arm, samples=SAMPLES, seed=1)
     assert report.ok, str(report)
     assert report.names == [
-        "inertia", "coriolis_vector", "skew_symmetry", "v_bound", "christoffel", "gravity",
-        "linearity", "energy_balance", "dissipation",
-    ]  # fmt: skip
+        "inertia",
+        "coriolis_vector",
+        "skew_symmetry",
+        "v_bound",
+        "christoffel",
+        "gravity",
+        "linearity",
+        "energy_balance",
+        "dissipation",
+    ]
 
 
 def test_report_quantifies_the_bounds_of_the_elbow_arm():

@@ -1,0 +1,64 @@
+"""Plots of simulated motion (matplotlib, an optional dependency: pip install robodyn[viz])."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from robodyn.errors import RobodynError
+
+if TYPE_CHECKING:
+    from robodyn.simulate import Trajectory
+
+
+def plot_trajectory(
+    trajectory: Trajectory, path: Path, reference: Callable[[float], Any] | None = None
+) -> Path:
+    """Write a PNG with three panels: joint positions (dashed: the reference, if given),
+    joint torques, and mechanical energy. Returns the path written.
+
+    Raises:
+        RobodynError: matplotlib is missing, or the path cannot be written.
+    """
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as err:
+        raise RobodynError(
+            "plotting needs matplotlib; you can install it by `pip install robodyn[viz]`"
+        ) from err
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise RobodynError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
+    t = trajectory.t
+    names = trajectory.joint_names or [f"joint {i}" for i in range(trajectory.q.shape[1])]
+    figure, (ax_q, ax_tau, ax_e) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    lines = ax_q.plot(t, trajectory.q)
+    if reference is not None:
+        desired = np.array([reference(tk)[0] for tk in t])
+        for line, column in zip(lines, desired.T):
+            ax_q.plot(t, column, "--", color=line.get_color(), linewidth=1)
+    ax_q.set_ylabel("q [rad] or [m]")
+    ax_q.legend(names, loc="best", fontsize="small")
+    ax_tau.plot(t, trajectory.tau)
+    ax_tau.set_ylabel("tau [N m] or [N]")
+    ax_e.plot(t, trajectory.energy, color="black")
+    ax_e.set_ylabel("energy T + P [J]")
+    ax_e.set_xlabel("t [s]")
+    title = f"{trajectory.robot}: {len(t) - 1} steps over {trajectory.duration:g} s"
+    ax_q.set_title(title + (" (dashed: reference)" if reference is not None else ""))
+    for ax in (ax_q, ax_tau, ax_e):
+        ax.grid(True, alpha=0.3)
+    figure.tight_layout()
+    try:
+        figure.savefig(path, dpi=100)
+    except OSError as err:
+        raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
+    finally:
+        plt.close(figure)
+    return path

@@ -1,0 +1,183 @@
+"""Reference trajectories for tracking controllers.
+
+A reference is any callable ``reference(t) -> (q_d, qd_d, qdd_d)``, each shape (n,), in
+[rad] or [m] and their time derivatives, with t in [s]. Before t = 0 and after the end, the
+references here hold their end points at rest (a sinusoid has no end).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robodyn.errors import InputError
+
+Array = NDArray[np.float64]
+Reference = Callable[[float], tuple[Array, Array, Array]]
+
+
+def _points(value: ArrayLike, name: str, n: int | None = None) -> Array:
+    try:
+        x = np.array(value, dtype=float, ndmin=1)
+    except (TypeError, ValueError) as err:
+        raise InputError(
+            f"{name} must hold real numbers, got {value!r:.60}",
+            argument=name,
+            expected="real numbers",
+            got=repr(value)[:60],
+        ) from err
+    if x.ndim != 1 or (n is not None and x.shape != (n,)) or not np.isfinite(x).all():
+        expected = f"a finite vector of shape ({n if n is not None else 'n'},)"
+        raise InputError(
+            f"{name} must be {expected}, got shape {x.shape}",
+            argument=name,
+            expected=expected,
+            got=f"shape {x.shape}",
+        )
+    return x
+
+
+def _duration(value: float, name: str = "duration") -> float:
+    try:
+        duration = float(value)
+    except (TypeError, ValueError):
+        duration = math.nan
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise InputError(
+            f"{name} must be a finite time > 0 [s], got {value!r}",
+            argument=name,
+            expected="finite number > 0",
+            got=repr(value),
+        )
+    return duration
+
+
+class Quintic:
+    """Rest-to-rest quintic from q0 to q1 over ``duration`` [s]: zero velocity and
+    acceleration at both ends; s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5, tau = t / duration."""
+
+    def __init__(self, q0: ArrayLike, q1: ArrayLike, duration: float) -> None:
+        self.q0 = _points(q0, "q0")
+        self.q1 = _points(q1, "q1", len(self.q0))
+        self.duration = _duration(duration)
+        self._delta = self.q1 - self.q0
+        self._zero = np.zeros_like(self.q0)
+
+    def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        T = self.duration
+        if t <= 0.0:
+            return self.q0.copy(), self._zero.copy(), self._zero.copy()
+        if t >= T:
+            return self.q1.copy(), self._zero.copy(), self._zero.copy()
+        s = t / T
+        s2 = s * s
+        s3 = s2 * s
+        position = s3 * (10.0 - 15.0 * s + 6.0 * s2)
+        velocity = s2 * (30.0 - 60.0 * s + 30.0 * s2) / T
+        acceleration = s * (60.0 - 180.0 * s + 120.0 * s2) / (T * T)
+        d = self._delta
+        return self.q0 + position * d, velocity * d, acceleration * d
+
+    def __repr__(self) -> str:
+        return f"quintic(q0={self.q0.tolist()}, q1={self.q1.tolist()}, duration={self.duration})"
+
+
+class Hold:
+    """Hold q at rest."""
+
+    def __init__(self, q: ArrayLike) -> None:
+        self.q = _points(q, "q")
+        self.duration = 0.0
+
+    def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        zero = np.zeros_like(self.q)
+        return self.q.copy(), zero, zero.copy()
+
+
+class Sinusoid:
+    """q_d = center + amplitude sin(2 pi frequency t + phase), per joint."""
+
+    def __init__(
+        self, center: ArrayLike, amplitude: ArrayLike, frequency: ArrayLike, phase: ArrayLike = 0.0
+    ) -> None:
+        self.center = _points(center, "center")
+        n = len(self.center)
+        self.amplitude, self.frequency, self.phase = (
+            np.broadcast_to(_points(v, name), (n,)).astype(float)
+            for v, name in ((amplitude, "amplitude"), (frequency, "frequency"), (phase, "phase"))
+        )
+        self._omega = 2.0 * np.pi * self.frequency
+        self.duration = math.inf
+
+    def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        angle = self._omega * t + self.phase
+        s, c = np.sin(angle), np.cos(angle)
+        w = self._omega
+        return (
+            self.center + self.amplitude * s,
+            self.amplitude * w * c,
+            -self.amplitude * w * w * s,
+        )
+
+
+class ViaPoints:
+    """A C2 cubic spline through ``points`` at ``times``, at rest at the first and last point."""
+
+    def __init__(self, times: Sequence[float], points: ArrayLike) -> None:
+        from scipy.interpolate import CubicSpline
+
+        self.times = _points(times, "times")
+        values = np.asarray(points, dtype=float)
+        if values.ndim != 2 or values.shape[0] != len(self.times) or len(self.times) < 2:
+            raise InputError(
+                f"points must have shape (len(times), n) with at least 2 points, got "
+                f"{values.shape} for {len(self.times)} times",
+                argument="points",
+                expected="(len(times), n)",
+                got=f"shape {values.shape}",
+            )
+        if not np.all(np.diff(self.times) > 0):
+            raise InputError(
+                "times must increase strictly",
+                argument="times",
+                expected="increasing",
+                got=str(self.times.tolist()),
+            )
+        self.points = values
+        self.duration = float(self.times[-1])
+        self._spline = CubicSpline(self.times, values, bc_type="clamped")
+        self._velocity = self._spline.derivative(1)
+        self._acceleration = self._spline.derivative(2)
+
+    def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        if t <= self.times[0] or t >= self.times[-1]:
+            end = self.points[0] if t <= self.times[0] else self.points[-1]
+            zero = np.zeros_like(end)
+            return end.copy(), zero, zero.copy()
+        return self._spline(t), self._velocity(t), self._acceleration(t)
+
+
+def quintic(q0: ArrayLike, q1: ArrayLike, duration: float) -> Quintic:
+    """Rest-to-rest quintic from q0 to q1 (shape (n,)) over ``duration`` [s]."""
+    return Quintic(q0, q1, duration)
+
+
+def hold(q: ArrayLike) -> Hold:
+    """Hold q (shape (n,)) at rest."""
+    return Hold(q)
+
+
+def sinusoid(
+    center: ArrayLike, amplitude: ArrayLike, frequency: ArrayLike, phase: ArrayLike = 0.0
+) -> Sinusoid:
+    """center + amplitude sin(2 pi frequency t + phase); amplitude [rad] or [m], frequency
+    [Hz], phase [rad]: scalars or shape (n,)."""
+    return Sinusoid(center, amplitude, frequency, phase)
+
+
+def via_points(times: Sequence[float], points: ArrayLike) -> ViaPoints:
+    """A C2 spline through points (shape (k, n)) at increasing times (shape (k,)) [s]."""
+    return ViaPoints(times, points)

@@ -1,0 +1,281 @@
+"""simulate and Trajectory: physics of the integration, control modes, files, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from test_arms import closed_form
+
+import robodyn as rd
+
+
+def test_free_elbow_matches_a_tight_integration_of_its_closed_form():
+    """The closed form (derived by sympy from T and P in test_arms) integrated by DOP853 at
+    rtol 1e-12 is an independent oracle for robodyn's RK4 on Pinocchio."""
+    arm = rd.arms.elbow()
+    M_, _, V_, G_, _, _ = closed_form("elbow")
+    params = [1.0, 1.0, 1.0, 1.0, 9.81]
+
+    def rhs(t, x):
+        q, qd = x[:2], x[2:]
+        M = np.array(M_(q, qd, params), dtype=float)
+        force = np.ravel(V_(q, qd, params)) + np.ravel(G_(q, qd, params))
+        return np.concatenate([qd, np.linalg.solve(M, -force)])
+
+    q0, qd0 = np.array([0.3, -0.4]), np.array([0.5, 1.0])
+    traj = rd.simulate(arm, q0, qd0, 3.0, dt=1e-3)
+    oracle = solve_ivp(
+        rhs,
+        (0, 3.0),
+        np.concatenate([q0, qd0]),
+        method="DOP853",
+        t_eval=traj.t[::100],
+        rtol=1e-12,
+        atol=1e-12,
+    )
+    np.testing.assert_allclose(traj.q[::100], oracle.y[:2].T, atol=1e-8)
+    np.testing.assert_allclose(traj.qd[::100], oracle.y[2:].T, atol=1e-7)
+
+
+def test_energy_is_conserved_in_free_motion_without_friction():
+    arm = rd.arms.elbow()
+    traj = rd.simulate(arm, [0.9, 0.5], [0.0, 0.0], 10.0, dt=1e-3)
+    assert len(traj) == 10001
+    drift = np.abs(traj.energy - traj.energy[0]).max() / abs(traj.energy[0])
+    assert drift < 1e-6
+    assert np.ptp(traj.q[:, 1]) > 1.0  # it did swing
+
+
+def test_energy_decreases_with_friction():
+    arm = rd.arms.elbow(damping=[0.2, 0.1], friction=[0.05, 0.05])
+    traj = rd.simulate(arm, [0.9, 0.5], [0.0, 0.0], 5.0, dt=1e-3)
+    assert (np.diff(traj.energy) <= 1e-9).all()
+    assert traj.energy[-1] < traj.energy[0] - 1.0
+
+
+def test_trajectory_records_consistent_accelerations_and_energy(rng):
+    arm = rd.load("ur5")
+    controller = rd.control.PDGravity(arm, 50.0, 10.0, np.full(6, 0.2))
+    traj = rd.simulate(arm, np.zeros(6), np.zeros(6), 0.2, controller=controller)
+    for k in (0, 57, len(traj) - 1):
+        q, qd = traj.q[k], traj.qd[k]
+        np.testing.assert_allclose(traj.tau[k], controller(traj.t[k], q, qd), atol=1e-12)
+        np.testing.assert_allclose(traj.qdd[k], arm.forward_dynamics(q, qd, traj.tau[k]))
+        assert traj.energy[k] == pytest.approx(
+            arm.kinetic_energy(q, qd) + arm.potential_energy(q), rel=1e-12
+        )
+
+
+@pytest.mark.parametrize("name", ["elbow", "ur5", "cylindrical"])
+def test_computed_torque_on_the_exact_model_tracks_a_quintic(name):
+    arm = rd.load(name)
+    lower, upper = arm.position_limits
+    q0 = np.clip(np.zeros(arm.n), lower, upper) + 0.1 * (lower > 0)
+    q1 = q0 + 0.5
+    reference = rd.trajectory.quintic(q0, q1, 1.5)
+    controller = rd.control.ComputedTorque(arm, reference, Kp=100.0, Kv=20.0)
+    traj = rd.simulate(arm, q0, np.zeros(arm.n), 2.0, controller=controller)
+    desired = np.array([reference(t)[0] for t in traj.t])
+    assert np.abs(traj.q - desired).max() < 1e-5
+    assert np.abs(traj.q[-1] - q1).max() < 1e-5
+
+
+def test_computed_torque_corrects_an_initial_error_like_a_second_order_system():
+    """e'' + Kv e' + Kp e = 0 with Kp = 100, Kv = 20: e(t) = e0 (1 + 10 t) exp(-10 t)."""
+    arm = rd.arms.elbow()
+    target = np.array([0.5, 0.5])
+    controller = rd.control.ComputedTorque(arm, target, Kp=100.0, Kv=20.0)
+    traj = rd.simulate(arm, [0.4, 0.6], [0.0, 0.0], 1.0, controller=controller)
+    e0 = target - np.array([0.4, 0.6])
+    expected = target - np.outer((1 + 10 * traj.t) * np.exp(-10 * traj.t), e0)
+    np.testing.assert_allclose(traj.q, expected, atol=1e-9)
+
+
+def test_pd_plus_gravity_regulates_to_its_set_point():
+    arm = rd.arms.elbow(damping=0.05)
+    target = np.array([0.8, -0.6])
+    controller = rd.control.PDGravity(arm, Kp=[60.0, 30.0], Kv=[15.0, 8.0], q_ref=target)
+    traj = rd.simulate(arm, [-1.2, 0.5], [0.0, 0.0], 8.0, controller=controller)
+    assert np.abs(traj.q[-1] - target).max() < 1e-4 and np.abs(traj.qd[-1]).max() < 1e-3
+
+
+def test_pd_without_gravity_compensation_leaves_a_steady_state_error():
+    arm = rd.arms.elbow(damping=0.05)
+    target = np.array([0.8, -0.6])
+    traj = rd.simulate(arm, target, [0.0, 0.0], 8.0, controller=rd.control.PD(60.0, 15.0, target))
+    np.testing.assert_allclose(60.0 * (target - traj.q[-1]), arm.G(traj.q[-1]), atol=1e-3)
+
+
+def test_sampled_control_is_held_between_samples():
+    arm = rd.arms.elbow()
+    controller = rd.control.PDGravity(arm, 40.0, 8.0, [0.5, 0.5])
+    traj = rd.simulate(
+        arm, [0.0, 0.0], [0.0, 0.0], 0.1, dt=1e-3, controller=controller, control_dt=0.01
+    )
+    blocks = traj.tau[:100].reshape(10, 10, 2)
+    np.testing.assert_array_equal(blocks, np.repeat(blocks[:, :1], 10, axis=1))
+    assert not np.allclose(blocks[0, 0], blocks[1, 0])
+    continuous = rd.simulate(arm, [0.0, 0.0], [0.0, 0.0], 0.1, controller=controller)
+    assert np.abs(continuous.q[-1] - traj.q[-1]).max() > 1e-6  # sampling changes the motion
+
+
+def test_a_disturbance_shifts_the_equilibrium_by_tau_d_over_kp():
+    arm = rd.arms.elbow(damping=0.5)
+    target = np.array([0.3, 0.2])
+    controller = rd.control.PDGravity(arm, 50.0, 10.0, target)
+    push = np.array([2.0, -1.0])
+    traj = rd.simulate(arm, target, [0, 0], 6.0, controller=controller, disturbance=lambda t: push)
+    np.testing.assert_allclose(traj.q[-1] - target, push / 50.0, atol=1e-4)
+
+
+@pytest.mark.parametrize("method", ["RK45", "DOP853", "Radau"])
+def test_adaptive_methods_agree_with_rk4(method):
+    arm = rd.arms.elbow()
+    controller = rd.control.PDGravity(arm, 30.0, 5.0, [0.5, -0.5])
+    a = rd.simulate(arm, [0.0, 0.0], [0.0, 0.0], 1.0, dt=1e-3, controller=controller)
+    b = rd.simulate(
+        arm,
+        [0.0, 0.0],
+        [0.0, 0.0],
+        1.0,
+        dt=0.01,
+        controller=controller,
+        method=method,
+        rtol=1e-10,
+        atol=1e-10,
+    )
+    np.testing.assert_allclose(a.t[::10], b.t, atol=1e-12)
+    np.testing.assert_allclose(a.q[::10], b.q, atol=1e-8)
+
+
+def test_adaptive_method_with_sampled_control_agrees_with_rk4():
+    arm = rd.arms.elbow()
+    controller = rd.control.PDGravity(arm, 30.0, 5.0, [0.5, -0.5])
+    kwargs = dict(duration=0.5, dt=1e-3, controller=controller, control_dt=0.01)
+    a = rd.simulate(arm, [0.0, 0.0], [0.0, 0.0], **kwargs)
+    b = rd.simulate(arm, [0.0, 0.0], [0.0, 0.0], method="DOP853", **kwargs)
+    np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+    np.testing.assert_allclose(a.tau, b.tau, atol=1e-7)
+
+
+def test_step_is_adjusted_to_fit_the_duration():
+    traj = rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 1.0, dt=0.3)
+    np.testing.assert_allclose(traj.t, [0, 0.25, 0.5, 0.75, 1.0])
+
+
+def test_energy_lost_is_the_work_of_friction():
+    """dE/dt = -qd^T F(qd): the double pendulum of example-robot-data has joint damping and
+    continuous joints (integrated as angles)."""
+    arm = rd.load("double_pendulum_continuous")
+    assert arm.damping.all()
+    traj = rd.simulate(arm, [0.2, 0.1], [0.0, 0.0], 2.0)
+    power = np.einsum("ij,ij->i", traj.qd, np.array([arm.F(v) for v in traj.qd]))
+    work = np.concatenate([[0.0], np.cumsum((power[1:] + power[:-1]) / 2 * np.diff(traj.t))])
+    np.testing.assert_allclose(traj.energy - traj.energy[0], -work, atol=1e-5)  # trapezoid rule
+    assert traj.q.shape == (2001, 2) and traj.energy[-1] < traj.energy[0] - 0.1
+
+
+# --- stopping -------------------------------------------------------------------------------
+
+
+def test_a_singular_start_stops_at_time_zero():
+    with pytest.raises(rd.SimulationError, match=r"stopped at t = 0 s: M\(q\) is singular"):
+        rd.simulate(rd.arms.polar(), [0.3, 0.0], [0.0, 0.0], 1.0)
+
+
+def test_the_polar_arm_falling_to_r_zero_stops_naming_the_time():
+    """Pointing straight up, the mass falls along the arm: r = r0 - g t^2 / 2."""
+    r0 = 0.5
+    with pytest.raises(rd.SimulationError, match="r reached 0, where the model ends") as info:
+        rd.simulate(rd.arms.polar(), [np.pi / 2, r0], [0.0, 0.0], 1.0)
+    assert info.value.t == pytest.approx(np.sqrt(2 * r0 / 9.81), abs=2e-3)
+    assert 0 < info.value.q[1] < 0.01
+    with pytest.raises(rd.SimulationError, match="r reached 0") as adaptive:
+        rd.simulate(rd.arms.polar(), [np.pi / 2, r0], [0.0, 0.0], 1.0, method="RK45")
+    assert adaptive.value.t == pytest.approx(np.sqrt(2 * r0 / 9.81), abs=2e-3)
+
+
+def test_a_diverging_controller_stops_the_simulation():
+    def explode(t, q, qd):
+        return np.full(2, np.inf) if t > 0.05 else np.zeros(2)
+
+    with pytest.raises(rd.SimulationError, match="stopped at t = 0.05"):
+        rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 1.0, controller=explode)
+
+
+# --- files ----------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def traj():
+    arm = rd.arms.elbow()
+    return rd.simulate(arm, [0.1, 0.2], [0, 0], 0.05, controller=rd.control.PD(5, 1, [0, 0]))
+
+
+def test_trajectory_saves_and_loads(traj, tmp_path):
+    path = traj.save(tmp_path / "run.npz")
+    back = rd.Trajectory.load(path)
+    for name in ("t", "q", "qd", "qdd", "tau", "energy"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(traj, name))
+    assert back.robot == "elbow" and back.joint_names == ["theta1", "theta2"]
+
+
+def test_trajectory_writes_csv(traj, tmp_path):
+    lines = traj.to_csv(tmp_path / "run.csv").read_text().splitlines()
+    assert lines[0].startswith("t,q_theta1,q_theta2,qd_theta1") and lines[0].endswith(",energy")
+    assert len(lines) == len(traj) + 1
+    assert [float(v) for v in lines[1].split(",")][:3] == [0.0, 0.1, 0.2]
+
+
+def test_trajectory_plots_a_png(traj, tmp_path):
+    path = traj.plot(tmp_path / "run.png", reference=rd.trajectory.hold([0, 0]))
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+
+
+def test_loading_a_file_that_is_not_a_trajectory(tmp_path):
+    np.savez(tmp_path / "other.npz", x=np.zeros(3))
+    with pytest.raises(rd.RobodynError, match="is not a robodyn trajectory: it lacks t"):
+        rd.Trajectory.load(tmp_path / "other.npz")
+    (tmp_path / "junk.npz").write_text("not a zip")
+    with pytest.raises(rd.RobodynError, match="cannot read"):
+        rd.Trajectory.load(tmp_path / "junk.npz")
+    with pytest.raises(FileNotFoundError):
+        rd.Trajectory.load(tmp_path / "missing.npz")
+
+
+def test_saving_into_a_missing_folder_is_a_clear_error(traj, tmp_path):
+    for write in (traj.save, traj.to_csv, traj.plot):
+        with pytest.raises(rd.RobodynError, match="does not exist"):
+            write(tmp_path / "no" / "such" / "run.out")
+
+
+# --- bad input ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (dict(duration=0.0), "duration must be a finite time > 0"),
+        (dict(duration=float("nan")), "duration must be"),
+        (dict(dt=-1e-3), "dt must be a finite time > 0"),
+        (dict(control_dt=0.0015), r"control_dt = 0.0015 s must be a whole multiple"),
+        (dict(method="euler"), "method 'euler' is unknown; valid: rk4, RK45"),
+        (dict(controller="pd"), "controller must be a callable"),
+        (dict(controller=lambda t, q, qd: np.zeros(3)), r"returned shape \(3,\)"),
+        (dict(controller=lambda t, q, qd: [np.nan, 0.0]), "with NaN or infinity"),
+        (dict(disturbance=lambda t: np.zeros(5)), r"disturbance must be a callable t -> tau_d"),
+        (dict(q0=[0.0]), r"q0 has shape \(1,\), expected shape \(2,\)"),
+        (dict(qd0=[0.0, np.nan]), "qd0 holds NaN"),
+    ],
+)
+def test_simulate_rejects_bad_arguments(kwargs, match):
+    args = dict(q0=[0.0, 0.0], qd0=[0.0, 0.0], duration=0.1)
+    args.update(kwargs)
+    with pytest.raises(rd.InputError, match=match):
+        rd.simulate(rd.arms.elbow(), **args)
+
+
+def test_progress_bar_runs(capsys):
+    traj = rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 0.05, progress=True)
+    assert len(traj) == 51
