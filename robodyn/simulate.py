@@ -207,7 +207,7 @@ def _rk4(
     progress: bool,
 ) -> tuple[Any, Any, Any, Any]:
     """Classic RK4 on x = [q; qd], written in the stage accelerations a1..a4 alone (the stage
-    velocities are qd + c a_i), which halves the vector arithmetic of the textbook form:
+    velocities are qd + c a_i), which saves half the vector arithmetic of the textbook form:
 
         q2 = q + h/2 qd,             qd2 = qd + h/2 a1
         q3 = q2 + h^2/4 a1,          qd3 = qd + h/2 a2
@@ -215,14 +215,11 @@ def _rk4(
         q' = q + h qd + h^2/6 (a1 + a2 + a3),   qd' = qd + h/6 (a1 + 2 a2 + 2 a3 + a4)
     """
     n = arm.n
-    acceleration = _fast_acceleration(arm)
+    aba, model, data = _fast_aba(arm)
     radial = _radial_joints(arm)
     Q, QD, QDD, TAU = [q0], [qd0], [], []  # appending beats writing rows into arrays
-    A = np.empty((4, n))  # the stage accelerations
     h, half = dt, 0.5 * dt
-    hh4, hh2 = dt * dt / 4.0, dt * dt / 2.0
-    position_weights = np.array([1.0, 1.0, 1.0, 0.0]) * (dt * dt / 6.0)
-    velocity_weights = np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0)
+    hh4, hh2, hh6, h6 = dt * dt / 4.0, dt * dt / 2.0, dt * dt / 6.0, dt / 6.0
     q, qd = q0, qd0
     continuous = hold is None
     period = hold or 1
@@ -231,7 +228,7 @@ def _rk4(
         t = k * h
         if k and (continuous or k % period == 0):
             u = _torque(law, t, q, qd)
-        A[0] = a1 = acceleration(q, qd, u if push is None else u + push(t))
+        a1 = aba(model, data, q, qd, u if push is None else u + push(t))
         QDD.append(a1)
         TAU.append(u)
         # stage 2
@@ -240,21 +237,23 @@ def _rk4(
         qd2 = qd + half * a1
         tm = t + half
         u2 = _torque(law, tm, q2, qd2) if continuous else u
-        A[1] = a2 = acceleration(q2, qd2, u2 if push is None else u2 + push(tm))
+        a2 = aba(model, data, q2, qd2, u2 if push is None else u2 + push(tm))
         # stage 3
         q3 = q2 + hh4 * a1
         qd3 = qd + half * a2
         u3 = _torque(law, tm, q3, qd3) if continuous else u
-        A[2] = a3 = acceleration(q3, qd3, u3 if push is None else u3 + push(tm))
+        a3 = aba(model, data, q3, qd3, u3 if push is None else u3 + push(tm))
         # stage 4
         reach = q2 + half_qd  # q + h qd
         q4 = reach + hh2 * a2
         qd4 = qd + h * a3
         te = t + h
         u4 = _torque(law, te, q4, qd4) if continuous else u
-        A[3] = acceleration(q4, qd4, u4 if push is None else u4 + push(te))
-        q = reach + position_weights @ A
-        qd = qd + velocity_weights @ A
+        a4 = aba(model, data, q4, qd4, u4 if push is None else u4 + push(te))
+        a23 = a2 + a3
+        a123 = a1 + a23
+        q = reach + hh6 * a123
+        qd = qd + h6 * (a123 + a23 + a4)
         Q.append(q)
         QD.append(qd)
         total = sum(q.tolist()) + sum(qd.tolist())
@@ -263,7 +262,7 @@ def _rk4(
             _stop(arm, x_before, t, np.concatenate([q, qd]), radial)
     t_end = steps * h
     TAU.append(_torque(law, t_end, q, qd) if continuous or steps % period == 0 else u)
-    QDD.append(acceleration(q, qd, TAU[-1] if push is None else TAU[-1] + push(t_end)))
+    QDD.append(aba(model, data, q, qd, TAU[-1] if push is None else TAU[-1] + push(t_end)))
     X = np.hstack([np.array(Q), np.array(QD)])
     return np.arange(steps + 1) * h, X, np.array(QDD), np.array(TAU)
 
@@ -427,13 +426,13 @@ def _torque(law: Controller, t: float, q: Array, qd: Array) -> Any:
     return tau
 
 
-def _fast_acceleration(arm: Manipulator) -> Callable[[Array, Array, Array], Array]:
-    """FD for the integrator's own states: Pinocchio's ABA itself where nothing (friction,
-    continuous joints) needs adding, else the arm's unchecked ``_acceleration``."""
+def _fast_aba(arm: Manipulator) -> tuple[Callable[..., Any], Any, Any]:
+    """(aba, model, data) computing FD as ``aba(model, data, q, qd, tau)`` for the
+    integrator's own states: Pinocchio's ABA itself where nothing (friction, continuous
+    joints) needs adding, else the arm's unchecked ``_acceleration``."""
     if arm._identity_map and not (arm._has_damping or arm._has_coulomb):
-        aba, model, data = pin.aba, arm.model, arm._data
-        return lambda q, qd, tau: aba(model, data, q, qd, tau)
-    return arm._acceleration
+        return pin.aba, arm.model, arm._data
+    return (lambda model, data, q, qd, tau: arm._acceleration(q, qd, tau)), None, None
 
 
 def _radial_joints(arm: Manipulator) -> list[int]:
