@@ -18,6 +18,7 @@ from robodyn.loading import available, from_urdf_string, load
 from robodyn.manipulator import Manipulator
 from robodyn.properties import PropertyCheck, PropertyReport, check_properties
 from robodyn.simulate import Trajectory, simulate
+from robodyn.viewer import Viewer
 
 __version__ = "0.1.0"
 
@@ -34,6 +35,7 @@ __all__ = [
     "Trajectory",
     "URDFError",
     "UnknownRobotError",
+    "Viewer",
     "__version__",
     "arms",
     "available",

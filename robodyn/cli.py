@@ -135,8 +135,26 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory (.npz)")
     sim.add_argument("--csv", metavar="RUN.csv", help="write the trajectory as CSV")
     sim.add_argument("--plot", metavar="RUN.png", help="plot q, tau and energy to a PNG")
+    sim.add_argument(
+        "--html",
+        metavar="RUN.html",
+        help="write the motion as a self-contained Meshcat page (opens offline)",
+    )
     sim.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     sim.set_defaults(run=_simulate)
+
+    show = commands.add_parser(
+        "show",
+        help="show an arm (or a saved trajectory) in Meshcat, live or as an HTML page",
+        description="Show ARM in Meshcat: live in the browser (a server on 127.0.0.1 only, "
+        "until Ctrl-C) or, with --html, as a self-contained page that works offline.",
+    )
+    _add_arm(show)
+    show.add_argument("--q", type=float, nargs="+", metavar="Q", help="joint positions")
+    show.add_argument("--traj", metavar="RUN.npz", help="a trajectory saved by simulate --out")
+    show.add_argument("--html", metavar="OUT.html", help="write a page instead of serving")
+    show.add_argument("--open", action="store_true", help="open the live page in a browser")
+    show.set_defaults(run=_show)
 
     bench = commands.add_parser(
         "bench",
@@ -312,7 +330,49 @@ def _simulate(args: argparse.Namespace) -> int:
             print(f"wrote {write(path)}")
     if args.plot:
         print(f"wrote {traj.plot(args.plot, reference)}")
+    if args.html:
+        _write_page(arm, args.html, traj)
     return EXIT_OK
+
+
+def _write_page(arm, path: str, traj=None) -> None:  # (Manipulator, str, Trajectory | None)
+    from robodyn.viewer import Viewer
+
+    _write_page_of(Viewer(arm, live=False), path, traj)
+
+
+def _show(args: argparse.Namespace) -> int:
+    from robodyn.simulate import Trajectory
+    from robodyn.viewer import Viewer
+
+    arm = _load(args)
+    traj = Trajectory.load(args.traj) if args.traj else None
+    if args.html:
+        viewer = Viewer(arm, live=False)
+        if args.q is not None:
+            viewer.show(args.q)
+        _write_page_of(viewer, args.html, traj)
+        return EXIT_OK
+    with Viewer(arm, open=args.open) as viewer:
+        if args.q is not None:
+            viewer.show(args.q)
+        print(f"{arm.name} in Meshcat at {viewer.url} (127.0.0.1 only); Ctrl-C to stop")
+        try:
+            while True:
+                if traj is not None:
+                    viewer.play(traj)
+                else:
+                    import time
+
+                    time.sleep(3600)
+        except KeyboardInterrupt:
+            pass
+    return EXIT_OK
+
+
+def _write_page_of(viewer, path: str, traj) -> None:
+    written = viewer.save_html(path, traj, trail=traj is not None)
+    print(f"wrote {written}: open file://{written.resolve()} in a browser")
 
 
 def _bench(args: argparse.Namespace) -> int:

@@ -102,6 +102,13 @@ def _load_file(path: Path, name: str | None, gravity: float, validate_inertia: b
         data = path.read_bytes()
     except PermissionError as err:
         raise URDFError(f"cannot read {str(path)!r}: permission denied") from err
+    # package://NAME/... mesh URIs resolve against the file's ancestor folders
+    package_dirs = list(path.resolve().parents)[:8]
     return Manipulator(
-        data, name=name, gravity=gravity, source=str(path), validate_inertia=validate_inertia
+        data,
+        name=name,
+        gravity=gravity,
+        source=str(path),
+        validate_inertia=validate_inertia,
+        package_dirs=package_dirs,
     )

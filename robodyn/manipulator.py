@@ -26,8 +26,9 @@ import math
 import os
 import re
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -65,6 +66,7 @@ class Manipulator:
         source: how to name the URDF in error messages (a path, say).
         validate_inertia: reject moving links whose inertia is not physical (not positive
             semi-definite, or breaking the triangle inequality); masses are always checked.
+        package_dirs: folders that ``package://`` mesh URIs resolve against (for the viewer).
 
     Raises:
         URDFError: the URDF is malformed, not a URDF, or an inconsistent model.
@@ -80,6 +82,7 @@ class Manipulator:
         gravity: float = 9.81,
         source: str = "URDF text",
         validate_inertia: bool = True,
+        package_dirs: Sequence[str | os.PathLike[str]] = (),
     ) -> None:
         if isinstance(urdf, ParsedURDF):
             parsed = urdf
@@ -90,6 +93,7 @@ class Manipulator:
         model.name = name or parsed.name
         model.gravity = pin.Motion(np.array([0.0, 0.0, -g]), np.zeros(3))
         self._parsed = parsed
+        self.package_dirs: list[Path] = [Path(d) for d in package_dirs]
         self._model = model
         self._data = model.createData()
         # V = nonLinearEffects without gravity: one pass on a zero-gravity twin of the model.

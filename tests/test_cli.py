@@ -216,3 +216,62 @@ def test_simulate_rejects_an_unknown_controller(capsys):
     with pytest.raises(SystemExit) as info:
         main(["simulate", "elbow", "--controller", "lqr"])
     assert info.value.code == 2
+
+
+def test_simulate_writes_the_motion_as_a_page(capsys, tmp_path):
+    page = tmp_path / "elbow.html"
+    code, text, _ = run(
+        capsys, "simulate", "elbow", "--duration", "0.5", "--html", str(page), "--no-progress"
+    )
+    assert code == 0 and f"open file://{page}" in text
+    assert "MeshCat.Viewer" in page.read_text()
+
+
+def test_show_writes_a_pose_or_a_saved_trajectory_as_a_page(capsys, tmp_path):
+    run(
+        capsys,
+        "simulate",
+        "polar",
+        "--duration",
+        "0.3",
+        "--out",
+        str(tmp_path / "run.npz"),
+        "--no-progress",
+    )
+    code, text, _ = run(
+        capsys,
+        "show",
+        "polar",
+        "--traj",
+        str(tmp_path / "run.npz"),
+        "--html",
+        str(tmp_path / "run.html"),
+    )
+    assert code == 0 and (tmp_path / "run.html").stat().st_size > 100_000
+    code, _, _ = run(
+        capsys, "show", "elbow", "--q", "0.3", "0.2", "--html", str(tmp_path / "pose.html")
+    )
+    assert code == 0 and (tmp_path / "pose.html").is_file()
+
+
+def test_show_refuses_a_trajectory_of_another_arm(capsys, tmp_path):
+    run(
+        capsys,
+        "simulate",
+        "polar",
+        "--duration",
+        "0.1",
+        "--out",
+        str(tmp_path / "run.npz"),
+        "--no-progress",
+    )
+    code, _, err = run(
+        capsys,
+        "show",
+        "cylindrical",
+        "--traj",
+        str(tmp_path / "run.npz"),
+        "--html",
+        str(tmp_path / "x.html"),
+    )
+    assert code == 2 and "trajectory has 2 joint columns (polar), expected 3" in err

@@ -1,0 +1,197 @@
+"""The Meshcat viewer: loopback only, the exported page and the live page in a real browser."""
+
+from __future__ import annotations
+
+import os
+import socket
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import robodyn as rd
+from robodyn.browser import find_chromium, screenshot
+from robodyn.viewer import SceneWindow, Viewer
+
+CHROMIUM = find_chromium()
+# Under CI the browser tests must run (.ci/run installs Chromium); elsewhere they need it.
+needs_browser = pytest.mark.skipif(
+    CHROMIUM is None and not os.environ.get("CI"), reason="Chromium is not installed"
+)
+
+
+def _pixels(path: Path) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(path).convert("RGB"), dtype=int)
+
+
+def _changed(a: Path, b: Path) -> int:
+    """Pixels that differ clearly between two screenshots."""
+    return int((np.abs(_pixels(a) - _pixels(b)).max(axis=2) > 40).sum())
+
+
+@pytest.fixture(scope="module")
+def elbow_motion():
+    arm = rd.arms.elbow()
+    reference = rd.trajectory.quintic([0.0, 0.0], [1.2, -1.0], 1.5)
+    controller = rd.control.ComputedTorque(arm, reference, 100.0, 20.0)
+    return arm, rd.simulate(arm, [0.0, 0.0], [0.0, 0.0], 2.0, controller=controller)
+
+
+@pytest.fixture(scope="module")
+def empty_page(tmp_path_factory):
+    """The elbow arm's page with the arm deleted: Meshcat's grid, axes and background seen
+    from the same camera, and nothing else."""
+    viewer = Viewer(rd.arms.elbow(), live=False)
+    viewer.meshcat["elbow"].delete()
+    return viewer.save_html(tmp_path_factory.mktemp("empty") / "empty.html")
+
+
+def test_an_empty_scene_window_renders_a_page():
+    assert "MeshCat.Viewer" in SceneWindow().html()
+
+
+# --- the page --------------------------------------------------------------------------------
+
+
+def test_exported_page_is_self_contained(elbow_motion, tmp_path):
+    arm, traj = elbow_motion
+    path = Viewer(arm, live=False).save_html(tmp_path / "elbow.html", traj, trail=True)
+    html = path.read_text()
+    assert "MeshCat.Viewer" in html and "<script src" not in html and "http" not in html[-20000:]
+    assert len(html) > 500_000  # the viewer's JavaScript is inlined
+
+
+def test_offline_viewer_starts_no_server(elbow_motion):
+    viewer = Viewer(elbow_motion[0], live=False)
+    assert viewer.url is None and viewer._server is None
+
+
+def test_trail_and_frames_are_drawn(elbow_motion, tmp_path):
+    arm, traj = elbow_motion
+    viewer = Viewer(arm, live=False)
+    viewer.save_html(tmp_path / "x.html", traj, trail=True, frames=True)
+    scene = viewer.window.tree["meshcat"][arm.name]
+    assert scene["trail"].object is not None
+    assert {"theta1", "theta2", "tool"} <= set(scene["frames"])
+    assert viewer.window.tree.animation is not None
+
+
+@needs_browser
+def test_browser_shows_the_exported_robot_and_its_motion(elbow_motion, empty_page, tmp_path):
+    arm, traj = elbow_motion
+    page = Viewer(arm, live=False).save_html(tmp_path / "elbow.html", traj, trail=True)
+    early = screenshot(page, tmp_path / "early.png", virtual_time_ms=300)
+    late = screenshot(page, tmp_path / "late.png", virtual_time_ms=1600)
+    empty = screenshot(empty_page, tmp_path / "empty.png", virtual_time_ms=300)
+    assert _changed(early, empty) > 400, "the robot is not drawn"
+    assert _changed(early, late) > 200, "the robot does not move"
+
+
+@needs_browser
+def test_browser_shows_the_live_viewer(empty_page, tmp_path):
+    arm = rd.arms.elbow()
+    with Viewer(arm) as viewer:
+        viewer.show([0.6, 0.8])
+        live = screenshot(viewer.url, tmp_path / "live.png", virtual_time_ms=3000)
+    empty = screenshot(empty_page, tmp_path / "empty.png", virtual_time_ms=300)
+    assert _changed(live, empty) > 400
+
+
+# --- the live server -------------------------------------------------------------------------
+
+
+def _listening(port: int) -> list[str]:
+    """Local addresses listening on ``port`` (from /proc/net/tcp and tcp6)."""
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            fields = line.split()
+            address, hex_port = fields[1].rsplit(":", 1)
+            if fields[3] == "0A" and int(hex_port, 16) == port:  # 0A: LISTEN
+                if len(address) == 8:
+                    found.append(socket.inet_ntoa(bytes.fromhex(address)[::-1]))
+                else:
+                    found.append(f"ipv6:{address}")
+    return found
+
+
+def test_live_viewer_listens_on_loopback_only():
+    with Viewer(rd.arms.polar()) as viewer:
+        web_port = int(viewer.url.rsplit(":", 1)[1].split("/")[0])
+        zmq_port = int(viewer.window.zmq_url.rsplit(":", 1)[1])
+        assert viewer.url.startswith("http://127.0.0.1:")
+        for port in (web_port, zmq_port):
+            assert _listening(port) == ["127.0.0.1"], port
+
+
+def test_viewer_attaches_to_a_running_server(elbow_motion):
+    arm = elbow_motion[0]
+    with Viewer(arm) as first:
+        second = Viewer(rd.arms.polar(), url=first.window.zmq_url)
+        assert second.url == first.url and second._server is None
+        second.show([0.2, 1.0])
+        second.close()
+
+
+def test_play_runs_in_real_time(elbow_motion):
+    arm, traj = elbow_motion
+    import time
+
+    with Viewer(arm) as viewer:
+        start = time.perf_counter()
+        viewer.play(traj, speed=4.0)
+        assert 0.4 < time.perf_counter() - start < 3.0  # 2 s of motion at 4x
+
+
+def test_a_busy_port_is_a_clear_error():
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        with pytest.raises(rd.RobodynError, match=f"web port {port} is busy"):
+            Viewer(rd.arms.elbow(), port=port)
+
+
+def test_a_bad_port_is_a_clear_error():
+    with pytest.raises(rd.RobodynError, match="port must be an integer in 1..65535"):
+        Viewer(rd.arms.elbow(), port=70000)
+
+
+# --- bad input -------------------------------------------------------------------------------
+
+
+def test_a_trajectory_of_another_arm_is_refused(elbow_motion, tmp_path):
+    _, traj = elbow_motion
+    viewer = Viewer(rd.arms.cylindrical(), live=False)
+    with pytest.raises(rd.RobodynError, match="trajectory has 2 joint columns .elbow., expected 3"):
+        viewer.save_html(tmp_path / "x.html", traj)
+    with pytest.raises(rd.RobodynError, match="expected 3"):
+        viewer.play(traj)
+
+
+def test_an_unwritable_path_is_refused(elbow_motion, tmp_path):
+    viewer = Viewer(elbow_motion[0], live=False)
+    with pytest.raises(rd.RobodynError, match="does not exist"):
+        viewer.save_html(tmp_path / "missing" / "x.html")
+    with pytest.raises(rd.RobodynError, match="it is a folder"):
+        viewer.save_html(tmp_path)
+
+
+def test_show_checks_q(elbow_motion):
+    viewer = Viewer(elbow_motion[0], live=False)
+    with pytest.raises(rd.InputError, match=r"q has shape \(3,\), expected shape \(2,\)"):
+        viewer.show([0.0, 0.0, 0.0])
+
+
+def test_unknown_frames_are_named(elbow_motion):
+    viewer = Viewer(elbow_motion[0], live=False)
+    with pytest.raises(rd.RobodynError, match="elbow has no frame 'hand'; frames: universe"):
+        viewer.show_frames(["hand"])
+
+
+def test_example_robot_meshes_resolve_to_the_installed_data():
+    viewer = Viewer(rd.load("ur5"), live=False)
+    meshes = [g.meshPath for g in viewer.visual_model.geometryObjects if g.meshPath]
+    assert meshes and all(Path(m).is_file() for m in meshes)
