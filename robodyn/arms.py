@@ -26,8 +26,9 @@ from pathlib import Path
 
 from lxml import etree
 
+from robodyn.checks import check_scalar
 from robodyn.errors import InputError
-from robodyn.manipulator import Manipulator, check_scalar
+from robodyn.manipulator import Manipulator
 
 #: The textbook arms, by the name ``rd.load`` knows them.
 ARM_NAMES = ("cylindrical", "elbow", "polar")

@@ -36,6 +36,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn import identification, statespace
+from robodyn.checks import check_scalar
 from robodyn.errors import InputError, SingularInertiaError, URDFError
 from robodyn.urdf import ParsedURDF, parse_urdf
 
@@ -453,33 +454,6 @@ class Manipulator:
         q[self._lin_v] = config[self._lin_q]
         q[self._cont_v] = np.arctan2(config[self._sin_q], config[self._cos_q])
         return q
-
-
-def check_scalar(
-    value: Any, name: str, minimum: float | None = None, strict: bool = False
-) -> float:
-    """``value`` as a finite float, at least ``minimum`` (above it if ``strict``).
-
-    Raises:
-        InputError: not a real number, not finite, or out of range.
-    """
-    bound = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        x = math.nan
-    if (
-        isinstance(value, bool)
-        or not math.isfinite(x)
-        or (minimum is not None and (x <= minimum if strict else x < minimum))
-    ):
-        raise InputError(
-            f"{name} must be a finite number{bound}, got {value!r}",
-            argument=name,
-            expected=f"finite number{bound}",
-            got=repr(value),
-        )
-    return x
 
 
 def _build_model(parsed: ParsedURDF, source: str) -> pin.Model:

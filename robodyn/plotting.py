@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from robodyn.checks import check_writable
 from robodyn.errors import RobodynError
 
 if TYPE_CHECKING:
@@ -32,9 +33,7 @@ def plot_trajectory(
         raise RobodynError(
             "plotting needs matplotlib; you can install it by `pip install robodyn[viz]`"
         ) from err
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise RobodynError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
+    check_writable(path)
     t = trajectory.t
     names = trajectory.joint_names or [f"joint {i}" for i in range(trajectory.q.shape[1])]
     figure, (ax_q, ax_tau, ax_e) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from robodyn.checks import check_time, check_writable
 from robodyn.errors import InputError, RobodynError, SimulationError
 
 if TYPE_CHECKING:
@@ -69,7 +70,7 @@ class Trajectory:
     def save(self, path: str | Path) -> Path:
         """Write the trajectory to a .npz file; returns the path written."""
         path = Path(path)
-        _writable(path)
+        check_writable(path)
         arrays = {name: getattr(self, name) for name in self._FIELDS}
         with path.open("wb") as stream:
             np.savez(
@@ -113,7 +114,7 @@ class Trajectory:
     def to_csv(self, path: str | Path) -> Path:
         """Write one row per time: t, q_<joint>..., qd_..., qdd_..., tau_..., energy."""
         path = Path(path)
-        _writable(path)
+        check_writable(path)
         names = self.joint_names or [f"j{i}" for i in range(self.q.shape[1])]
         header = ["t"] + [f"{k}_{j}" for k in ("q", "qd", "qdd", "tau") for j in names]
         with path.open("w", newline="") as stream:
@@ -167,8 +168,8 @@ def simulate(
     """
     start = arm._vector(q0, "q0").copy()
     start_velocity = arm._vector(qd0, "qd0").copy()
-    duration = _positive(duration, "duration")
-    dt = _positive(dt, "dt")
+    duration = check_time(duration, "duration")
+    dt = check_time(dt, "dt")
     steps = max(1, math.ceil(duration / dt - 1e-9))
     dt = duration / steps
     hold = _hold_steps(control_dt, dt)
@@ -336,26 +337,11 @@ def _adaptive(
 # --- pieces ------------------------------------------------------------------------------------
 
 
-def _positive(value: Any, name: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        x = math.nan
-    if not (math.isfinite(x) and x > 0.0):
-        raise InputError(
-            f"{name} must be a finite time > 0 [s], got {value!r}",
-            argument=name,
-            expected="finite number > 0",
-            got=repr(value),
-        )
-    return x
-
-
 def _hold_steps(control_dt: float | None, dt: float) -> int | None:
     """Integrator steps per control sample, None for continuous control."""
     if control_dt is None:
         return None
-    period = _positive(control_dt, "control_dt")
+    period = check_time(control_dt, "control_dt")
     ratio = period / dt
     steps = round(ratio)
     if steps < 1 or abs(ratio - steps) > 1e-6 * ratio:
@@ -487,11 +473,3 @@ def _progress(steps: int, show: bool, name: str) -> Iterator[int] | range:
             miniters=max(1, steps // 100),
         )
     )
-
-
-def _writable(path: Path) -> None:
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise RobodynError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
-    if path.is_dir():
-        raise RobodynError(f"cannot write {str(path)!r}: it is a folder")

@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robodyn.checks import check_time
 from robodyn.errors import InputError
 
 Array = NDArray[np.float64]
@@ -40,21 +41,6 @@ def _points(value: ArrayLike, name: str, n: int | None = None) -> Array:
     return x
 
 
-def _duration(value: float, name: str = "duration") -> float:
-    try:
-        duration = float(value)
-    except (TypeError, ValueError):
-        duration = math.nan
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise InputError(
-            f"{name} must be a finite time > 0 [s], got {value!r}",
-            argument=name,
-            expected="finite number > 0",
-            got=repr(value),
-        )
-    return duration
-
-
 class Quintic:
     """Rest-to-rest quintic from q0 to q1 over ``duration`` [s]: zero velocity and
     acceleration at both ends; s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5, tau = t / duration."""
@@ -62,7 +48,7 @@ class Quintic:
     def __init__(self, q0: ArrayLike, q1: ArrayLike, duration: float) -> None:
         self.q0 = _points(q0, "q0")
         self.q1 = _points(q1, "q1", len(self.q0))
-        self.duration = _duration(duration)
+        self.duration = check_time(duration, "duration")
         self._delta = self.q1 - self.q0
         self._zero = np.zeros_like(self.q0)
 

@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from robodyn.checks import check_writable
 from robodyn.errors import RobodynError
 
 if TYPE_CHECKING:
@@ -268,7 +269,7 @@ class Viewer:
             RobodynError: a trajectory of another arm, or a path that cannot be written.
         """
         path = Path(path)
-        _check_writable(path)
+        check_writable(path)
         if frames:
             self.show_frames()
         if traj is not None:
@@ -410,16 +411,6 @@ def _check_width(arm: Manipulator, traj: Trajectory) -> None:
             f"the trajectory has {width} joint columns ({traj.robot or 'unnamed robot'}), "
             f"expected {arm.n} for {arm.name} (joints: {', '.join(arm.joint_names)})"
         )
-
-
-def _check_writable(path: Path) -> None:
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise RobodynError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
-    if path.is_dir():
-        raise RobodynError(f"cannot write {str(path)!r}: it is a folder")
-    if not os.access(folder, os.W_OK):
-        raise RobodynError(f"cannot write {str(path)!r}: folder {str(folder)!r} is not writable")
 
 
 # --- the server --------------------------------------------------------------------------------
