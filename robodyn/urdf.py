@@ -119,8 +119,6 @@ def parse_urdf(
         root = etree.fromstring(data, _PARSER)
     except etree.XMLSyntaxError as err:
         raise URDFError(f"{source} is not well-formed XML: {err}") from err
-    if root is None:
-        raise URDFError(f"{source} holds no XML element: expected <robot name=...>")
     docinfo = root.getroottree().docinfo
     if docinfo.internalDTD is not None or any(_entities(root)):
         raise URDFError(

@@ -275,3 +275,13 @@ def test_show_refuses_a_trajectory_of_another_arm(capsys, tmp_path):
         str(tmp_path / "x.html"),
     )
     assert code == 2 and "trajectory has 2 joint columns (polar), expected 3" in err
+
+
+def test_bench_rejects_zero_rounds(capsys):
+    code, _, err = run(capsys, "bench", "--rounds", "0")
+    assert code == 2 and "--rounds and --number must be >= 1" in err
+
+
+def test_bench_prints_the_table(capsys):
+    code, out, _ = run(capsys, "bench", "--robots", "elbow", "--rounds", "1", "--number", "50")
+    assert code == 0 and "| elbow | M |" in out and "worst ratio" in out

@@ -120,3 +120,10 @@ def test_identification_rejects_nan():
 def test_regressor_rejects_bad_vectors():
     with pytest.raises(rd.InputError, match=r"qdd has shape \(3,\)"):
         rd.arms.elbow().regressor([0, 0], [0, 0], [0, 0, 0])
+
+
+def test_identification_rejects_non_numbers():
+    arm = rd.arms.elbow()
+    arrays = {name: np.ones((10, 2)) for name in ("q", "qd", "qdd")}
+    with pytest.raises(rd.InputError, match=r"tau must hold real numbers, shape \(N, 2\)"):
+        rd.identify(arm, **arrays, tau=[["a", "b"]] * 10)

@@ -279,3 +279,16 @@ def test_simulate_rejects_bad_arguments(kwargs, match):
 def test_progress_bar_runs(capsys):
     traj = rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 0.05, progress=True)
     assert len(traj) == 51
+
+
+def test_loading_a_trajectory_with_inconsistent_shapes(traj, tmp_path):
+    arrays = {k: getattr(traj, k) for k in ("t", "q", "qd", "qdd", "tau", "energy")}
+    arrays["qd"] = arrays["qd"][:, :1]
+    np.savez(
+        tmp_path / "bad.npz",
+        **arrays,
+        robot=np.array("elbow"),
+        joint_names=np.array(["theta1", "theta2"]),
+    )
+    with pytest.raises(rd.RobodynError, match=r"qd has shape \(\d+, 1\), expected \(\d+, 2\)"):
+        rd.Trajectory.load(tmp_path / "bad.npz")

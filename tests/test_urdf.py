@@ -316,3 +316,36 @@ def test_pinocchio_parser_errors_are_translated_without_cpp_paths(capfd):
         rd.from_urdf_string(text)
     assert ".cpp" not in str(info.value) and "/project/" not in str(info.value)
     assert capfd.readouterr().err == ""  # urdfdom's own printout is captured, not shown
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (('<link name="l1">', "<link>"), "a <link> has no name attribute"),
+        (('<joint name="j1"', "<joint"), "a <joint> has no name attribute"),
+        (('<parent link="base"/>', ""), "joint 'j1' has no <parent link=...>"),
+        (('<mass value="1.0"/>', ""), "link 'base': <inertial> has no <mass value=...>"),
+        (
+            ('<inertia ixx="0.1" ixy="0.0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>', ""),
+            "link 'base': <inertial> has no <inertia",
+        ),
+        (('effort="1"', 'effort="-1"'), "joint 'j1': limit effort must be >= 0"),
+        (
+            ('<axis xyz="0 0 1"/>', '<axis xyz="0 0 1"/><origin xyz="1 2"/>'),
+            r"joint 'j1': <origin xyz='1 2'> expected 3 finite numbers",
+        ),
+    ],
+)
+def test_incomplete_elements_are_named(edit, match):
+    old, new = edit
+    text = robot()
+    assert old in text
+    with pytest.raises(rd.URDFError, match=match):
+        rd.from_urdf_string(text.replace(old, new, 1))
+
+
+def test_links_on_a_loop_away_from_the_root_are_named():
+    links = [dict(name="base"), dict(name="a"), dict(name="b")]
+    joints = [dict(name="j1", parent="a", child="b"), dict(name="j2", parent="b", child="a")]
+    with pytest.raises(rd.URDFError, match="links a, b are not connected to the root link 'base'"):
+        rd.from_urdf_string(robot(links, joints))

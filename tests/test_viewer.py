@@ -195,3 +195,38 @@ def test_example_robot_meshes_resolve_to_the_installed_data():
     viewer = Viewer(rd.load("ur5"), live=False)
     meshes = [g.meshPath for g in viewer.visual_model.geometryObjects if g.meshPath]
     assert meshes and all(Path(m).is_file() for m in meshes)
+
+
+def test_missing_meshes_are_a_clear_error(tmp_path):
+    text = rd.arms.elbow_urdf().replace(
+        '<sphere radius="0.08"/>', '<mesh filename="package://nowhere/ball.stl"/>', 1
+    )
+    arm = rd.from_urdf_string(text)
+    with pytest.raises(rd.RobodynError, match="cannot load the visual geometry of elbow"):
+        Viewer(arm, live=False)
+
+
+def test_play_speed_must_be_positive(elbow_motion, tmp_path):
+    arm, traj = elbow_motion
+    with pytest.raises(rd.RobodynError, match="speed must be a finite number > 0"):
+        Viewer(arm, live=False).save_html(tmp_path / "x.html", traj, speed=0.0)
+
+
+def test_a_server_that_stops_answering_is_a_clear_error(monkeypatch):
+    import robodyn.viewer as viewer_module
+
+    monkeypatch.setattr(viewer_module, "SERVER_START_TIMEOUT", 1.0)
+    viewer = Viewer(rd.arms.elbow())
+    viewer._server.kill()
+    viewer._server.wait()
+    with pytest.raises(rd.RobodynError, match="does not answer"):
+        viewer.show([0.1, 0.2])
+    viewer.close()
+
+
+def test_screenshots_need_chromium(monkeypatch, tmp_path):
+    import robodyn.browser as browser
+
+    monkeypatch.setattr(browser, "find_chromium", lambda: None)
+    with pytest.raises(rd.RobodynError, match="screenshots need Chromium"):
+        browser.screenshot(tmp_path / "x.html", tmp_path / "x.png")
