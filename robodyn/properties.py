@@ -357,6 +357,7 @@ class _Tracker:
             self.error, self.worst = error, state.sample()
         for key, value in figures.items():
             old = self.figures.get(key)
+            value = float(value)
             self.figures[key] = value if old is None else self.combine[key](old, value)
 
     def result(self) -> PropertyCheck:
