@@ -24,10 +24,7 @@ from __future__ import annotations
 
 import math
 import os
-import re
-import tempfile
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -38,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from robodyn import identification, statespace
 from robodyn.checks import check_scalar
 from robodyn.errors import InputError, SingularInertiaError, URDFError
-from robodyn.urdf import ParsedURDF, parse_urdf
+from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
@@ -51,7 +48,6 @@ _gravity = pin.computeGeneralizedGravity
 _coriolis = pin.computeCoriolisMatrix
 _rnea = pin.rnea
 _aba = pin.aba
-_CPP_LOCATION = re.compile(r"\s*at line \d+ in \S+")
 
 
 class Manipulator:
@@ -458,42 +454,12 @@ class Manipulator:
 
 def _build_model(parsed: ParsedURDF, source: str) -> pin.Model:
     """Pinocchio's fixed-base model of a validated URDF, its parser's errors in our words."""
-    with _captured_stderr() as stderr:
+    with captured_stderr() as stderr:
         try:
             return pin.buildModelFromXML(parsed.xml)
         except (RuntimeError, ValueError) as err:
             failure = err
-    reason = _parser_reason(stderr.getvalue()) or "its URDF parser rejected the model"
+    reason = parser_reason(stderr.getvalue()) or "its URDF parser rejected the model"
     raise URDFError(
         f"{source}: Pinocchio cannot build robot {parsed.name!r}: {reason}"
     ) from failure
-
-
-class _Captured:
-    def __init__(self) -> None:
-        self.text = ""
-
-    def getvalue(self) -> str:
-        return self.text
-
-
-@contextmanager
-def _captured_stderr() -> Iterator[_Captured]:
-    """Collect what C++ code writes to file descriptor 2 (urdfdom prints its errors there)."""
-    captured = _Captured()
-    with tempfile.TemporaryFile(mode="w+b") as sink:
-        saved = os.dup(2)
-        os.dup2(sink.fileno(), 2)
-        try:
-            yield captured
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            sink.seek(0)
-            captured.text = sink.read().decode("utf-8", errors="replace")
-
-
-def _parser_reason(text: str) -> str:
-    """urdfdom's error lines without its C++ source locations."""
-    lines = (_CPP_LOCATION.sub("", line).strip() for line in text.splitlines())
-    return "; ".join(line.removeprefix("Error:").strip() for line in lines if line)

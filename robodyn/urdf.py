@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import math
 import os
+import re
+import tempfile
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -373,6 +376,41 @@ def _welded_to(root_link: str, joints: tuple[JointSpec, ...]) -> set[str]:
                 welded.add(joint.child)
                 grew = True
     return welded
+
+
+# --- Pinocchio's URDF parser (urdfdom) prints its errors to file descriptor 2 ---------------
+
+_CPP_LOCATION = re.compile(r"\s*at line \d+ in \S+")
+
+
+class _Captured:
+    def __init__(self) -> None:
+        self.text = ""
+
+    def getvalue(self) -> str:
+        return self.text
+
+
+@contextmanager
+def captured_stderr() -> Iterator[_Captured]:
+    """Collect what C++ code writes to file descriptor 2 (urdfdom prints its errors there)."""
+    captured = _Captured()
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        saved = os.dup(2)
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            captured.text = sink.read().decode("utf-8", errors="replace")
+
+
+def parser_reason(text: str) -> str:
+    """urdfdom's error lines without its C++ source locations."""
+    lines = (_CPP_LOCATION.sub("", line).strip() for line in text.splitlines())
+    return "; ".join(line.removeprefix("Error:").strip() for line in lines if line)
 
 
 # --- example-robot-data ------------------------------------------------------------------------

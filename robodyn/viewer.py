@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike
 
 from robodyn.checks import check_writable
 from robodyn.errors import RobodynError
+from robodyn.urdf import captured_stderr, parser_reason
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -373,14 +374,21 @@ class Viewer:
 
 def _visual_model(arm: Manipulator) -> pin.GeometryModel:
     dirs = [str(d) for d in arm.package_dirs]
-    try:
-        return pin.buildGeomFromUrdfString(arm.model, arm.urdf, pin.GeometryType.VISUAL, None, dirs)
-    except (RuntimeError, ValueError) as err:
-        reason = str(err).splitlines()[0] if str(err) else "a mesh could not be loaded"
-        raise RobodynError(
-            f"cannot load the visual geometry of {arm.name}: {reason}; package folders "
-            f"searched: {', '.join(dirs) or 'none'}"
-        ) from err
+    # the validated XML (comments and DTD dropped), as the dynamics model was built from
+    xml = arm._parsed.xml
+    with captured_stderr() as stderr:
+        try:
+            model = pin.buildGeomFromUrdfString(arm.model, xml, pin.GeometryType.VISUAL, None, dirs)
+        except (RuntimeError, ValueError) as err:
+            reason = str(err).splitlines()[0] if str(err) else "a mesh could not be loaded"
+            raise RobodynError(
+                f"cannot load the visual geometry of {arm.name}: {reason}; package folders "
+                f"searched: {', '.join(dirs) or 'none'}"
+            ) from err
+    complaint = parser_reason(stderr.getvalue())
+    if complaint:  # urdfdom skips a visual it cannot parse, and says so
+        raise RobodynError(f"the visual geometry of {arm.name} is malformed: {complaint}")
+    return model
 
 
 def _end_effector_frame(arm: Manipulator) -> int:

@@ -230,3 +230,15 @@ def test_screenshots_need_chromium(monkeypatch, tmp_path):
     monkeypatch.setattr(browser, "find_chromium", lambda: None)
     with pytest.raises(rd.RobodynError, match="screenshots need Chromium"):
         browser.screenshot(tmp_path / "x.html", tmp_path / "x.png")
+
+
+def test_malformed_visual_geometry_is_named_without_cpp_paths(capfd):
+    text = rd.arms.elbow_urdf().replace('<sphere radius="0.08"/>', '<box size="a b"/>', 1)
+    arm = rd.from_urdf_string(text)  # dynamics need no visuals: it loads
+    with pytest.raises(
+        rd.RobodynError,
+        match=r"visual geometry of elbow is malformed: Unable to "
+        r"parse component \[a\]",
+    ) as info:
+        Viewer(arm, live=False)
+    assert ".cpp" not in str(info.value) and capfd.readouterr().err == ""
