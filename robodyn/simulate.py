@@ -33,6 +33,8 @@ Array = NDArray[np.float64]
 Controller = Callable[[float, Any, Any], Any]  # (t, q, qd) -> tau, shape (n,)
 Disturbance = Callable[[float], Any]  # t -> tau_d, shape (n,)
 ADAPTIVE_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+#: Most steps of one run (10^4 s at 1 kHz; the trajectory keeps every step).
+MAX_STEPS = 10_000_000
 
 
 @dataclass
@@ -154,7 +156,8 @@ def simulate(
         duration: simulated time, [s], > 0.
         dt: step of RK4 and spacing of the samples, [s]; the step used is
             duration / ceil(duration / dt) <= dt.
-        controller: ``controller(t, q, qd) -> tau`` (shape (n,)); None applies no torque.
+        controller: ``controller(t, q, qd) -> tau`` (shape (n,)); None applies no torque. It
+            receives the integrator's own arrays: it must not modify q or qd.
         control_dt: None: the control law is evaluated at every integrator stage; a number:
             it is sampled every control_dt seconds (a whole multiple of the step) and held.
         method: "rk4" (fixed step) or a ``scipy.integrate.solve_ivp`` method.
@@ -170,12 +173,21 @@ def simulate(
     start_velocity = arm._vector(qd0, "qd0").copy()
     duration = check_time(duration, "duration")
     dt = check_time(dt, "dt")
-    steps = max(1, math.ceil(duration / dt - 1e-9))
+    ratio = duration / dt
+    if ratio > MAX_STEPS:
+        raise InputError(
+            f"duration / dt = {ratio:.3g} steps; one run takes at most {MAX_STEPS:.0e}: "
+            "use a larger dt or a shorter duration",
+            argument="dt",
+            expected=f"duration / dt <= {MAX_STEPS:.0e}",
+            got=f"{ratio:.3g}",
+        )
+    steps = max(1, math.ceil(ratio - 1e-9))
     dt = duration / steps
     hold = _hold_steps(control_dt, dt)
     law = _checked_law(arm, controller)
     push = _checked_disturbance(arm, disturbance)
-    if method == "rk4":
+    if isinstance(method, str) and method.lower() == "rk4":
         t, X, QDD, TAU = _rk4(arm, start, start_velocity, steps, dt, law, hold, push, progress)
     elif method in ADAPTIVE_METHODS:
         t, X, QDD, TAU = _adaptive(

@@ -267,6 +267,7 @@ def test_saving_into_a_missing_folder_is_a_clear_error(traj, tmp_path):
         (dict(disturbance=lambda t: np.zeros(5)), r"disturbance must be a callable t -> tau_d"),
         (dict(q0=[0.0]), r"q0 has shape \(1,\), expected shape \(2,\)"),
         (dict(qd0=[0.0, np.nan]), "qd0 holds NaN"),
+        (dict(duration=1e9), r"duration / dt = 1e\+12 steps; one run takes at most 1e\+07"),
     ],
 )
 def test_simulate_rejects_bad_arguments(kwargs, match):
