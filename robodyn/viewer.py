@@ -192,17 +192,22 @@ class Viewer:
             self._server, zmq_url, web_url = _start_server(port)
         elif live:
             zmq_url = url
-        self.window = SceneWindow(zmq_url, web_url)
-        self.url: str | None = self.window.web_url
-        self.meshcat = meshcat.Visualizer(window=self.window)
-        self.visual_model = _visual_model(arm)
-        self._viz = MeshcatVisualizer(arm.model, None, self.visual_model)
-        self._viz.initViewer(viewer=self.meshcat)
-        self._viz.loadViewerModel(rootNodeName=arm.name)
-        self._tool = _end_effector_frame(arm)
-        self._frame_nodes: list[str] = []
-        self._place_camera()
-        self.show(np.clip(np.zeros(arm.n), *arm.position_limits))
+        try:
+            self.window = SceneWindow(zmq_url, web_url)
+            self.url: str | None = self.window.web_url
+            self.meshcat = meshcat.Visualizer(window=self.window)
+            self.visual_model = _visual_model(arm)
+            self._viz = MeshcatVisualizer(arm.model, None, self.visual_model)
+            self._viz.initViewer(viewer=self.meshcat)
+            self._viz.loadViewerModel(rootNodeName=arm.name)
+            self._tool = _end_effector_frame(arm)
+            self._frame_nodes: list[str] = []
+            self._place_camera()
+            self.show(np.clip(np.zeros(arm.n), *arm.position_limits))
+        except BaseException:
+            if self._server is not None:  # no orphan server when the scene cannot be built
+                _stop_server(self._server)
+            raise
         if open and self.url:
             import webbrowser
 
@@ -214,6 +219,7 @@ class Viewer:
         """Draw the arm at joint positions q, shape (n,)."""
         config = self.arm.to_pinocchio(q)
         self._viz.display(config)
+        self._config = config
         self._update_frames(config)
 
     def play(self, traj: Trajectory, speed: float = 1.0) -> None:
@@ -240,7 +246,7 @@ class Viewer:
         self._frame_nodes = names
         for name in names:
             self.meshcat[f"{self.arm.name}/frames/{name}"].set_object(g.triad(scale))
-        self._update_frames(self.arm.to_pinocchio(self._clip_q(np.zeros(self.arm.n))))
+        self._update_frames(self._config)
 
     def draw_trail(self, traj: Trajectory) -> None:
         """Draw the end effector's path over the trajectory as a line."""
@@ -300,10 +306,6 @@ class Viewer:
         return f"Viewer({self.arm.name!r}, url={self.url!r})"
 
     # --- internals -----------------------------------------------------------------------
-
-    def _clip_q(self, q: np.ndarray) -> np.ndarray:
-        lower, upper = self.arm.position_limits
-        return np.clip(q, lower, upper)
 
     def _frames(self, traj: Trajectory, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """Times (from 0) and joint positions at FPS frames per second of playback."""
