@@ -7,6 +7,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from robodyn.errors import InputError, RobodynError
 
 
@@ -38,6 +40,26 @@ def check_scalar(
             got=repr(value),
         )
     return x
+
+
+def as_float_array(value: Any, name: str, ndmin: int = 0) -> np.ndarray:
+    """``value`` as a float64 array (a copy), whatever its nesting; shape is the caller's check.
+
+    Raises:
+        InputError: ragged nesting, or entries that are not real numbers.
+    """
+    try:
+        raw = np.array(value, ndmin=ndmin)
+        if raw.dtype.kind not in "biufO":  # strings, complex numbers, dates, ...
+            raise TypeError(raw.dtype)
+        return raw.astype(np.float64)
+    except (TypeError, ValueError) as err:
+        raise InputError(
+            f"{name} must hold real numbers, got {value!r:.60}",
+            argument=name,
+            expected="real numbers",
+            got=repr(value)[:60],
+        ) from err
 
 
 def check_time(value: Any, name: str) -> float:

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robodyn.checks import as_float_array
 from robodyn.errors import InputError
 from robodyn.trajectory import Hold, Reference
 
@@ -27,7 +28,7 @@ Array = NDArray[np.float64]
 
 
 def _gain(value: ArrayLike, name: str, n: int | None) -> Array:
-    gain = np.array(value, dtype=float, ndmin=1)
+    gain = as_float_array(value, name, ndmin=1)
     if gain.shape == (1,) and n is not None:
         gain = np.full(n, gain[0])
     if gain.ndim != 1 or (n is not None and gain.shape != (n,)) or not np.isfinite(gain).all():

@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from robodyn.checks import as_float_array
 from robodyn.errors import InputError, RobodynError
 
 if TYPE_CHECKING:
@@ -207,15 +208,7 @@ def _combination(row: NDArray[np.float64], names: list[str]) -> str:
 def _samples(arm: Manipulator, arrays: dict[str, ArrayLike]) -> dict[str, NDArray[np.float64]]:
     out = {}
     for name, raw in arrays.items():
-        try:
-            value = np.asarray(raw, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise InputError(
-                f"{name} must hold real numbers, shape (N, {arm.n})",
-                argument=name,
-                expected=f"shape (N, {arm.n})",
-                got=type(raw).__name__,
-            ) from err
+        value = as_float_array(raw, name)
         if value.ndim != 2 or value.shape[1] != arm.n or value.shape[0] == 0:
             raise InputError(
                 f"{name} has shape {value.shape}, expected (N, {arm.n}) for {arm.name}: "

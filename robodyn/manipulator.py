@@ -33,7 +33,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn import identification, statespace
-from robodyn.checks import check_scalar
+from robodyn.checks import as_float_array, check_scalar
 from robodyn.errors import InputError, SingularInertiaError, URDFError
 from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
 
@@ -359,26 +359,10 @@ class Manipulator:
         return x
 
     def _coerce(self, x: Any, name: str) -> Vector:
-        expected = f"shape {self._shape}"
-        try:
-            raw = np.asarray(x)
-        except (TypeError, ValueError) as err:  # ragged nesting
-            raise self._input_error(name, expected, f"{type(x).__name__} {x!r:.60}") from err
-        if raw.dtype.kind not in "biuf":
-            try:
-                if raw.dtype.kind != "O":  # strings, complex numbers, dates, ...
-                    raise TypeError(raw.dtype)
-                raw = raw.astype(np.float64)
-            except (TypeError, ValueError) as err:
-                raise InputError(
-                    f"{name} must hold real numbers, got {type(x).__name__} {x!r:.60}",
-                    argument=name,
-                    expected="real numbers",
-                    got=repr(x)[:60],
-                ) from err
+        raw = as_float_array(x, name)
         if raw.shape != self._shape:
-            raise self._input_error(name, expected, f"shape {raw.shape}")
-        return np.ascontiguousarray(raw, dtype=np.float64)
+            raise self._input_error(name, f"shape {self._shape}", f"shape {raw.shape}")
+        return raw
 
     def _input_error(self, name: str, expected: str, got: str) -> InputError:
         joints = ", ".join(self.joint_names[:8]) + (", ..." if self.n > 8 else "")

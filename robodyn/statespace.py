@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from robodyn.checks import as_float_array
 from robodyn.errors import InputError
 
 if TYPE_CHECKING:
@@ -36,7 +37,7 @@ def split_state(arm: Manipulator, x: ArrayLike) -> tuple[Array, Array]:
     Raises:
         InputError: x is not a finite vector of shape (2n,).
     """
-    x = np.asarray(x, dtype=float) if not isinstance(x, np.ndarray) else x
+    x = x if isinstance(x, np.ndarray) and x.dtype == np.float64 else as_float_array(x, "x")
     if x.shape != (2 * arm.n,):
         raise InputError(
             f"x has shape {x.shape}, expected ({2 * arm.n},) = [q; qd] for {arm.name}",

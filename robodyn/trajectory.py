@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import check_time
+from robodyn.checks import as_float_array, check_time
 from robodyn.errors import InputError
 
 Array = NDArray[np.float64]
@@ -21,15 +21,7 @@ Reference = Callable[[float], tuple[Array, Array, Array]]
 
 
 def _points(value: ArrayLike, name: str, n: int | None = None) -> Array:
-    try:
-        x = np.array(value, dtype=float, ndmin=1)
-    except (TypeError, ValueError) as err:
-        raise InputError(
-            f"{name} must hold real numbers, got {value!r:.60}",
-            argument=name,
-            expected="real numbers",
-            got=repr(value)[:60],
-        ) from err
+    x = as_float_array(value, name, ndmin=1)
     if x.ndim != 1 or (n is not None and x.shape != (n,)) or not np.isfinite(x).all():
         expected = f"a finite vector of shape ({n if n is not None else 'n'},)"
         raise InputError(
@@ -116,7 +108,7 @@ class ViaPoints:
         from scipy.interpolate import CubicSpline
 
         self.times = _points(times, "times")
-        values = np.asarray(points, dtype=float)
+        values = as_float_array(points, "points")
         if values.ndim != 2 or values.shape[0] != len(self.times) or len(self.times) < 2:
             raise InputError(
                 f"points must have shape (len(times), n) with at least 2 points, got "

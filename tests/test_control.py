@@ -131,3 +131,19 @@ def test_hold_stays_put():
 def test_references_reject_bad_input(make, match):
     with pytest.raises(rd.InputError, match=match):
         make()
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: control.PD("x", 1.0, [0.0, 0.0]),
+        lambda: control.PDGravity(rd.arms.elbow(), [[1.0, 2.0], [3.0]], 1.0, [0.0, 0.0]),
+        lambda: trajectory.via_points([0.0, 1.0], [["a"], ["b"]]),
+        lambda: trajectory.quintic([1j], [0.0], 1.0),
+        lambda: rd.arms.elbow().state_space(["a", "b", "c", "d"]),
+        lambda: rd.arms.elbow().state_space([[1.0, 2.0], [3.0]]),
+    ],
+)
+def test_non_numbers_anywhere_are_an_input_error(make):
+    with pytest.raises(rd.InputError, match="must hold real numbers"):
+        make()

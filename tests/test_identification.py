@@ -125,5 +125,5 @@ def test_regressor_rejects_bad_vectors():
 def test_identification_rejects_non_numbers():
     arm = rd.arms.elbow()
     arrays = {name: np.ones((10, 2)) for name in ("q", "qd", "qdd")}
-    with pytest.raises(rd.InputError, match=r"tau must hold real numbers, shape \(N, 2\)"):
+    with pytest.raises(rd.InputError, match=r"tau must hold real numbers, got \[\['a', 'b'\]"):
         rd.identify(arm, **arrays, tau=[["a", "b"]] * 10)
