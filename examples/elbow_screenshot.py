@@ -3,8 +3,8 @@
 from pathlib import Path
 
 import robodyn as rd
-from robodyn.browser import screenshot
-from robodyn.viewer import Viewer
+from robodyn.viz.browser import screenshot
+from robodyn.viz.viewer import Viewer
 
 arm = rd.load("elbow")
 reference = rd.trajectory.quintic([0.0, 0.0], [1.2, -1.0], 1.5)

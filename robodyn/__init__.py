@@ -17,8 +17,8 @@ from robodyn.identification import Identification, identify
 from robodyn.loading import available, from_urdf_string, load
 from robodyn.manipulator import Manipulator
 from robodyn.properties import PropertyCheck, PropertyReport, check_properties
-from robodyn.simulate import Trajectory, simulate
-from robodyn.viewer import Viewer
+from robodyn.simulation import Trajectory, simulate
+from robodyn.viz.viewer import Viewer
 
 __version__ = "0.1.0"
 

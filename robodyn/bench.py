@@ -118,8 +118,10 @@ def environment() -> str:
     )
 
 
-def report(robots: list[str], rounds: int, number: int, startup: bool = True) -> str:
-    """The benchmark as Markdown tables."""
+def report(
+    robots: list[str], rounds: int, number: int, startup: bool = True, progress: bool = False
+) -> str:
+    """The benchmark as Markdown tables; ``progress`` says on stderr what is being timed."""
     lines = [environment(), f"{rounds} interleaved rounds of {number} calls; medians", ""]
     lines += [
         "| robot | call | robodyn [us] | raw Pinocchio [us] | ratio | raw + friction [us] "
@@ -128,6 +130,8 @@ def report(robots: list[str], rounds: int, number: int, startup: bool = True) ->
     ]
     worst = None
     for robot in robots:
+        if progress:
+            print(f"timing {robot}: {len(CALLS)} calls x {rounds} rounds ...", file=sys.stderr)
         for t in time_calls(robot, rounds, number):
             worst = t if worst is None or t.ratio > worst.ratio else worst
             friction = (
@@ -142,6 +146,8 @@ def report(robots: list[str], rounds: int, number: int, startup: bool = True) ->
     if worst is not None:
         lines += ["", f"worst ratio: {worst.ratio:.2f} ({worst.robot} {worst.call})"]
     if startup:
+        if progress:
+            print("timing start-up in fresh processes ...", file=sys.stderr)
         t_pin = time_startup("import pinocchio")
         t_rd = time_startup("import robodyn as rd; rd.load('ur5')")
         lines += [

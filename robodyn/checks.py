@@ -1,9 +1,16 @@
-"""Argument checks shared across robodyn: scalars, times, paths to write."""
+"""Argument checks shared across robodyn: joint vectors (the fast path of every dynamics
+call), scalars, times, integers, paths to write.
+
+Every number robodyn takes is finite and of magnitude at most :data:`MAX_INPUT`: the dynamics
+are polynomials of degree at most four in the joint positions, velocities and accelerations
+(with URDF numbers bounded by 1e9), so below that bound no output can overflow to infinity.
+"""
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -11,11 +18,51 @@ import numpy as np
 
 from robodyn.errors import InputError, RobodynError
 
+#: Largest norm of a joint vector and largest magnitude of a scalar robodyn accepts.
+MAX_INPUT = 1e50
+
+_F64 = np.dtype(np.float64)
+_hypot = math.hypot
+
+
+def vector_check(n: int, slow: Callable[[Any, str], np.ndarray]) -> Callable[[Any, str], Any]:
+    """A check ``vector(x, name)`` for joint vectors of shape (n,), with a fast path.
+
+    A float64 array of shape (n,) whose norm is at most MAX_INPUT (so finite) passes uncopied
+    in about 0.2 us: its values as a list and their ``math.hypot``, which is NaN or infinite
+    when any value is, and raises TypeError for a 2-D array's rows. Anything else goes to
+    ``slow(x, name)``, which converts it or raises.
+    """
+
+    def vector(x: Any, name: str) -> Any:
+        try:
+            if x.dtype is _F64:
+                values = x.tolist()
+                if _hypot(*values) <= MAX_INPUT and len(values) == n:
+                    return x
+        except (AttributeError, TypeError):
+            pass
+        return slow(x, name)
+
+    return vector
+
+
+def all_finite(x: np.ndarray) -> bool:
+    """True when every entry of the float64 array ``x`` is finite (cheap for small arrays)."""
+    total = sum(x.ravel().tolist())
+    return total - total == 0.0 or bool(np.isfinite(x).all())
+
 
 def check_scalar(
-    value: Any, name: str, minimum: float | None = None, strict: bool = False, what: str = "number"
+    value: Any,
+    name: str,
+    minimum: float | None = None,
+    strict: bool = False,
+    what: str = "number",
+    maximum: float = MAX_INPUT,
 ) -> float:
-    """``value`` as a finite float, at least ``minimum`` (above it if ``strict``).
+    """``value`` as a finite float, at least ``minimum`` (above it if ``strict``), at most
+    ``maximum``. Booleans and strings are refused.
 
     Args:
         what: how to call the quantity in the message, e.g. ``"time"``.
@@ -24,13 +71,14 @@ def check_scalar(
         InputError: not a real number, not finite, or out of range.
     """
     bound = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
+    bound += f" and <= {maximum:g}" if minimum is not None else f" of magnitude <= {maximum:g}"
     try:
-        x = float(value)
-    except (TypeError, ValueError):
+        x = math.nan if isinstance(value, (str, bytes)) else float(value)
+    except (TypeError, ValueError, OverflowError):
         x = math.nan
     if (
-        isinstance(value, bool)
-        or not math.isfinite(x)
+        isinstance(value, (bool, np.bool_))
+        or not abs(x) <= maximum
         or (minimum is not None and (x <= minimum if strict else x < minimum))
     ):
         raise InputError(
@@ -50,9 +98,16 @@ def as_float_array(value: Any, name: str, ndmin: int = 0) -> np.ndarray:
     """
     try:
         raw = np.array(value, ndmin=ndmin)
-        if raw.dtype.kind not in "biufO":  # strings, complex numbers, dates, ...
+        if raw.dtype.kind not in "iufO" or _holds_bool(value):  # bools, strings, complex, ...
             raise TypeError(raw.dtype)
         return raw.astype(np.float64)
+    except OverflowError as err:
+        raise InputError(
+            f"{name} holds a number too large for a float (beyond 1.8e308), got {value!r:.60}",
+            argument=name,
+            expected="real numbers",
+            got=repr(value)[:60],
+        ) from err
     except (TypeError, ValueError) as err:
         raise InputError(
             f"{name} must hold real numbers, got {value!r:.60}",
@@ -62,13 +117,46 @@ def as_float_array(value: Any, name: str, ndmin: int = 0) -> np.ndarray:
         ) from err
 
 
-def check_time(value: Any, name: str) -> float:
-    """A finite time > 0 in [s].
+def _holds_bool(value: Any) -> bool:
+    """True when a (nested) list or tuple holds a boolean, which NumPy would read as 0 or 1."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, (list, tuple)):
+        return any(_holds_bool(v) for v in value)
+    return False
+
+
+def check_int(value: Any, name: str, minimum: int = 0, maximum: int = 2**63 - 1) -> int:
+    """``value`` as an int in [minimum, maximum] (an integral float passes; a bool does not).
 
     Raises:
-        InputError: not a finite number > 0.
+        InputError: not an integer, or out of range.
     """
-    return check_scalar(value, name, minimum=0.0, strict=True, what="time")
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    if isinstance(value, float) and value.is_integer():
+        ok, value = True, int(value)
+    if not ok or not minimum <= int(value) <= maximum:
+        raise InputError(
+            f"{name} must be an integer in [{minimum}, {maximum}], got {value!r:.60}",
+            argument=name,
+            expected=f"integer in [{minimum}, {maximum}]",
+            got=repr(value)[:60],
+        )
+    return int(value)
+
+
+#: Shortest time span robodyn takes (a duration, a step), [s]: below it a quintic's 1 / T^5
+#: overflows.
+MIN_TIME = 1e-9
+
+
+def check_time(value: Any, name: str) -> float:
+    """A finite time >= MIN_TIME (1 ns) in [s].
+
+    Raises:
+        InputError: not a finite number >= 1e-9.
+    """
+    return check_scalar(value, name, minimum=MIN_TIME, what="time", maximum=1e9)
 
 
 def check_writable(path: Path) -> None:
@@ -84,3 +172,40 @@ def check_writable(path: Path) -> None:
         raise RobodynError(f"cannot write {str(path)!r}: it is a folder")
     if not os.access(folder, os.W_OK):
         raise RobodynError(f"cannot write {str(path)!r}: folder {str(folder)!r} is not writable")
+
+
+def check_path(value: Any, name: str) -> Path:
+    """``value`` (a str or os.PathLike) as a Path.
+
+    Raises:
+        InputError: not a str or path, empty, or holding a NUL byte.
+    """
+    if not isinstance(value, (str, os.PathLike)):
+        raise InputError(
+            f"{name} must be a path (str or pathlib.Path), got {type(value).__name__}",
+            argument=name,
+            expected="str or pathlib.Path",
+            got=type(value).__name__,
+        )
+    text = os.fspath(value)
+    if not isinstance(text, str) or not text or "\x00" in text:
+        raise InputError(
+            f"{name} {text!r:.80} is not a usable path (empty, bytes or holding a NUL byte)",
+            argument=name,
+            expected="a non-empty path without NUL bytes",
+            got=repr(text)[:80],
+        )
+    return Path(text)
+
+
+def require_joints(arm: Any, what: str) -> None:
+    """Refuse an arm with no moving joints (n = 0) for ``what``, which needs some.
+
+    Raises:
+        RobodynError: arm.n == 0.
+    """
+    if arm.n == 0:
+        raise RobodynError(
+            f"{what} needs moving joints, and {arm.name} has none (every joint of its URDF is "
+            "fixed): expected an arm with at least one revolute, continuous or prismatic joint"
+        )

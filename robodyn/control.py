@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robodyn.checks import as_float_array
 from robodyn.errors import InputError
-from robodyn.trajectory import Hold, Reference
+from robodyn.trajectory import Hold, Reference, quintic
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -62,6 +62,16 @@ def _reference(target: Any, n: int | None) -> Reference:
     return reference
 
 
+def _check_state(q: Array, size: int, name: str) -> None:
+    if q.shape != (size,):
+        raise InputError(
+            f"{name} got q of shape {q.shape}; it was built for {size} joints",
+            argument="q",
+            expected=f"shape ({size},)",
+            got=f"shape {q.shape}",
+        )
+
+
 class PD:
     """tau = Kp (q_d - q) + Kv (qd_d - qd).
 
@@ -79,6 +89,8 @@ class PD:
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
         q_d, qd_d, _ = self.reference(t)
+        if q.shape != self.Kp.shape or qd.shape != self.Kp.shape:
+            _check_state(q if q.shape != self.Kp.shape else qd, len(self.Kp), type(self).__name__)
         return self.Kp * (q_d - q) + self.Kv * (qd_d - qd)
 
 
@@ -121,3 +133,38 @@ class ComputedTorque:
         q_d, qd_d, qdd_d = self.reference(t)
         command = qdd_d + self.Kv * (qd_d - qd) + self.Kp * (q_d - q)
         return self.arm.inverse_dynamics(q, qd, command)
+
+
+#: The controllers of ``robodyn simulate --controller``.
+CONTROLLERS = ("computed-torque", "pd-gravity", "pd", "none")
+
+
+def demo_controller(
+    arm: Manipulator, kind: str, q0: Array, q1: Array, duration: float
+) -> tuple[Any, Reference | None, str]:
+    """(controller, reference, description) of a demonstration run from q0 to q1 (shape (n,))
+    over ``duration`` [s]: computed torque (Kp = 100, Kv = 20: critically damped at 10 rad/s)
+    tracking a quintic that arrives at 3/4 of the duration; PD or PD plus gravity with gains
+    100 and 20 scaled by M(q1)'s diagonal (each joint's inertia), regulating to q1; or no
+    control (None)."""
+    if kind == "computed-torque":
+        reference = quintic(q0, q1, 0.75 * duration)
+        controller = ComputedTorque(arm, reference, Kp=100.0, Kv=20.0)
+        return (
+            controller,
+            reference,
+            f"computed torque tracking a quintic to q1 in {0.75 * duration:g} s",
+        )
+    if kind in ("pd", "pd-gravity"):
+        scale = np.diag(arm.M(q1))  # gains sized to each joint's inertia
+        if kind == "pd":
+            return PD(100.0 * scale, 20.0 * scale, q1), None, "pd regulating to q1"
+        return PDGravity(arm, 100.0 * scale, 20.0 * scale, q1), None, "pd-gravity regulating to q1"
+    if kind == "none":
+        return None, None, "free motion"
+    raise InputError(
+        f"controller {kind!r} is unknown; valid: {', '.join(CONTROLLERS)}",
+        argument="controller",
+        expected=" | ".join(CONTROLLERS),
+        got=repr(kind),
+    )

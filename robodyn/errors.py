@@ -14,6 +14,10 @@ class RobodynError(ValueError):
     """Base of every error robodyn raises for a bad model or a bad argument."""
 
 
+class RobodynWarning(UserWarning):
+    """A warning about a model robodyn loads with a simplification (e.g. ``<mimic>`` ignored)."""
+
+
 class URDFError(RobodynError):
     """The URDF cannot be used: unreadable XML, not a URDF, or an inconsistent model.
 
@@ -30,14 +34,18 @@ class InertiaError(URDFError):
     """A link's mass or inertia is not physical (negative, non-finite, not PSD, ...).
 
     Attributes:
-        link: the link's name.
-        value: the offending value (a mass in [kg] or a 3x3 inertia in [kg m^2]).
+        link: the (first) bad link's name.
+        value: its offending value (a mass in [kg] or a 3x3 inertia in [kg m^2]).
+        links: every bad link of the URDF.
+        escapable: True when only inertias are at fault (``validate_inertia=False`` loads it).
     """
 
     def __init__(self, message: str, link: str, value: object) -> None:
         super().__init__(message, element=f"link '{link}'")
         self.link = link
         self.value = value
+        self.links = [link]
+        self.escapable = True
 
 
 class UnknownRobotError(RobodynError):
@@ -89,6 +97,19 @@ class SingularInertiaError(RobodynError):
     def __init__(self, message: str, q: object) -> None:
         super().__init__(message)
         self.q = q
+
+    @classmethod
+    def at(cls, robot: str, q: object) -> SingularInertiaError:
+        """The error for robot ``robot``'s M(q) being singular at ``q``, shape (n,)."""
+        import numpy as np
+
+        q = np.array(q, dtype=float)
+        return cls(
+            f"M(q) of {robot} is singular at q = {np.array2string(q, precision=6)}: "
+            "forward dynamics needs an invertible inertia matrix (a joint whose motion moves "
+            "no mass, e.g. the polar arm at r = 0)",
+            q=q,
+        )
 
 
 class SimulationError(RobodynError):

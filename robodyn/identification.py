@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import as_float_array
+from robodyn.checks import as_float_array, check_scalar, require_joints
 from robodyn.errors import InputError, RobodynError
 
 if TYPE_CHECKING:
@@ -58,12 +58,13 @@ def regressor(arm: Manipulator, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> 
         qd: joint velocities, shape (n,), [rad/s] or [m/s].
         qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
     """
-    config = arm._config(q, "q")
-    qd = arm._vector(qd, "qd")
-    qdd = arm._vector(qdd, "qdd")
+    require_joints(arm, "regressor")
+    config = arm.joints.config(q, "q")
+    qd = arm.joints.vector(qd, "qd")
+    qdd = arm.joints.vector(qdd, "qdd")
     n = arm.n
     # eigenpy hands a (1, 10) matrix back as shape (10,)
-    inertial = pin.computeJointTorqueRegressor(arm.model, arm._data, config, qd, qdd).reshape(n, -1)
+    inertial = pin.computeJointTorqueRegressor(arm.model, arm.data, config, qd, qdd).reshape(n, -1)
     joint = np.zeros((n, n, len(JOINT_PARAMETER_NAMES)))
     rows = np.arange(n)
     joint[rows, rows, 0] = qd
@@ -118,10 +119,13 @@ def identify(
         max_condition: refuse samples whose base regressor is worse conditioned than this.
 
     Raises:
-        InputError: arrays not of shape (N, n) alike, or holding NaN or infinity.
+        InputError: arrays not of shape (N, n) alike, or holding NaN or infinity; a
+            max_condition that is not a number >= 1.
         RobodynError: fewer equations than identifiable parameters, or samples not exciting
             enough (condition number above ``max_condition``).
     """
+    require_joints(arm, "identify")
+    max_condition = check_scalar(max_condition, "max_condition", minimum=1.0, maximum=1e300)
     arrays = _samples(arm, {"q": q, "qd": qd, "qdd": qdd, "tau": tau})
     count = arrays["q"].shape[0]
     independent, E = base_structure(arm)

@@ -17,31 +17,32 @@ order (``joint_names``): an angle in [rad] for revolute and continuous joints (P
 a continuous joint as (cos, sin); robodyn converts), a displacement in [m] for prismatic
 joints. Gravity acts along the world's -z axis.
 
-A Manipulator is not thread-safe: it reuses one ``pinocchio.Data`` per model.
+Threads: a Manipulator computes in one ``pinocchio.Data`` of its own, so one arm must not be
+called from two threads at once. Loading is thread-safe, and so is one arm per thread (load it
+in each, or share the model and call :meth:`Manipulator.create_data` for code that computes on
+``arm.model`` directly). Every input is checked (dtype, shape, finite, norm <= 1e50, beyond
+which the dynamics would overflow); every output is a fresh array.
 """
 
 from __future__ import annotations
 
-import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn import identification, statespace
-from robodyn.checks import as_float_array, check_scalar
-from robodyn.errors import InputError, SingularInertiaError, URDFError
+from robodyn.checks import all_finite, check_scalar
+from robodyn.errors import SingularInertiaError, URDFError
+from robodyn.joints import JointSpace
 from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
-_ndarray = np.ndarray
-_F64 = np.dtype(np.float64)
 _crba = pin.crba
 _nle = pin.nonLinearEffects
 _gravity = pin.computeGeneralizedGravity
@@ -66,7 +67,7 @@ class Manipulator:
         package_dirs: folders that ``package://`` mesh URIs resolve against (for the viewer).
 
     Raises:
-        URDFError: the URDF is malformed, not a URDF, or an inconsistent model.
+        URDFError: the URDF is malformed, not a URDF, too large, or an inconsistent model.
         InertiaError: a link's mass or inertia is not physical.
         InputError: gravity is not a finite number >= 0.
     """
@@ -81,11 +82,13 @@ class Manipulator:
         validate_inertia: bool = True,
         package_dirs: Sequence[str | os.PathLike[str]] = (),
     ) -> None:
+        if name is not None and not isinstance(name, str):
+            raise URDFError(f"name must be a str (the robot's name), got {type(name).__name__}")
+        g = check_scalar(gravity, "gravity", minimum=0.0)
         if isinstance(urdf, ParsedURDF):
             parsed = urdf
         else:
             parsed = parse_urdf(urdf, source, validate_inertia=validate_inertia)
-        g = check_scalar(gravity, "gravity", minimum=0.0)
         model = _build_model(parsed, source)
         model.name = name or parsed.name
         model.gravity = pin.Motion(np.array([0.0, 0.0, -g]), np.zeros(3))
@@ -93,24 +96,27 @@ class Manipulator:
         self.package_dirs: list[Path] = [Path(d) for d in package_dirs]
         self._model = model
         self._data = model.createData()
-        # V = nonLinearEffects without gravity: one pass on a zero-gravity twin of the model.
+        # V = nonLinearEffects without gravity: one pass on a zero-gravity twin of the model,
+        # computing in the same Data (it fits any model of the same structure).
         self._model_no_gravity = pin.Model(model)
         self._model_no_gravity.gravity = pin.Motion.Zero()
-        self._data_no_gravity = self._model_no_gravity.createData()
 
         self.name: str = model.name
         self.n: int = model.nv
-        self.joint_names: list[str] = list(model.names)[1:]
-        self._shape = (self.n,)
-        joints = [parsed.joint(j) for j in self.joint_names]
-        self._damping = np.array([j.damping for j in joints], dtype=float)
-        self._friction = np.array([j.friction for j in joints], dtype=float)
+        specs = [parsed.joint(j) for j in list(model.names)[1:]]
+        #: The joint coordinates: checks and the q <-> configuration map (robodyn.joints).
+        self.joints = JointSpace(model, [j.type for j in specs], self.name)
+        self.joint_names: list[str] = list(self.joints.names)
+        self._damping = np.array([j.damping for j in specs], dtype=float)
+        self._friction = np.array([j.friction for j in specs], dtype=float)
         model.damping = self._damping.copy()
         model.friction = self._friction.copy()
         self._has_damping = bool(self._damping.any())
         self._has_coulomb = bool(self._friction.any())
-        self._joint_types = [j.type for j in joints]
-        self._setup_configuration_map()
+        self._armature = np.array(model.armature, dtype=float)  # reflected rotor inertia
+        self._vector = self.joints.vector
+        self._vectors = self.joints.vectors
+        self._config = self.joints.config
 
     # --- description ---------------------------------------------------------------------
 
@@ -121,14 +127,37 @@ class Manipulator:
         return self._model
 
     @property
+    def data(self) -> pin.Data:
+        """The arm's own ``pinocchio.Data``, which every method of the arm overwrites: for
+        code computing on :attr:`model` in the arm's thread (robodyn's statespace and
+        identification); elsewhere use :meth:`create_data`."""
+        return self._data
+
+    def create_data(self) -> pin.Data:
+        """A new ``pinocchio.Data`` for :attr:`model`, for code that calls Pinocchio itself
+        (one per thread; the arm's own methods use a Data of their own)."""
+        return self._model.createData()
+
+    @property
     def urdf(self) -> str:
         """The URDF text this arm was built from."""
         return self._parsed.text
 
     @property
+    def parsed_urdf(self) -> ParsedURDF:
+        """The validated URDF (its links, joints and the XML given to Pinocchio)."""
+        return self._parsed
+
+    @property
     def joint_types(self) -> list[str]:
         """URDF type of each joint: ``"revolute"``, ``"continuous"`` or ``"prismatic"``."""
-        return list(self._joint_types)
+        return list(self.joints.types)
+
+    @property
+    def radius_joints(self) -> list[str]:
+        """Prismatic joints declared to be radii (the polar and cylindrical arms' r): the model
+        ends where one reaches 0, so a simulation stops there."""
+        return list(self._parsed.radius_joints)
 
     @property
     def gravity(self) -> Vector:
@@ -149,7 +178,12 @@ class Manipulator:
     def position_limits(self) -> tuple[Vector, Vector]:
         """(lower, upper) joint limits, each shape (n,), [rad] or [m]; +-inf for continuous
         joints."""
-        return self._lower.copy(), self._upper.copy()
+        return self.joints.lower.copy(), self.joints.upper.copy()
+
+    @property
+    def body_names(self) -> list[str]:
+        """The link each joint moves (its child link), in joint order."""
+        return [self._parsed.joint(j).child for j in self.joint_names]
 
     def __repr__(self) -> str:
         return f"Manipulator({self.name!r}, n={self.n}, joints={self.joint_names})"
@@ -173,10 +207,7 @@ class Manipulator:
         """
         # Pinocchio's nonLinearEffects is C qd + G; on the zero-gravity twin it is V alone.
         return _nle(
-            self._model_no_gravity,
-            self._data_no_gravity,
-            self._config(q, "q"),
-            self._vector(qd, "qd"),
+            self._model_no_gravity, self._data, self._config(q, "q"), self._vector(qd, "qd")
         )
 
     def C(self, q: ArrayLike, qd: ArrayLike) -> Matrix:
@@ -216,8 +247,9 @@ class Manipulator:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
             qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
         """
-        qd = self._vector(qd, "qd")
-        tau = _rnea(self._model, self._data, self._config(q, "q"), qd, self._vector(qdd, "qdd"))
+        q, qd, qdd = self._vectors(q, qd, qdd, _ID_NAMES)
+        config = q if self.joints.identity_map else self.joints.to_config(q)
+        tau = _rnea(self._model, self._data, config, qd, qdd)
         if self._has_damping:
             tau += self._damping * qd
         if self._has_coulomb:
@@ -235,32 +267,46 @@ class Manipulator:
         Raises:
             SingularInertiaError: M(q) is singular (e.g. the polar arm at r = 0).
         """
-        qd = self._vector(qd, "qd")
-        tau = self._vector(tau, "tau")
+        q, qd, tau = self._vectors(q, qd, tau, _FD_NAMES)
         if self._has_damping:
             tau = tau - self._damping * qd
         if self._has_coulomb:
             tau = tau - self._friction * np.sign(qd)
-        qdd = _aba(self._model, self._data, self._config(q, "q"), qd, tau)
-        total = sum(qdd.tolist())
-        if total - total != 0.0 and not np.isfinite(qdd).all():
-            raise self._singular(q)
+        config = q if self.joints.identity_map else self.joints.to_config(q)
+        qdd = _aba(self._model, self._data, config, qd, tau)
+        if not all_finite(qdd):
+            raise SingularInertiaError.at(self.name, q)
         return qdd
 
-    def _acceleration(self, q: Vector, qd: Vector, tau: Vector) -> Vector:
-        """forward_dynamics without argument checks, for robodyn's integrators, which made
-        the (float64, shape (n,)) arguments themselves; non-finite where M(q) is singular."""
-        if self._has_damping:
-            tau = tau - self._damping * qd
-        if self._has_coulomb:
-            tau = tau - self._friction * np.sign(qd)
-        config = q if self._identity_map else self._config_via_map(q, "q")
-        return _aba(self._model, self._data, config, qd, tau)
+    def acceleration_function(
+        self, data: pin.Data | None = None
+    ) -> Callable[[Vector, Vector, Vector], Vector]:
+        """``qdd = fd(q, qd, tau)``: forward dynamics without argument checks, for integrators
+        that make their own float64 arrays of shape (n,). It computes in ``data`` (a new Data
+        by default), so each thread can have its own. Its result is non-finite where M(q) is
+        singular; it is Pinocchio's ABA itself when no friction or continuous joint needs
+        adding (then it returns a view into ``data``: copy what you keep)."""
+        model, data = self._model, data if data is not None else self.create_data()
+        aba, to_config = _aba, self.joints.to_config
+        damping, coulomb = self._damping, self._friction
+        has_damping, has_coulomb = self._has_damping, self._has_coulomb
+        identity = self.joints.identity_map
+
+        def fd(q: Vector, qd: Vector, tau: Vector) -> Vector:
+            if has_damping:
+                tau = tau - damping * qd
+            if has_coulomb:
+                tau = tau - coulomb * np.sign(qd)
+            return aba(model, data, q if identity else to_config(q), qd, tau)
+
+        return fd
 
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> float:
         """Kinetic energy T = qd^T M(q) qd / 2 in [J]."""
         qd = self._vector(qd, "qd")
-        return 0.5 * float(qd @ (self.M(q) @ qd))
+        bodies = pin.computeKineticEnergy(self._model, self._data, self._config(q, "q"), qd)
+        rotors = 0.5 * float(self._armature @ (qd * qd))  # Pinocchio's T leaves armature out
+        return float(bodies) + rotors
 
     def potential_energy(self, q: ArrayLike) -> float:
         """Potential energy P(q) in [J], zero for every mass at height z = 0 of the world."""
@@ -282,7 +328,11 @@ class Manipulator:
     ) -> tuple[Matrix, Matrix]:
         """(A, B), shapes (2n, 2n) and (2n, n), of xdot = f + g u about (q0, qd0, u0), from
         Pinocchio's analytic ABA derivatives. qd0 defaults to 0; u0 to the torque holding the
-        state, ID(q0, qd0, 0)."""
+        state, ID(q0, qd0, 0).
+
+        Raises:
+            SingularInertiaError: M(q0) is singular.
+        """
         return statespace.linearize(self, q0, qd0, u0)
 
     def momentum(self, q: ArrayLike, qd: ArrayLike) -> Vector:
@@ -290,14 +340,22 @@ class Manipulator:
         return statespace.momentum(self, q, qd)
 
     def hamiltonian(self, q: ArrayLike, p: ArrayLike) -> float:
-        """H(q, p) = p^T M(q)^-1 p / 2 + P(q), [J]."""
+        """H(q, p) = p^T M(q)^-1 p / 2 + P(q), [J].
+
+        Raises:
+            SingularInertiaError: M(q) is singular.
+        """
         return statespace.hamiltonian(self, q, p)
 
     def hamiltonian_dynamics(
         self, q: ArrayLike, p: ArrayLike, tau: ArrayLike
     ) -> tuple[Vector, Vector]:
         """(qdot, pdot), each shape (n,): qdot = dH/dp = M^-1 p and
-        pdot = -dH/dq + tau - F(qdot), computed analytically as C^T qdot - G + tau - F."""
+        pdot = -dH/dq + tau - F(qdot), computed analytically as C^T qdot - G + tau - F.
+
+        Raises:
+            SingularInertiaError: M(q) is singular.
+        """
         return statespace.hamiltonian_dynamics(self, q, p, tau)
 
     # --- linearity in the parameters (robodyn.identification) ------------------------------
@@ -321,129 +379,45 @@ class Manipulator:
         """Names of the entries of :meth:`parameters`, e.g. ``"link1.m"``, ``"theta1.damping"``."""
         return identification.parameter_names(self)
 
-    @property
-    def body_names(self) -> list[str]:
-        """The link each joint moves (its child link), in joint order."""
-        return [self._parsed.joint(j).child for j in self.joint_names]
-
-    # --- argument checks -------------------------------------------------------------------
-
-    def _vector(self, x: Any, name: str) -> Vector:
-        """``x`` as a finite float64 array of shape (n,); such an array passes uncopied.
-
-        The fast path costs about 0.25 us: a float64 array's values as a list, and their sum,
-        which is finite only if every value is (a 2-D array's rows make ``sum`` fail).
-        """
-        try:
-            if x.dtype is _F64:
-                values = x.tolist()
-                total = sum(values)
-                if total - total == 0.0 and len(values) == self.n:
-                    return x
-        except (AttributeError, TypeError):
-            pass
-        return self._checked(x, name)
-
-    def _checked(self, x: Any, name: str) -> Vector:
-        """The slow path of :meth:`_vector`: convert, or raise saying what is wrong."""
-        x = self._coerce(x, name)
-        if not np.isfinite(x).all():
-            bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(x))]
-            raise InputError(
-                f"{name} holds NaN or infinity at joint{'s' if len(bad) > 1 else ''} "
-                f"{', '.join(bad)}; expected finite numbers",
-                argument=name,
-                expected="finite numbers",
-                got=np.array2string(x, precision=4),
-            )
-        return x
-
-    def _coerce(self, x: Any, name: str) -> Vector:
-        raw = as_float_array(x, name)
-        if raw.shape != self._shape:
-            raise self._input_error(name, f"shape {self._shape}", f"shape {raw.shape}")
-        return raw
-
-    def _input_error(self, name: str, expected: str, got: str) -> InputError:
-        joints = ", ".join(self.joint_names[:8]) + (", ..." if self.n > 8 else "")
-        return InputError(
-            f"{name} has {got}, expected {expected} for {self.name} (joints: {joints})",
-            argument=name,
-            expected=expected,
-            got=got,
-        )
-
-    def _singular(self, q: Any) -> SingularInertiaError:
-        q = np.asarray(q, dtype=float)
-        return SingularInertiaError(
-            f"M(q) of {self.name} is singular at q = {np.array2string(q, precision=6)}: "
-            "forward dynamics needs an invertible inertia matrix (a joint whose motion moves "
-            "no mass, e.g. the polar arm at r = 0)",
-            q=q,
-        )
-
     # --- q (one angle per continuous joint) <-> Pinocchio's configuration -------------------
-
-    def _setup_configuration_map(self) -> None:
-        model = self._model
-        lower, upper = [], []
-        # Pinocchio orders joints' q and v entries alike, so a walk in joint order maps them.
-        self._continuous = [jtype == "continuous" for jtype in self._joint_types]
-        self._cont_v, self._cos_q, self._sin_q, self._lin_v, self._lin_q = [], [], [], [], []
-        for joint, continuous in zip(list(model.joints)[1:], self._continuous):
-            iq, iv = joint.idx_q, joint.idx_v
-            if continuous:
-                self._cont_v.append(iv)
-                self._cos_q.append(iq)
-                self._sin_q.append(iq + 1)
-                lower.append(-math.inf)
-                upper.append(math.inf)
-            else:
-                self._lin_v.append(iv)
-                self._lin_q.append(iq)
-                lower.append(float(model.lowerPositionLimit[iq]))
-                upper.append(float(model.upperPositionLimit[iq]))
-        self._lower = np.array(lower, dtype=float)
-        self._upper = np.array(upper, dtype=float)
-        # _config(q, "q"): checked q as Pinocchio's configuration; q itself when nq == nv.
-        self._identity_map = model.nq == model.nv
-        self._config = self._vector if self._identity_map else self._config_via_map
-
-    def _config_via_map(self, q: Any, name: str) -> Vector:
-        """Checked q, shape (n,), as Pinocchio's configuration vector, shape (nq,); used as
-        ``_config`` when some joint is continuous (otherwise ``_config`` is ``_vector``)."""
-        config: list[float] = []
-        for angle, continuous in zip(self._vector(q, name).tolist(), self._continuous):
-            if continuous:
-                config += (math.cos(angle), math.sin(angle))
-            else:
-                config.append(angle)
-        return np.array(config)
 
     def to_pinocchio(self, q: ArrayLike) -> Vector:
         """Pinocchio's configuration, shape (model.nq,), for joint positions q, shape (n,):
         a continuous joint's angle becomes (cos, sin)."""
-        return self._config_via_map(q, "q")
+        return np.array(self.joints.to_config(self._vector(q, "q")), dtype=float)
 
     def from_pinocchio(self, config: ArrayLike) -> Vector:
         """Joint positions q, shape (n,), from Pinocchio's configuration, shape (model.nq,)."""
-        config = np.asarray(config, dtype=float)
-        if config.shape != (self._model.nq,):
-            raise self._input_error("config", f"shape ({self._model.nq},)", f"shape {config.shape}")
-        q = np.empty(self.n)
-        q[self._lin_v] = config[self._lin_q]
-        q[self._cont_v] = np.arctan2(config[self._sin_q], config[self._cos_q])
-        return q
+        return self.joints.from_config(config)
+
+
+_ID_NAMES = ("q", "qd", "qdd")
+_FD_NAMES = ("q", "qd", "tau")
 
 
 def _build_model(parsed: ParsedURDF, source: str) -> pin.Model:
-    """Pinocchio's fixed-base model of a validated URDF, its parser's errors in our words."""
+    """Pinocchio's fixed-base model of a validated URDF, its parser's errors in our words.
+
+    urdfdom reports some faults (a number it cannot read) on stderr and builds the model
+    anyway, with that value zero: any error it prints refuses the model, except about visual
+    or collision geometry, which dynamics never use (the viewer reports those).
+    """
+    failure: Exception | None = None
     with captured_stderr() as stderr:
         try:
-            return pin.buildModelFromXML(parsed.xml)
+            model = pin.buildModelFromXML(parsed.xml)
         except (RuntimeError, ValueError) as err:
             failure = err
-    reason = parser_reason(stderr.getvalue()) or "its URDF parser rejected the model"
+    complaint = parser_reason(stderr.getvalue())
+    if failure is None and (not complaint or _geometry_only(complaint)):
+        return model
+    reason = complaint or "its URDF parser rejected the model"
     raise URDFError(
         f"{source}: Pinocchio cannot build robot {parsed.name!r}: {reason}"
     ) from failure
+
+
+def _geometry_only(complaint: str) -> bool:
+    """True when each of urdfdom's complaints ends in a visual or collision element."""
+    ends = [part for part in complaint.split("; ") if part.startswith("Could not parse")]
+    return bool(ends) and all(" visual element" in e or " collision element" in e for e in ends)

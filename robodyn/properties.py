@@ -6,6 +6,9 @@ and checks, through the arm's own public methods (so that a wrong method fails t
 - M(q) symmetric positive definite, m1 I <= M(q) <= m2 I (m1, m2 the extreme eigenvalues seen);
 - C(q, qd) qd = V(q, qd);
 - Mdot - 2C skew-symmetric (Mdot by central differences of M along qd);
+  (derivatives by Richardson-extrapolated central differences, error O(h^4), with the step
+  scaled down where the state moves fast: a well-conditioned check even for an arm whose M has
+  a condition number of 1e7, such as pr2)
 - V quadratic in qd, ||V(q, qd)|| <= v_b ||qd||^2;
 - the Christoffel symmetry C(q, x) y = C(q, y) x (V_m(q, x) y = V_m(q, y) x in the book);
 - G(q) = dP/dq, ||G(q)|| <= g_b;
@@ -26,15 +29,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robodyn.errors import InputError
+from robodyn.checks import check_int, require_joints
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
 
 #: Sampling ranges: |qd_i| <= QD_MAX [rad/s] or [m/s], |qdd_i| <= QDD_MAX [rad/s^2] or [m/s^2].
 QD_MAX, QDD_MAX = 2.0, 5.0
-#: Central-difference step along a state direction, [s].
-STEP = 1e-6
+#: Central-difference step along a state direction, [s], before scaling to the state.
+STEP = 1e-4
 
 
 @dataclass(frozen=True)
@@ -179,15 +182,12 @@ def check_properties(
         progress: show a progress bar (tqdm) on stderr.
 
     Raises:
-        InputError: samples is not a positive integer.
+        InputError: samples is not an integer >= 1, or seed not an integer >= 0.
+        RobodynError: the arm has no moving joints.
     """
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
-        raise InputError(
-            f"samples must be a positive integer, got {samples!r}",
-            argument="samples",
-            expected="integer >= 1",
-            got=repr(samples),
-        )
+    samples = check_int(samples, "samples", minimum=1, maximum=10**7)
+    seed = check_int(seed, "seed", minimum=0)
+    require_joints(arm, "check_properties")
     rng = np.random.default_rng(seed)
     lower, upper = arm.position_limits
     lower = np.where(np.isfinite(lower), lower, -np.pi)
@@ -252,8 +252,17 @@ def _coriolis_vector(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[floa
     return _relative(arm.C(s.q, s.qd) @ s.qd, arm.V(s.q, s.qd)), {}
 
 
+def _derivative(f: Callable[[float], Any], rate: float) -> Any:
+    """df/dt at t = 0 by Richardson-extrapolated central differences (error O(h^4)), with a
+    step h = STEP / (1 + rate) for a function that changes at about ``rate`` per second."""
+    h = STEP / (1.0 + rate)
+    coarse = (f(h) - f(-h)) / (2 * h)
+    fine = (f(h / 2) - f(-h / 2)) / h
+    return (4.0 * fine - coarse) / 3.0
+
+
 def _skew(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict]:
-    Mdot = (arm.M(s.q + STEP * s.qd) - arm.M(s.q - STEP * s.qd)) / (2 * STEP)
+    Mdot = _derivative(lambda t: arm.M(s.q + t * s.qd), float(np.abs(s.qd).max()))
     S = Mdot - 2 * arm.C(s.q, s.qd)
     scale = 1.0 + np.abs(Mdot).max() + np.abs(S).max()
     return float(max(np.abs(S + S.T).max(), abs(s.x @ S @ s.x)) / scale), {}
@@ -272,11 +281,7 @@ def _christoffel(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, d
 def _gravity(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict[str, float]]:
     G = arm.G(s.q)
     gradient = np.array(
-        [
-            (arm.potential_energy(s.q + STEP * e) - arm.potential_energy(s.q - STEP * e))
-            / (2 * STEP)
-            for e in np.eye(arm.n)
-        ]
+        [_derivative(lambda t, e=e: arm.potential_energy(s.q + t * e), 1.0) for e in np.eye(arm.n)]
     )
     return _relative(G, gradient), {"g_b": float(np.linalg.norm(G))}
 
@@ -294,7 +299,7 @@ def _energy(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict]:
         q, qd = s.q + t * s.qd, s.qd + t * qdd
         return arm.kinetic_energy(q, qd) + arm.potential_energy(q)
 
-    dH = (H(STEP) - H(-STEP)) / (2 * STEP)
+    dH = _derivative(H, float(np.abs(s.qd).max() + np.sqrt(np.abs(qdd).max())))
     power = float(s.qd @ (tau - arm.F(s.qd)))
     return abs(dH - power) / (1.0 + abs(power) + abs(float(s.qd @ tau))), {}
 

@@ -23,7 +23,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.checks import as_float_array
-from robodyn.errors import InputError
+from robodyn.errors import InputError, SingularInertiaError
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -45,7 +45,7 @@ def split_state(arm: Manipulator, x: ArrayLike) -> tuple[Array, Array]:
             expected=f"shape ({2 * arm.n},)",
             got=f"shape {x.shape}",
         )
-    return arm._vector(x[: arm.n], "q"), arm._vector(x[arm.n :], "qd")
+    return arm.joints.vector(x[: arm.n], "q"), arm.joints.vector(x[arm.n :], "qd")
 
 
 def inverse_inertia(arm: Manipulator, q: ArrayLike) -> Array:
@@ -54,11 +54,11 @@ def inverse_inertia(arm: Manipulator, q: ArrayLike) -> Array:
     Raises:
         SingularInertiaError: M(q) is singular.
     """
-    config = arm._config(q, "q")
-    Minv = pin.computeMinverse(arm.model, arm._data, config).reshape(arm.n, arm.n)
+    config = arm.joints.config(q, "q")
+    Minv = pin.computeMinverse(arm.model, arm.data, config).reshape(arm.n, arm.n)
     Minv = np.triu(Minv) + np.triu(Minv, 1).T  # Pinocchio fills the upper triangle
     if not np.isfinite(Minv).all():
-        raise arm._singular(q)
+        raise SingularInertiaError.at(arm.name, q)
     return Minv
 
 
@@ -86,14 +86,14 @@ def linearize(
             so that (q0, qd0) is an equilibrium when qd0 = 0.
     """
     n = arm.n
-    qd0 = np.zeros(n) if qd0 is None else arm._vector(qd0, "qd0")
-    u0 = arm.inverse_dynamics(q0, qd0, np.zeros(n)) if u0 is None else arm._vector(u0, "u0")
-    config = arm._config(q0, "q0")
+    qd0 = np.zeros(n) if qd0 is None else arm.joints.vector(qd0, "qd0")
+    u0 = arm.inverse_dynamics(q0, qd0, np.zeros(n)) if u0 is None else arm.joints.vector(u0, "u0")
+    config = arm.joints.config(q0, "q0")
     tau = u0 - arm.F(qd0)
-    dqdd_dq, dqdd_dqd, Minv = pin.computeABADerivatives(arm.model, arm._data, config, qd0, tau)
+    dqdd_dq, dqdd_dqd, Minv = pin.computeABADerivatives(arm.model, arm.data, config, qd0, tau)
     dqdd_dq, dqdd_dqd, Minv = (np.array(m).reshape(n, n) for m in (dqdd_dq, dqdd_dqd, Minv))
     if not (np.isfinite(dqdd_dq).all() and np.isfinite(Minv).all()):
-        raise arm._singular(q0)
+        raise SingularInertiaError.at(arm.name, q0)
     Minv = np.triu(Minv) + np.triu(Minv, 1).T
     dqdd_dqd = dqdd_dqd - Minv * arm.damping  # d/dqd of -M^-1 (damping * qd)
     A = np.block([[np.zeros((n, n)), np.eye(n)], [dqdd_dq, dqdd_dqd]])
@@ -103,21 +103,25 @@ def linearize(
 
 def momentum(arm: Manipulator, q: ArrayLike, qd: ArrayLike) -> Array:
     """Generalized momentum p = M(q) qd, shape (n,)."""
-    return arm.M(q) @ arm._vector(qd, "qd")
+    return arm.M(q) @ arm.joints.vector(qd, "qd")
 
 
 def hamiltonian(arm: Manipulator, q: ArrayLike, p: ArrayLike) -> float:
-    """H(q, p) = p^T M^-1 p / 2 + P(q), [J]."""
-    p = arm._vector(p, "p")
-    return 0.5 * float(p @ np.linalg.solve(arm.M(q), p)) + arm.potential_energy(q)
+    """H(q, p) = p^T M^-1 p / 2 + P(q), [J].
+
+    Raises:
+        SingularInertiaError: M(q) is singular.
+    """
+    p = arm.joints.vector(p, "p")
+    return 0.5 * float(p @ (inverse_inertia(arm, q) @ p)) + arm.potential_energy(q)
 
 
 def hamiltonian_dynamics(
     arm: Manipulator, q: ArrayLike, p: ArrayLike, tau: ArrayLike
 ) -> tuple[Array, Array]:
     """(qdot, pdot), each shape (n,): qdot = M^-1 p, pdot = -dH/dq + tau - F(qdot)."""
-    p = arm._vector(p, "p")
-    tau = arm._vector(tau, "tau")
+    p = arm.joints.vector(p, "p")
+    tau = arm.joints.vector(tau, "tau")
     qdot = inverse_inertia(arm, q) @ p
     pdot = arm.C(q, qdot).T @ qdot - arm.G(q) + tau - arm.F(qdot)
     return qdot, pdot

@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.checks import as_float_array, check_time
 from robodyn.errors import InputError
+
+if TYPE_CHECKING:
+    from robodyn.manipulator import Manipulator
 
 Array = NDArray[np.float64]
 Reference = Callable[[float], tuple[Array, Array, Array]]
@@ -31,6 +35,34 @@ def _points(value: ArrayLike, name: str, n: int | None = None) -> Array:
             got=f"shape {x.shape}",
         )
     return x
+
+
+def _per_joint(value: ArrayLike, name: str, n: int) -> Array:
+    x = _points(value, name)
+    if x.shape == (1,):
+        return np.full(n, x[0])
+    if x.shape != (n,):
+        raise InputError(
+            f"{name} must be a scalar or shape ({n},) like center, got shape {x.shape}",
+            argument=name,
+            expected=f"scalar or shape ({n},)",
+            got=f"shape {x.shape}",
+        )
+    return x
+
+
+def default_goal(arm: Manipulator) -> tuple[Array, Array]:
+    """(q0, q1), each shape (n,), of a demonstration motion (``robodyn simulate``): q0 in the
+    middle of the limits (0 for unlimited angles); q1 moves joint i by a fraction
+    (1, -0.75, 0.5, -0.6, 0.8, -0.4, 0.3, -0.9, repeating) of a quarter of its range (at most
+    1 rad or 1 m), inside the limits, so that no two joints draw the same curve."""
+    lower, upper = arm.position_limits
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    q0 = np.where(finite, (lower + upper) / 2, 0.0)
+    span = np.where(finite, upper - lower, 4.0)
+    fractions = np.array([1.0, -0.75, 0.5, -0.6, 0.8, -0.4, 0.3, -0.9])
+    step = fractions[np.arange(arm.n) % len(fractions)] * np.minimum(span / 4, 1.0)
+    return q0, np.clip(q0 + step, lower, upper)
 
 
 class Quintic:
@@ -84,7 +116,7 @@ class Sinusoid:
         self.center = _points(center, "center")
         n = len(self.center)
         self.amplitude, self.frequency, self.phase = (
-            np.broadcast_to(_points(v, name), (n,)).astype(float)
+            _per_joint(v, name, n)
             for v, name in ((amplitude, "amplitude"), (frequency, "frequency"), (phase, "phase"))
         )
         self._omega = 2.0 * np.pi * self.frequency
@@ -116,6 +148,13 @@ class ViaPoints:
                 argument="points",
                 expected="(len(times), n)",
                 got=f"shape {values.shape}",
+            )
+        if not np.isfinite(values).all():
+            raise InputError(
+                "points hold NaN or infinity; expected finite joint positions",
+                argument="points",
+                expected="finite numbers",
+                got=np.array2string(values, precision=4, threshold=20),
             )
         if not np.all(np.diff(self.times) > 0):
             raise InputError(

@@ -13,6 +13,8 @@ import math
 import os
 import re
 import tempfile
+import threading
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -22,7 +24,7 @@ from typing import Any
 import numpy as np
 from lxml import etree
 
-from robodyn.errors import InertiaError, URDFError
+from robodyn.errors import InertiaError, RobodynWarning, URDFError
 
 #: Joint types robodyn models, each with its number of degrees of freedom.
 SUPPORTED_JOINT_TYPES = {"revolute": 1, "continuous": 1, "prismatic": 1, "fixed": 0}
@@ -35,7 +37,21 @@ INERTIA_ATOL = 1e-9
 #: Largest magnitude of a URDF number robodyn accepts ([m], [kg], [kg m^2], ...): beyond it,
 #: products in the dynamics could overflow to infinity.
 MAX_MAGNITUDE = 1e9
+#: Most links and most moving joints robodyn loads. Pinocchio's URDF parser recurses once per
+#: link and overflows the C stack (a crash) near 4000 links in a chain; its Data holds a 6 x n
+#: matrix per joint, so memory grows with n^3 (measured: 68 MB at n = 100, 0.5 GB at 200,
+#: 1.7 GB at 300).
+MAX_LINKS = 1000
+MAX_JOINTS = 128
+#: Namespace of robodyn's own URDF elements, e.g. ``<robodyn:radius joint="r"/>`` (a
+#: prismatic joint that is a radius: the model ends where it reaches 0). Other readers ignore
+#: them.
+ROBODYN_NAMESPACE = "urn:robodyn"
 _ESCAPE = "; pass validate_inertia=False to load it anyway"
+# A number as urdfdom reads it (C++ istringstream in the classic locale): optional leading
+# white space, ASCII digits, nothing after. Python's float() also reads "1 ", "1_0", "inf" and
+# full-width digits, which urdfdom refuses (and then builds the link with mass 0).
+_NUMBER = re.compile(r"[ \t\n\v\f\r]*[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
 
 _PARSER = etree.XMLParser(
     resolve_entities=False,
@@ -77,6 +93,7 @@ class ParsedURDF:
         xml: the validated XML re-serialized without comments or DTD, for Pinocchio.
         links: link names in file order.
         joints: joints in file order.
+        radius_joints: prismatic joints declared radii by ``<robodyn:radius joint=...>``.
     """
 
     name: str
@@ -84,6 +101,7 @@ class ParsedURDF:
     xml: str
     links: tuple[str, ...]
     joints: tuple[JointSpec, ...]
+    radius_joints: tuple[str, ...] = ()
 
     def joint(self, name: str) -> JointSpec:
         """The joint called ``name``."""
@@ -141,15 +159,72 @@ def parse_urdf(
 
     link_elements = _link_elements(root)
     links = list(link_elements)
-    joints = tuple(_read_joint(el, links) for el in root.iterfind("joint"))
+    joint_elements = list(root.iterfind("joint"))
+    moving = sum(el.get("type") != "fixed" for el in joint_elements)
+    if len(links) > MAX_LINKS or moving > MAX_JOINTS:
+        raise URDFError(
+            f"{source}: robot {name!r} has {len(links)} links and {moving} moving joints; "
+            f"robodyn loads at most {MAX_LINKS} links and {MAX_JOINTS} moving joints "
+            "(beyond them Pinocchio's parser can crash and its memory grows with the cube "
+            "of the joint count)"
+        )
+    joints = tuple(_read_joint(el, links) for el in joint_elements)
     root_link = _check_tree(links, joints)
     welded = _welded_to(root_link, joints)
+    faults = []
     for link, el in link_elements.items():
         inertial = el.find("inertial")
         if inertial is not None:
-            _check_inertial(inertial, link, physical=validate_inertia and link not in welded)
+            fault = _check_inertial(
+                inertial, link, physical=validate_inertia and link not in welded
+            )
+            if fault is not None:
+                faults.append(fault)
+    if faults:
+        raise _inertia_errors(faults, source)
+    mimics = [el.get("name") for el in joint_elements if el.find("mimic") is not None]
+    if mimics:
+        warnings.warn(
+            f"{source}: joint{'s' if len(mimics) > 1 else ''} {', '.join(map(str, mimics))} "
+            "carry <mimic>, which robodyn ignores: each is an independent joint of q",
+            RobodynWarning,
+            stacklevel=3,
+        )
+    radius = _radius_joints(root, joints)
     xml = etree.tostring(root, encoding="unicode")
-    return ParsedURDF(name=name, text=text, xml=xml, links=tuple(links), joints=joints)
+    return ParsedURDF(
+        name=name, text=text, xml=xml, links=tuple(links), joints=joints, radius_joints=radius
+    )
+
+
+def _radius_joints(root: etree._Element, joints: tuple[JointSpec, ...]) -> tuple[str, ...]:
+    """Joints named by ``<robodyn:radius joint=...>``; each must be prismatic."""
+    names = []
+    kinds = {j.name: j.type for j in joints}
+    for el in root.iterfind(f"{{{ROBODYN_NAMESPACE}}}radius"):
+        joint = el.get("joint")
+        if kinds.get(joint) != "prismatic":
+            raise URDFError(
+                f"<robodyn:radius joint={joint!r}> must name a prismatic joint; prismatic "
+                f"joints: {', '.join(k for k, v in kinds.items() if v == 'prismatic') or 'none'}"
+            )
+        names.append(str(joint))
+    return tuple(names)
+
+
+def _inertia_errors(faults: list[tuple[str, str, object, bool]], source: str) -> InertiaError:
+    """One InertiaError naming every bad link (link, reason, value, escapable)."""
+    escapable = all(fault[3] for fault in faults)
+    reasons = "; ".join(f"link '{link}': {reason}" for link, reason, _, _ in faults)
+    count = f"{len(faults)} links have" if len(faults) > 1 else "a link has"
+    error = InertiaError(
+        f"{source}: {count} non-physical mass or inertia: {reasons}{_ESCAPE if escapable else ''}",
+        faults[0][0],
+        faults[0][2],
+    )
+    error.links = [fault[0] for fault in faults]
+    error.escapable = escapable
+    return error
 
 
 def _entities(root: etree._Element) -> Iterator[object]:
@@ -159,10 +234,9 @@ def _entities(root: etree._Element) -> Iterator[object]:
 def _floats(el: etree._Element, attr: str, count: int, where: str, default: str) -> list[float]:
     """Parse ``count`` finite floats of magnitude <= MAX_MAGNITUDE from attribute ``attr``."""
     raw = el.get(attr, default)
-    try:
-        values = [float(tok) for tok in raw.split()]
-    except ValueError:
-        values = []
+    # urdfdom splits vectors at spaces only; a scalar is one number
+    tokens = [tok for tok in raw.split(" ") if tok] if count > 1 else [raw]
+    values = [float(tok) for tok in tokens] if all(map(_NUMBER.match, tokens)) else []
     if len(values) != count or not all(abs(v) <= MAX_MAGNITUDE for v in values):  # NaN fails
         raise URDFError(
             f"{where}: <{el.tag} {attr}={raw!r}> expected {count} finite number"
@@ -200,23 +274,33 @@ def _link_elements(root: etree._Element) -> dict[str, etree._Element]:
     return links
 
 
-def _check_inertial(inertial: etree._Element, link: str, physical: bool) -> None:
+def _check_inertial(
+    inertial: etree._Element, link: str, physical: bool
+) -> tuple[str, str, object, bool] | None:
+    """Check one link's <inertial>; returns (link, reason, value, escapable) when its mass or
+    inertia is not physical (the caller names every such link at once)."""
     where = f"link '{link}'"
     _check_origin(inertial, where)
     mass_el = inertial.find("mass")
     if mass_el is None:
         raise URDFError(f"{where}: <inertial> has no <mass value=...>", element=where)
     raw = mass_el.get("value")
-    try:
-        mass = float(raw) if raw is not None else math.nan
-    except ValueError:
-        mass = math.nan
-    if not 0.0 <= mass <= MAX_MAGNITUDE:  # NaN fails
-        raise InertiaError(
-            f"{where}: mass {raw!r} is not physical; expected a finite mass >= 0 [kg] "
-            f"(at most {MAX_MAGNITUDE:g})",
+    if raw is None or not _NUMBER.match(raw):
+        return (
             link,
+            f"<mass value={raw!r}> is not a number as URDF parsers read it; expected a "
+            "decimal number such as 1.5 or 2e-3, with no trailing space or other text (a "
+            "parser would read it as 0)",
             raw,
+            False,
+        )
+    mass = float(raw)
+    if not 0.0 <= mass <= MAX_MAGNITUDE:
+        return (
+            link,
+            f"mass {raw!r} is not physical; expected a mass >= 0 [kg] (at most {MAX_MAGNITUDE:g})",
+            raw,
+            False,
         )
     inertia_el = inertial.find("inertia")
     if inertia_el is None:
@@ -225,7 +309,12 @@ def _check_inertial(inertial: etree._Element, link: str, physical: bool) -> None
         _float(inertia_el, attr, where) for attr in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     )
     if physical:
-        check_inertia(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]), link)
+        inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        try:
+            check_inertia(inertia, link)
+        except InertiaError as err:
+            return link, str(err).removeprefix(f"{where}: ").removesuffix(_ESCAPE), inertia, True
+    return None
 
 
 def check_inertia(inertia: np.ndarray, link: str) -> None:
@@ -391,11 +480,18 @@ class _Captured:
         return self.text
 
 
+_STDERR_LOCK = threading.Lock()
+
+
 @contextmanager
 def captured_stderr() -> Iterator[_Captured]:
-    """Collect what C++ code writes to file descriptor 2 (urdfdom prints its errors there)."""
+    """Collect what C++ code writes to file descriptor 2 (urdfdom prints its errors there).
+
+    File descriptor 2 belongs to the whole process: one capture at a time (a lock), so that
+    threads loading robots at once each restore it.
+    """
     captured = _Captured()
-    with tempfile.TemporaryFile(mode="w+b") as sink:
+    with _STDERR_LOCK, tempfile.TemporaryFile(mode="w+b") as sink:
         saved = os.dup(2)
         os.dup2(sink.fileno(), 2)
         try:
@@ -405,6 +501,14 @@ def captured_stderr() -> Iterator[_Captured]:
             os.close(saved)
             sink.seek(0)
             captured.text = sink.read().decode("utf-8", errors="replace")
+
+
+_SOURCE_PATH = re.compile(r"\s*(?:at line \d+ in |in )?\S*\.(?:cpp|hpp|hxx|cxx|cc|h)\b(?::\d+)?")
+
+
+def without_source_paths(text: str) -> str:
+    """``text`` (a C++ exception's message) on one line, without C++ source paths."""
+    return " ".join(_SOURCE_PATH.sub("", text).split()).strip(" :")
 
 
 def parser_reason(text: str) -> str:

@@ -145,7 +145,7 @@ def test_check_fails_with_exit_1_naming_the_property(capsys, tmp_path):
     path = tmp_path / "bad.urdf"
     path.write_text(NON_PHYSICAL)
     code, _, err = run(capsys, "check", str(path), "--samples", "10")
-    assert code == 2 and "not positive semi-definite" in err and "validate_inertia" in err
+    assert code == 2 and "not positive semi-definite" in err and "--no-validate-inertia" in err
     code, out, _ = run(capsys, "check", str(path), "--samples", "10", "--no-validate-inertia")
     assert code == 1
     assert "FAILED: inertia" in out
@@ -153,7 +153,7 @@ def test_check_fails_with_exit_1_naming_the_property(capsys, tmp_path):
 
 def test_check_rejects_zero_samples(capsys):
     code, _, err = run(capsys, "check", "elbow", "--samples", "0")
-    assert code == 2 and "samples must be a positive integer, got 0" in err
+    assert code == 2 and "samples must be an integer in [1, 10000000], got 0" in err
 
 
 def test_simulate_runs_the_default_computed_torque_motion(capsys, tmp_path):

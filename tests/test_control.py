@@ -118,7 +118,10 @@ def test_hold_stays_put():
 @pytest.mark.parametrize(
     ("make", "match"),
     [
-        (lambda: trajectory.quintic([0, 0], [1, 1], 0.0), "duration must be a finite time > 0"),
+        (
+            lambda: trajectory.quintic([0, 0], [1, 1], 0.0),
+            "duration must be a finite time >= 1e-09",
+        ),
         (
             lambda: trajectory.quintic([0, 0], [1], 1.0),
             r"q1 must be a finite vector of shape \(2,\)",

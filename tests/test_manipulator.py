@@ -212,9 +212,20 @@ def test_non_finite_inputs_are_rejected_naming_the_joint(ur5, bad):
         ur5.inverse_dynamics(np.zeros(6), qd, np.zeros(6))
 
 
-def test_large_finite_inputs_whose_sum_overflows_are_accepted(ur5):
-    q = np.full(6, 1e308)
-    assert ur5.G(q).shape == (6,)
+def test_large_inputs_below_the_bound_are_accepted_and_finite(ur5):
+    q = np.full(6, 1e40)
+    assert np.isfinite(ur5.G(q)).all() and np.isfinite(ur5.V(q, q)).all()
+
+
+@pytest.mark.parametrize("big", [1e200, 1e308, 10**400])
+def test_inputs_that_would_overflow_are_an_input_error_naming_them(big):
+    polar = rd.arms.polar()
+    with pytest.raises(
+        rd.InputError, match="qd (= .* is too large .*norm <= 1e\\+50|holds a number too large)"
+    ):
+        polar.V([0.3, 1.0], [0.0, big])
+    with pytest.raises(rd.InputError, match="q (= .* is too large|holds a number too large)"):
+        polar.M([0.3, big])
 
 
 @pytest.mark.parametrize("bad", [["a"] * 6, "abcdef", [1j] * 6, None, [[1, 2], [3]], object()])
@@ -252,7 +263,9 @@ def test_singular_error_keeps_q():
 
 def test_from_pinocchio_rejects_wrong_length():
     arm = rd.load("double_pendulum_continuous")
-    with pytest.raises(rd.InputError, match=r"config has shape \(2,\), expected shape \(4,\)"):
+    with pytest.raises(
+        rd.InputError, match=r"config has shape \(2,\), expected finite numbers of shape \(4,\)"
+    ):
         arm.from_pinocchio([0.0, 0.0])
 
 

@@ -115,5 +115,5 @@ def test_non_positive_definite_m_fails_at_any_tolerance():
 
 @pytest.mark.parametrize("samples", [0, -5, 2.5, "ten", True])
 def test_samples_must_be_a_positive_integer(samples):
-    with pytest.raises(rd.InputError, match="samples must be a positive integer"):
+    with pytest.raises(rd.InputError, match="samples must be an integer in"):
         rd.check_properties(rd.arms.elbow(), samples=samples)

@@ -246,25 +246,46 @@ def test_loading_a_file_that_is_not_a_trajectory(tmp_path):
 
 def test_saving_into_a_missing_folder_is_a_clear_error(traj, tmp_path):
     for write in (traj.save, traj.to_csv, traj.plot):
+        suffix = ".png" if write == traj.plot else ".out"
         with pytest.raises(rd.RobodynError, match="does not exist"):
-            write(tmp_path / "no" / "such" / "run.out")
+            write(tmp_path / "no" / "such" / f"run{suffix}")
 
 
 # --- bad input ------------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(
+    "controller, match",
+    [
+        (lambda t, q, qd: np.zeros(3), r"t = 0 s: the controller returned shape \(3,\)"),
+        (lambda t, q, qd: [np.nan, 0.0], "t = 0 s: the controller returned NaN"),
+        (
+            lambda t, q, qd: np.zeros(2) if t < 0.05 else np.zeros(3),
+            r"t = 0.05\d* s: .*shape \(3,\)",
+        ),
+        (lambda t, q, qd: np.zeros(2) if t < 0.05 else None, r"t = 0.05\d* s: .*returned None"),
+        (lambda t, q, qd: np.zeros(2) if t < 0.05 else "ab", r"t = 0.05\d* s: .*returned str"),
+    ],
+)
+@pytest.mark.parametrize("method", ["rk4", "RK45"])
+def test_a_bad_controller_output_stops_the_run_naming_the_time(controller, match, method):
+    with pytest.raises(rd.SimulationError, match=match) as info:
+        rd.simulate(
+            rd.arms.elbow(), [0.0, 0.0], [0.0, 0.0], 0.1, controller=controller, method=method
+        )
+    assert ".cpp" not in str(info.value) and ".hpp" not in str(info.value)
+
+
+@pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        (dict(duration=0.0), "duration must be a finite time > 0"),
+        (dict(duration=0.0), "duration must be a finite time >= 1e-09"),
         (dict(duration=float("nan")), "duration must be"),
-        (dict(dt=-1e-3), "dt must be a finite time > 0"),
+        (dict(dt=-1e-3), "dt must be a finite time >= 1e-09"),
         (dict(control_dt=0.0015), r"control_dt = 0.0015 s must be a whole multiple"),
         (dict(method="euler"), "method 'euler' is unknown; valid: rk4, RK45"),
         (dict(controller="pd"), "controller must be a callable"),
-        (dict(controller=lambda t, q, qd: np.zeros(3)), r"returned shape \(3,\)"),
-        (dict(controller=lambda t, q, qd: [np.nan, 0.0]), "with NaN or infinity"),
-        (dict(disturbance=lambda t: np.zeros(5)), r"disturbance must be a callable t -> tau_d"),
+        (dict(disturbance=lambda t: np.zeros(5)), r"disturbance\(0\) returned shape \(5,\)"),
         (dict(q0=[0.0]), r"q0 has shape \(1,\), expected shape \(2,\)"),
         (dict(qd0=[0.0, np.nan]), "qd0 holds NaN"),
         (dict(duration=1e9), r"duration / dt = 1e\+12 steps; one run takes at most 1e\+07"),

@@ -175,7 +175,8 @@ def test_negative_friction_is_rejected():
 
 @pytest.mark.parametrize("mass", ["-1", "nan", "inf", "heavy"])
 def test_negative_or_non_finite_mass_is_rejected(mass):
-    with pytest.raises(rd.InertiaError, match=f"link 'l1': mass '{mass}' is not physical") as info:
+    match = f"link 'l1': (mass '{mass}' is not physical|<mass value='{mass}'> is not a number)"
+    with pytest.raises(rd.InertiaError, match=match) as info:
         rd.from_urdf_string(robot([dict(name="base"), dict(name="l1", mass=mass)]))
     assert info.value.link == "l1"
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import robodyn as rd
-from robodyn.browser import find_chromium, screenshot
-from robodyn.viewer import SceneWindow, Viewer
+from robodyn.viz.browser import find_chromium, screenshot
+from robodyn.viz.viewer import SceneWindow, Viewer
 
 CHROMIUM = find_chromium()
 # Under CI the browser tests must run (.ci/run installs Chromium); elsewhere they need it.
@@ -49,7 +49,9 @@ def empty_page(tmp_path_factory):
 
 
 def test_an_empty_scene_window_renders_a_page():
-    assert "MeshCat.Viewer" in SceneWindow().html()
+    from robodyn.viz.page import scene_html
+
+    assert "MeshCat.Viewer" in scene_html(SceneWindow())
 
 
 # --- the page --------------------------------------------------------------------------------
@@ -208,14 +210,14 @@ def test_missing_meshes_are_a_clear_error(tmp_path):
 
 def test_play_speed_must_be_positive(elbow_motion, tmp_path):
     arm, traj = elbow_motion
-    with pytest.raises(rd.RobodynError, match="speed must be a finite number > 0"):
+    with pytest.raises(rd.RobodynError, match="speed must be a finite number >= 0.001"):
         Viewer(arm, live=False).save_html(tmp_path / "x.html", traj, speed=0.0)
 
 
 def test_a_server_that_stops_answering_is_a_clear_error(monkeypatch):
-    import robodyn.viewer as viewer_module
+    import robodyn.viz.scene as scene_module
 
-    monkeypatch.setattr(viewer_module, "SERVER_START_TIMEOUT", 1.0)
+    monkeypatch.setattr(scene_module, "SERVER_TIMEOUT", 1.0)
     viewer = Viewer(rd.arms.elbow())
     viewer._server.kill()
     viewer._server.wait()
@@ -225,7 +227,7 @@ def test_a_server_that_stops_answering_is_a_clear_error(monkeypatch):
 
 
 def test_screenshots_need_chromium(monkeypatch, tmp_path):
-    import robodyn.browser as browser
+    import robodyn.viz.browser as browser
 
     monkeypatch.setattr(browser, "find_chromium", lambda: None)
     with pytest.raises(rd.RobodynError, match="screenshots need Chromium"):

@@ -1,7 +1,7 @@
 """Meshcat in the browser: the arm and its motion, live and as a self-contained HTML page.
 
 ``rd.Viewer(arm)`` starts a Meshcat server bound to 127.0.0.1 only (robodyn's own launcher,
-:mod:`robodyn.meshcat_server`; meshcat-python's binds every interface) or attaches to a running
+:mod:`robodyn.viz.server`; meshcat-python's binds every interface) or attaches to a running
 one given its ZeroMQ URL, and draws the URDF's visual geometry through Pinocchio's
 MeshcatVisualizer (primitive shapes for the textbook arms, meshes for example-robot-data
 robots). Every drawing command is also kept in a local scene tree, so ``save_html`` writes a
@@ -13,145 +13,34 @@ Needs the ``viz`` extra (meshcat; ``pip install robodyn[viz]``).
 
 from __future__ import annotations
 
-import atexit
 import math
 import os
-import select
+import re
 import subprocess
-import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from robodyn.checks import check_writable
+from robodyn.checks import check_path, check_scalar
 from robodyn.errors import RobodynError
-from robodyn.urdf import captured_stderr, parser_reason
+from robodyn.urdf import captured_stderr, parser_reason, without_source_paths
+from robodyn.viz.page import write_page
+from robodyn.viz.scene import SceneWindow, import_meshcat
+from robodyn.viz.server import start_server, stop_server
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
-    from robodyn.simulate import Trajectory
+    from robodyn.simulation import Trajectory
 
 #: Frames per second of exported animations and of ``play``.
 FPS = 30
-SERVER_START_TIMEOUT = 30.0  # [s]
+#: Most frames of one animation or playback (an hour at 30 fps).
+MAX_FRAMES = 108_000
 TRAIL_COLOR = 0xE07020
-
-
-def _meshcat() -> Any:
-    try:
-        import meshcat
-        import meshcat.geometry  # noqa: F401
-    except ImportError as err:  # pragma: no cover - meshcat is a dependency
-        raise RobodynError(
-            "the viewer needs meshcat; you can install it by `pip install robodyn[viz]`"
-        ) from err
-    return meshcat
-
-
-class SceneWindow:
-    """A meshcat-python "window" that keeps the scene as meshcat's server does (latest object,
-    transform, properties and animation per path) and forwards each command to a live server
-    when it has one. :meth:`html` renders the kept scene as a self-contained page."""
-
-    def __init__(self, zmq_url: str | None = None, web_url: str | None = None) -> None:
-        from meshcat.servers.tree import SceneTree
-
-        self.tree = SceneTree()
-        self.zmq_url, self.web_url = zmq_url, web_url
-        self._socket: Any = None
-        if zmq_url is not None:
-            import zmq
-
-            self._socket = zmq.Context.instance().socket(zmq.REQ)
-            self._socket.setsockopt(zmq.RCVTIMEO, int(SERVER_START_TIMEOUT * 1000))
-            self._socket.setsockopt(zmq.LINGER, 0)
-            self._socket.connect(zmq_url)
-            if web_url is None:
-                self.web_url = self._request(b"url").decode("utf-8")
-                # meshcat's own client reconnects after asking for the URL; so do we
-                self._socket.close()
-                self._socket = zmq.Context.instance().socket(zmq.REQ)
-                self._socket.setsockopt(zmq.RCVTIMEO, int(SERVER_START_TIMEOUT * 1000))
-                self._socket.setsockopt(zmq.LINGER, 0)
-                self._socket.connect(zmq_url)
-
-    def _request(self, *frames: bytes) -> bytes:
-        import zmq
-
-        assert self._socket is not None  # only called with a live server
-        try:
-            self._socket.send_multipart(list(frames))
-            return bytes(self._socket.recv())
-        except zmq.error.Again as err:
-            raise RobodynError(
-                f"the Meshcat server at {self.zmq_url} does not answer "
-                f"(waited {SERVER_START_TIMEOUT:g} s)"
-            ) from err
-
-    def send(self, command: Any) -> None:
-        import umsgpack
-        from meshcat.servers.tree import SceneTree, find_node
-
-        data = command.lower()
-        packed = umsgpack.packb(data)
-        kind = data["type"]
-        path = [part for part in data.get("path", "").split("/") if part]
-        node = find_node(self.tree, path)
-        if kind == "set_object":
-            node.object, node.properties = packed, []
-        elif kind == "set_transform":
-            node.transform = packed
-        elif kind == "set_property":
-            node.properties.append(packed)
-        elif kind == "set_animation":
-            node.animation = packed
-        elif kind == "delete":
-            if path:
-                find_node(self.tree, path[:-1]).pop(path[-1], None)
-            else:
-                self.tree = SceneTree()
-        if self._socket is not None:
-            self._request(kind.encode("utf-8"), data.get("path", "").encode("utf-8"), packed)
-
-    def html(self) -> str:
-        """The kept scene as a self-contained HTML page (Meshcat's viewer inlined)."""
-        from meshcat.servers.tree import walk
-        from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
-
-        commands = []
-        for node in walk(self.tree):
-            blobs = [node.object, *node.properties, node.transform, node.animation]
-            commands += [create_command(blob) for blob in blobs if blob is not None]
-        script = Path(VIEWER_ROOT, "main.min.js").read_text(encoding="utf-8")
-        return _PAGE.format(script=script, commands="".join(commands))
-
-    def close(self) -> None:
-        if self._socket is not None:
-            self._socket.close()
-            self._socket = None
-
-
-_PAGE = """<!DOCTYPE html>
-<html>
-<head><meta charset="utf-8"><title>robodyn - MeshCat</title>
-<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-</style></head>
-<body>
-<div id="meshcat-pane"></div>
-<script>
-{script}
-</script>
-<script>
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-{commands}
-</script>
-</body>
-</html>
-"""
 
 
 class Viewer:
@@ -182,16 +71,16 @@ class Viewer:
         *,
         live: bool = True,
     ) -> None:
-        meshcat = _meshcat()
+        meshcat = import_meshcat()
         from pinocchio.visualize import MeshcatVisualizer
 
         self.arm = arm
         self._server: subprocess.Popen[bytes] | None = None
         zmq_url = web_url = None
         if live and url is None:
-            self._server, zmq_url, web_url = _start_server(port)
+            self._server, zmq_url, web_url = start_server(port)
         elif live:
-            zmq_url = url
+            zmq_url = _checked_url(url)
         try:
             self.window = SceneWindow(zmq_url, web_url)
             self.url: str | None = self.window.web_url
@@ -206,7 +95,7 @@ class Viewer:
             self.show(np.clip(np.zeros(arm.n), *arm.position_limits))
         except BaseException:
             if self._server is not None:  # no orphan server when the scene cannot be built
-                _stop_server(self._server)
+                stop_server(self._server)
             raise
         if open and self.url:
             import webbrowser
@@ -237,6 +126,7 @@ class Viewer:
         joint's frame and the end effector), following the arm."""
         import meshcat.geometry as g
 
+        scale = check_scalar(scale, "scale", minimum=0.0, strict=True, maximum=1e3)
         model = self.arm.model
         names = frames if frames is not None else [*self.arm.joint_names, self._tool_name()]
         for name in names:
@@ -275,25 +165,20 @@ class Viewer:
         Raises:
             RobodynError: a trajectory of another arm, or a path that cannot be written.
         """
-        path = Path(path)
-        check_writable(path)
+        path = check_path(path, "path")
         if frames:
             self.show_frames()
         if traj is not None:
             if trail:
                 self.draw_trail(traj)
             self._animate(traj, speed)
-        try:
-            path.write_text(self.window.html(), encoding="utf-8")
-        except OSError as err:
-            raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
-        return path
+        return write_page(self.window, path)
 
     def close(self) -> None:
         """Stop the server robodyn started (if any)."""
         self.window.close()
         if self._server is not None:
-            _stop_server(self._server)
+            stop_server(self._server)
             self._server = None
 
     def __enter__(self) -> Viewer:
@@ -310,10 +195,16 @@ class Viewer:
     def _frames(self, traj: Trajectory, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """Times (from 0) and joint positions at FPS frames per second of playback."""
         _check_width(self.arm, traj)
-        if not (math.isfinite(speed) and speed > 0):
-            raise RobodynError(f"speed must be a finite number > 0, got {speed!r}")
+        speed = check_scalar(speed, "speed", minimum=1e-3, maximum=1e3)
         t = np.asarray(traj.t, dtype=float) - traj.t[0]
-        count = max(2, int(math.floor(t[-1] / speed * FPS)) + 1) if len(t) > 1 else 1
+        frames = t[-1] / speed * FPS
+        if not frames <= MAX_FRAMES:
+            raise RobodynError(
+                f"playing {t[-1]:.6g} s at speed {speed:g} takes {frames:.3g} frames at {FPS} "
+                f"fps; at most {MAX_FRAMES}: pass a larger speed (e.g. speed="
+                f"{math.ceil(t[-1] * FPS / MAX_FRAMES)})"
+            )
+        count = max(2, int(math.floor(frames)) + 1) if len(t) > 1 else 1
         times = np.linspace(0.0, count / FPS * speed, count) if len(t) > 1 else t
         times = np.minimum(times, t[-1])
         q = np.column_stack([np.interp(times, t, traj.q[:, j]) for j in range(self.arm.n)])
@@ -377,12 +268,12 @@ class Viewer:
 def _visual_model(arm: Manipulator) -> pin.GeometryModel:
     dirs = [str(d) for d in arm.package_dirs]
     # the validated XML (comments and DTD dropped), as the dynamics model was built from
-    xml = arm._parsed.xml
+    xml = arm.parsed_urdf.xml
     with captured_stderr() as stderr:
         try:
             model = pin.buildGeomFromUrdfString(arm.model, xml, pin.GeometryType.VISUAL, None, dirs)
         except (RuntimeError, ValueError) as err:
-            reason = str(err).splitlines()[0] if str(err) else "a mesh could not be loaded"
+            reason = without_source_paths(str(err)) or "a mesh could not be loaded"
             raise RobodynError(
                 f"cannot load the visual geometry of {arm.name}: {reason}; package folders "
                 f"searched: {', '.join(dirs) or 'none'}"
@@ -414,6 +305,20 @@ def _reach(arm: Manipulator) -> float:
     return max(far, 0.3)
 
 
+def _checked_url(url: object) -> str:
+    """A ZeroMQ URL ``tcp://HOST:PORT`` of a Meshcat server.
+
+    Raises:
+        RobodynError: anything else.
+    """
+    match = re.fullmatch(r"tcp://([A-Za-z0-9.\-]+|\[[0-9a-fA-F:]+\]):(\d{1,5})", str(url))
+    if not isinstance(url, str) or match is None or not 0 < int(match.group(2)) < 65536:
+        raise RobodynError(
+            f"url must be a Meshcat server's ZeroMQ URL such as tcp://127.0.0.1:6000, got {url!r}"
+        )
+    return url
+
+
 def _check_width(arm: Manipulator, traj: Trajectory) -> None:
     width = traj.q.shape[1] if traj.q.ndim == 2 else None
     if width != arm.n or len(traj.t) == 0:
@@ -421,50 +326,3 @@ def _check_width(arm: Manipulator, traj: Trajectory) -> None:
             f"the trajectory has {width} joint columns ({traj.robot or 'unnamed robot'}), "
             f"expected {arm.n} for {arm.name} (joints: {', '.join(arm.joint_names)})"
         )
-
-
-# --- the server --------------------------------------------------------------------------------
-
-
-def _start_server(port: int | None) -> tuple[subprocess.Popen[bytes], str, str]:
-    """Start robodyn's loopback Meshcat server; returns (process, zmq_url, web_url)."""
-    args = [sys.executable, "-u", "-m", "robodyn.meshcat_server"]
-    if port is not None:
-        if not (isinstance(port, int) and 0 < port < 65536):
-            raise RobodynError(f"port must be an integer in 1..65535, got {port!r}")
-        args += ["--port", str(port)]
-    # unbuffered pipes: select() must see every line the server writes
-    process = subprocess.Popen(
-        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, bufsize=0
-    )
-    lines: list[str] = []
-    deadline = time.monotonic() + SERVER_START_TIMEOUT
-    assert process.stdout is not None and process.stderr is not None
-    while len(lines) < 2:
-        remaining = deadline - time.monotonic()
-        ready, _, _ = select.select([process.stdout], [], [], max(remaining, 0))
-        line = process.stdout.readline().decode("utf-8").strip() if ready else ""
-        if line:
-            lines.append(line)
-        elif process.poll() is not None or remaining <= 0:
-            if process.poll() is None:
-                process.kill()
-            process.wait()
-            error = process.stderr.read().decode("utf-8", errors="replace").strip()
-            _stop_server(process)
-            message = error.splitlines()[-1] if error else "it did not start in time"
-            raise RobodynError(
-                f"the Meshcat server did not start: {message.removeprefix('error: ')}"
-            )
-    zmq_url, web_url = (line.split("=", 1)[1] for line in lines)
-    atexit.register(_stop_server, process)
-    return process, zmq_url, web_url
-
-
-def _stop_server(process: subprocess.Popen[bytes]) -> None:
-    if process.poll() is None:
-        process.kill()
-    process.wait()
-    for stream in (process.stdout, process.stderr):
-        if stream is not None:
-            stream.close()

@@ -12,7 +12,25 @@ from robodyn.checks import check_writable
 from robodyn.errors import RobodynError
 
 if TYPE_CHECKING:
-    from robodyn.simulate import Trajectory
+    from robodyn.simulation import Trajectory
+
+
+#: File formats a plot can be written in, by suffix.
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+
+
+def check_image_path(path: Path) -> Path:
+    """``path`` if its suffix names an image format robodyn writes.
+
+    Raises:
+        RobodynError: another suffix.
+    """
+    if path.suffix.lower() not in IMAGE_SUFFIXES:
+        raise RobodynError(
+            f"cannot plot to {str(path)!r}: its suffix {path.suffix or '(none)'!r} is not an "
+            f"image format; valid: {', '.join(IMAGE_SUFFIXES)}"
+        )
+    return path
 
 
 def plot_trajectory(
@@ -22,8 +40,10 @@ def plot_trajectory(
     joint torques, and mechanical energy. Returns the path written.
 
     Raises:
-        RobodynError: matplotlib is missing, or the path cannot be written.
+        RobodynError: matplotlib is missing, the path's suffix is no image format, or the
+            path cannot be written.
     """
+    check_image_path(path)
     try:
         import matplotlib
 

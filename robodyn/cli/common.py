@@ -1,0 +1,68 @@
+"""What the commands share: the ARM argument, loading it, printing arrays, writing pages."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from robodyn.manipulator import Manipulator
+    from robodyn.simulation import Trajectory
+
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+UNITS = {"prismatic": "m"}  # every other joint type is an angle in [rad]
+
+
+def add_arm(parser: argparse.ArgumentParser) -> None:
+    """The ARM argument, --gravity and --no-validate-inertia."""
+    parser.add_argument(
+        "arm",
+        metavar="ARM",
+        help="a textbook arm (polar, elbow, cylindrical), a robot of "
+        "example-robot-data (ur5, panda, ...; see 'robodyn list') or a URDF file",
+    )
+    parser.add_argument(
+        "--gravity",
+        type=float,
+        default=9.81,
+        metavar="G",
+        help="gravitational acceleration along -z, [m/s^2] (default 9.81)",
+    )
+    parser.add_argument(
+        "--no-validate-inertia",
+        dest="validate_inertia",
+        action="store_false",
+        help="load moving links whose inertia is not physical (some published URDFs have them)",
+    )
+
+
+def load_arm(args: argparse.Namespace) -> Manipulator:
+    """The arm named by ARM, with --gravity and --no-validate-inertia."""
+    from robodyn.loading import load
+
+    return load(args.arm, gravity=args.gravity, validate_inertia=args.validate_inertia)
+
+
+def format_array(label: str, value: np.ndarray) -> str:
+    """``label = value`` to 6 decimals, matrices on indented lines; never ``-0.``."""
+    value = np.round(value, 6) + 0.0  # -1e-17 prints as 0, not -0.
+    text = np.array2string(value, precision=6, suppress_small=True, max_line_width=100)
+    if value.ndim == 1:
+        return f"{label:<16}= {text}"
+    indent = "\n    "
+    return f"{label} =" + indent + indent.join(text.splitlines())
+
+
+def write_page(viewer: Any, path: str, traj: Trajectory | None) -> None:
+    """Save the viewer's scene (and traj's motion) as a page and say where it is."""
+    written = viewer.save_html(path, traj, trail=traj is not None)
+    print(f"wrote {written}: open file://{written.resolve()} in a browser")
+
+
+def write_arm_page(arm: Manipulator, path: str, traj: Trajectory | None = None) -> None:
+    """A page of ``arm`` (and traj's motion) drawn without a server."""
+    from robodyn.viz.viewer import Viewer
+
+    write_page(Viewer(arm, live=False), path, traj)

@@ -1,0 +1,51 @@
+"""robodyn show ARM: the arm or a saved trajectory in Meshcat, live or as a page."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from robodyn.cli.common import EXIT_OK, add_arm, load_arm, write_page
+
+
+def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register the command."""
+    show = commands.add_parser(
+        "show",
+        help="show an arm (or a saved trajectory) in Meshcat, live or as an HTML page",
+        description="Show ARM in Meshcat: live in the browser (a server on 127.0.0.1 only, "
+        "until Ctrl-C) or, with --html, as a self-contained page that works offline.",
+    )
+    add_arm(show)
+    show.add_argument("--q", type=float, nargs="+", metavar="Q", help="joint positions")
+    show.add_argument("--traj", metavar="RUN.npz", help="a trajectory saved by simulate --out")
+    show.add_argument("--html", metavar="OUT.html", help="write a page instead of serving")
+    show.add_argument("--open", action="store_true", help="open the live page in a browser")
+    show.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from robodyn.simulation import Trajectory
+    from robodyn.viz.viewer import Viewer
+
+    arm = load_arm(args)
+    traj = Trajectory.load(args.traj) if args.traj else None
+    if args.html:
+        viewer = Viewer(arm, live=False)
+        if args.q is not None:
+            viewer.show(args.q)
+        write_page(viewer, args.html, traj)
+        return EXIT_OK
+    with Viewer(arm, open=args.open) as viewer:
+        if args.q is not None:
+            viewer.show(args.q)
+        print(f"{arm.name} in Meshcat at {viewer.url} (127.0.0.1 only); Ctrl-C to stop")
+        try:
+            while True:
+                if traj is not None:
+                    viewer.play(traj)
+                else:
+                    time.sleep(3600)
+        except KeyboardInterrupt:
+            pass
+    return EXIT_OK

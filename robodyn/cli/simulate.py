@@ -1,0 +1,119 @@
+"""robodyn simulate ARM: a run under control, its summary, files, plot and page."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from robodyn.checks import check_path, check_time, check_writable
+from robodyn.cli.common import EXIT_OK, add_arm, format_array, load_arm, write_arm_page
+from robodyn.control import CONTROLLERS, demo_controller
+from robodyn.simulation import simulate
+from robodyn.trajectory import default_goal
+from robodyn.viz.plotting import check_image_path
+
+
+def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register the command."""
+    sim = commands.add_parser(
+        "simulate",
+        help="simulate an arm under control (RK4 at 1 kHz by default)",
+        description="Simulate ARM from q0 under a controller: computed torque tracking a "
+        "quintic from q0 to q1 (default), PD or PD plus gravity regulating to q1, or free "
+        "motion (none). Prints a summary; --out, --csv and --plot write the trajectory.",
+    )
+    add_arm(sim)
+    sim.add_argument(
+        "--duration", type=float, default=2.0, metavar="S", help="simulated time [s] (default 2)"
+    )
+    sim.add_argument(
+        "--dt",
+        type=float,
+        default=1e-3,
+        metavar="S",
+        help="step and sample spacing [s] (default 0.001)",
+    )
+    sim.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
+    sim.add_argument(
+        "--control-dt",
+        type=float,
+        default=None,
+        metavar="S",
+        help="sample and hold the control law every S seconds (default: continuous)",
+    )
+    sim.add_argument(
+        "--method",
+        default="rk4",
+        help="rk4 (default) or a scipy solve_ivp method (RK45, DOP853, Radau, ...)",
+    )
+    sim.add_argument(
+        "--q0",
+        type=float,
+        nargs="+",
+        metavar="Q",
+        help="initial joint positions (default: the middle of the limits, 0 for angles)",
+    )
+    sim.add_argument(
+        "--q1",
+        type=float,
+        nargs="+",
+        metavar="Q",
+        help="goal joint positions (default: q0 plus a quarter of each range, at most 1 rad)",
+    )
+    sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory (.npz)")
+    sim.add_argument("--csv", metavar="RUN.csv", help="write the trajectory as CSV")
+    sim.add_argument("--plot", metavar="RUN.png", help="plot q, tau and energy to a PNG")
+    sim.add_argument(
+        "--html",
+        metavar="RUN.html",
+        help="write the motion as a self-contained Meshcat page (opens offline)",
+    )
+    sim.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    sim.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    arm = load_arm(args)
+    check_time(args.duration, "--duration")
+    for path in (args.out, args.csv, args.plot, args.html):
+        if path:  # refuse an unwritable path before the run, not after
+            check_writable(check_path(path, "path"))
+    if args.plot:
+        check_image_path(check_path(args.plot, "--plot"))
+    q0, q1 = default_goal(arm)
+    q0 = arm.joints.vector(args.q0 if args.q0 is not None else q0, "--q0")
+    q1 = arm.joints.vector(args.q1 if args.q1 is not None else q1, "--q1")
+    controller, reference, what = demo_controller(arm, args.controller, q0, q1, args.duration)
+    start = time.perf_counter()
+    traj = simulate(
+        arm,
+        q0,
+        np.zeros(arm.n),
+        args.duration,
+        dt=args.dt,
+        controller=controller,
+        control_dt=args.control_dt,
+        method=args.method,
+        progress=args.progress,
+    )
+    wall = time.perf_counter() - start
+    steps = len(traj) - 1
+    print(f"{arm.name}: {steps} steps of {traj.t[1] - traj.t[0]:g} s ({args.method}), {what}")
+    print(format_array("q0", q0))
+    if controller is not None:
+        print(format_array("q1", q1))
+    print(format_array("final q", traj.q[-1]))
+    if controller is not None:
+        print(f"{'final |q - q1|':<16}= {np.abs(traj.q[-1] - q1).max():.3g}")
+    print(f"{'energy':<16}= {traj.energy[0]:.6g} J -> {traj.energy[-1]:.6g} J")
+    print(f"{'wall time':<16}= {wall:.3g} s ({wall / steps * 1e6:.1f} us per step)")
+    for path, write in ((args.out, traj.save), (args.csv, traj.to_csv)):
+        if path:
+            print(f"wrote {write(path)}")
+    if args.plot:
+        print(f"wrote {traj.plot(args.plot, reference)}")
+    if args.html:
+        write_arm_page(arm, args.html, traj)
+    return EXIT_OK

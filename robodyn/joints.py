@@ -1,0 +1,180 @@
+"""The n joint coordinates of a model: argument checks and the q <-> configuration map.
+
+``q`` has one entry per joint degree of freedom, in Pinocchio's joint order: an angle in [rad]
+for revolute and continuous joints, a displacement in [m] for prismatic joints. Pinocchio stores
+a continuous joint as (cos, sin), so its configuration vector has ``nq >= n`` entries; a
+:class:`JointSpace` converts. It is robodyn's internal interface for every module that takes
+joint vectors (statespace, simulation, identification, the CLI, the viewer).
+
+A JointSpace never changes after construction: it is safe to share between threads.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from robodyn.checks import MAX_INPUT, as_float_array, vector_check
+from robodyn.errors import InputError
+
+Vector = NDArray[np.float64]
+
+_F64 = np.dtype(np.float64)
+_hypot = math.hypot
+
+
+class JointSpace:
+    """Checks of joint vectors and the map between q, shape (n,), and Pinocchio's
+    configuration, shape (nq,), for one model.
+
+    Attributes:
+        robot: the robot's name (for messages).
+        n: number of joint degrees of freedom.
+        names: joint names, in q order.
+        types: URDF joint types (``"revolute"``, ``"continuous"``, ``"prismatic"``).
+        lower, upper: joint limits, shape (n,), [rad] or [m]; +-inf for continuous joints.
+        nq: size of Pinocchio's configuration vector.
+        identity_map: True when q is Pinocchio's configuration itself (no continuous joint).
+    """
+
+    def __init__(self, model: pin.Model, types: Sequence[str], robot: str) -> None:
+        self.robot = robot
+        self.n: int = model.nv
+        self.names: list[str] = list(model.names)[1:]
+        self.types: list[str] = list(types)
+        self.nq: int = model.nq
+        self.identity_map: bool = model.nq == model.nv
+        self._shape = (self.n,)
+        self._continuous = [kind == "continuous" for kind in self.types]
+        lower, upper = [], []
+        self._cont_v: list[int] = []
+        self._cos_q: list[int] = []
+        self._lin_v: list[int] = []
+        self._lin_q: list[int] = []
+        # Pinocchio orders joints' q and v entries alike, so a walk in joint order maps them.
+        for joint, continuous in zip(list(model.joints)[1:], self._continuous):
+            iq, iv = joint.idx_q, joint.idx_v
+            if continuous:
+                self._cont_v.append(iv)
+                self._cos_q.append(iq)
+                lower.append(-math.inf)
+                upper.append(math.inf)
+            else:
+                self._lin_v.append(iv)
+                self._lin_q.append(iq)
+                lower.append(float(model.lowerPositionLimit[iq]))
+                upper.append(float(model.upperPositionLimit[iq]))
+        self._sin_q = [i + 1 for i in self._cos_q]
+        self.lower = np.array(lower, dtype=float)
+        self.upper = np.array(upper, dtype=float)
+        self.lower.setflags(write=False)
+        self.upper.setflags(write=False)
+        #: ``vector(x, name)``: x as a float64 array of shape (n,), finite, |x| <= MAX_INPUT.
+        self.vector = vector_check(self.n, self._checked)
+        #: ``config(q, name)``: checked q as Pinocchio's configuration (q itself when nq == n).
+        self.config = self.vector if self.identity_map else self._config_via_map
+
+    # --- checks ------------------------------------------------------------------------------
+
+    def vectors(
+        self, a: Any, b: Any, c: Any, names: tuple[str, str, str]
+    ) -> tuple[Vector, Vector, Vector]:
+        """Three checked vectors of shape (n,) at once (inverse and forward dynamics).
+
+        The fast path takes float64 arrays of shape (n,) uncopied; anything else goes through
+        :meth:`vector`, which converts it or raises :class:`InputError`.
+        """
+        try:
+            if a.dtype is _F64 and b.dtype is _F64 and c.dtype is _F64:
+                va, vb, vc = a.tolist(), b.tolist(), c.tolist()
+                n = self.n
+                if (
+                    _hypot(*va) <= MAX_INPUT
+                    and _hypot(*vb) <= MAX_INPUT
+                    and _hypot(*vc) <= MAX_INPUT
+                    and len(va) == n
+                    and len(vb) == n
+                    and len(vc) == n
+                ):
+                    return a, b, c
+        except (AttributeError, TypeError):
+            pass
+        vector = self.vector
+        return vector(a, names[0]), vector(b, names[1]), vector(c, names[2])
+
+    def _checked(self, x: Any, name: str) -> Vector:
+        """The slow path of :attr:`vector`: convert, or raise saying what is wrong."""
+        x = as_float_array(x, name)
+        if x.shape != self._shape:
+            raise self.input_error(name, f"shape {self._shape}", f"shape {x.shape}")
+        if not np.isfinite(x).all():
+            bad = [self.names[i] for i in np.flatnonzero(~np.isfinite(x))]
+            raise InputError(
+                f"{name} holds NaN or infinity at joint{'s' if len(bad) > 1 else ''} "
+                f"{', '.join(bad)}; expected finite numbers",
+                argument=name,
+                expected="finite numbers",
+                got=np.array2string(x, precision=4),
+            )
+        if _hypot(*x.tolist()) > MAX_INPUT:
+            bad = [self.names[i] for i in np.flatnonzero(np.abs(x) > MAX_INPUT / 10.0)]
+            raise InputError(
+                f"{name} = {np.array2string(x, precision=4)} is too large "
+                f"(at {', '.join(bad) or 'several joints'}): expected a vector of norm <= "
+                f"{MAX_INPUT:g}; beyond it the dynamics overflow",
+                argument=name,
+                expected=f"norm <= {MAX_INPUT:g}",
+                got=np.array2string(x, precision=4),
+            )
+        return x
+
+    def input_error(self, name: str, expected: str, got: str) -> InputError:
+        """An InputError for argument ``name``, naming the robot and its joints."""
+        joints = ", ".join(self.names[:8]) + (", ..." if self.n > 8 else "")
+        return InputError(
+            f"{name} has {got}, expected {expected} for {self.robot} (joints: {joints})",
+            argument=name,
+            expected=expected,
+            got=got,
+        )
+
+    # --- the map -----------------------------------------------------------------------------
+
+    def _config_via_map(self, q: Any, name: str) -> Vector:
+        """Checked q as Pinocchio's configuration, shape (nq,); ``config`` where some joint is
+        continuous."""
+        return self.to_config(self.vector(q, name))
+
+    def to_config(self, q: Vector) -> Vector:
+        """Pinocchio's configuration, shape (nq,), for an already checked q, shape (n,): a
+        continuous joint's angle becomes (cos, sin). Returns q itself when nq == n."""
+        if self.identity_map:
+            return q
+        config: list[float] = []
+        for angle, continuous in zip(q.tolist(), self._continuous):
+            if continuous:
+                config += (math.cos(angle), math.sin(angle))
+            else:
+                config.append(angle)
+        return np.array(config)
+
+    def from_config(self, config: Any) -> Vector:
+        """Joint positions q, shape (n,), from Pinocchio's configuration, shape (nq,).
+
+        Raises:
+            InputError: config is not a finite vector of shape (nq,).
+        """
+        config = as_float_array(config, "config")
+        if config.shape != (self.nq,) or not np.isfinite(config).all():
+            raise self.input_error(
+                "config", f"finite numbers of shape ({self.nq},)", f"shape {config.shape}"
+            )
+        q = np.empty(self.n)
+        q[self._lin_v] = config[self._lin_q]
+        q[self._cont_v] = np.arctan2(config[self._sin_q], config[self._cos_q])
+        return q

@@ -1,0 +1,213 @@
+"""One fixed-step RK4 and one adaptive (scipy ``solve_ivp``) path for any
+:class:`~robodyn.simulation.system.System`.
+
+Both take the input law ``law(t, x) -> u``, called with read-only states. With ``hold=None``
+the law is part of the continuous dynamics (evaluated at every stage); with ``hold=k`` it is
+sampled every k steps and held (a digital controller). Both return ``(t, X, U, XD)``: times
+(N,), states (N, state_size), inputs (N, input_size) and state derivatives (N, state_size) at
+the samples. A state that becomes non-finite, or that the system says left its model, stops the
+run with a :class:`~robodyn.errors.SimulationError` naming the time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robodyn.checks import MAX_INPUT, check_scalar
+from robodyn.errors import InputError, SimulationError
+from robodyn.simulation.system import System
+
+Array = NDArray[np.float64]
+Law = Callable[[float, Array], Array]  # (t, x) -> u, x read-only
+Samples = tuple[Array, Array, Array, Array]
+#: The adaptive methods of scipy.integrate.solve_ivp.
+ADAPTIVE_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+_hypot = math.hypot
+
+
+def _frozen(x: Array) -> Array:
+    x.flags.writeable = False
+    return x
+
+
+def rk4(
+    system: System, x0: Array, steps: int, dt: float, law: Law, hold: int | None, progress: bool
+) -> Samples:
+    """Classic fixed-step RK4 with step ``dt`` [s] for ``steps`` steps from x0."""
+    f, stop = system.derivative, system.stop_reason
+    h, half, h6 = dt, 0.5 * dt, dt / 6.0
+    x = _frozen(np.array(x0, dtype=float))
+    X, U, XD = [x], [], []  # appending beats writing rows into arrays
+    continuous = hold is None
+    period = hold or 1
+    u = law(0.0, x)
+    for k in _progress(steps, progress, system.name):
+        t = k * h
+        if k and (continuous or k % period == 0):
+            u = law(t, x)
+        k1 = f(t, x, u)
+        XD.append(k1)
+        U.append(u)
+        tm = t + half
+        x2 = _frozen(x + half * k1)
+        k2 = f(tm, x2, law(tm, x2) if continuous else u)
+        x3 = _frozen(x + half * k2)
+        k3 = f(tm, x3, law(tm, x3) if continuous else u)
+        te = t + h
+        x4 = _frozen(x + h * k3)
+        k4 = f(te, x4, law(te, x4) if continuous else u)
+        k23 = k2 + k3
+        after = _frozen(x + h6 * (k1 + k23 + k23 + k4))
+        if not _hypot(*after.tolist()) <= MAX_INPUT or stop(te, after) is not None:
+            halt(system, t, x, after)
+        x = after
+        X.append(x)
+    t_end = steps * h
+    u = law(t_end, x) if continuous or steps % period == 0 else u
+    U.append(u)
+    XD.append(f(t_end, x, u))
+    return np.arange(steps + 1) * h, np.array(X), np.array(U), np.array(XD)
+
+
+class _Diverged(Exception):
+    """Raised inside solve_ivp's right-hand side when the derivative is not finite."""
+
+    def __init__(self, t: float, x: Array) -> None:
+        self.t, self.x = t, x
+
+
+def adaptive(
+    system: System,
+    x0: Array,
+    steps: int,
+    dt: float,
+    law: Law,
+    hold: int | None,
+    method: str,
+    rtol: float,
+    atol: float,
+) -> Samples:
+    """scipy's ``solve_ivp`` with ``method``, sampled every ``dt`` [s]: one solve for a
+    continuous law, one per control interval for a sampled one."""
+    from scipy.integrate import solve_ivp
+
+    f = system.derivative
+    grid = np.arange(steps + 1) * dt
+    held: list[Array] = []  # the sampled input of each control interval
+
+    def rhs(t: float, x: Array) -> Array:
+        x = _frozen(np.array(x))
+        xd = f(t, x, held[-1] if hold else law(t, x))
+        if not _hypot(*xd.tolist()) <= MAX_INPUT * MAX_INPUT:
+            raise _Diverged(t, x)
+        return xd
+
+    edges = [*range(0, steps, hold), steps] if hold else [0, steps]
+    x = _frozen(np.array(x0, dtype=float))
+    pieces = [x[None, :]]
+    for start, stop in zip(edges[:-1], edges[1:]):
+        if hold:
+            held.append(law(grid[start], x))
+        try:
+            solution = solve_ivp(
+                rhs,
+                (grid[start], grid[stop]),
+                x,
+                method=method,
+                t_eval=grid[start : stop + 1],
+                rtol=rtol,
+                atol=atol,
+            )
+        except _Diverged as err:
+            halt(system, float(err.t), err.x, np.full_like(err.x, np.nan))
+        states = solution.y.T
+        ok = [
+            _hypot(*s.tolist()) <= MAX_INPUT and system.stop_reason(0.0, s) is None for s in states
+        ]
+        if not solution.success or len(states) != stop - start + 1 or not all(ok):
+            bad = ok.index(False) if not all(ok) else len(states) - 1
+            last = max(bad - 1, 0)
+            halt(system, float(grid[start + last]), states[last], states[bad])
+        pieces.append(states[1:])
+        x = _frozen(states[-1].copy())
+    X = np.vstack(pieces)
+    U, XD = [], []
+    for k, tk in enumerate(grid):
+        xk = _frozen(X[k].copy())
+        if hold and not (k == steps and steps % hold == 0):
+            u = held[min(k // hold, len(held) - 1)]
+        else:
+            u = law(tk, xk)
+        U.append(u)
+        XD.append(f(tk, xk, u))
+    return grid, X, np.array(U), np.array(XD)
+
+
+def halt(system: System, t: float, before: Array, after: Array) -> None:
+    """Raise the SimulationError for a step from ``before`` (at time t) to ``after``."""
+    finite = bool(np.isfinite(after).all()) and _hypot(*after.tolist()) <= MAX_INPUT
+    reason = system.stop_reason(t, after) if finite else None
+    if reason is None:
+        reason = system.failure(t, before)
+    n = system.n
+    q, qd = np.array(before[:n]), np.array(before[n : 2 * n])
+    raise SimulationError(
+        f"simulation of {system.name} stopped at t = {t:.6g} s: {reason}; "
+        f"q = {np.array2string(q, precision=4)}, qd = {np.array2string(qd, precision=4)}",
+        t=t,
+        q=q,
+        qd=qd,
+    )
+
+
+def check_tolerances(rtol: Any, atol: Any) -> tuple[float, float]:
+    """rtol and atol of the adaptive methods: finite numbers > 0.
+
+    Raises:
+        InputError: either is not a finite number > 0.
+    """
+    return (
+        check_scalar(rtol, "rtol", minimum=0.0, strict=True, maximum=1.0),
+        check_scalar(atol, "atol", minimum=0.0, strict=True),
+    )
+
+
+def check_method(method: Any) -> str:
+    """``"rk4"`` (any case) or a solve_ivp method name.
+
+    Raises:
+        InputError: an unknown method.
+    """
+    if isinstance(method, str) and method.lower() == "rk4":
+        return "rk4"
+    if method in ADAPTIVE_METHODS:
+        return str(method)
+    raise InputError(
+        f"method {method!r} is unknown; valid: rk4, {', '.join(ADAPTIVE_METHODS)}",
+        argument="method",
+        expected="rk4 or a solve_ivp method",
+        got=repr(method),
+    )
+
+
+def _progress(steps: int, show: bool, name: str) -> Iterable[int]:
+    if not show:
+        return range(steps)
+    from tqdm import tqdm
+
+    return iter(
+        tqdm(
+            range(steps),
+            desc=f"simulate {name}",
+            unit="step",
+            leave=False,
+            disable=None,
+            miniters=max(1, steps // 100),
+        )
+    )
