@@ -26,6 +26,7 @@ which the dynamics would overflow); every output is a fresh array.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -117,6 +118,8 @@ class Manipulator:
         self._vector = self.joints.vector
         self._vectors = self.joints.vectors
         self._config = self.joints.config
+        self._to_config = self.joints.to_config
+        self._identity_map = self.joints.identity_map
 
     # --- description ---------------------------------------------------------------------
 
@@ -248,7 +251,7 @@ class Manipulator:
             qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
         """
         q, qd, qdd = self._vectors(q, qd, qdd, _ID_NAMES)
-        config = q if self.joints.identity_map else self.joints.to_config(q)
+        config = q if self._identity_map else self._to_config(q)
         tau = _rnea(self._model, self._data, config, qd, qdd)
         if self._has_damping:
             tau += self._damping * qd
@@ -272,7 +275,7 @@ class Manipulator:
             tau = tau - self._damping * qd
         if self._has_coulomb:
             tau = tau - self._friction * np.sign(qd)
-        config = q if self.joints.identity_map else self.joints.to_config(q)
+        config = q if self._identity_map else self._to_config(q)
         qdd = _aba(self._model, self._data, config, qd, tau)
         if not all_finite(qdd):
             raise SingularInertiaError.at(self.name, q)
@@ -287,6 +290,8 @@ class Manipulator:
         singular; it is Pinocchio's ABA itself when no friction or continuous joint needs
         adding (then it returns a view into ``data``: copy what you keep)."""
         model, data = self._model, data if data is not None else self.create_data()
+        if self._identity_map and not (self._has_damping or self._has_coulomb):
+            return functools.partial(_aba, model, data)  # type: ignore[no-any-return]
         aba, to_config = _aba, self.joints.to_config
         damping, coulomb = self._damping, self._friction
         has_damping, has_coulomb = self._has_damping, self._has_coulomb

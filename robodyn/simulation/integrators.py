@@ -32,7 +32,7 @@ _hypot = math.hypot
 
 
 def _frozen(x: Array) -> Array:
-    x.flags.writeable = False
+    x.setflags(write=False)
     return x
 
 

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from robodyn.checks import all_finite
@@ -21,6 +22,7 @@ if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
 
 Array = NDArray[np.float64]
+_concatenate = np.concatenate
 Disturbance = Callable[[float], Any]  # t -> tau_d, shape (n,)
 
 
@@ -79,7 +81,7 @@ class ArmSystem:
         qd = x[n:]
         if self.disturbance is not None:
             u = u + self.disturbance(t)
-        return np.concatenate((qd, self.acceleration(x[:n], qd, u)))
+        return _concatenate((qd, self.acceleration(x[:n], qd, u)))
 
     def stop_reason(self, t: float, x: Array) -> str | None:
         """A radius at or below 0, where the model ends; else None."""
@@ -99,6 +101,15 @@ class ArmSystem:
         return "the state diverged (NaN, infinity, or a step the integrator could not take)"
 
     def energy(self, X: Array) -> Array:
-        """T + P at every row of X, shape (N, 2n) -> (N,), [J]."""
-        arm, n = self.arm, self.n
-        return np.array([arm.kinetic_energy(x[:n], x[n:]) + arm.potential_energy(x[:n]) for x in X])
+        """T + P at every row of X, shape (N, 2n) -> (N,), [J] (as ``arm.kinetic_energy +
+        arm.potential_energy``: bodies, plus the rotors' armature)."""
+        n, model = self.n, self.arm.model
+        data, energy, to_config = (
+            self.arm.create_data(),
+            pin.computeMechanicalEnergy,
+            self.arm.joints.to_config,
+        )
+        Q, QD = X[:, :n], X[:, n:]
+        bodies = np.array([energy(model, data, to_config(q), qd) for q, qd in zip(Q, QD)])
+        armature = np.asarray(model.armature, dtype=float)
+        return bodies + 0.5 * (QD * QD) @ armature
