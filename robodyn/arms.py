@@ -309,7 +309,8 @@ def _parameter(value: object, name: str, strict: bool = True) -> float:
 
 def _mass_radius(mass: float) -> float:
     """Drawn sphere radius [m] for a point mass [kg]: 8 cm for 1 kg, growing as mass^(1/3)."""
-    return round(0.08 * mass ** (1.0 / 3.0), 4)
+    radius: float = round(0.08 * float(mass) ** (1.0 / 3.0), 4)
+    return radius
 
 
 def _robot(name: str, call: str) -> etree._Element:
@@ -446,4 +447,5 @@ def _tool(robot: etree._Element, parent: str, xyz: Sequence[float]) -> None:
 
 
 def _text(robot: etree._Element) -> str:
-    return etree.tostring(robot, pretty_print=True, xml_declaration=True, encoding="utf-8").decode()
+    text: bytes = etree.tostring(robot, pretty_print=True, xml_declaration=True, encoding="utf-8")
+    return text.decode()

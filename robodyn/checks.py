@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from robodyn.errors import InputError, RobodynError
 
@@ -26,7 +27,9 @@ _hypot = math.hypot
 _INF = math.inf
 
 
-def vector_check(n: int, slow: Callable[[Any, str], np.ndarray]) -> Callable[[Any, str], Any]:
+def vector_check(
+    n: int, slow: Callable[[Any, str], NDArray[np.float64]]
+) -> Callable[[Any, str], NDArray[np.float64]]:
     """A check ``vector(x, name)`` for joint vectors of shape (n,), with a fast path.
 
     A float64 array of shape (n,) whose norm is at most MAX_INPUT (so finite) passes uncopied
@@ -35,12 +38,12 @@ def vector_check(n: int, slow: Callable[[Any, str], np.ndarray]) -> Callable[[An
     ``slow(x, name)``, which converts it or raises.
     """
 
-    def vector(x: Any, name: str) -> Any:
+    def vector(x: Any, name: str) -> NDArray[np.float64]:
         try:
             if x.dtype is _F64:
                 values = x.tolist()
                 if _hypot(*values) <= MAX_INPUT and len(values) == n:
-                    return x
+                    return x  # type: ignore[no-any-return]
         except (AttributeError, TypeError):
             pass
         return slow(x, name)

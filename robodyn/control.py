@@ -50,7 +50,7 @@ def _gain(value: ArrayLike, name: str, n: int | None) -> Array:
 
 def _reference(target: Any, n: int | None) -> Reference:
     if callable(target):
-        return target
+        return target  # type: ignore[no-any-return]
     reference = Hold(target)
     if n is not None and reference.q.shape != (n,):
         raise InputError(

@@ -63,8 +63,9 @@ class UnknownRobotError(RobodynError):
             f"did you mean {', '.join(repr(m) for m in close_matches)}? " if close_matches else ""
         )
         super().__init__(
-            f"unknown robot {name!r}: {hint}expected a textbook arm, a robot of "
-            f"example-robot-data or a path to a .urdf file; known names: {', '.join(known)}"
+            f"unknown robot {name!r}: {hint}expected a textbook arm (polar, elbow, "
+            f"cylindrical), one of the {len(known)} robots of example-robot-data and textbook "
+            "arms that rd.available() lists (robodyn list), or a path to a .urdf file"
         )
         self.name = name
         self.known = list(known)

@@ -131,7 +131,7 @@ class JointSpace:
                 expected=f"norm <= {MAX_INPUT:g}",
                 got=np.array2string(x, precision=4),
             )
-        return x
+        return np.asarray(x, dtype=np.float64)
 
     def input_error(self, name: str, expected: str, got: str) -> InputError:
         """An InputError for argument ``name``, naming the robot and its joints."""

@@ -50,6 +50,8 @@ def load(
         URDFError: the file cannot be read as a URDF.
         InertiaError: a link's mass or inertia is not physical.
     """
+    if isinstance(robot, str) and "\x00" in robot:
+        raise URDFError(f"rd.load got {robot!r:.80}, which holds a NUL byte: no name or path does")
     if isinstance(robot, str) and robot in ARM_NAMES:
         return _load_file(models_dir() / f"{robot}.urdf", robot, gravity, validate_inertia)
     if isinstance(robot, str) and not _looks_like_path(robot):
@@ -58,6 +60,8 @@ def load(
             return _load_file(example_robot_path(robot), robot, gravity, validate_inertia)
         known = sorted({*ARM_NAMES, *names})
         raise UnknownRobotError(robot, known, difflib.get_close_matches(robot, known, n=3))
+    if isinstance(robot, os.PathLike) and "\x00" in os.fspath(robot):
+        raise URDFError(f"rd.load got a path holding a NUL byte: {os.fspath(robot)!r:.80}")
     if not isinstance(robot, (str, os.PathLike)):
         raise URDFError(
             f"rd.load expected a robot name or a path (str or pathlib.Path), "
@@ -98,6 +102,8 @@ def _looks_like_path(text: str) -> bool:
 def _load_file(path: Path, name: str | None, gravity: float, validate_inertia: bool) -> Manipulator:
     if path.is_dir():
         raise URDFError(f"{str(path)!r} is a folder; expected a URDF file")
+    if not path.is_file():  # a FIFO, socket or device: reading it could block forever
+        raise URDFError(f"{str(path)!r} is not a regular file; expected a URDF file")
     try:
         data = path.read_bytes()
     except PermissionError as err:

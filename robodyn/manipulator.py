@@ -44,12 +44,13 @@ from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
-_crba = pin.crba
-_nle = pin.nonLinearEffects
-_gravity = pin.computeGeneralizedGravity
-_coriolis = pin.computeCoriolisMatrix
-_rnea = pin.rnea
-_aba = pin.aba
+# Pinocchio's algorithms, typed (its bindings are not): each returns a fresh float64 array.
+_crba: Callable[..., Matrix] = pin.crba
+_nle: Callable[..., Vector] = pin.nonLinearEffects
+_gravity: Callable[..., Vector] = pin.computeGeneralizedGravity
+_coriolis: Callable[..., Matrix] = pin.computeCoriolisMatrix
+_rnea: Callable[..., Vector] = pin.rnea
+_aba: Callable[..., Vector] = pin.aba
 
 
 class Manipulator:
@@ -108,13 +109,15 @@ class Manipulator:
         #: The joint coordinates: checks and the q <-> configuration map (robodyn.joints).
         self.joints = JointSpace(model, [j.type for j in specs], self.name)
         self.joint_names: list[str] = list(self.joints.names)
-        self._damping = np.array([j.damping for j in specs], dtype=float)
-        self._friction = np.array([j.friction for j in specs], dtype=float)
+        self._damping: Vector = np.array([j.damping for j in specs], dtype=np.float64)
+        self._friction: Vector = np.array([j.friction for j in specs], dtype=np.float64)
         model.damping = self._damping.copy()
         model.friction = self._friction.copy()
         self._has_damping = bool(self._damping.any())
         self._has_coulomb = bool(self._friction.any())
-        self._armature = np.array(model.armature, dtype=float)  # reflected rotor inertia
+        self._armature: Vector = np.array(
+            model.armature, dtype=np.float64
+        )  # reflected rotor inertia
         self._vector = self.joints.vector
         self._vectors = self.joints.vectors
         self._config = self.joints.config
@@ -170,12 +173,12 @@ class Manipulator:
     @property
     def damping(self) -> Vector:
         """Viscous friction coefficient of each joint, shape (n,), [N m s/rad] or [N s/m]."""
-        return self._damping.copy()
+        return np.array(self._damping, dtype=np.float64)
 
     @property
     def friction(self) -> Vector:
         """Coulomb friction of each joint, shape (n,), [N m] or [N]."""
-        return self._friction.copy()
+        return np.array(self._friction, dtype=np.float64)
 
     @property
     def position_limits(self) -> tuple[Vector, Vector]:
@@ -291,7 +294,7 @@ class Manipulator:
         adding (then it returns a view into ``data``: copy what you keep)."""
         model, data = self._model, data if data is not None else self.create_data()
         if self._identity_map and not (self._has_damping or self._has_coulomb):
-            return functools.partial(_aba, model, data)  # type: ignore[no-any-return]
+            return functools.partial(_aba, model, data)
         aba, to_config = _aba, self.joints.to_config
         damping, coulomb = self._damping, self._friction
         has_damping, has_coulomb = self._has_damping, self._has_coulomb

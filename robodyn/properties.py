@@ -248,7 +248,9 @@ def _inertia(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict[
     return max(symmetry, definite), {"m1": eigenvalues[0], "m2": eigenvalues[-1]}
 
 
-def _coriolis_vector(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict]:
+def _coriolis_vector(
+    arm: Manipulator, s: _State, phi: np.ndarray
+) -> tuple[float, dict[str, float]]:
     return _relative(arm.C(s.q, s.qd) @ s.qd, arm.V(s.q, s.qd)), {}
 
 
@@ -261,7 +263,14 @@ def _derivative(f: Callable[[float], Any], rate: float) -> Any:
     return (4.0 * fine - coarse) / 3.0
 
 
-def _skew(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict]:
+def _along(
+    f: Callable[[np.ndarray], float], q: np.ndarray, e: np.ndarray
+) -> Callable[[float], float]:
+    """t -> f(q + t e)."""
+    return lambda t: f(q + t * e)
+
+
+def _skew(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict[str, float]]:
     Mdot = _derivative(lambda t: arm.M(s.q + t * s.qd), float(np.abs(s.qd).max()))
     S = Mdot - 2 * arm.C(s.q, s.qd)
     scale = 1.0 + np.abs(Mdot).max() + np.abs(S).max()
@@ -274,24 +283,24 @@ def _v_bound(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict[
     return quadratic, {"v_b": float(np.linalg.norm(V) / (s.qd @ s.qd))}
 
 
-def _christoffel(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict]:
+def _christoffel(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict[str, float]]:
     return _relative(arm.C(s.q, s.x) @ s.y, arm.C(s.q, s.y) @ s.x), {}
 
 
 def _gravity(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict[str, float]]:
     G = arm.G(s.q)
     gradient = np.array(
-        [_derivative(lambda t, e=e: arm.potential_energy(s.q + t * e), 1.0) for e in np.eye(arm.n)]
+        [_derivative(_along(arm.potential_energy, s.q, e), 1.0) for e in np.eye(arm.n)]
     )
     return _relative(G, gradient), {"g_b": float(np.linalg.norm(G))}
 
 
-def _linearity(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict]:
+def _linearity(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict[str, float]]:
     lhs = arm.M(s.q) @ s.qdd + arm.V(s.q, s.qd) + arm.F(s.qd) + arm.G(s.q)
     return _relative(lhs, arm.regressor(s.q, s.qd, s.qdd) @ phi), {}
 
 
-def _energy(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict]:
+def _energy(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict[str, float]]:
     tau = arm.G(s.q) + s.u * (1.0 + np.abs(arm.G(s.q)).max())
     qdd = arm.forward_dynamics(s.q, s.qd, tau)
 

@@ -59,7 +59,7 @@ def inverse_inertia(arm: Manipulator, q: ArrayLike) -> Array:
     Minv = np.triu(Minv) + np.triu(Minv, 1).T  # Pinocchio fills the upper triangle
     if not np.isfinite(Minv).all():
         raise SingularInertiaError.at(arm.name, q)
-    return Minv
+    return np.asarray(Minv, dtype=np.float64)
 
 
 def state_space(arm: Manipulator, x: ArrayLike) -> tuple[Array, Array]:

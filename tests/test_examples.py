@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -13,13 +14,51 @@ EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.
 RUNNABLE = [p for p in EXAMPLES if p.name != "elbow_screenshot.py"]
 
 
+def _number(pattern: str, text: str) -> float:
+    match = re.search(pattern, text)
+    assert match, f"{pattern!r} not in the output:\n{text}"
+    return float(match.group(1))
+
+
+def _tracks(out: str, folder: Path) -> None:
+    # computed torque on the exact model: e'' + Kv e' + Kp e = 0 from e(0) = 0 keeps e at 0
+    assert _number(r"largest tracking error: (\S+) rad", out) < 1e-8
+    assert (folder / "elbow_computed_torque.png").stat().st_size > 10_000
+    assert "MeshCat.Viewer" in (folder / "elbow_computed_torque.html").read_text()
+
+
+def _holds(out: str, folder: Path) -> None:
+    assert "all properties hold" in out and "FAILED" not in out
+    assert 0 < _number(r"'m1': ([0-9.e-]+)", out) < _number(r"'m2': ([0-9.e-]+)", out)
+
+
+def _identifies(out: str, folder: Path) -> None:
+    # torques with noise of 0.02 N m: the residual is that noise, and the fit (400 samples
+    # averaging it) predicts fresh noise-free torques better than one noisy sample does
+    assert 0.015 < _number(r"residual (\S+) N m", out) < 0.025
+    assert _number(r"RMS torque error on fresh samples: (\S+) N m", out) < 0.01
+    assert _number(r"condition number (\S+),", out) < 1e3
+
+
+#: what each example's output must show (the physics it demonstrates), by script name
+EXPECTATIONS = {
+    "elbow_computed_torque": _tracks,
+    "ur5_properties": _holds,
+    "panda_identification": _identifies,
+}
+
+
+def test_every_runnable_example_has_an_expectation():
+    assert sorted(EXPECTATIONS) == sorted(p.stem for p in RUNNABLE)
+
+
 @pytest.mark.parametrize("script", RUNNABLE, ids=[p.stem for p in RUNNABLE])
-def test_example_runs(script, tmp_path):
+def test_example_runs_and_shows_its_result(script, tmp_path):
     out = subprocess.run(
         [sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=300
     )
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip()
+    EXPECTATIONS[script.stem](out.stdout, tmp_path)
 
 
 def test_every_example_says_what_it_does():

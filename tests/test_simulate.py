@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from closed_forms import closed_form
 from scipy.integrate import solve_ivp
-from test_arms import closed_form
 
 import robodyn as rd
 
@@ -298,9 +298,13 @@ def test_simulate_rejects_bad_arguments(kwargs, match):
         rd.simulate(rd.arms.elbow(), **args)
 
 
-def test_progress_bar_runs(capsys):
+def test_progress_bar_shows_on_stderr_only_when_asked(capsys):
     traj = rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 0.05, progress=True)
     assert len(traj) == 51
+    err = capsys.readouterr().err
+    assert "simulate elbow" in err and "/50 [" in err  # the bar, counting the 50 steps
+    rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 0.05)
+    assert capsys.readouterr().err == ""
 
 
 def test_loading_a_trajectory_with_inconsistent_shapes(traj, tmp_path):

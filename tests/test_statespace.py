@@ -31,11 +31,26 @@ def _xdot(arm, x, u):
     return f + g @ u
 
 
-@pytest.mark.parametrize("friction", [False, True])
-def test_linearization_agrees_with_finite_differences(arm, rng, friction):
-    if friction:
-        arm = rd.arms.elbow(damping=[0.3, 0.1])
+def test_linearization_agrees_with_finite_differences(arm, rng):
+    _check_linearization(arm, rng)
+
+
+@pytest.mark.parametrize(
+    "damping, friction", [([0.3, 0.1], 0.0), (0.0, [0.2, 0.5]), ([0.3, 0.1], [0.2, 0.5])]
+)
+def test_linearization_with_viscous_and_coulomb_friction_agrees_with_finite_differences(
+    rng, damping, friction
+):
+    """Away from qd = 0 Coulomb friction is constant (its derivative is zero) and viscous
+    friction linear: finite differences of xdot see both."""
+    arm = rd.arms.elbow(damping=damping, friction=friction)
+    assert arm.F([1.0, -1.0]).any()
+    _check_linearization(arm, rng)
+
+
+def _check_linearization(arm, rng):
     q, qd, u = random_state(arm, rng)
+    qd = np.where(np.abs(qd) < 0.1, 0.5, qd)  # keep sign(qd) fixed within the differences
     x = np.concatenate([q, qd])
     A, B = arm.linearize(q, qd, u)
     h = 1e-6

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
@@ -96,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         controller=controller,
         control_dt=args.control_dt,
         method=args.method,
-        progress=args.progress,
+        progress=args.progress and sys.stderr.isatty(),
     )
     wall = time.perf_counter() - start
     steps = len(traj) - 1

@@ -72,7 +72,12 @@ def rk4(
     u = law(t_end, x) if continuous or steps % period == 0 else u
     U.append(u)
     XD.append(f(t_end, x, u))
-    return np.arange(steps + 1) * h, np.array(X), np.array(U), np.array(XD)
+    return (
+        np.arange(steps + 1, dtype=np.float64) * h,
+        np.array(X),
+        np.array(U),
+        np.array(XD, dtype=np.float64),
+    )
 
 
 class _Diverged(Exception):
@@ -98,7 +103,7 @@ def adaptive(
     from scipy.integrate import solve_ivp
 
     f = system.derivative
-    grid = np.arange(steps + 1) * dt
+    grid = np.arange(steps + 1, dtype=np.float64) * dt
     held: list[Array] = []  # the sampled input of each control interval
 
     def rhs(t: float, x: Array) -> Array:
@@ -146,7 +151,7 @@ def adaptive(
             u = law(tk, xk)
         U.append(u)
         XD.append(f(tk, xk, u))
-    return grid, X, np.array(U), np.array(XD)
+    return grid, X, np.array(U), np.array(XD, dtype=np.float64)
 
 
 def halt(system: System, t: float, before: Array, after: Array) -> None:
@@ -201,13 +206,12 @@ def _progress(steps: int, show: bool, name: str) -> Iterable[int]:
         return range(steps)
     from tqdm import tqdm
 
-    return iter(
-        tqdm(
-            range(steps),
-            desc=f"simulate {name}",
-            unit="step",
-            leave=False,
-            disable=None,
-            miniters=max(1, steps // 100),
-        )
+    bar: Iterable[int] = tqdm(
+        range(steps),
+        desc=f"simulate {name}",
+        unit="step",
+        leave=False,
+        disable=False,  # asked for: shown even off a terminal (the CLI asks only on one)
+        miniters=max(1, steps // 100),
     )
+    return iter(bar)

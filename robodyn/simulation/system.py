@@ -112,4 +112,4 @@ class ArmSystem:
         Q, QD = X[:, :n], X[:, n:]
         bodies = np.array([energy(model, data, to_config(q), qd) for q, qd in zip(Q, QD)])
         armature = np.asarray(model.armature, dtype=float)
-        return bodies + 0.5 * (QD * QD) @ armature
+        return np.asarray(bodies + 0.5 * (QD * QD) @ armature, dtype=np.float64)

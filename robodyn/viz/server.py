@@ -37,7 +37,7 @@ def _bridge_class() -> type:
         def listen(self, port: int, address: str | None = None, **kwargs: Any) -> Any:
             return super().listen(port, address=LOOPBACK, **kwargs)  # whatever was asked
 
-    class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
+    class LoopbackBridge(zmqserver.ZMQWebSocketBridge):  # type: ignore[misc]
         def make_app(self) -> tornado.web.Application:
             static = {"path": zmqserver.VIEWER_ROOT, "default_filename": zmqserver.VIEWER_HTML}
             return LoopbackApplication(
