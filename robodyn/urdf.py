@@ -506,9 +506,15 @@ def captured_stderr() -> Iterator[_Captured]:
 _SOURCE_PATH = re.compile(r"\s*(?:at line \d+ in |in )?\S*\.(?:cpp|hpp|hxx|cxx|cc|h)\b(?::\d+)?")
 
 
+_CPP_CONTEXT = ("From file:", "in function:", "at line:")
+
+
 def without_source_paths(text: str) -> str:
-    """``text`` (a C++ exception's message) on one line, without C++ source paths."""
-    return " ".join(_SOURCE_PATH.sub("", text).split()).strip(" :")
+    """``text`` (a C++ exception's message) on one line, without the C++ source file, function
+    and line that Pinocchio and coal put before the message itself."""
+    lines = [line.strip() for line in text.splitlines()]
+    kept = [line.removeprefix("message:") for line in lines if not line.startswith(_CPP_CONTEXT)]
+    return " ".join(_SOURCE_PATH.sub("", " ".join(kept)).split()).strip(" :")
 
 
 def parser_reason(text: str) -> str:

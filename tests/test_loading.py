@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import threading
+
 from pathlib import Path
 
 import numpy as np
@@ -70,9 +73,88 @@ def test_unknown_robot_name_lists_close_matches():
     assert "ur5" in e.value.close_matches and "elbow" in e.value.known
 
 
-def test_unknown_robot_name_without_close_match_lists_the_known_names():
-    with pytest.raises(rd.UnknownRobotError, match="known names: a1, .*elbow"):
+def test_unknown_robot_name_gives_the_count_and_where_to_list_them_not_every_name():
+    count = len(rd.available())
+    with pytest.raises(rd.UnknownRobotError, match=f"one of the {count} robots") as e:
         rd.load("qqqqqqqq")
+    message = str(e.value)
+    assert "rd.available()" in message and "robodyn list" in message
+    assert "talos" not in message and len(message) < 400
+    assert e.value.close_matches == [] and len(e.value.known) == count
+
+
+def test_a_fifo_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "robot.urdf"
+    os.mkfifo(fifo)
+    outcome: list[BaseException] = []
+    worker = threading.Thread(target=lambda: _capture(outcome, lambda: rd.load(fifo)), daemon=True)
+    worker.start()
+    worker.join(10)
+    assert not worker.is_alive(), "rd.load blocked on a FIFO"
+    assert isinstance(outcome[0], rd.URDFError) and "not a regular file" in str(outcome[0])
+
+
+def _capture(outcome: list[BaseException], call) -> None:
+    try:
+        call()
+    except BaseException as err:  # noqa: BLE001 - the test inspects it
+        outcome.append(err)
+
+
+@pytest.mark.parametrize("robot", ["ur5\x00", "models/\x00elbow.urdf", Path("a\x00b.urdf")])
+def test_a_name_or_path_with_a_nul_byte_is_a_urdf_error(robot):
+    with pytest.raises(rd.URDFError, match="NUL byte"):
+        rd.load(robot)
+
+
+@pytest.mark.parametrize("name", [5, b"arm", ["x"]])
+def test_from_urdf_string_refuses_a_name_that_is_not_a_str(name):
+    with pytest.raises(rd.URDFError, match="name must be a str"):
+        rd.from_urdf_string(rd.arms.elbow_urdf(), name=name)
+
+
+def test_loading_from_eight_threads_at_once_leaves_stderr_in_place():
+    """The URDF parser's stderr capture swaps file descriptor 2; threads take turns."""
+    before = os.fstat(2)
+    errors: list[BaseException] = []
+
+    def work() -> None:
+        try:
+            for _ in range(5):
+                rd.load("elbow")
+                rd.load("ur5")
+        except BaseException as err:  # noqa: BLE001
+            errors.append(err)
+
+    threads = [threading.Thread(target=work) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    after = os.fstat(2)
+    assert not errors
+    assert (after.st_dev, after.st_ino) == (before.st_dev, before.st_ino)
+
+
+def test_one_arm_per_thread_computes_the_same_as_one_thread():
+    q = np.array([0.3, -0.4, 0.5, 0.1, -0.2, 0.6])
+    expected = rd.load("ur5").M(q)
+    results: list[np.ndarray] = []
+
+    def work() -> None:
+        arm = rd.load("ur5")
+        for _ in range(200):
+            M = arm.M(q)
+        results.append(M)
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert len(results) == 4
+    for M in results:
+        np.testing.assert_array_equal(M, expected)
 
 
 def test_missing_file_raises_file_not_found(tmp_path):

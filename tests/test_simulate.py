@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 from closed_forms import closed_form
@@ -318,3 +320,193 @@ def test_loading_a_trajectory_with_inconsistent_shapes(traj, tmp_path):
     )
     with pytest.raises(rd.RobodynError, match=r"qd has shape \(\d+, 1\), expected \(\d+, 2\)"):
         rd.Trajectory.load(tmp_path / "bad.npz")
+
+
+# --- the system protocol, stop conditions, controllers' arrays ----------------------------------
+
+
+class _Oscillator:
+    """x = [q; qd] of a unit harmonic oscillator, qdd = -q + u: a system that is no arm."""
+
+    name, n, state_size, input_size = "oscillator", 1, 2, 1
+
+    def derivative(self, t, x, u):
+        return np.array([x[1], -x[0] + u[0]])
+
+    def stop_reason(self, t, x):
+        return None
+
+    def failure(self, t, x):
+        return "diverged"
+
+
+def test_the_integrators_run_any_system_of_the_protocol():
+    from robodyn.simulation import integrators
+
+    zero = np.zeros(1)
+    t, X, U, XD = integrators.rk4(
+        _Oscillator(), np.array([1.0, 0.0]), 1000, 1e-3, lambda t, x: zero, None, False
+    )
+    np.testing.assert_allclose(X[:, 0], np.cos(t), atol=1e-12)
+    t, X, _, _ = integrators.adaptive(
+        _Oscillator(),
+        np.array([1.0, 0.0]),
+        100,
+        1e-2,
+        lambda t, x: zero,
+        None,
+        "DOP853",
+        1e-12,
+        1e-12,
+    )
+    np.testing.assert_allclose(X[:, 1], -np.sin(t), atol=1e-9)
+
+
+def _lift_urdf() -> str:
+    """A mass on a vertical prismatic joint whose limits [0.1, 1] m lie above 0: no radius."""
+    return (
+        '<robot name="lift"><link name="base"/><link name="carriage"><inertial>'
+        '<mass value="2"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'
+        '</inertial></link><joint name="h" type="prismatic"><parent link="base"/>'
+        '<child link="carriage"/><axis xyz="0 0 1"/>'
+        '<limit lower="0.1" upper="1" effort="100" velocity="1"/></joint></robot>'
+    )
+
+
+@pytest.mark.parametrize("method", ["rk4", "RK45"])
+def test_a_prismatic_joint_with_positive_limits_is_no_radius_and_falls_through_zero(method):
+    """Only declared radii stop a run (robodyn:radius, as the polar and cylindrical arms
+    declare r); a lift falling freely follows h = h0 - g t^2 / 2 through 0."""
+    arm = rd.from_urdf_string(_lift_urdf())
+    assert arm.radius_joints == [] and rd.arms.polar().radius_joints == ["r"]
+    traj = rd.simulate(arm, [0.5], [0.0], 0.5, method=method)
+    np.testing.assert_allclose(traj.q[:, 0], 0.5 - 9.81 * traj.t**2 / 2, atol=1e-9)
+    assert traj.q[-1, 0] < 0
+
+
+def _finishes(seconds, call):
+    outcome = []
+
+    def run():
+        try:
+            outcome.append(call())
+        except BaseException as err:  # noqa: BLE001 - the test inspects it
+            outcome.append(err)
+
+    worker = threading.Thread(target=run, daemon=True)
+    worker.start()
+    worker.join(seconds)
+    assert not worker.is_alive(), f"still running after {seconds} s"
+    return outcome[0]
+
+
+@pytest.mark.parametrize("method", ["RK45", "DOP853", "Radau", "rk4"])
+def test_a_state_turning_nan_stops_every_method_instead_of_hanging(method):
+    polar = rd.arms.polar()
+    outcome = _finishes(30, lambda: rd.simulate(polar, [0.3, 0.0], [0, 0], 1.0, method=method))
+    assert isinstance(outcome, rd.SimulationError), outcome
+    assert "M(q) is singular" in str(outcome) and outcome.t == 0.0
+
+
+@pytest.mark.parametrize(
+    ("tolerances", "match"),
+    [
+        (dict(rtol=float("nan")), "rtol must be a finite number > 0"),
+        (dict(atol=float("nan")), "atol must be a finite number > 0"),
+        (dict(rtol=-1e-6), "rtol must be"),
+        (dict(atol=0.0), "atol must be"),
+        (dict(rtol="1e-6"), "rtol must be"),
+        (dict(atol=None), "atol must be"),
+    ],
+)
+def test_bad_tolerances_are_an_input_error(tolerances, match):
+    with pytest.raises(rd.InputError, match=match):
+        rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 0.1, method="RK45", **tolerances)
+
+
+def test_controllers_get_read_only_states():
+    def nudging(t, q, qd):
+        q += 0.001  # would move the arm if it were the integrator's own array
+        return np.zeros(2)
+
+    with pytest.raises(ValueError, match="read-only"):
+        rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 0.01, controller=nudging)
+    seen = []
+    rd.simulate(
+        rd.arms.elbow(),
+        [0, 0],
+        [0, 0],
+        0.01,
+        controller=lambda t, q, qd: seen.append(q) or np.zeros(2),
+    )
+    assert seen and not any(q.flags.writeable for q in seen)
+
+
+# --- Trajectory files ---------------------------------------------------------------------------
+
+
+def _saved(traj, tmp_path, **changes):
+    arrays = {k: getattr(traj, k) for k in ("t", "q", "qd", "qdd", "tau", "energy")}
+    arrays.update(robot=np.array(traj.robot), joint_names=np.array(traj.joint_names))
+    arrays.update(changes)
+    path = tmp_path / "run.npz"
+    np.savez(path, **arrays)
+    return path
+
+
+def test_a_damaged_trajectory_file_is_a_robodyn_error(traj, tmp_path):
+    good = traj.save(tmp_path / "good.npz").read_bytes()
+    cases = {
+        "truncated.npz": good[: len(good) // 2],
+        "empty.npz": b"",
+        "picture.npz": b"\x89PNG\r\n\x1a\n" + bytes(100),
+    }
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(rd.RobodynError, match="cannot read .* as a robodyn trajectory"):
+            rd.Trajectory.load(tmp_path / name)
+    np.save(tmp_path / "array.npy", np.zeros(3))
+    (tmp_path / "array.npy").rename(tmp_path / "renamed.npz")
+    with pytest.raises(rd.RobodynError, match="cannot read .* as a robodyn trajectory"):
+        rd.Trajectory.load(tmp_path / "renamed.npz")
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda tr: dict(t=np.where(np.arange(len(tr.t)) == 3, np.nan, tr.t)), "t holds NaN"),
+        (lambda tr: dict(t=np.full_like(tr.t, np.inf)), "t holds NaN or infinity"),
+        (lambda tr: dict(t=np.stack([tr.t, tr.t])), r"t has shape \(2, 51\)"),
+        (lambda tr: dict(t=tr.t[::-1].copy()), "t must increase"),
+        (lambda tr: dict(energy=tr.energy[:-1]), r"energy has shape \(50,\), expected \(51,\)"),
+        (lambda tr: dict(q=np.where(tr.q > 0.1, np.nan, tr.q)), "q holds NaN"),
+        (lambda tr: dict(qd=tr.qd.astype(str)), "qd holds <U32 values"),
+        (lambda tr: dict(robot=np.array(3.0)), "robot must be a name"),
+    ],
+)
+def test_a_trajectory_file_is_checked_on_load(traj, tmp_path, change, match):
+    path = _saved(traj, tmp_path, **change(traj))
+    with pytest.raises(rd.RobodynError, match=match) as info:
+        rd.Trajectory.load(path)
+    assert str(info.value).count("robodyn trajectory") == 1  # one message, not wrapped twice
+
+
+def test_a_huge_time_span_is_refused_by_the_page_writer_not_by_memory(traj, tmp_path):
+    t = traj.t.copy()
+    t[-1] = 1e9
+    long = rd.Trajectory.load(_saved(traj, tmp_path, t=t))
+    viewer = rd.Viewer(rd.arms.elbow(), live=False)
+    with pytest.raises(rd.RobodynError, match="pass a larger speed"):
+        viewer.save_html(tmp_path / "long.html", long)
+
+
+@pytest.mark.parametrize("writer", ["save", "to_csv"])
+def test_a_full_disk_is_a_robodyn_error(traj, writer):
+    with pytest.raises(rd.RobodynError, match="cannot write '/dev/full'"):
+        getattr(traj, writer)("/dev/full")
+
+
+@pytest.mark.parametrize("path", ["run.xyz", "run", "run.npz"])
+def test_plot_refuses_a_suffix_that_is_no_image_format(traj, tmp_path, path):
+    with pytest.raises(rd.RobodynError, match="is not an image format; valid: .png"):
+        traj.plot(tmp_path / path)

@@ -350,3 +350,151 @@ def test_links_on_a_loop_away_from_the_root_are_named():
     joints = [dict(name="j1", parent="a", child="b"), dict(name="j2", parent="b", child="a")]
     with pytest.raises(rd.URDFError, match="links a, b are not connected to the root link 'base'"):
         rd.from_urdf_string(robot(links, joints))
+
+
+# --- numbers as urdfdom reads them ------------------------------------------------------------
+
+NUMBER_ALPHABET = "0123456789.eE+- \t\n_x１٣"
+
+
+def _built_mass(text: str) -> float | None:
+    """The mass Pinocchio's own parser gives link l1, or None when it refuses the URDF."""
+    import pinocchio as pin
+
+    from robodyn.urdf import captured_stderr
+
+    with captured_stderr():
+        try:
+            model = pin.buildModelFromXML(text)
+        except (RuntimeError, ValueError):
+            return None
+    return float(model.inertias[1].mass)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.one_of(
+        st.text(NUMBER_ALPHABET, min_size=1, max_size=8),
+        st.floats(0, 1e3).map(repr),
+        st.sampled_from(["1 ", "2.5\t", "1_0", "１", "٣", " 1", "\n3", "1e3", ".5", "5.", "+2"]),
+    )
+)
+def test_masses_are_read_as_the_model_builder_reads_them_or_refused(raw):
+    text = robot([dict(name="base"), dict(name="l1", mass=raw)])
+    try:
+        arm = rd.from_urdf_string(text)
+    except rd.RobodynError:
+        return  # refused: never a silent misreading
+    built = _built_mass(text)
+    assert built is not None and built == float(raw)
+    assert arm.parameters()[0] == pytest.approx(built, rel=1e-15, abs=0)
+
+
+@pytest.mark.parametrize("raw", ["1 ", "2.5\t", "1_0", "１", "0x10", "1,5", "inf", "nan", "1e"])
+def test_numbers_python_reads_but_urdfdom_does_not_are_refused(raw):
+    assert _built_mass(robot([dict(name="base"), dict(name="l1", mass=raw)])) in (0.0, None)
+    with pytest.raises(rd.InertiaError, match="is not a number as URDF parsers read it"):
+        rd.from_urdf_string(robot([dict(name="base"), dict(name="l1", mass=raw)]))
+
+
+@pytest.mark.parametrize("axis", ["0 0 1_0", "0 0 １", "0 0 1x", "0,0,1"])
+def test_vector_components_urdfdom_cannot_read_are_refused(axis):
+    with pytest.raises(rd.URDFError, match="expected 3 finite numbers"):
+        rd.from_urdf_string(robot(joints=[dict(name="j1", parent="base", child="l1", axis=axis)]))
+
+
+@pytest.mark.parametrize("axis", ["0\t0 1", "0 0\n1", " 0  0 1 "])
+def test_white_space_in_vectors_is_read_alike_by_robodyn_and_the_model(axis):
+    """XML turns tabs and newlines in attributes into spaces, for robodyn's reader and for the
+    XML it hands Pinocchio alike."""
+    arm = rd.from_urdf_string(robot(joints=[dict(name="j1", parent="base", child="l1", axis=axis)]))
+    np.testing.assert_array_equal(arm.model.joints[1].extract().shortname(), "JointModelRZ")
+
+
+def test_any_complaint_of_the_model_builder_refuses_the_model():
+    """A limit urdfdom cannot read would be zero in the model: robodyn says so instead."""
+    text = robot().replace('lower="-1"', 'lower="-1 "')
+    with pytest.raises(rd.URDFError, match=r"(lower value .* is not a valid float|expected 1)"):
+        rd.from_urdf_string(text)
+
+
+# --- sizes -------------------------------------------------------------------------------------
+
+
+def _chain(links: int, kind: str) -> str:
+    body = "".join(f'<link name="l{i}"/>' for i in range(links))
+    limit = '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if kind != "fixed" else ""
+    body += "".join(
+        f'<joint name="j{i}" type="{kind}"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        f'<axis xyz="0 0 1"/>{limit}</joint>'
+        for i in range(links - 1)
+    )
+    return f'<robot name="chain">{body}</robot>'
+
+
+@pytest.mark.parametrize(
+    ("links", "kind", "match"),
+    [
+        (5000, "fixed", "5000 links and 0 moving joints"),  # Pinocchio's parser segfaulted
+        (601, "revolute", "601 links and 600 moving joints"),  # took 20 GB
+    ],
+)
+def test_models_beyond_the_documented_size_are_refused_before_pinocchio_sees_them(
+    links, kind, match
+):
+    with pytest.raises(rd.URDFError, match=f"{match}; robodyn loads at most 1000 links and 128"):
+        rd.from_urdf_string(_chain(links, kind))
+
+
+def test_the_largest_model_allowed_loads():
+    arm = rd.from_urdf_string(_chain(129, "revolute"))
+    assert arm.n == 128 and arm.M(np.zeros(128)).shape == (128, 128)
+
+
+# --- faults named at once; mimic -----------------------------------------------------------------
+
+
+def test_every_non_physical_link_is_named_in_one_error():
+    links = [
+        dict(name="base"),
+        dict(name="l1", ixx=-1.0),
+        dict(name="l2", ixx=0.01, iyy=0.01, izz=1.0),
+    ]
+    joints = [
+        dict(name="j1", parent="base", child="l1"),
+        dict(name="j2", parent="l1", child="l2"),
+    ]
+    with pytest.raises(rd.InertiaError, match="2 links have non-physical") as info:
+        rd.from_urdf_string(robot(links, joints))
+    assert info.value.links == ["l1", "l2"] and info.value.escapable
+    assert "link 'l1'" in str(info.value) and "link 'l2'" in str(info.value)
+    assert rd.from_urdf_string(robot(links, joints), validate_inertia=False).n == 2
+
+
+def test_a_negative_mass_cannot_be_escaped():
+    links = [dict(name="base"), dict(name="l1", mass=-1.0), dict(name="l2", ixx=-1.0)]
+    joints = [dict(name="j1", parent="base", child="l1"), dict(name="j2", parent="l1", child="l2")]
+    with pytest.raises(rd.InertiaError) as info:
+        rd.from_urdf_string(robot(links, joints))
+    assert info.value.links == ["l1", "l2"] and not info.value.escapable
+    assert "validate_inertia=False" not in str(info.value)
+
+
+def test_mimic_joints_are_loaded_as_independent_joints_with_a_warning():
+    links = [dict(name="base"), dict(name="l1"), dict(name="l2")]
+    joints = [dict(name="j1", parent="base", child="l1"), dict(name="j2", parent="l1", child="l2")]
+    text = robot(links, joints).replace(
+        "</joint></robot>", '<mimic joint="j1" multiplier="1"/></joint></robot>'
+    )
+    with pytest.warns(rd.RobodynWarning, match="j2 carry <mimic>, which robodyn ignores"):
+        arm = rd.from_urdf_string(text)
+    assert arm.n == 2
+
+
+def test_a_radius_declaration_must_name_a_prismatic_joint():
+    text = robot().replace(
+        '<robot name="r">',
+        '<robot name="r" xmlns:robodyn="urn:robodyn"><robodyn:radius joint="j1"/>',
+    )
+    with pytest.raises(rd.URDFError, match="must name a prismatic joint"):
+        rd.from_urdf_string(text)

@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 import os
+import re
+import signal
 import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -204,8 +209,21 @@ def test_missing_meshes_are_a_clear_error(tmp_path):
         '<sphere radius="0.08"/>', '<mesh filename="package://nowhere/ball.stl"/>', 1
     )
     arm = rd.from_urdf_string(text)
-    with pytest.raises(rd.RobodynError, match="cannot load the visual geometry of elbow"):
+    with pytest.raises(rd.RobodynError, match="cannot load the visual geometry of elbow") as info:
         Viewer(arm, live=False)
+    message = str(info.value)
+    assert not re.search(r"\.(cpp|hpp|hxx|h)\b", message), message
+
+
+def test_a_corrupt_mesh_is_named_without_cpp_context(tmp_path):
+    mesh = tmp_path / "ball.stl"
+    mesh.write_text("not an STL file")
+    text = rd.arms.elbow_urdf().replace('<sphere radius="0.08"/>', f'<mesh filename="{mesh}"/>', 1)
+    with pytest.raises(rd.RobodynError, match="Could not load resource .*ball.stl") as info:
+        Viewer(rd.from_urdf_string(text), live=False)
+    message = str(info.value)
+    assert "From file" not in message and "in function" not in message
+    assert not re.search(r"\.(cpp|hpp|hxx)\b", message), message
 
 
 def test_play_speed_must_be_positive(elbow_motion, tmp_path):
@@ -244,3 +262,57 @@ def test_malformed_visual_geometry_is_named_without_cpp_paths(capfd):
     ) as info:
         Viewer(arm, live=False)
     assert ".cpp" not in str(info.value) and capfd.readouterr().err == ""
+
+
+def test_the_live_server_dies_with_its_parent_on_sigterm(tmp_path):
+    """The server watches its parent's pid: a viewer's process killed by SIGTERM (no atexit
+    runs) leaves no server behind to take the next viewer's port."""
+    script = (
+        "import sys, time, robodyn as rd\n"
+        "viewer = rd.Viewer(rd.arms.elbow())\n"
+        "print(viewer._server.pid, flush=True)\n"
+        "time.sleep(60)\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        server = int(parent.stdout.readline())
+        assert _alive(server)
+        parent.send_signal(signal.SIGTERM)
+        parent.wait(10)
+        deadline = time.monotonic() + 5
+        while _alive(server) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _alive(server), "the server outlived its parent"
+    finally:
+        parent.kill()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().split()[2] != "Z"  # a zombie has exited
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.parametrize("url", ["not a url", "http://127.0.0.1:7000", "tcp://host", 6000, ""])
+def test_a_bad_server_url_is_a_robodyn_error(url):
+    with pytest.raises(rd.RobodynError, match="ZeroMQ URL such as tcp://127.0.0.1:6000"):
+        Viewer(rd.arms.elbow(), url=url)
+
+
+@pytest.mark.parametrize("speed", ["1", 1e-300, float("inf"), -1.0, None, True])
+def test_play_and_pages_refuse_a_bad_speed(elbow_motion, tmp_path, speed):
+    arm, traj = elbow_motion
+    viewer = Viewer(arm, live=False)
+    with pytest.raises(rd.InputError, match="speed must be a finite number >= 0.001"):
+        viewer.save_html(tmp_path / "page.html", traj, speed=speed)
+    with pytest.raises(rd.InputError, match="speed must be"):
+        viewer.play(traj, speed=speed)
+
+
+@pytest.mark.parametrize("scale", ["x", float("nan"), 0.0, -1.0])
+def test_frames_refuse_a_bad_scale(elbow_motion, scale):
+    viewer = Viewer(elbow_motion[0], live=False)
+    with pytest.raises(rd.InputError, match="scale must be a finite number > 0"):
+        viewer.show_frames(scale=scale)
