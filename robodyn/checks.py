@@ -214,3 +214,37 @@ def require_joints(arm: Any, what: str) -> None:
             f"{what} needs moving joints, and {arm.name} has none (every joint of its URDF is "
             "fixed): expected an arm with at least one revolute, continuous or prismatic joint"
         )
+
+
+def check_arm(arm: Any, what: str) -> None:
+    """Refuse anything but a loaded arm (an rd.Manipulator) as ``what``'s arm.
+
+    Raises:
+        InputError: arm is not an rd.Manipulator.
+    """
+    from robodyn.manipulator import Manipulator
+
+    if not isinstance(arm, Manipulator):
+        raise InputError(
+            f"{what} needs an arm (an rd.Manipulator from rd.load or rd.arms), got "
+            f"{type(arm).__name__}",
+            argument="arm",
+            expected="rd.Manipulator",
+            got=type(arm).__name__,
+        )
+
+
+def check_bool(value: Any, name: str) -> bool:
+    """``value`` if it is a bool (True or False, not 0, 1 or an array).
+
+    Raises:
+        InputError: anything else.
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(
+            f"{name} must be True or False, got {value!r:.60}",
+            argument=name,
+            expected="True or False",
+            got=repr(value)[:60],
+        )
+    return bool(value)

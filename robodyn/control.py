@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import as_float_array
+from robodyn.checks import as_float_array, check_arm
 from robodyn.errors import InputError
 from robodyn.trajectory import Hold, Reference, quintic
 
@@ -62,14 +62,17 @@ def _reference(target: Any, n: int | None) -> Reference:
     return reference
 
 
-def _check_state(q: Array, size: int, name: str) -> None:
-    if q.shape != (size,):
+def _state(x: Any, size: int, name: str) -> Array:
+    """A joint vector given to a controller called directly, or an InputError."""
+    value = as_float_array(x, "q")
+    if value.shape != (size,):
         raise InputError(
-            f"{name} got q of shape {q.shape}; it was built for {size} joints",
+            f"{name} got q of shape {value.shape}; it was built for {size} joints",
             argument="q",
             expected=f"shape ({size},)",
-            got=f"shape {q.shape}",
+            got=f"shape {value.shape}",
         )
+    return value
 
 
 class PD:
@@ -89,8 +92,9 @@ class PD:
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
         q_d, qd_d, _ = self.reference(t)
-        if q.shape != self.Kp.shape or qd.shape != self.Kp.shape:
-            _check_state(q if q.shape != self.Kp.shape else qd, len(self.Kp), type(self).__name__)
+        shape = self.Kp.shape
+        if getattr(q, "shape", None) != shape or getattr(qd, "shape", None) != shape:
+            q, qd = (_state(x, len(self.Kp), type(self).__name__) for x in (q, qd))
         return self.Kp * (q_d - q) + self.Kv * (qd_d - qd)
 
 
@@ -104,6 +108,7 @@ class PDGravity(PD):
     """
 
     def __init__(self, arm: Manipulator, Kp: ArrayLike, Kv: ArrayLike, q_ref: Any) -> None:
+        check_arm(arm, "PDGravity")
         super().__init__(Kp, Kv, q_ref, n=arm.n)
         self.arm = arm
 
@@ -124,6 +129,7 @@ class ComputedTorque:
     """
 
     def __init__(self, arm: Manipulator, reference: Any, Kp: ArrayLike, Kv: ArrayLike) -> None:
+        check_arm(arm, "ComputedTorque")
         self.arm = arm
         self.reference = _reference(reference, arm.n)
         self.Kp = _gain(Kp, "Kp", arm.n)

@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import as_float_array, check_scalar, require_joints
+from robodyn.checks import as_float_array, check_arm, check_scalar, require_joints
 from robodyn.errors import InputError, RobodynError
 
 if TYPE_CHECKING:
@@ -124,6 +124,7 @@ def identify(
         RobodynError: fewer equations than identifiable parameters, or samples not exciting
             enough (condition number above ``max_condition``).
     """
+    check_arm(arm, "identify")
     require_joints(arm, "identify")
     max_condition = check_scalar(max_condition, "max_condition", minimum=1.0, maximum=1e300)
     arrays = _samples(arm, {"q": q, "qd": qd, "qdd": qdd, "tau": tau})

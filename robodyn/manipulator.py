@@ -36,7 +36,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn import identification, statespace
-from robodyn.checks import all_finite, check_scalar
+from robodyn.checks import all_finite, check_bool, check_scalar
 from robodyn.errors import SingularInertiaError, URDFError
 from robodyn.joints import JointSpace
 from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
@@ -87,6 +87,7 @@ class Manipulator:
         if name is not None and not isinstance(name, str):
             raise URDFError(f"name must be a str (the robot's name), got {type(name).__name__}")
         g = check_scalar(gravity, "gravity", minimum=0.0)
+        validate_inertia = check_bool(validate_inertia, "validate_inertia")
         if isinstance(urdf, ParsedURDF):
             parsed = urdf
         else:

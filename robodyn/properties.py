@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robodyn.checks import check_int, require_joints
+from robodyn.checks import check_arm, check_int, require_joints
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -185,6 +185,7 @@ def check_properties(
         InputError: samples is not an integer >= 1, or seed not an integer >= 0.
         RobodynError: the arm has no moving joints.
     """
+    check_arm(arm, "check_properties")
     samples = check_int(samples, "samples", minimum=1, maximum=10**7)
     seed = check_int(seed, "seed", minimum=0)
     require_joints(arm, "check_properties")

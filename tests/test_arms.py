@@ -143,6 +143,12 @@ def test_every_arm_urdf_carries_visual_geometry_sized_from_parameters():
         (arms.cylindrical, dict(m2=float("inf")), "m2"),
         (arms.elbow, dict(damping=[0.1]), "damping"),
         (arms.elbow, dict(friction=[0.1, -0.2]), r"friction\[1\]"),
+        (arms.elbow, dict(damping=None), r"damping\[0\]"),
+        (arms.elbow, dict(damping="0.1"), r"damping\[0\]"),
+        (arms.elbow, dict(m1=10**400), "m1"),
+        (arms.elbow, dict(a1=1e10), "a1"),
+        (arms.elbow, dict(g=10**400), "gravity"),
+        (arms.polar, dict(m=True), "m"),
     ],
 )
 def test_arm_rejects_non_physical_parameters(factory, kwargs, argument):

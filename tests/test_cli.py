@@ -285,3 +285,80 @@ def test_bench_rejects_zero_rounds(capsys):
 def test_bench_prints_the_table(capsys):
     code, out, _ = run(capsys, "bench", "--robots", "elbow", "--rounds", "1", "--number", "50")
     assert code == 0 and "| elbow | M |" in out and "worst ratio" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["check", "elbow", "--seed", "-1"], r"seed must be an integer in \[0,"),
+        (["simulate", "elbow", "--plot", "x.xyz"], "is not an image format"),
+        (
+            ["simulate", "elbow", "--csv", "/dev/full", "--duration", "0.01"],
+            "cannot write '/dev/full'",
+        ),
+        (["simulate", "elbow", "--duration", "1e-300"], "duration must be a finite time >= 1e-09"),
+        (["simulate", "elbow", "--duration", "nan"], "duration must be a finite time"),
+        (["dynamics", "polar", "--q", "0.3", "1", "--qd", "0", "1e200"], "qd = .* is too large"),
+        (["dynamics", "elbow", "--q", "0.3", "0.5", "--gravity", "1e300"], "gravity must be"),
+    ],
+)
+def test_bad_arguments_exit_2_with_a_message_and_no_traceback(
+    capsys, monkeypatch, tmp_path, argv, message
+):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(capsys, *argv)
+    assert code == 2, (out, err)
+    assert re.search(message, err) and "Traceback" not in err
+
+
+def test_a_corrupt_saved_trajectory_exits_2(capsys, tmp_path):
+    bad = tmp_path / "run.npz"
+    bad.write_bytes(b"PK\x03\x04 not really a zip")
+    code, _, err = run(
+        capsys, "show", "elbow", "--traj", str(bad), "--html", str(tmp_path / "x.html")
+    )
+    assert code == 2 and "cannot read" in err and "Traceback" not in err
+
+
+NEGATIVE_ZERO = re.compile(r"-0\.0*(?![0-9])")
+
+
+def test_arrays_never_print_negative_zero():
+    from robodyn.cli.common import format_array
+
+    text = format_array("x", np.array([-1e-17, -0.0, 2.0, -3e-7]))
+    assert not NEGATIVE_ZERO.search(text), text
+    assert NEGATIVE_ZERO.search(np.array2string(np.array([-1e-17]), suppress_small=True))
+
+
+def test_dynamics_never_prints_negative_zero(capsys):
+    q = ["--q", "1.5707963267948966", "-3.141592653589793", "--qd", "0", "-0"]
+    code, out, _ = run(capsys, "dynamics", "elbow", *q, "--qdd", "0", "0")
+    assert code == 0 and not NEGATIVE_ZERO.search(out), out
+
+
+def test_dynamics_without_qd_says_c_and_f_are_not_printed(capsys):
+    code, out, _ = run(capsys, "dynamics", "elbow", "--q", "0.3", "0.5")
+    assert code == 0 and "C(q, qd) and F(qd) need --qd" in out and "C(q, qd) =" not in out
+
+
+def test_a_non_physical_urdf_hints_at_the_cli_flag(capsys, tmp_path):
+    path = tmp_path / "bad.urdf"
+    path.write_text(NON_PHYSICAL)
+    _, _, err = run(capsys, "dynamics", str(path), "--q", "0")
+    assert "--no-validate-inertia" in err and "validate_inertia=False" not in err
+
+
+def test_bench_says_what_it_is_timing_on_stderr(capsys):
+    code, out, err = run(capsys, "bench", "--robots", "elbow", "--rounds", "1", "--number", "10")
+    assert code == 0 and "timing elbow" in err and "| elbow | M |" in out
+
+
+def test_the_default_motion_moves_no_two_joints_alike():
+    from robodyn.trajectory import default_goal
+
+    q0, q1 = default_goal(rd.load("ur5"))
+    steps = np.round(q1 - q0, 9)
+    assert len(set(steps.tolist())) == 6
+    q0, q1 = default_goal(rd.load("elbow"))
+    np.testing.assert_allclose(q1 - q0, [1.0, -0.75])  # the README's elbow demonstration

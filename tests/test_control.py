@@ -150,3 +150,55 @@ def test_references_reject_bad_input(make, match):
 def test_non_numbers_anywhere_are_an_input_error(make):
     with pytest.raises(rd.InputError, match="must hold real numbers"):
         make()
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (
+            lambda: rd.trajectory.quintic([0.0], [1.0], 1e-200),
+            "duration must be a finite time >= 1e-09",
+        ),
+        (
+            lambda: rd.trajectory.sinusoid([0.0, 0.0], [1.0, 2.0, 3.0], 1.0),
+            r"amplitude must be a scalar or shape \(2,\)",
+        ),
+        (
+            lambda: rd.trajectory.sinusoid([0.0, 0.0], 1.0, [1.0, 2.0, 3.0]),
+            r"frequency must be a scalar or shape \(2,\)",
+        ),
+        (
+            lambda: rd.trajectory.via_points([0.0, 1.0], [[0.0, np.nan], [1.0, 1.0]]),
+            "points hold NaN",
+        ),
+        (lambda: rd.trajectory.via_points([0.0, np.inf], [[0.0], [1.0]]), "times must be"),
+    ],
+)
+def test_references_refuse_what_they_cannot_follow(make, match):
+    with pytest.raises(rd.InputError, match=match):
+        make()
+
+
+def test_a_pd_built_for_two_joints_refuses_three():
+    pd = rd.control.PD(1.0, 1.0, [0.0, 0.0])
+    with pytest.raises(rd.InputError, match=r"PD got q of shape \(3,\); it was built for 2 joints"):
+        pd(0.0, np.zeros(3), np.zeros(3))
+    pdg = rd.control.PDGravity(rd.arms.elbow(), 1.0, 1.0, [0.0, 0.0])
+    with pytest.raises(rd.InputError, match="PDGravity got q of shape"):
+        pdg(0.0, np.zeros(3), np.zeros(3))
+
+
+@pytest.mark.parametrize("kind", ["computed-torque", "pd", "pd-gravity", "none"])
+def test_the_demonstration_controllers_reach_the_goal(kind):
+    arm = rd.arms.elbow()
+    q0, q1 = np.zeros(2), np.array([1.0, -0.75])
+    controller, reference, _ = rd.control.demo_controller(arm, kind, q0, q1, 3.0)
+    traj = rd.simulate(arm, q0, np.zeros(2), 3.0, controller=controller)
+    if kind == "none":
+        assert controller is None and reference is None
+    elif kind == "pd":  # no gravity compensation: a steady-state error remains
+        assert 1e-3 < np.abs(traj.q[-1] - q1).max() < 0.5
+    else:
+        assert np.abs(traj.q[-1] - q1).max() < 1e-2
+    with pytest.raises(rd.InputError, match="controller 'lqr' is unknown"):
+        rd.control.demo_controller(arm, "lqr", q0, q1, 3.0)

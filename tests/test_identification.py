@@ -127,3 +127,12 @@ def test_identification_rejects_non_numbers():
     arrays = {name: np.ones((10, 2)) for name in ("q", "qd", "qdd")}
     with pytest.raises(rd.InputError, match=r"tau must hold real numbers, got \[\['a', 'b'\]"):
         rd.identify(arm, **arrays, tau=[["a", "b"]] * 10)
+
+
+@pytest.mark.parametrize("max_condition", ["x", float("nan"), -1.0, None, True])
+def test_identification_rejects_a_bad_max_condition(rng, max_condition):
+    arm = rd.arms.elbow()
+    q, qd, qdd = (rng.standard_normal((20, 2)) for _ in range(3))
+    tau = np.array([arm.inverse_dynamics(*s) for s in zip(q, qd, qdd)])
+    with pytest.raises(rd.InputError, match="max_condition must be a finite number >= 1"):
+        rd.identify(arm, q, qd, qdd, tau, max_condition=max_condition)

@@ -117,3 +117,36 @@ def test_non_positive_definite_m_fails_at_any_tolerance():
 def test_samples_must_be_a_positive_integer(samples):
     with pytest.raises(rd.InputError, match="samples must be an integer in"):
         rd.check_properties(rd.arms.elbow(), samples=samples)
+
+
+@pytest.mark.parametrize("seed", [-1, "x", 2.5, True, None])
+def test_seed_must_be_a_non_negative_integer(seed):
+    with pytest.raises(rd.InputError, match="seed must be an integer in"):
+        rd.check_properties(rd.arms.elbow(), samples=2, seed=seed)
+
+
+def test_an_ill_conditioned_physical_arm_passes_every_check():
+    """pr2 (M's condition number ~1e7) failed the energy balance on finite-difference error
+    alone; derivatives with the step scaled to the state and Richardson extrapolation do not."""
+    arm = rd.load("pr2", validate_inertia=False)
+    report = rd.check_properties(arm, samples=300, seed=0)
+    assert report.ok, str(report)
+    assert report["energy_balance"].error < report["energy_balance"].tolerance / 3
+
+
+NO_JOINTS = (
+    '<robot name="statue"><link name="base"/><link name="head"><inertial><mass value="1"/>'
+    '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
+    '<joint name="neck" type="fixed"><parent link="base"/><child link="head"/></joint></robot>'
+)
+
+
+def test_an_arm_without_moving_joints_is_refused_by_what_needs_them():
+    arm = rd.from_urdf_string(NO_JOINTS)
+    assert arm.n == 0 and arm.M([]).shape == (0, 0)
+    with pytest.raises(rd.RobodynError, match="check_properties needs moving joints"):
+        rd.check_properties(arm, samples=3)
+    with pytest.raises(rd.RobodynError, match="regressor needs moving joints"):
+        arm.regressor([], [], [])
+    with pytest.raises(rd.RobodynError, match="identify needs moving joints"):
+        rd.identify(arm, np.zeros((3, 0)), np.zeros((3, 0)), np.zeros((3, 0)), np.zeros((3, 0)))

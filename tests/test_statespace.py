@@ -143,3 +143,24 @@ def test_state_space_rejects_a_singular_inertia():
 def test_linearize_rejects_a_singular_inertia():
     with pytest.raises(rd.SingularInertiaError, match="singular"):
         rd.arms.polar().linearize([0.3, 0.0])
+
+
+def test_the_hamiltonian_at_a_singular_inertia_is_a_singular_inertia_error():
+    polar = rd.arms.polar()
+    for call in (
+        lambda: polar.hamiltonian([0.3, 0.0], [1.0, 0.0]),
+        lambda: polar.hamiltonian_dynamics([0.3, 0.0], [1.0, 0.0], [0.0, 0.0]),
+        lambda: polar.state_space([0.3, 0.0, 0.0, 0.0]),
+    ):
+        with pytest.raises(rd.SingularInertiaError, match="M\\(q\\) of polar is singular"):
+            call()
+
+
+def test_the_hamiltonian_equals_the_energy_and_its_flow_the_dynamics(arm, rng):
+    q, qd, tau = random_state(arm, rng)
+    p = arm.momentum(q, qd)
+    assert arm.hamiltonian(q, p) == pytest.approx(
+        arm.kinetic_energy(q, qd) + arm.potential_energy(q), rel=1e-10, abs=1e-12
+    )
+    qdot, pdot = arm.hamiltonian_dynamics(q, p, tau)
+    np.testing.assert_allclose(qdot, qd, atol=1e-9 * (1 + np.abs(qd).max()))

@@ -191,7 +191,7 @@ def check_method(method: Any) -> str:
     """
     if isinstance(method, str) and method.lower() == "rk4":
         return "rk4"
-    if method in ADAPTIVE_METHODS:
+    if isinstance(method, str) and method in ADAPTIVE_METHODS:
         return str(method)
     raise InputError(
         f"method {method!r} is unknown; valid: rk4, {', '.join(ADAPTIVE_METHODS)}",

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import MAX_INPUT, as_float_array, check_time
+from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_time
 from robodyn.errors import InputError, RobodynError, SimulationError
 from robodyn.simulation import integrators
 from robodyn.simulation.integrators import Law
@@ -74,6 +74,7 @@ def simulate(
         SimulationError: M(q) singular, the state diverged or left the model, or the controller
             returned a bad torque; names the time.
     """
+    check_arm(arm, "simulate")
     q0 = arm.joints.vector(q0, "q0")
     qd0 = arm.joints.vector(qd0, "qd0")
     duration = check_time(duration, "duration")

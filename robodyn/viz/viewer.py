@@ -123,14 +123,20 @@ class Viewer:
 
     def show_frames(self, frames: list[str] | None = None, scale: float = 0.15) -> None:
         """Draw coordinate triads (x red, y green, z blue) at the named frames (default: every
-        joint's frame and the end effector), following the arm."""
+        joint's frame and the end effector), following the arm; ``scale``: their length [m].
+
+        Raises:
+            RobodynError: an unknown frame name, or a scale that is not a number > 0.
+        """
         import meshcat.geometry as g
 
         scale = check_scalar(scale, "scale", minimum=0.0, strict=True, maximum=1e3)
         model = self.arm.model
         names = frames if frames is not None else [*self.arm.joint_names, self._tool_name()]
+        if isinstance(names, str) or not isinstance(names, (list, tuple)):
+            raise RobodynError(f"frames must be a list of frame names, got {names!r:.60}")
         for name in names:
-            if not model.existFrame(name):
+            if not isinstance(name, str) or not model.existFrame(name):
                 known = ", ".join(f.name for f in model.frames)
                 raise RobodynError(f"{self.arm.name} has no frame {name!r}; frames: {known}")
         self._frame_nodes = names
@@ -320,6 +326,13 @@ def _checked_url(url: object) -> str:
 
 
 def _check_width(arm: Manipulator, traj: Trajectory) -> None:
+    from robodyn.simulation import Trajectory
+
+    if not isinstance(traj, Trajectory):
+        raise RobodynError(
+            f"expected an rd.Trajectory (from rd.simulate or rd.Trajectory.load), got "
+            f"{type(traj).__name__}"
+        )
     width = traj.q.shape[1] if traj.q.ndim == 2 else None
     if width != arm.n or len(traj.t) == 0:
         raise RobodynError(
