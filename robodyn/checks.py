@@ -51,6 +51,31 @@ def vector_check(
     return vector
 
 
+def checked_vector(x: Any, name: str, n: int) -> NDArray[np.float64]:
+    """The slow path of a :func:`vector_check` for vectors that are no joint vectors: ``x``
+    as a float64 array of shape (n,), finite, of norm <= MAX_INPUT.
+
+    Raises:
+        InputError: anything else, saying what came.
+    """
+    value = as_float_array(x, name)
+    if value.shape != (n,):
+        raise InputError(
+            f"{name} has shape {value.shape}, expected ({n},)",
+            argument=name,
+            expected=f"shape ({n},)",
+            got=f"shape {value.shape}",
+        )
+    if not _hypot(*value.tolist()) <= MAX_INPUT:
+        raise InputError(
+            f"{name} holds NaN, infinity or values beyond {MAX_INPUT:g}",
+            argument=name,
+            expected=f"finite, norm <= {MAX_INPUT:g}",
+            got=np.array2string(value, precision=4),
+        )
+    return value
+
+
 def all_finite(x: np.ndarray) -> bool:
     """True when every entry of the float64 vector ``x`` (1-D) is finite, in ~0.15 us for
     small ones: ``math.hypot`` of its values is finite unless one is not, or they are so large

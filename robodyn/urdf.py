@@ -186,7 +186,8 @@ def parse_urdf(
     if mimics:
         warnings.warn(
             f"{source}: joint{'s' if len(mimics) > 1 else ''} {', '.join(map(str, mimics))} "
-            "carry <mimic>, which robodyn ignores: each is an independent joint of q",
+            f"{'carry' if len(mimics) > 1 else 'carries'} <mimic>, which robodyn ignores: "
+            "each is an independent joint of q",
             RobodynWarning,
             stacklevel=3,
         )

@@ -125,11 +125,7 @@ def test_loading_from_eight_threads_at_once_leaves_stderr_in_place():
         except BaseException as err:  # noqa: BLE001
             errors.append(err)
 
-    threads = [threading.Thread(target=work) for _ in range(8)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(120)
+    _in_threads(work, 8)
     after = os.fstat(2)
     assert not errors
     assert (after.st_dev, after.st_ino) == (before.st_dev, before.st_ino)
@@ -146,11 +142,7 @@ def test_one_arm_per_thread_computes_the_same_as_one_thread():
             M = arm.M(q)
         results.append(M)
 
-    threads = [threading.Thread(target=work) for _ in range(4)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(120)
+    _in_threads(work, 4)
     assert len(results) == 4
     for M in results:
         np.testing.assert_array_equal(M, expected)
@@ -190,3 +182,11 @@ def test_malformed_file_names_its_path(tmp_path):
     path.write_text("<robot name='x'><link")
     with pytest.raises(rd.URDFError, match=f"{path}.*not well-formed"):
         rd.load(path)
+
+
+def _in_threads(work, count: int) -> None:
+    threads = [threading.Thread(target=work) for _ in range(count)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)

@@ -260,13 +260,13 @@ def test_saving_into_a_missing_folder_is_a_clear_error(traj, tmp_path):
     "controller, match",
     [
         (lambda t, q, qd: np.zeros(3), r"t = 0 s: the controller returned shape \(3,\)"),
-        (lambda t, q, qd: [np.nan, 0.0], "t = 0 s: the controller returned NaN"),
+        (lambda t, q, qd: [np.nan, 0.0], r"t = 0 s: the controller returned \[nan"),
         (
             lambda t, q, qd: np.zeros(2) if t < 0.05 else np.zeros(3),
             r"t = 0.05\d* s: .*shape \(3,\)",
         ),
         (lambda t, q, qd: np.zeros(2) if t < 0.05 else None, r"t = 0.05\d* s: .*returned None"),
-        (lambda t, q, qd: np.zeros(2) if t < 0.05 else "ab", r"t = 0.05\d* s: .*returned str"),
+        (lambda t, q, qd: np.zeros(2) if t < 0.05 else "ab", r"t = 0.05\d* s: .*returned 'ab'"),
     ],
 )
 @pytest.mark.parametrize("method", ["rk4", "RK45"])

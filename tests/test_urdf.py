@@ -486,7 +486,7 @@ def test_mimic_joints_are_loaded_as_independent_joints_with_a_warning():
     text = robot(links, joints).replace(
         "</joint></robot>", '<mimic joint="j1" multiplier="1"/></joint></robot>'
     )
-    with pytest.warns(rd.RobodynWarning, match="j2 carry <mimic>, which robodyn ignores"):
+    with pytest.warns(rd.RobodynWarning, match="joint j2 carries <mimic>, which robodyn ignores"):
         arm = rd.from_urdf_string(text)
     assert arm.n == 2
 

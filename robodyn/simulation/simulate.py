@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_time
-from robodyn.errors import InputError, RobodynError, SimulationError
+from robodyn.checks import as_float_array, check_arm, check_time, checked_vector, vector_check
+from robodyn.errors import InputError, SimulationError
 from robodyn.simulation import integrators
 from robodyn.simulation.integrators import Law
 from robodyn.simulation.record import Trajectory
@@ -33,8 +33,6 @@ Array = NDArray[np.float64]
 Controller = Callable[[float, Any, Any], Any]  # (t, q, qd) -> tau, shape (n,)
 #: Most steps of one run (10^4 s at 1 kHz; the trajectory keeps every step).
 MAX_STEPS = 10_000_000
-_F64 = np.dtype(np.float64)
-_hypot = math.hypot
 
 
 def simulate(
@@ -159,47 +157,23 @@ def controller_law(controller: Controller | None, m: int, name: str) -> Law:
             got=type(controller).__name__,
         )
     n = m
+    output = vector_check(m, lambda u, name: checked_vector(u, name, m))
 
     def law(t: float, x: Array) -> Array:
         u = controller(t, x[:n], x[n : 2 * n])
         try:
-            if u.dtype is _F64:
-                values = u.tolist()
-                if _hypot(*values) <= MAX_INPUT and len(values) == m:
-                    return u  # type: ignore[no-any-return]
-        except (AttributeError, TypeError):
-            pass
-        return _bad_output(u, t, x, m, name)
+            return output(u, "controller output")
+        except InputError as err:
+            got = "None" if u is None else err.got
+            raise SimulationError(
+                f"simulation of {name} stopped at t = {t:.6g} s: the controller returned "
+                f"{got}; expected finite torques of shape ({m},)",
+                t=t,
+                q=np.array(x[:n]),
+                qd=np.array(x[n : 2 * n]),
+            ) from err
 
     return law
-
-
-def _bad_output(u: Any, t: float, x: Array, m: int, name: str) -> Array:
-    """The slow check of a controller's output: convert it, or stop the run."""
-    try:
-        value = as_float_array(u, "controller output")
-    except RobodynError:
-        value = None
-    if value is not None and value.shape == (m,) and np.isfinite(value).all():
-        if _hypot(*value.tolist()) <= MAX_INPUT:
-            return value
-    got = (
-        "None"
-        if u is None
-        else type(u).__name__
-        if value is None
-        else f"shape {value.shape}"
-        if value.shape != (m,)
-        else "NaN, infinity or a huge value"
-    )
-    q, qd = np.array(x[: len(x) // 2]), np.array(x[len(x) // 2 :])
-    raise SimulationError(
-        f"simulation of {name} stopped at t = {t:.6g} s: the controller returned {got}; "
-        f"expected finite torques of shape ({m},)",
-        t=t,
-        q=q,
-        qd=qd,
-    )
 
 
 def checked_disturbance(n: int, disturbance: Disturbance | None) -> Disturbance | None:
