@@ -54,14 +54,18 @@ def rk4(
         k1 = f(t, x, u)
         XD.append(k1)
         U.append(u)
-        tm = t + half
-        x2 = _frozen(x + half * k1)
-        k2 = f(tm, x2, law(tm, x2) if continuous else u)
-        x3 = _frozen(x + half * k2)
-        k3 = f(tm, x3, law(tm, x3) if continuous else u)
-        te = t + h
-        x4 = _frozen(x + h * k3)
-        k4 = f(te, x4, law(te, x4) if continuous else u)
+        tm, te = t + half, t + h
+        if continuous:  # the law sees the stage states: read-only
+            x2 = _frozen(x + half * k1)
+            k2 = f(tm, x2, law(tm, x2))
+            x3 = _frozen(x + half * k2)
+            k3 = f(tm, x3, law(tm, x3))
+            x4 = _frozen(x + h * k3)
+            k4 = f(te, x4, law(te, x4))
+        else:
+            k2 = f(tm, x + half * k1, u)
+            k3 = f(tm, x + half * k2, u)
+            k4 = f(te, x + h * k3, u)
         k23 = k2 + k3
         after = _frozen(x + h6 * (k1 + k23 + k23 + k4))
         if not _hypot(*after.tolist()) <= MAX_INPUT or stop(te, after) is not None:

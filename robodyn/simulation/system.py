@@ -65,6 +65,8 @@ class ArmSystem:
         disturbance: ``tau_d(t) -> (n,)`` added to the input, or None.
     """
 
+    derivative: Callable[[float, Array, Array], Array]
+
     def __init__(self, arm: Manipulator, disturbance: Disturbance | None = None) -> None:
         self.arm = arm
         self.name = arm.name
@@ -74,14 +76,25 @@ class ArmSystem:
         self.disturbance = disturbance
         self.acceleration = arm.acceleration_function()
         self._radius = [arm.joint_names.index(j) for j in arm.radius_joints]
+        #: ``derivative(t, x, u)`` -> xdot = [qd; FD(q, qd, u + tau_d(t))], shape (2n,): a
+        #: closure over the arm's constants (a third less overhead per call than a method)
+        self.derivative = self._derivative_function()
 
-    def derivative(self, t: float, x: Array, u: Array) -> Array:
-        """xdot = [qd; FD(q, qd, u + tau_d(t))], shape (2n,)."""
-        n = self.n
-        qd = x[n:]
-        if self.disturbance is not None:
-            u = u + self.disturbance(t)
-        return _concatenate((qd, self.acceleration(x[:n], qd, u)))
+    def _derivative_function(self) -> Callable[[float, Array, Array], Array]:
+        n, fd, push, concatenate = self.n, self.acceleration, self.disturbance, _concatenate
+        if push is None:
+
+            def derivative(t: float, x: Array, u: Array) -> Array:
+                qd = x[n:]
+                return concatenate((qd, fd(x[:n], qd, u)))
+
+        else:
+
+            def derivative(t: float, x: Array, u: Array) -> Array:
+                qd = x[n:]
+                return concatenate((qd, fd(x[:n], qd, u + push(t))))
+
+        return derivative
 
     def stop_reason(self, t: float, x: Array) -> str | None:
         """A radius at or below 0, where the model ends; else None."""
