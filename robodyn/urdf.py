@@ -39,8 +39,9 @@ INERTIA_ATOL = 1e-9
 MAX_MAGNITUDE = 1e9
 #: Most links and most moving joints robodyn loads. Pinocchio's URDF parser recurses once per
 #: link and overflows the C stack (a crash) near 4000 links in a chain; its Data holds a 6 x n
-#: matrix per joint, so memory grows with n^3 (measured: 68 MB at n = 100, 0.5 GB at 200,
-#: 1.7 GB at 300).
+#: matrix per joint (``Data.Fcrb``, the CRBA's force sets), so memory grows with n^3 (measured:
+#: 68 MB at n = 100, 0.5 GB at 200, 1.7 GB at 300). robodyn makes one Data per arm (V shares it
+#: with the zero-gravity twin model), and one per simulation.
 MAX_LINKS = 1000
 MAX_JOINTS = 128
 #: Namespace of robodyn's own URDF elements, e.g. ``<robodyn:radius joint="r"/>`` (a
