@@ -7,10 +7,12 @@ from robodyn import arms, control, trajectory
 from robodyn.errors import (
     InertiaError,
     InputError,
+    InverseKinematicsError,
     RobodynError,
     RobodynWarning,
     SimulationError,
     SingularInertiaError,
+    SingularJacobianError,
     UnknownRobotError,
     URDFError,
 )
@@ -19,6 +21,7 @@ from robodyn.loading import available, from_urdf_string, load
 from robodyn.manipulator import Manipulator
 from robodyn.properties import PropertyCheck, PropertyReport, check_properties
 from robodyn.simulation import Trajectory, simulate
+from robodyn.taskspace import TaskSpace
 from robodyn.viz.viewer import Viewer
 
 __version__ = "0.1.0"
@@ -27,6 +30,7 @@ __all__ = [
     "Identification",
     "InertiaError",
     "InputError",
+    "InverseKinematicsError",
     "Manipulator",
     "PropertyCheck",
     "PropertyReport",
@@ -34,6 +38,8 @@ __all__ = [
     "RobodynWarning",
     "SimulationError",
     "SingularInertiaError",
+    "SingularJacobianError",
+    "TaskSpace",
     "Trajectory",
     "URDFError",
     "UnknownRobotError",

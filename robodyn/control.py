@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import as_float_array, check_arm
+from robodyn.checks import as_float_array, check_arm, check_scalar
 from robodyn.errors import InputError
 from robodyn.trajectory import Hold, Reference, quintic
 
@@ -174,3 +174,139 @@ def demo_controller(
         expected=" | ".join(CONTROLLERS),
         got=repr(kind),
     )
+
+
+# --- task space (book section 2.5) -------------------------------------------------------------
+
+
+class _TaskTarget:
+    """A task-space reference for the coordinates ``axes`` of a frame: any reference
+    ``r(t) -> (y_d, yd_d, ydd_d)`` of shape (m,) or a fixed y (m,) for translations only, or a
+    pose reference ``r(t) -> (T (4, 4), twist (6,), acceleration (6,))`` (or a fixed pose) for
+    any axes. ``error(t, T)`` gives (e, yd_d, ydd_d), each (m,), with the orientation error
+    log3(R_d R^T) in world axes."""
+
+    def __init__(self, arm: Manipulator, target: Any, frame: str | None, axes: Any) -> None:
+        from robodyn import kinematics
+
+        names = arm.task_axes(frame) if axes is None else axes
+        self.rows = kinematics.axis_indices(arm, names, frame)
+        self.m = len(self.rows)
+        fixed = None if callable(target) else as_float_array(target, "reference")
+        if fixed is not None and fixed.shape == (4, 4):
+            from robodyn.trajectory import pose_quintic
+
+            pose = pose_quintic(fixed, fixed, 1.0)
+            self.reference: Any = pose
+        elif fixed is not None:
+            self.reference = Hold(fixed)
+        else:
+            self.reference = target
+        first = self.reference(0.0)
+        self.pose = np.shape(first[0]) == (4, 4)
+        if not self.pose and (any(r >= 3 for r in self.rows) or np.shape(first[0]) != (self.m,)):
+            raise InputError(
+                f"the task reference gives shape {np.shape(first[0])}; axes "
+                f"{[kinematics.AXES[r] for r in self.rows]} need a pose reference "
+                "(rd.trajectory.pose_quintic, or a 4 x 4 pose) or, for translations only, a "
+                f"reference of shape ({self.m},)",
+                argument="reference",
+                expected=f"pose reference or shape ({self.m},)",
+                got=f"shape {np.shape(first[0])}",
+            )
+
+    def error(self, t: float, T: Array) -> tuple[Array, Array, Array]:
+        desired, velocity, acceleration = self.reference(t)
+        rows = self.rows
+        if not self.pose:
+            return desired - T[:3, 3][rows], velocity, acceleration
+        import pinocchio as pin
+
+        e = np.concatenate([desired[:3, 3] - T[:3, 3], pin.log3(desired[:3, :3] @ T[:3, :3].T)])
+        return e[rows], velocity[rows], acceleration[rows]
+
+
+class TaskSpaceComputedTorque:
+    """Computed torque in task space (the book's section 2.5):
+    tau = J^T (M_y (ydd_d + Kv e_dot + Kp e) + V_y + F_y + G_y), e = y_d - y, on the coordinates
+    ``axes`` of ``frame`` (defaults: the tool, :meth:`Manipulator.task_axes`).
+
+    On the exact model with a square J the closed loop is e_ddot + Kv e_dot + Kp e = 0. For a
+    redundant arm (n > m) it adds joint damping in the dynamically consistent null space,
+    N^T (-null_damping M(q) qd) with N^T = I - J^T Jbar^T, which leaves the task force untouched
+    and keeps the self-motion (the elbow) from drifting.
+
+    Args:
+        arm: the model used by the controller.
+        reference: for translations, any reference ``r(t) -> (y_d, yd_d, ydd_d)`` of shape (m,)
+            (e.g. ``rd.trajectory.quintic(y0, y1, T)``) or a fixed y; with rotations, a pose
+            reference (``rd.trajectory.pose_quintic``) or a fixed 4 x 4 pose, world axes.
+        Kp, Kv: gains, scalars or shape (m,), [1/s^2] and [1/s].
+        frame, axes: the frame and its coordinates (names from x, y, z, rx, ry, rz).
+        null_damping: the null-space damping rate, [1/s], >= 0.
+    """
+
+    def __init__(
+        self,
+        arm: Manipulator,
+        reference: Any,
+        Kp: ArrayLike,
+        Kv: ArrayLike,
+        frame: str | None = None,
+        axes: Any = None,
+        null_damping: float = 10.0,
+    ) -> None:
+        check_arm(arm, type(self).__name__)
+        self.arm, self.frame = arm, frame
+        self.target = _TaskTarget(arm, reference, frame, axes)
+        self.axes = [("x", "y", "z", "rx", "ry", "rz")[r] for r in self.target.rows]
+        self.Kp = _gain(Kp, "Kp", self.target.m)
+        self.Kv = _gain(Kv, "Kv", self.target.m)
+        self.null_damping = check_scalar(null_damping, "null_damping", minimum=0.0)
+
+    def __call__(self, t: float, q: Array, qd: Array) -> Array:
+        arm = self.arm
+        ts = arm.task_space(q, qd, self.frame, self.axes)
+        e, yd_d, ydd_d = self.target.error(t, arm.frame_pose(q, self.frame))
+        command = ydd_d + self.Kv * (yd_d - ts.ydot) + self.Kp * e
+        tau = ts.J.T @ (ts.M @ command + ts.V + ts.F + ts.G)
+        if arm.n > self.target.m and self.null_damping > 0:
+            damping = -self.null_damping * (arm.M(q) @ qd)
+            tau = tau + damping - ts.J.T @ (ts.Jbar.T @ damping)
+        return np.asarray(tau, dtype=np.float64)
+
+
+class TaskSpacePD:
+    """Task-space PD with gravity compensation: tau = J^T (Kp e + Kv (yd_d - ydot)) + G(q),
+    e = y_d - y (the orientation error log3(R_d R^T), world axes).
+
+    Args:
+        arm: the arm whose G(q) is compensated.
+        reference: a fixed target (y of shape (m,), or a 4 x 4 pose) or a reference, as for
+            :class:`TaskSpaceComputedTorque`.
+        Kp, Kv: gains, scalars or shape (m,), [N/m] or [N m/rad], and [N s/m] or [N m s/rad].
+        frame, axes: the frame and its coordinates.
+    """
+
+    def __init__(
+        self,
+        arm: Manipulator,
+        reference: Any,
+        Kp: ArrayLike,
+        Kv: ArrayLike,
+        frame: str | None = None,
+        axes: Any = None,
+    ) -> None:
+        check_arm(arm, type(self).__name__)
+        self.arm, self.frame = arm, frame
+        self.target = _TaskTarget(arm, reference, frame, axes)
+        self.rows = self.target.rows
+        self.Kp = _gain(Kp, "Kp", self.target.m)
+        self.Kv = _gain(Kv, "Kv", self.target.m)
+
+    def __call__(self, t: float, q: Array, qd: Array) -> Array:
+        arm = self.arm
+        J = arm.jacobian(q, self.frame)[self.rows]
+        e, yd_d, _ = self.target.error(t, arm.frame_pose(q, self.frame))
+        f = self.Kp * e + self.Kv * (yd_d - J @ qd)
+        return np.asarray(J.T @ f + arm.G(q), dtype=np.float64)

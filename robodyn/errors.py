@@ -127,3 +127,32 @@ class SimulationError(RobodynError):
         self.t = t
         self.q = q
         self.qd = qd
+
+
+class SingularJacobianError(RobodynError):
+    """The task-space Jacobian J(q) is rank-deficient where the task-space dynamics need its
+    inverse (the elbow arm stretched out, theta2 = 0).
+
+    Attributes:
+        q: the joint positions, shape (n,).
+        smallest_singular_value: J's smallest singular value there.
+    """
+
+    def __init__(self, message: str, q: object, smallest_singular_value: float) -> None:
+        super().__init__(message)
+        self.q = q
+        self.smallest_singular_value = smallest_singular_value
+
+
+class InverseKinematicsError(RobodynError):
+    """Inverse kinematics found no joint positions reaching the target.
+
+    Attributes:
+        q: the best joint positions found, shape (n,).
+        residual: the norm of their error ([m] and [rad]).
+    """
+
+    def __init__(self, message: str, q: object, residual: float) -> None:
+        super().__init__(message)
+        self.q = q
+        self.residual = residual

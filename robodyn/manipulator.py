@@ -30,12 +30,13 @@ import functools
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn import identification, statespace
+from robodyn import identification, kinematics, statespace, taskspace
 from robodyn.checks import all_finite, check_bool, check_scalar
 from robodyn.errors import SingularInertiaError, URDFError
 from robodyn.joints import JointSpace
@@ -124,6 +125,7 @@ class Manipulator:
         self._config = self.joints.config
         self._to_config = self.joints.to_config
         self._identity_map = self.joints.identity_map
+        self._default_axes: dict[int, list[str]] = {}
 
     # --- description ---------------------------------------------------------------------
 
@@ -366,6 +368,78 @@ class Manipulator:
             SingularInertiaError: M(q) is singular.
         """
         return statespace.hamiltonian_dynamics(self, q, p, tau)
+
+    # --- kinematics and task space (robodyn.kinematics, robodyn.taskspace) ---------------------
+
+    @property
+    def frames(self) -> list[str]:
+        """Names of the model's frames (links and joints of the URDF); ``frame=None`` in the
+        methods below means the last of them, the tool."""
+        return kinematics.frame_names(self)
+
+    def frame_pose(self, q: ArrayLike, frame: str | None = None) -> Matrix:
+        """T_wf, shape (4, 4): the pose of ``frame`` (None: the tool) in the world at joint
+        positions q (shape (n,)); world <- frame, [m]."""
+        return kinematics.frame_pose(self, q, frame)
+
+    def jacobian(self, q: ArrayLike, frame: str | None = None) -> Matrix:
+        """J, shape (6, n), rows [vx vy vz wx wy wz]: the velocity of the frame's origin and its
+        angular velocity, both in world axes: ``[v; w] = J(q) qd``."""
+        return kinematics.jacobian(self, q, frame)
+
+    def jacobian_dot_qd(self, q: ArrayLike, qd: ArrayLike, frame: str | None = None) -> Vector:
+        """Jdot qd, shape (6,): the frame's classical acceleration at qdd = 0 (origin, then
+        angular), world axes, [m/s^2] and [rad/s^2]."""
+        return kinematics.jacobian_dot_qd(self, q, qd, frame)
+
+    def manipulability(self, q: ArrayLike, frame: str | None = None, axes: Any = None) -> float:
+        """sqrt(det(J J^T)) of the rows ``axes`` of J (default: :meth:`task_axes`)."""
+        return kinematics.manipulability(self, q, frame, self._axes(frame, axes))
+
+    def task_axes(self, frame: str | None = None) -> list[str]:
+        """The default task coordinates of ``frame``: all six when n >= 6, else the translations
+        the frame moves along (``["x", "z"]`` for the planar textbook arms)."""
+        return list(self._axes(frame, None))
+
+    def task_space(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        frame: str | None = None,
+        axes: Any = None,
+        *,
+        expressed_in: ArrayLike | None = None,
+    ) -> taskspace.TaskSpace:
+        """The dynamics of ``frame``'s coordinates ``axes`` (default :meth:`task_axes`) at
+        (q, qd): ``M_y ydd + V_y + F_y + G_y = M_y J M^-1 tau`` (robodyn.taskspace).
+        ``expressed_in``: T_wc (4, 4) of a fixed camera whose axes the coordinates use.
+
+        Raises:
+            SingularJacobianError: J is rank-deficient at q.
+        """
+        return taskspace.task_space(self, q, qd, frame, self._axes(frame, axes), expressed_in)
+
+    def inverse_kinematics(
+        self, T: ArrayLike, q0: ArrayLike | None = None, frame: str | None = None, **options: Any
+    ) -> Vector:
+        """q, shape (n,), with ``frame_pose(q, frame) == T`` (a (4, 4) pose, or a (3,)
+        position), within the joint limits, to 1e-10; options: tolerance, max_iterations,
+        restarts (see robodyn.kinematics.inverse_kinematics).
+
+        Raises:
+            InverseKinematicsError: out of reach (it says how close it came).
+        """
+        return kinematics.inverse_kinematics(self, T, q0, frame, **options)
+
+    def _axes(self, frame: str | None, axes: Any) -> Any:
+        """axes, or the frame's default axes (names), computed once per frame."""
+        if axes is not None:
+            return axes
+        key = kinematics.frame_id(self, frame)
+        if key not in self._default_axes:
+            rows = kinematics.default_axes(self, frame)
+            self._default_axes[key] = [kinematics.AXES[i] for i in rows]
+        return self._default_axes[key]
 
     # --- linearity in the parameters (robodyn.identification) ------------------------------
 

@@ -198,3 +198,70 @@ def sinusoid(
 def via_points(times: Sequence[float], points: ArrayLike) -> ViaPoints:
     """A C2 spline through points (shape (k, n)) at increasing times (shape (k,)) [s]."""
     return ViaPoints(times, points)
+
+
+class PoseQuintic:
+    """Rest-to-rest motion of a frame from pose T0 to pose T1 (each (4, 4), world <- frame) over
+    ``duration`` [s]: the position along the straight line and the orientation about the fixed
+    axis of log(R0^T R1), both with the quintic time law s(t) of :class:`Quintic`.
+
+    ``reference(t) -> (T (4, 4), twist (6,), acceleration (6,))``: the twist is [v; w] of the
+    frame's origin in world axes, the acceleration its classical [a; alpha], world axes.
+    """
+
+    def __init__(self, T0: ArrayLike, T1: ArrayLike, duration: float) -> None:
+        self.T0, self.T1 = _pose(T0, "T0"), _pose(T1, "T1")
+        self.duration = check_time(duration, "duration")
+        self._timing = Quintic([0.0], [1.0], self.duration)
+        R0 = self.T0[:3, :3]
+        self._p0, self._dp = self.T0[:3, 3], self.T1[:3, 3] - self.T0[:3, 3]
+        self._axis_local = _log3(R0.T @ self.T1[:3, :3])  # rotation vector, in T0's axes
+        self._axis_world = R0 @ self._axis_local  # R(s) = R0 exp(s w^), w(t) = R0 w sdot
+
+    def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        (s,), (sd,), (sdd,) = self._timing(t)
+        T = np.eye(4)
+        T[:3, :3] = self.T0[:3, :3] @ _exp3(s * self._axis_local)
+        T[:3, 3] = self._p0 + s * self._dp
+        twist = np.concatenate([sd * self._dp, sd * self._axis_world])
+        acceleration = np.concatenate([sdd * self._dp, sdd * self._axis_world])
+        return T, twist, acceleration
+
+    def __repr__(self) -> str:
+        return f"pose_quintic(duration={self.duration})"
+
+
+def pose_quintic(T0: ArrayLike, T1: ArrayLike, duration: float) -> PoseQuintic:
+    """Rest-to-rest pose motion from T0 to T1 (each (4, 4)) over ``duration`` [s]; see
+    :class:`PoseQuintic`."""
+    return PoseQuintic(T0, T1, duration)
+
+
+def _pose(value: ArrayLike, name: str) -> Array:
+    T = as_float_array(value, name)
+    ok = T.shape == (4, 4) and bool(np.isfinite(T).all())
+    if ok:
+        R = T[:3, :3]
+        ok = bool(np.abs(R.T @ R - np.eye(3)).max() < 1e-6 and np.linalg.det(R) > 0)
+        ok = ok and bool(np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]))
+    if not ok:
+        raise InputError(
+            f"{name} must be a 4 x 4 rigid transform (a rotation and a position), got shape "
+            f"{T.shape}",
+            argument=name,
+            expected="(4, 4) rigid transform",
+            got=f"shape {T.shape}",
+        )
+    return T
+
+
+def _log3(R: Array) -> Array:
+    import pinocchio as pin
+
+    return np.array(pin.log3(R), dtype=np.float64)
+
+
+def _exp3(w: Array) -> Array:
+    import pinocchio as pin
+
+    return np.array(pin.exp3(w), dtype=np.float64)

@@ -1,0 +1,174 @@
+"""The arm's dynamics in task-space coordinates y (the book's section 2.5): :class:`TaskSpace`.
+
+With y the coordinates ``axes`` of a frame (its position x, y, z and orientation rx, ry, rz in
+world axes, or in a fixed camera's axes), ydot = J qd and ydd = J qdd + Jdot qd. From
+M qdd + V + F + G = tau:
+
+    M_y ydd + V_y + F_y + G_y = M_y J M^-1 tau,    M_y = (J M^-1 J^T)^-1,
+    V_y = Jbar^T V - M_y Jdot qd,   F_y = Jbar^T F,   G_y = Jbar^T G,   Jbar = M^-1 J^T M_y.
+
+Jbar is the dynamically consistent generalized inverse of J. For a square J (as many axes as
+joints) Jbar^T = J^-T, M_y = J^-T M J^-1, and the right-hand side is the force f = J^-T tau: the
+book's form. For a redundant arm (more joints than axes) it is the operational-space form; the
+torque ``J^T f`` then produces f and leaves the null space of Jbar^T free.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robodyn import kinematics, statespace
+from robodyn.checks import as_float_array
+from robodyn.errors import InputError, SingularJacobianError
+
+if TYPE_CHECKING:
+    from robodyn.manipulator import Manipulator
+
+Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
+#: J counts as rank-deficient when its smallest singular value is at most this fraction of its
+#: largest (or J has more rows than the arm has joints).
+SINGULAR_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class TaskSpace:
+    """The dynamics of one frame's task-space coordinates at one state (see the module).
+
+    Attributes:
+        J: task Jacobian, shape (m, n): ydot = J qd.
+        M: task-space inertia M_y = (J M^-1 J^T)^-1, shape (m, m), symmetric positive definite.
+        V: Coriolis and centripetal force V_y, shape (m,) (includes -M_y Jdot qd).
+        F: friction F_y, shape (m,).
+        G: gravity G_y, shape (m,).
+        Jbar: dynamically consistent inverse M^-1 J^T M_y, shape (n, m).
+        Jdot_qd: Jdot qd, shape (m,): ydd at qdd = 0.
+        ydot: task velocity J qd, shape (m,).
+        axes: the coordinates, names from x, y, z (frame origin, [m]), rx, ry, rz (angular, [rad]).
+        frame: the frame's name.
+    """
+
+    J: Matrix
+    M: Matrix
+    V: Vector
+    F: Vector
+    G: Vector
+    Jbar: Matrix
+    Jdot_qd: Vector
+    ydot: Vector
+    axes: tuple[str, ...]
+    frame: str
+
+    def force(self, tau: ArrayLike) -> Vector:
+        """The task force of joint torques tau (shape (n,)): Jbar^T tau, shape (m,) (J^-T tau
+        for a square J)."""
+        return np.asarray(self.Jbar.T @ _vector(tau, self.J.shape[1], "tau"), dtype=np.float64)
+
+    def torque(self, f: ArrayLike) -> Vector:
+        """Joint torques J^T f, shape (n,), producing the task force f (shape (m,))."""
+        return np.asarray(self.J.T @ _vector(f, self.J.shape[0], "f"), dtype=np.float64)
+
+    def kinetic_energy(self) -> float:
+        """ydot^T M_y ydot / 2, [J]: the arm's kinetic energy when J is square."""
+        return 0.5 * float(self.ydot @ self.M @ self.ydot)
+
+
+def task_space(
+    arm: Manipulator,
+    q: ArrayLike,
+    qd: ArrayLike,
+    frame: str | None = None,
+    axes: Any = None,
+    expressed_in: ArrayLike | None = None,
+) -> TaskSpace:
+    """The task-space dynamics of ``frame``'s coordinates ``axes`` at (q, qd).
+
+    Args:
+        q, qd: joint positions and velocities, shape (n,).
+        frame: a frame name (None: the tool).
+        axes: names from x, y, z, rx, ry, rz (None: all six when n >= 6, else the translations
+            the frame moves along).
+        expressed_in: T_wc, shape (4, 4), a fixed frame (a camera) whose axes the coordinates
+            are expressed in; None: world axes.
+
+    Raises:
+        SingularJacobianError: J is rank-deficient at q (see SINGULAR_RTOL).
+        SingularInertiaError: M(q) is singular.
+        InputError: bad arguments.
+    """
+    q = arm.joints.vector(q, "q")
+    qd = arm.joints.vector(qd, "qd")
+    rows = kinematics.axis_indices(arm, axes, frame)
+    J6 = kinematics.jacobian(arm, q, frame)
+    Jdot6 = kinematics.jacobian_dot_qd(arm, q, qd, frame)
+    if expressed_in is not None:
+        R = _rotation(expressed_in)
+        J6 = np.vstack([R.T @ J6[:3], R.T @ J6[3:]])
+        Jdot6 = np.concatenate([R.T @ Jdot6[:3], R.T @ Jdot6[3:]])
+    J, Jdot_qd = J6[rows], Jdot6[rows]
+    _check_rank(arm, J, q, [kinematics.AXES[i] for i in rows])
+    Minv = statespace.inverse_inertia(arm, q)
+    M_y = np.linalg.inv(J @ Minv @ J.T)
+    M_y = (M_y + M_y.T) / 2
+    Jbar = Minv @ J.T @ M_y
+    return TaskSpace(
+        J=J,
+        M=M_y,
+        V=Jbar.T @ arm.V(q, qd) - M_y @ Jdot_qd,
+        F=Jbar.T @ arm.F(qd),
+        G=Jbar.T @ arm.G(q),
+        Jbar=Jbar,
+        Jdot_qd=Jdot_qd,
+        ydot=J @ qd,
+        axes=tuple(kinematics.AXES[i] for i in rows),
+        frame=kinematics.frame_names(arm)[kinematics.frame_id(arm, frame)],
+    )
+
+
+def _check_rank(arm: Manipulator, J: Matrix, q: Vector, axes: list[str]) -> None:
+    m, n = J.shape
+    values = np.linalg.svd(J, compute_uv=False)
+    smallest = float(values.min()) if m <= n else 0.0
+    if m > n or smallest <= SINGULAR_RTOL * max(float(values.max()), 1e-300):
+        why = (
+            f"{m} task axes but only {n} joints"
+            if m > n
+            else f"its smallest singular value is {smallest:.3g} (largest {values.max():.3g})"
+        )
+        raise SingularJacobianError(
+            f"J of {arm.name} for axes {', '.join(axes)} is rank-deficient at q = "
+            f"{np.array2string(q, precision=6)}: {why}; the task-space dynamics need a J of "
+            f"full row rank (singular values above {SINGULAR_RTOL:g} of the largest): move away "
+            "from the singularity or choose fewer axes",
+            q=q.copy(),
+            smallest_singular_value=smallest,
+        )
+
+
+def _rotation(T: ArrayLike) -> Matrix:
+    value = as_float_array(T, "expressed_in")
+    R = value[:3, :3] if value.shape == (4, 4) else None
+    if R is None or not np.isfinite(value).all() or np.abs(R.T @ R - np.eye(3)).max() > 1e-6:
+        raise InputError(
+            "expressed_in must be a 4 x 4 rigid transform T_wc (world <- camera)",
+            argument="expressed_in",
+            expected="(4, 4) rigid transform",
+            got=f"shape {value.shape}",
+        )
+    return R
+
+
+def _vector(x: ArrayLike, size: int, name: str) -> Vector:
+    value = as_float_array(x, name)
+    if value.shape != (size,) or not np.isfinite(value).all():
+        raise InputError(
+            f"{name} must be a finite vector of shape ({size},), got shape {value.shape}",
+            argument=name,
+            expected=f"shape ({size},)",
+            got=f"shape {value.shape}",
+        )
+    return value
