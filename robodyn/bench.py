@@ -88,13 +88,21 @@ def time_calls(robot: str, rounds: int = 15, number: int = 20000, seed: int = 0)
         statements = [ours, raw]
         if has_friction and call in WITH_FRICTION:
             statements.append(WITH_FRICTION[call])
-        timers = [timeit.Timer(s, globals=namespace) for s in statements]
-        samples: list[list[float]] = [[] for _ in timers]
-        for _ in range(rounds):
-            for k, timer in enumerate(timers):
-                samples[k].append(timer.timeit(number) / number * 1e6)
-        timings.append(Timing(arm.name, call, *(statistics.median(s) for s in samples)))
+        timings.append(Timing(arm.name, call, *interleaved(statements, namespace, rounds, number)))
     return timings
+
+
+def interleaved(
+    statements: list[str], namespace: dict[str, object], rounds: int, number: int
+) -> list[float]:
+    """Median time per call [us] of each statement, timed in alternation: each round runs
+    every statement ``number`` times, so all see the same machine state."""
+    timers = [timeit.Timer(s, globals=namespace) for s in statements]
+    samples: list[list[float]] = [[] for _ in timers]
+    for _ in range(rounds):
+        for k, timer in enumerate(timers):
+            samples[k].append(timer.timeit(number) / number * 1e6)
+    return [statistics.median(s) for s in samples]
 
 
 def time_startup(command: str, repeats: int = 7) -> float:

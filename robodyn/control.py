@@ -48,8 +48,39 @@ def _gain(value: ArrayLike, name: str, n: int | None) -> Array:
     return gain
 
 
+def _probe(reference: Any, size: int | None, pose: bool = False) -> tuple[Any, ...]:
+    """reference(0.0), checked: three arrays, the first (n,) (or (4, 4) for a pose reference)."""
+    try:
+        values = tuple(reference(0.0))
+    except (TypeError, ValueError) as err:
+        values = ()
+        if isinstance(err, ValueError) and not isinstance(err, InputError):
+            raise InputError(
+                f"reference(0) failed: {err}",
+                argument="reference",
+                expected="(q_d, qd_d, qdd_d)",
+                got=type(err).__name__,
+            ) from err
+    shapes = [np.shape(v) for v in values] if len(values) == 3 else []
+    first_ok = bool(shapes) and (
+        shapes[0] == (4, 4)
+        if pose
+        else len(shapes[0]) == 1 and shapes[0][0] == (size or shapes[0][0])
+    )
+    if not first_ok:
+        raise InputError(
+            "a reference must be a callable r(t) -> (q_d, qd_d, qdd_d) of arrays of shape "
+            f"({size if size is not None else 'n'},) (or a set point); r(0) gave {values!r:.80}",
+            argument="reference",
+            expected="r(t) -> three arrays",
+            got=repr(values)[:80],
+        )
+    return values
+
+
 def _reference(target: Any, n: int | None) -> Reference:
     if callable(target):
+        _probe(target, n)
         return target  # type: ignore[no-any-return]
     reference = Hold(target)
     if n is not None and reference.q.shape != (n,):
@@ -142,17 +173,18 @@ class ComputedTorque:
 
 
 #: The controllers of ``robodyn simulate --controller``.
-CONTROLLERS = ("computed-torque", "pd-gravity", "pd", "none")
+CONTROLLERS = ("computed-torque", "pd-gravity", "pd", "task-space", "none")
 
 
 def demo_controller(
     arm: Manipulator, kind: str, q0: Array, q1: Array, duration: float
 ) -> tuple[Any, Reference | None, str]:
-    """(controller, reference, description) of a demonstration run from q0 to q1 (shape (n,))
-    over ``duration`` [s]: computed torque (Kp = 100, Kv = 20: critically damped at 10 rad/s)
-    tracking a quintic that arrives at 3/4 of the duration; PD or PD plus gravity with gains
-    100 and 20 scaled by M(q1)'s diagonal (each joint's inertia), regulating to q1; or no
-    control (None)."""
+    """(controller, joint reference or None, description) of a demonstration run from q0 to q1
+    (shape (n,)) over ``duration`` [s]: computed torque (Kp = 100, Kv = 20: critically damped
+    at 10 rad/s) tracking a quintic that arrives at 3/4 of the duration; PD or PD plus gravity
+    with gains 100 and 20 scaled by M(q1)'s diagonal (each joint's inertia), regulating to q1;
+    task-space computed torque (the same gains) moving the tool along a straight-line quintic
+    (a pose quintic with six axes) from its pose at q0 to its pose at q1; or no control."""
     if kind == "computed-torque":
         reference = quintic(q0, q1, 0.75 * duration)
         controller = ComputedTorque(arm, reference, Kp=100.0, Kv=20.0)
@@ -166,6 +198,20 @@ def demo_controller(
         if kind == "pd":
             return PD(100.0 * scale, 20.0 * scale, q1), None, "pd regulating to q1"
         return PDGravity(arm, 100.0 * scale, 20.0 * scale, q1), None, "pd-gravity regulating to q1"
+    if kind == "task-space":
+        from robodyn.trajectory import pose_quintic
+
+        axes = arm.task_axes()
+        T0, T1 = arm.frame_pose(q0), arm.frame_pose(q1)
+        rows = ["x", "y", "z"]
+        if all(a in rows for a in axes):
+            index = [rows.index(a) for a in axes]
+            task: Any = quintic(T0[index, 3], T1[index, 3], 0.75 * duration)
+        else:
+            task = pose_quintic(T0, T1, 0.75 * duration)
+        tracker = TaskSpaceComputedTorque(arm, task, Kp=100.0, Kv=20.0)
+        what = f"task-space computed torque moving the tool ({', '.join(axes)}) along a quintic"
+        return tracker, None, f"{what} in {0.75 * duration:g} s"
     if kind == "none":
         return None, None, "free motion"
     raise InputError(
@@ -202,7 +248,10 @@ class _TaskTarget:
             self.reference = Hold(fixed)
         else:
             self.reference = target
-        first = self.reference(0.0)
+        try:
+            first = _probe(self.reference, None, pose=True)
+        except InputError:
+            first = _probe(self.reference, self.m)
         self.pose = np.shape(first[0]) == (4, 4)
         if not self.pose and (any(r >= 3 for r in self.rows) or np.shape(first[0]) != (self.m,)):
             raise InputError(
@@ -231,10 +280,11 @@ class TaskSpaceComputedTorque:
     tau = J^T (M_y (ydd_d + Kv e_dot + Kp e) + V_y + F_y + G_y), e = y_d - y, on the coordinates
     ``axes`` of ``frame`` (defaults: the tool, :meth:`Manipulator.task_axes`).
 
-    On the exact model with a square J the closed loop is e_ddot + Kv e_dot + Kp e = 0. For a
-    redundant arm (n > m) it adds joint damping in the dynamically consistent null space,
-    N^T (-null_damping M(q) qd) with N^T = I - J^T Jbar^T, which leaves the task force untouched
-    and keeps the self-motion (the elbow) from drifting.
+    On the exact model the task's closed loop is e_ddot + Kv e_dot + Kp e = 0. For a redundant
+    arm (n > m) it adds, in the dynamically consistent null space (N^T = I - J^T Jbar^T, which
+    leaves the task force untouched), N^T (G + F - null_damping M(q) qd): gravity and friction
+    compensation of the self-motion (so that together with J^T (G_y + F_y) exactly G + F are
+    compensated) and joint damping, so that the elbow neither sags nor drifts.
 
     Args:
         arm: the model used by the controller.
@@ -270,9 +320,9 @@ class TaskSpaceComputedTorque:
         e, yd_d, ydd_d = self.target.error(t, arm.frame_pose(q, self.frame))
         command = ydd_d + self.Kv * (yd_d - ts.ydot) + self.Kp * e
         tau = ts.J.T @ (ts.M @ command + ts.V + ts.F + ts.G)
-        if arm.n > self.target.m and self.null_damping > 0:
-            damping = -self.null_damping * (arm.M(q) @ qd)
-            tau = tau + damping - ts.J.T @ (ts.Jbar.T @ damping)
+        if arm.n > self.target.m:  # the null space: hold it against gravity and friction, damp it
+            rest = arm.G(q) + arm.F(qd) - self.null_damping * (arm.M(q) @ qd)
+            tau = tau + rest - ts.J.T @ (ts.Jbar.T @ rest)
         return np.asarray(tau, dtype=np.float64)
 
 

@@ -74,6 +74,9 @@ class JointSpace:
         self.upper = np.array(upper, dtype=float)
         self.lower.setflags(write=False)
         self.upper.setflags(write=False)
+        #: zeros of shape (n,), read-only (a zero velocity or acceleration to pass Pinocchio)
+        self.zeros = np.zeros(self.n)
+        self.zeros.setflags(write=False)
         #: ``vector(x, name)``: x as a float64 array of shape (n,), finite, |x| <= MAX_INPUT.
         self.vector = vector_check(self.n, self._checked)
         #: ``config(q, name)``: checked q as Pinocchio's configuration (q itself when nq == n).

@@ -10,8 +10,9 @@ Frames are the Pinocchio model's frames (one per link and per joint of the URDF,
 - ``jacobian_dot_qd(q, qd)`` is Jdot qd, shape (6,): the frame's classical acceleration (of
   its origin, and angular) at qdd = 0, in world axes, so ``[a; alpha] = J qdd + Jdot qd``.
 
-These functions compute in the arm's own Pinocchio Data; :class:`~robodyn.Manipulator`'s
-methods of the same names delegate here.
+The Manipulator computes poses and Jacobians itself (they are its fast path); this module holds
+what stands on them: frame names, task axes, manipulability and inverse kinematics, computing in
+the arm's own Pinocchio Data.
 """
 
 from __future__ import annotations
@@ -40,6 +41,11 @@ _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _jacobian: Callable[..., Matrix] = pin.computeFrameJacobian
 _kinematics: Callable[..., Any] = pin.forwardKinematics
 _placement: Callable[..., Any] = pin.updateFramePlacement
+
+
+def frame_name(arm: Manipulator, fid: int) -> str:
+    """The name of the frame of index fid."""
+    return str(arm.model.frames[fid].name)
 
 
 def frame_names(arm: Manipulator) -> list[str]:
@@ -72,30 +78,13 @@ def frame_id(arm: Manipulator, frame: str | None) -> int:
 
 def frame_pose(arm: Manipulator, q: ArrayLike, frame: str | None = None) -> Matrix:
     """T_wf, shape (4, 4): the pose of ``frame`` in the world at q (world <- frame)."""
-    fid = frame_id(arm, frame)
-    model, data = arm.model, arm.data
-    _kinematics(model, data, arm.joints.config(q, "q"))
-    return np.array(_placement(model, data, fid).homogeneous)
+    return arm.frame_pose(q, frame)
 
 
 def jacobian(arm: Manipulator, q: ArrayLike, frame: str | None = None) -> Matrix:
     """J, shape (6, n): rows [v; w] of the frame's origin velocity and angular velocity, world
     axes (LOCAL_WORLD_ALIGNED): ``[v; w] = J(q) qd``."""
-    fid = frame_id(arm, frame)
-    return _jacobian(arm.model, arm.data, arm.joints.config(q, "q"), fid, _WORLD)
-
-
-def jacobian_dot_qd(
-    arm: Manipulator, q: ArrayLike, qd: ArrayLike, frame: str | None = None
-) -> Vector:
-    """Jdot qd, shape (6,): the frame's classical acceleration at qdd = 0 (its origin's linear
-    acceleration, then its angular acceleration), world axes; [m/s^2], [rad/s^2]."""
-    fid = frame_id(arm, frame)
-    model, data = arm.model, arm.data
-    qd = arm.joints.vector(qd, "qd")
-    _kinematics(model, data, arm.joints.config(q, "q"), qd, np.zeros(arm.n))
-    acceleration = pin.getFrameClassicalAcceleration(model, data, fid, _WORLD)
-    return np.concatenate([acceleration.linear, acceleration.angular])
+    return arm.jacobian(q, frame)
 
 
 def axis_indices(arm: Manipulator, axes: Any, frame: str | None) -> list[int]:
@@ -203,7 +192,7 @@ def inverse_kinematics(
     kind = "position" if isinstance(goal, np.ndarray) else "pose"
     raise InverseKinematicsError(
         f"inverse kinematics of {arm.name} found no q reaching the {kind} of "
-        f"{frame_names(arm)[fid]!r}: the best of {restarts + 1} starts stopped "
+        f"{frame_name(arm, fid)!r}: the best of {restarts + 1} starts stopped "
         f"{best_error:.3g} from it (tolerance {tolerance:g}); the target is out of reach or "
         "beyond the joint limits",
         q=best_q,
@@ -260,7 +249,7 @@ def _continued(
 ) -> tuple[Vector, float]:
     """:func:`_solve` towards targets on the way from the frame's pose at q to the goal (loosely,
     to 1e-6), then to the goal itself."""
-    start = pin.SE3(frame_pose(arm, q, kinematics_frame(arm, fid)))
+    start = pin.SE3(frame_pose(arm, q, frame_name(arm, fid)))
     if isinstance(goal, np.ndarray):
         origin = np.array(start.translation)
         way: list[pin.SE3 | Vector] = [
@@ -272,11 +261,6 @@ def _continued(
     for target in way:
         q, _ = _solve(arm, fid, target, q, lower, upper, max(tolerance, 1e-6), max_iterations)
     return _solve(arm, fid, goal, q, lower, upper, tolerance, max_iterations)
-
-
-def kinematics_frame(arm: Manipulator, fid: int) -> str:
-    """The name of frame number fid."""
-    return str(arm.model.frames[fid].name)
 
 
 def _solve(

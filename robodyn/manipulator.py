@@ -52,6 +52,11 @@ _gravity: Callable[..., Vector] = pin.computeGeneralizedGravity
 _coriolis: Callable[..., Matrix] = pin.computeCoriolisMatrix
 _rnea: Callable[..., Vector] = pin.rnea
 _aba: Callable[..., Vector] = pin.aba
+_kinematics: Callable[..., None] = pin.forwardKinematics
+_placement: Callable[..., Any] = pin.updateFramePlacement
+_frame_jacobian: Callable[..., Matrix] = pin.computeFrameJacobian
+_classical: Callable[..., Any] = pin.getFrameClassicalAcceleration
+_WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 class Manipulator:
@@ -126,6 +131,9 @@ class Manipulator:
         self._to_config = self.joints.to_config
         self._identity_map = self.joints.identity_map
         self._default_axes: dict[int, list[str]] = {}
+        self._frame_ids: dict[str | None, int] = {None: model.nframes - 1}
+        self._tool_id = model.nframes - 1  # frame=None: the tool, the model's last frame
+        self._rows: dict[tuple[int, Any], tuple[int, ...]] = {}
 
     # --- description ---------------------------------------------------------------------
 
@@ -380,17 +388,39 @@ class Manipulator:
     def frame_pose(self, q: ArrayLike, frame: str | None = None) -> Matrix:
         """T_wf, shape (4, 4): the pose of ``frame`` (None: the tool) in the world at joint
         positions q (shape (n,)); world <- frame, [m]."""
-        return kinematics.frame_pose(self, q, frame)
+        fid = self._tool_id if frame is None else self.frame_index(frame)
+        _kinematics(self._model, self._data, self._config(q, "q"))
+        pose: Matrix = _placement(self._model, self._data, fid).homogeneous  # a fresh array
+        return pose
 
     def jacobian(self, q: ArrayLike, frame: str | None = None) -> Matrix:
         """J, shape (6, n), rows [vx vy vz wx wy wz]: the velocity of the frame's origin and its
         angular velocity, both in world axes: ``[v; w] = J(q) qd``."""
-        return kinematics.jacobian(self, q, frame)
+        fid = self._tool_id if frame is None else self.frame_index(frame)
+        return _frame_jacobian(self._model, self._data, self._config(q, "q"), fid, _WORLD)
 
     def jacobian_dot_qd(self, q: ArrayLike, qd: ArrayLike, frame: str | None = None) -> Vector:
         """Jdot qd, shape (6,): the frame's classical acceleration at qdd = 0 (origin, then
         angular), world axes, [m/s^2] and [rad/s^2]."""
-        return kinematics.jacobian_dot_qd(self, q, qd, frame)
+        fid = self._tool_id if frame is None else self.frame_index(frame)
+        config, qd = self._config(q, "q"), self._vector(qd, "qd")
+        _kinematics(self._model, self._data, config, qd, self.joints.zeros)
+        acceleration = _classical(self._model, self._data, fid, _WORLD)
+        return np.concatenate([acceleration.linear, acceleration.angular])
+
+    def frame_index(self, frame: str | None) -> int:
+        """Pinocchio's index of ``frame`` (None: the tool, the model's last frame).
+
+        Raises:
+            InputError: no frame of that name (the message lists close matches).
+        """
+        try:
+            return self._frame_ids[frame]
+        except (KeyError, TypeError):
+            pass
+        fid = kinematics.frame_id(self, frame)
+        self._frame_ids[frame] = fid
+        return fid
 
     def manipulability(self, q: ArrayLike, frame: str | None = None, axes: Any = None) -> float:
         """sqrt(det(J J^T)) of the rows ``axes`` of J (default: :meth:`task_axes`)."""
@@ -416,8 +446,18 @@ class Manipulator:
 
         Raises:
             SingularJacobianError: J is rank-deficient at q.
+            SingularInertiaError: M(q) is singular.
         """
-        return taskspace.task_space(self, q, qd, frame, self._axes(frame, axes), expressed_in)
+        fid = self._tool_id if frame is None else self.frame_index(frame)
+        try:
+            rows = self._rows[fid, axes if not isinstance(axes, list) else tuple(axes)]
+        except (KeyError, TypeError):
+            rows = tuple(kinematics.axis_indices(self, self._axes(frame, axes), frame))
+            try:
+                self._rows[fid, axes if not isinstance(axes, list) else tuple(axes)] = rows
+            except TypeError:  # unhashable axes: resolved, not kept
+                pass
+        return taskspace.task_space(self, q, qd, fid, rows, expressed_in)
 
     def inverse_kinematics(
         self, T: ArrayLike, q0: ArrayLike | None = None, frame: str | None = None, **options: Any

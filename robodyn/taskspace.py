@@ -15,27 +15,38 @@ torque ``J^T f`` then produces f and leaves the null space of Jbar^T free.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn import kinematics, statespace
+from robodyn import kinematics
 from robodyn.checks import as_float_array
-from robodyn.errors import InputError, SingularJacobianError
+from robodyn.errors import InputError, SingularInertiaError, SingularJacobianError
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
-#: J counts as rank-deficient when its smallest singular value is at most this fraction of its
-#: largest (or J has more rows than the arm has joints).
-SINGULAR_RTOL = 1e-9
+_WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_jacobian: Callable[..., Matrix] = pin.computeFrameJacobian
+_kinematics: Callable[..., Any] = pin.forwardKinematics
+_classical: Callable[..., Any] = pin.getFrameClassicalAcceleration
+_minverse: Callable[..., Matrix] = pin.computeMinverse
+_gravity: Callable[..., Vector] = pin.computeGeneralizedGravity
+_nle: Callable[..., Vector] = pin.nonLinearEffects
+#: J counts as rank-deficient when the task-space mobility J M^-1 J^T has an eigenvalue at most
+#: this fraction of its largest (about a singular value of J below 1e-6 of its largest, for a
+#: well-conditioned M), or J has more rows than the arm has joints: beyond it M_y is rounding.
+SINGULAR_RTOL = 1e-12
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class TaskSpace:
     """The dynamics of one frame's task-space coordinates at one state (see the module).
 
@@ -81,17 +92,17 @@ def task_space(
     arm: Manipulator,
     q: ArrayLike,
     qd: ArrayLike,
-    frame: str | None = None,
-    axes: Any = None,
+    fid: int,
+    rows: tuple[int, ...],
     expressed_in: ArrayLike | None = None,
 ) -> TaskSpace:
-    """The task-space dynamics of ``frame``'s coordinates ``axes`` at (q, qd).
+    """The task-space dynamics of frame ``fid``'s coordinates ``rows`` (indices into x, y, z,
+    rx, ry, rz) at (q, qd); :meth:`Manipulator.task_space` resolves names and defaults.
 
     Args:
         q, qd: joint positions and velocities, shape (n,).
-        frame: a frame name (None: the tool).
-        axes: names from x, y, z, rx, ry, rz (None: all six when n >= 6, else the translations
-            the frame moves along).
+        fid: Pinocchio's frame index.
+        rows: distinct, sorted indices of the task coordinates.
         expressed_in: T_wc, shape (4, 4), a fixed frame (a camera) whose axes the coordinates
             are expressed in; None: world axes.
 
@@ -100,53 +111,68 @@ def task_space(
         SingularInertiaError: M(q) is singular.
         InputError: bad arguments.
     """
-    q = arm.joints.vector(q, "q")
-    qd = arm.joints.vector(qd, "qd")
-    rows = kinematics.axis_indices(arm, axes, frame)
-    J6 = kinematics.jacobian(arm, q, frame)
-    Jdot6 = kinematics.jacobian_dot_qd(arm, q, qd, frame)
+    q, qd = arm.joints.vector(q, "q"), arm.joints.vector(qd, "qd")
+    model, data, config = arm.model, arm.data, arm.joints.to_config(q)
+    J6 = _jacobian(model, data, config, fid, _WORLD)
+    _kinematics(model, data, config, qd, arm.joints.zeros)
+    acceleration = _classical(model, data, fid, _WORLD)
+    Jdot6 = np.concatenate([acceleration.linear, acceleration.angular])
     if expressed_in is not None:
         R = _rotation(expressed_in)
         J6 = np.vstack([R.T @ J6[:3], R.T @ J6[3:]])
         Jdot6 = np.concatenate([R.T @ Jdot6[:3], R.T @ Jdot6[3:]])
-    J, Jdot_qd = J6[rows], Jdot6[rows]
-    _check_rank(arm, J, q, [kinematics.AXES[i] for i in rows])
-    Minv = statespace.inverse_inertia(arm, q)
-    M_y = np.linalg.inv(J @ Minv @ J.T)
-    M_y = (M_y + M_y.T) / 2
-    Jbar = Minv @ J.T @ M_y
+    J, Jdot_qd = (J6, Jdot6) if len(rows) == 6 else (J6[rows], Jdot6[rows])
+    X = _minverse(model, data, config) @ J.T  # M^-1 J^T (Pinocchio 4 fills M^-1 whole)
+    # the task-space mobility J M^-1 J^T; eigh reads its lower triangle: M_y comes out symmetric
+    values, vectors = np.linalg.eigh(J @ X)
+    if len(rows) > arm.n or not values[0] > SINGULAR_RTOL * values[-1]:
+        if not np.isfinite(X).all():
+            raise SingularInertiaError.at(arm.name, q)
+        raise _singular(arm, J, q, [kinematics.AXES[i] for i in rows])
+    M_y = (vectors / values) @ vectors.T
+    Jbar = X @ M_y
+    G = _gravity(model, data, config)
+    V = _nle(model, data, config, qd) - G  # C qd + G, less G
     return TaskSpace(
         J=J,
         M=M_y,
-        V=Jbar.T @ arm.V(q, qd) - M_y @ Jdot_qd,
+        V=Jbar.T @ V - M_y @ Jdot_qd,
         F=Jbar.T @ arm.F(qd),
-        G=Jbar.T @ arm.G(q),
+        G=Jbar.T @ G,
         Jbar=Jbar,
         Jdot_qd=Jdot_qd,
         ydot=J @ qd,
-        axes=tuple(kinematics.AXES[i] for i in rows),
-        frame=kinematics.frame_names(arm)[kinematics.frame_id(arm, frame)],
+        axes=_names(rows),
+        frame=_frame_name(model, fid),
     )
 
 
-def _check_rank(arm: Manipulator, J: Matrix, q: Vector, axes: list[str]) -> None:
+@functools.lru_cache(maxsize=64)
+def _names(rows: tuple[int, ...]) -> tuple[str, ...]:
+    return tuple(kinematics.AXES[i] for i in rows)
+
+
+def _frame_name(model: pin.Model, fid: int) -> str:
+    return str(model.frames[fid].name)
+
+
+def _singular(arm: Manipulator, J: Matrix, q: Vector, axes: list[str]) -> SingularJacobianError:
     m, n = J.shape
     values = np.linalg.svd(J, compute_uv=False)
     smallest = float(values.min()) if m <= n else 0.0
-    if m > n or smallest <= SINGULAR_RTOL * max(float(values.max()), 1e-300):
-        why = (
-            f"{m} task axes but only {n} joints"
-            if m > n
-            else f"its smallest singular value is {smallest:.3g} (largest {values.max():.3g})"
-        )
-        raise SingularJacobianError(
-            f"J of {arm.name} for axes {', '.join(axes)} is rank-deficient at q = "
-            f"{np.array2string(q, precision=6)}: {why}; the task-space dynamics need a J of "
-            f"full row rank (singular values above {SINGULAR_RTOL:g} of the largest): move away "
-            "from the singularity or choose fewer axes",
-            q=q.copy(),
-            smallest_singular_value=smallest,
-        )
+    why = (
+        f"{m} task axes but only {n} joints"
+        if m > n
+        else f"its smallest singular value is {smallest:.3g} (largest {values.max():.3g})"
+    )
+    return SingularJacobianError(
+        f"J of {arm.name} for axes {', '.join(axes)} is rank-deficient at q = "
+        f"{np.array2string(q, precision=6)}: {why}; the task-space inertia (J M^-1 J^T)^-1 "
+        f"needs J M^-1 J^T's eigenvalues above {SINGULAR_RTOL:g} of its largest: move away "
+        "from the singularity or choose fewer axes",
+        q=q.copy(),
+        smallest_singular_value=smallest,
+    )
 
 
 def _rotation(T: ArrayLike) -> Matrix:

@@ -107,6 +107,24 @@ def _calls() -> dict[str, tuple[Callable[..., Any], int]]:
         "control.PD()": (lambda t, q, qd: rd.control.PD(1.0, 1.0, [0, 0])(t, q, qd), 3),
         "control.PDGravity": (lambda *a: rd.control.PDGravity(_ELBOW, *a), 3),
         "control.ComputedTorque": (lambda *a: rd.control.ComputedTorque(_ELBOW, *a), 3),
+        "trajectory.pose_quintic": (rd.trajectory.pose_quintic, 3),
+        "control.TaskSpaceComputedTorque": (
+            lambda *a: rd.control.TaskSpaceComputedTorque(_ELBOW, *a),
+            5,
+        ),
+        "control.TaskSpacePD": (lambda *a: rd.control.TaskSpacePD(_ELBOW, *a), 5),
+        "task_space(expressed_in)": (
+            lambda T: _ELBOW.task_space([0.3, 0.5], [0, 0], expressed_in=T),
+            1,
+        ),
+        "inverse_kinematics(options)": (
+            lambda tol, it, r: _ELBOW.inverse_kinematics(
+                [1.0, 0.0, 1.0], tolerance=tol, max_iterations=it, restarts=r
+            ),
+            3,
+        ),
+        "TaskSpace.force": (_ELBOW.task_space([0.3, 0.5], [0, 0]).force, 1),
+        "TaskSpace.torque": (_ELBOW.task_space([0.3, 0.5], [0, 0]).torque, 1),
         "Trajectory.load": (rd.Trajectory.load, 1),
         "Trajectory.save": (_TRAJ.save, 1),
         "Trajectory.to_csv": (_TRAJ.to_csv, 1),
@@ -139,6 +157,13 @@ def _calls() -> dict[str, tuple[Callable[..., Any], int]]:
             ("regressor", 3),
             ("to_pinocchio", 1),
             ("from_pinocchio", 1),
+            ("frame_pose", 2),
+            ("jacobian", 2),
+            ("jacobian_dot_qd", 3),
+            ("manipulability", 3),
+            ("task_axes", 1),
+            ("task_space", 4),
+            ("inverse_kinematics", 3),
         ):
             calls[f"{arm.name}.{method}"] = (getattr(arm, method), count)
     return calls

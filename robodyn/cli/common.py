@@ -61,8 +61,14 @@ def write_page(viewer: Any, path: str, traj: Trajectory | None) -> None:
     print(f"wrote {written}: open file://{written.resolve()} in a browser")
 
 
-def write_arm_page(arm: Manipulator, path: str, traj: Trajectory | None = None) -> None:
-    """A page of ``arm`` (and traj's motion) drawn without a server."""
+def write_arm_page(
+    arm: Manipulator, path: str, traj: Trajectory | None = None, target: np.ndarray | None = None
+) -> None:
+    """A page of ``arm`` (and traj's motion; ``target``, shape (N, 3): a target path to draw)
+    drawn without a server."""
     from robodyn.viz.viewer import Viewer
 
-    write_page(Viewer(arm, live=False), path, traj)
+    viewer = Viewer(arm, live=False)
+    if target is not None:
+        viewer.draw_path(target, "target")
+    write_page(viewer, path, traj)

@@ -10,8 +10,8 @@ import numpy as np
 
 from robodyn.checks import check_path, check_time, check_writable
 from robodyn.cli.common import EXIT_OK, add_arm, format_array, load_arm, write_arm_page
-from robodyn.control import CONTROLLERS, demo_controller
-from robodyn.simulation import simulate
+from robodyn.control import CONTROLLERS, TaskSpaceComputedTorque, demo_controller
+from robodyn.simulation import Trajectory, simulate
 from robodyn.trajectory import default_goal
 from robodyn.viz.plotting import check_image_path
 
@@ -84,6 +84,8 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         check_image_path(check_path(args.plot, "--plot"))
     q0, q1 = default_goal(arm)
+    if args.controller == "task-space" and args.q0 is None:
+        q0 = (q0 + q1) / 2  # the middle of the limits is often singular (an arm stretched out)
     q0 = arm.joints.vector(args.q0 if args.q0 is not None else q0, "--q0")
     q1 = arm.joints.vector(args.q1 if args.q1 is not None else q1, "--q1")
     controller, reference, what = demo_controller(arm, args.controller, q0, q1, args.duration)
@@ -116,5 +118,21 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         print(f"wrote {traj.plot(args.plot, reference)}")
     if args.html:
-        write_arm_page(arm, args.html, traj)
+        write_arm_page(arm, args.html, traj, target_path(controller, traj))
     return EXIT_OK
+
+
+def target_path(controller: object, traj: Trajectory) -> np.ndarray | None:
+    """The tool's target positions (N, 3) at the times of ``traj`` for a task-space controller
+    (coordinates it does not track follow the tool), for the page; None for other controllers."""
+    if not isinstance(controller, TaskSpaceComputedTorque):
+        return None
+    target, arm = controller.target, controller.arm
+    points = np.array([arm.frame_pose(q, controller.frame)[:3, 3] for q in traj.q])
+    for k, tk in enumerate(traj.t):
+        desired = target.reference(tk)[0]
+        if target.pose:
+            points[k] = desired[:3, 3]
+        else:
+            points[k, target.rows] = desired
+    return points

@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from robodyn.checks import check_path, check_scalar
+from robodyn.checks import as_float_array, check_path, check_scalar
 from robodyn.errors import RobodynError
 from robodyn.urdf import captured_stderr, parser_reason, without_source_paths
 from robodyn.viz.page import write_page
@@ -41,6 +41,7 @@ FPS = 30
 #: Most frames of one animation or playback (an hour at 30 fps).
 MAX_FRAMES = 108_000
 TRAIL_COLOR = 0xE07020
+TARGET_COLOR = 0x2080E0
 
 
 class Viewer:
@@ -146,13 +147,28 @@ class Viewer:
 
     def draw_trail(self, traj: Trajectory) -> None:
         """Draw the end effector's path over the trajectory as a line."""
-        import meshcat.geometry as g
 
         _check_width(self.arm, traj)
-        points = np.array([self._tool_position(q) for q in traj.q]).T
-        self.meshcat[f"{self.arm.name}/trail"].set_object(
-            g.Line(g.PointsGeometry(points), g.LineBasicMaterial(color=TRAIL_COLOR, linewidth=2))
-        )
+        self.draw_path(np.array([self._tool_position(q) for q in traj.q]), "trail", TRAIL_COLOR)
+
+    def draw_path(self, points: ArrayLike, name: str = "target", color: int = TARGET_COLOR) -> None:
+        """Draw a polyline through ``points``, shape (N, 3), world coordinates [m] (e.g. the
+        target path of a task-space controller), as scene node ``<arm>/<name>``.
+
+        Raises:
+            RobodynError: points not of shape (N, 3) with N >= 2, or not finite.
+        """
+        import meshcat.geometry as g
+
+        path = as_float_array(points, "points")
+        if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2 or not np.isfinite(path).all():
+            raise RobodynError(f"points must be finite, of shape (N, 3), N >= 2; got {path.shape}")
+        if not isinstance(name, str) or not name or "/" in name:
+            raise RobodynError(f"name must be a non-empty str without '/', got {name!r:.40}")
+        if isinstance(color, bool) or not isinstance(color, int) or not 0 <= color <= 0xFFFFFF:
+            raise RobodynError(f"color must be an int 0x000000..0xFFFFFF, got {color!r:.40}")
+        line = g.Line(g.PointsGeometry(path.T), g.LineBasicMaterial(color=color, linewidth=2))
+        self.meshcat[f"{self.arm.name}/{name}"].set_object(line)
 
     def save_html(
         self,
