@@ -121,7 +121,7 @@ def task_space(
         R = _rotation(expressed_in)
         J6 = np.vstack([R.T @ J6[:3], R.T @ J6[3:]])
         Jdot6 = np.concatenate([R.T @ Jdot6[:3], R.T @ Jdot6[3:]])
-    J, Jdot_qd = (J6, Jdot6) if len(rows) == 6 else (J6[rows], Jdot6[rows])
+    J, Jdot_qd = (J6, Jdot6) if len(rows) == 6 else (J6[list(rows)], Jdot6[list(rows)])
     X = _minverse(model, data, config) @ J.T  # M^-1 J^T (Pinocchio 4 fills M^-1 whole)
     # the task-space mobility J M^-1 J^T; eigh reads its lower triangle: M_y comes out symmetric
     values, vectors = np.linalg.eigh(J @ X)
