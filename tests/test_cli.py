@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 import json
 import re
 import subprocess
@@ -362,3 +363,41 @@ def test_the_default_motion_moves_no_two_joints_alike():
     assert len(set(steps.tolist())) == 6
     q0, q1 = default_goal(rd.load("elbow"))
     np.testing.assert_allclose(q1 - q0, [1.0, -0.75])  # the README's elbow demonstration
+
+
+def test_taskspace_prints_the_pose_jacobian_and_task_dynamics(capsys):
+    code, out, _ = run(capsys, "taskspace", "elbow", "--q", "0.3", "0.5", "--qd", "1", "-1")
+    assert code == 0
+    ts = rd.arms.elbow().task_space([0.3, 0.5], [1.0, -1.0])
+    assert "frame 'tool', axes x, z" in out and "manipulability  = 0.479426" in out
+    assert np.array2string(np.round(ts.G, 6), precision=6, suppress_small=True) in out
+
+
+def test_taskspace_json_matches_the_api(capsys):
+    code, out, _ = run(
+        capsys, "taskspace", "ur5", "--q", "0.1", "-1", "1", "0", "0.5", "0", "--json"
+    )
+    document = json.loads(out)
+    arm = rd.load("ur5")
+    q = np.array([0.1, -1, 1, 0, 0.5, 0])
+    assert code == 0 and document["axes"] == ["x", "y", "z", "rx", "ry", "rz"]
+    np.testing.assert_allclose(document["J"], arm.jacobian(q))
+    np.testing.assert_allclose(document["M_y"], arm.task_space(q, np.zeros(6)).M)
+
+
+def test_taskspace_at_a_singularity_exits_2(capsys):
+    code, _, err = run(capsys, "taskspace", "elbow", "--q", "0.3", "0")
+    assert code == 2 and "rank-deficient" in err and "Traceback" not in err
+
+
+def test_simulate_tracks_a_cartesian_quintic_and_draws_the_target_path(capsys, tmp_path):
+    page = tmp_path / "task.html"
+    code, out, _ = run(
+        capsys, "simulate", "elbow", "--controller", "task-space", "--html", str(page)
+    )
+    assert code == 0 and "task-space computed torque" in out
+    final = re.search(r"final \|q - q1\|\s+= (\S+)", out)
+    assert final and float(final.group(1)) < 1e-6
+    blobs = re.findall(r"base64,([A-Za-z0-9+/=]+)", page.read_text())
+    decoded = b"".join(base64.b64decode(blob) for blob in blobs)
+    assert b"/meshcat/elbow/target" in decoded and b"/meshcat/elbow/trail" in decoded

@@ -1,0 +1,185 @@
+"""Task-space dynamics (book section 2.5): the identity, energy, closed forms, singularities,
+camera axes, and task-space control in simulation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import sympy as sp
+from closed_forms import closed_form
+from conftest import random_state
+
+import robodyn as rd
+
+
+def _identity_residual(arm, q, qd, tau, **options):
+    ts = arm.task_space(q, qd, **options)
+    qdd = arm.forward_dynamics(q, qd, tau)
+    ydd = ts.J @ qdd + ts.Jdot_qd
+    lhs = ts.M @ ydd + ts.V + ts.F + ts.G
+    rhs = ts.M @ ts.J @ np.linalg.solve(arm.M(q), tau)
+    return np.abs(lhs - rhs).max() / (1 + np.abs(rhs).max())
+
+
+@pytest.mark.parametrize(
+    "name, axes",
+    [
+        ("elbow", ["x", "z"]),
+        ("polar", None),
+        ("cylindrical", ["x", "y", "z"]),
+        ("ur5", None),
+        ("panda", None),
+        ("panda", ["x", "y", "z"]),
+    ],
+)
+def test_the_task_space_equation_holds_at_random_states(name, axes, rng):
+    arm = (
+        rd.load(name)
+        if name in ("ur5", "panda")
+        else getattr(rd.arms, name)(damping=0.2, friction=0.1)
+    )
+    for _ in range(5):
+        q, qd, tau = random_state(arm, rng)
+        tau = tau + arm.G(q)
+        assert _identity_residual(arm, q, qd, tau, axes=axes) < 1e-9
+
+
+@pytest.mark.parametrize("name", ["elbow", "cylindrical", "ur5"])
+def test_kinetic_energy_in_task_space_is_the_arms_for_a_square_jacobian(name, rng):
+    arm = rd.load(name)
+    q, qd, _ = random_state(arm, rng)
+    ts = arm.task_space(q, qd)
+    assert ts.J.shape == (arm.n, arm.n)
+    assert ts.kinetic_energy() == pytest.approx(arm.kinetic_energy(q, qd), rel=1e-9)
+    tau = rng.standard_normal(arm.n)
+    np.testing.assert_allclose(ts.force(tau), np.linalg.solve(ts.J.T, tau), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(ts.torque(ts.force(tau)), tau, atol=1e-9)
+
+
+def test_the_elbow_task_inertia_is_the_books_j_inverse_transpose_m_j_inverse(rng):
+    """M_y = J^-T M J^-1 with M from the energies (closed_forms) and J from the tool position,
+    both by sympy."""
+    M_sym = closed_form("elbow")[0]
+    t1, t2 = sp.symbols("theta1 theta2")
+    m1, m2, a1, a2 = sp.symbols("m1 m2 a1 a2")
+    p = sp.Matrix([a1 * sp.cos(t1) + a2 * sp.cos(t1 + t2), a1 * sp.sin(t1) + a2 * sp.sin(t1 + t2)])
+    J = p.jacobian([t1, t2])
+    params = dict(m1=2.0, m2=0.7, a1=0.6, a2=1.3)
+    arm = rd.arms.elbow(**params)
+    for _ in range(5):
+        q = np.array([rng.uniform(-2, 2), rng.uniform(0.3, 2.8)])
+        values = {t1: q[0], t2: q[1], m1: 2.0, m2: 0.7, a1: 0.6, a2: 1.3}
+        Jq = np.array(J.subs(values), float)
+        Mq = np.array(M_sym(q, [0.0, 0.0], [2.0, 0.7, 0.6, 1.3, 9.81]), float)
+        expected = np.linalg.inv(Jq).T @ Mq @ np.linalg.inv(Jq)
+        np.testing.assert_allclose(arm.task_space(q, [0, 0]).M, expected, rtol=1e-10)
+
+
+def test_the_stretched_elbow_is_a_singular_jacobian_error():
+    elbow = rd.arms.elbow()
+    with pytest.raises(
+        rd.SingularJacobianError, match="rank-deficient at q = \\[0.3 0. \\]"
+    ) as info:
+        elbow.task_space([0.3, 0.0], [1.0, 0.0])
+    assert info.value.smallest_singular_value < 1e-12
+    np.testing.assert_array_equal(info.value.q, [0.3, 0.0])
+    with pytest.raises(rd.SingularJacobianError, match="3 task axes but only 2 joints"):
+        elbow.task_space([0.3, 0.5], [0, 0], axes=["x", "y", "z"])
+
+
+def test_camera_axes_rotate_the_coordinates_and_keep_the_identity(rng):
+    arm = rd.load("ur5")
+    q, qd, tau = random_state(arm, rng)
+    T_wc = np.eye(4)
+    T_wc[:3, :3] = pin.exp3(np.array([0.3, -0.7, 1.1]))
+    T_wc[:3, 3] = [1.0, 2.0, 0.5]
+    world, camera = arm.task_space(q, qd), arm.task_space(q, qd, expressed_in=T_wc)
+    R = np.kron(np.eye(2), T_wc[:3, :3])
+    np.testing.assert_allclose(camera.J, R.T @ world.J, atol=1e-12)
+    np.testing.assert_allclose(camera.M, R.T @ world.M @ R, rtol=1e-9, atol=1e-9)
+    assert _identity_residual(arm, q, qd, tau + arm.G(q), expressed_in=T_wc) < 1e-9
+
+
+def test_the_pose_quintic_is_consistent_with_its_own_derivatives():
+    arm = rd.load("ur5")
+    T0 = arm.frame_pose([0.1, -1.0, 1.2, -0.5, 0.3, 0.2])
+    T1 = arm.frame_pose([0.6, -1.4, 1.0, 0.1, -0.4, 0.9])
+    ref = rd.trajectory.pose_quintic(T0, T1, 2.0)
+    np.testing.assert_allclose(ref(0.0)[0], T0, atol=1e-12)
+    np.testing.assert_allclose(ref(2.0)[0], T1, atol=1e-12)
+    h = 1e-6
+    for t in (0.3, 1.0, 1.7):
+        T, twist, acc = ref(t)
+        dT = (ref(t + h)[0] - ref(t - h)[0]) / (2 * h)
+        np.testing.assert_allclose(twist[:3], dT[:3, 3], atol=1e-7)
+        W = dT[:3, :3] @ T[:3, :3].T
+        np.testing.assert_allclose(twist[3:], [W[2, 1], W[0, 2], W[1, 0]], atol=1e-7)
+        np.testing.assert_allclose(acc, (ref(t + h)[1] - ref(t - h)[1]) / (2 * h), atol=1e-6)
+
+
+def _tool_errors(arm, traj, ref, rows=None):
+    position, rotation = 0.0, 0.0
+    for t, q in zip(traj.t, traj.q):
+        T = arm.frame_pose(q)
+        desired = ref(t)[0]
+        if desired.shape == (4, 4):
+            position = max(position, np.abs(T[:3, 3] - desired[:3, 3]).max())
+            rotation = max(rotation, np.linalg.norm(pin.log3(desired[:3, :3] @ T[:3, :3].T)))
+        else:
+            position = max(position, np.abs(T[rows, 3] - desired).max())
+    return position, rotation
+
+
+def test_the_elbow_tracks_a_cartesian_quintic_in_task_space():
+    arm = rd.arms.elbow()
+    q0 = np.array([0.5, -0.4])
+    y0, y1 = arm.frame_pose(q0)[[0, 2], 3], arm.frame_pose([1.1, -1.2])[[0, 2], 3]
+    ref = rd.trajectory.quintic(y0, y1, 1.5)
+    controller = rd.control.TaskSpaceComputedTorque(arm, ref, Kp=100.0, Kv=20.0)
+    traj = rd.simulate(arm, q0, [0, 0], 2.0, controller=controller)
+    assert _tool_errors(arm, traj, ref, [0, 2])[0] < 1e-4
+
+
+def test_ur5_tracks_a_pose_quintic_in_task_space():
+    arm = rd.load("ur5")
+    q0 = np.array([0.3, -1.2, 1.5, -1.0, -1.5, 0.2])
+    T0, T1 = arm.frame_pose(q0), arm.frame_pose(q0 + [0.4, -0.3, 0.3, 0.2, -0.3, 0.5])
+    ref = rd.trajectory.pose_quintic(T0, T1, 1.5)
+    controller = rd.control.TaskSpaceComputedTorque(arm, ref, Kp=100.0, Kv=20.0)
+    traj = rd.simulate(arm, q0, np.zeros(6), 2.0, controller=controller)
+    position, rotation = _tool_errors(arm, traj, ref)
+    assert position < 1e-4 and rotation < 1e-4
+
+
+def test_a_redundant_arm_tracks_while_its_null_space_is_damped():
+    """panda's hand (six axes) with nine joints: the task is tracked, and the null-space damping
+    brings the self-motion to rest once the target stops."""
+    arm = rd.load("panda")
+    q0 = np.array([0.3, -0.4, 0.2, -2.0, 0.3, 1.6, 0.5, 0.02, 0.02])
+    T0 = arm.frame_pose(q0)
+    T1 = T0.copy()
+    T1[:3, 3] += [0.1, -0.05, 0.08]
+    ref = rd.trajectory.pose_quintic(T0, T1, 1.0)
+    controller = rd.control.TaskSpaceComputedTorque(arm, ref, Kp=100.0, Kv=20.0)
+    traj = rd.simulate(arm, q0, np.zeros(9), 2.5, controller=controller)
+    position, rotation = _tool_errors(arm, traj, ref)
+    assert position < 1e-4 and rotation < 1e-4
+    assert np.abs(traj.qd[-1]).max() < 0.05 * np.abs(traj.qd).max()
+
+
+def test_task_space_pd_with_gravity_compensation_regulates_the_tool():
+    arm = rd.arms.elbow(damping=0.5)
+    q0 = np.array([0.5, -0.4])
+    goal = arm.frame_pose([0.9, -1.0])[[0, 2], 3]
+    controller = rd.control.TaskSpacePD(arm, goal, Kp=200.0, Kv=40.0)
+    traj = rd.simulate(arm, q0, [0, 0], 6.0, controller=controller)
+    assert np.abs(arm.frame_pose(traj.q[-1])[[0, 2], 3] - goal).max() < 1e-3
+
+
+def test_a_rotation_axis_needs_a_pose_reference():
+    arm = rd.load("ur5")
+    with pytest.raises(rd.InputError, match="need a pose reference|arrays of shape \\(6,\\)"):
+        rd.control.TaskSpaceComputedTorque(
+            arm, rd.trajectory.quintic([0, 0, 0], [1, 1, 1], 1.0), 1, 1
+        )
