@@ -275,7 +275,27 @@ class _TaskTarget:
         return e[rows], velocity[rows], acceleration[rows]
 
 
-class TaskSpaceComputedTorque:
+class _TaskController:
+    """What the task-space controllers share: the arm, the frame, the target and the gains."""
+
+    def __init__(
+        self,
+        arm: Manipulator,
+        reference: Any,
+        Kp: ArrayLike,
+        Kv: ArrayLike,
+        frame: str | None = None,
+        axes: Any = None,
+    ) -> None:
+        check_arm(arm, type(self).__name__)
+        self.arm, self.frame = arm, frame
+        self.target = _TaskTarget(arm, reference, frame, axes)
+        self.axes = [("x", "y", "z", "rx", "ry", "rz")[r] for r in self.target.rows]
+        self.Kp = _gain(Kp, "Kp", self.target.m)
+        self.Kv = _gain(Kv, "Kv", self.target.m)
+
+
+class TaskSpaceComputedTorque(_TaskController):
     """Computed torque in task space (the book's section 2.5):
     tau = J^T (M_y (ydd_d + Kv e_dot + Kp e) + V_y + F_y + G_y), e = y_d - y, on the coordinates
     ``axes`` of ``frame`` (defaults: the tool, :meth:`Manipulator.task_axes`).
@@ -306,12 +326,7 @@ class TaskSpaceComputedTorque:
         axes: Any = None,
         null_damping: float = 10.0,
     ) -> None:
-        check_arm(arm, type(self).__name__)
-        self.arm, self.frame = arm, frame
-        self.target = _TaskTarget(arm, reference, frame, axes)
-        self.axes = [("x", "y", "z", "rx", "ry", "rz")[r] for r in self.target.rows]
-        self.Kp = _gain(Kp, "Kp", self.target.m)
-        self.Kv = _gain(Kv, "Kv", self.target.m)
+        super().__init__(arm, reference, Kp, Kv, frame, axes)
         self.null_damping = check_scalar(null_damping, "null_damping", minimum=0.0)
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
@@ -326,7 +341,7 @@ class TaskSpaceComputedTorque:
         return np.asarray(tau, dtype=np.float64)
 
 
-class TaskSpacePD:
+class TaskSpacePD(_TaskController):
     """Task-space PD with gravity compensation: tau = J^T (Kp e + Kv (yd_d - ydot)) + G(q),
     e = y_d - y (the orientation error log3(R_d R^T), world axes).
 
@@ -338,25 +353,9 @@ class TaskSpacePD:
         frame, axes: the frame and its coordinates.
     """
 
-    def __init__(
-        self,
-        arm: Manipulator,
-        reference: Any,
-        Kp: ArrayLike,
-        Kv: ArrayLike,
-        frame: str | None = None,
-        axes: Any = None,
-    ) -> None:
-        check_arm(arm, type(self).__name__)
-        self.arm, self.frame = arm, frame
-        self.target = _TaskTarget(arm, reference, frame, axes)
-        self.rows = self.target.rows
-        self.Kp = _gain(Kp, "Kp", self.target.m)
-        self.Kv = _gain(Kv, "Kv", self.target.m)
-
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
         arm = self.arm
-        J = arm.jacobian(q, self.frame)[self.rows]
+        J = arm.jacobian(q, self.frame)[self.target.rows]
         e, yd_d, _ = self.target.error(t, arm.frame_pose(q, self.frame))
         f = self.Kp * e + self.Kv * (yd_d - J @ qd)
         return np.asarray(J.T @ f + arm.G(q), dtype=np.float64)

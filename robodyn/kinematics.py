@@ -20,6 +20,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -181,10 +182,11 @@ def inverse_kinematics(
     if q0 is not None:
         start = np.clip(arm.joints.vector(q0, "q0"), lower, upper)
     rng = np.random.default_rng(0)
+    problem = _Problem(arm, fid, lower, upper, max_iterations)
     best_q, best_error = start, math.inf
     for attempt in range(restarts + 1):
         q = start if attempt == 0 else rng.uniform(low, high)
-        q, error = _continued(arm, fid, goal, q, lower, upper, tolerance, max_iterations)
+        q, error = _continued(problem, goal, q, tolerance)
         if error < best_error:
             best_q, best_error = q, error
         if error <= tolerance:
@@ -237,19 +239,23 @@ def _residual(
 CONTINUATION_STEPS = 4
 
 
+@dataclass(frozen=True)
+class _Problem:
+    """An inverse-kinematics problem: the frame, the joint limits, the iteration budget."""
+
+    arm: Manipulator
+    fid: int
+    lower: Vector
+    upper: Vector
+    max_iterations: int
+
+
 def _continued(
-    arm: Manipulator,
-    fid: int,
-    goal: pin.SE3 | Vector,
-    q: Vector,
-    lower: Vector,
-    upper: Vector,
-    tolerance: float,
-    max_iterations: int,
+    problem: _Problem, goal: pin.SE3 | Vector, q: Vector, tolerance: float
 ) -> tuple[Vector, float]:
     """:func:`_solve` towards targets on the way from the frame's pose at q to the goal (loosely,
     to 1e-6), then to the goal itself."""
-    start = pin.SE3(frame_pose(arm, q, frame_name(arm, fid)))
+    start = pin.SE3(frame_pose(problem.arm, q, frame_name(problem.arm, problem.fid)))
     if isinstance(goal, np.ndarray):
         origin = np.array(start.translation)
         way: list[pin.SE3 | Vector] = [
@@ -259,24 +265,18 @@ def _continued(
         twist = pin.log6(start.actInv(goal))
         way = [start * pin.exp6(twist * s) for s in np.linspace(0, 1, CONTINUATION_STEPS + 1)[1:-1]]
     for target in way:
-        q, _ = _solve(arm, fid, target, q, lower, upper, max(tolerance, 1e-6), max_iterations)
-    return _solve(arm, fid, goal, q, lower, upper, tolerance, max_iterations)
+        q, _ = _solve(problem, target, q, max(tolerance, 1e-6))
+    return _solve(problem, goal, q, tolerance)
 
 
 def _solve(
-    arm: Manipulator,
-    fid: int,
-    goal: pin.SE3 | Vector,
-    q: Vector,
-    lower: Vector,
-    upper: Vector,
-    tolerance: float,
-    max_iterations: int,
+    problem: _Problem, goal: pin.SE3 | Vector, q: Vector, tolerance: float
 ) -> tuple[Vector, float]:
     """Levenberg-Marquardt from q; returns (q, norm of its error)."""
+    arm, fid, lower, upper = problem.arm, problem.fid, problem.lower, problem.upper
     error, J = _residual(arm, fid, goal, q)
     norm, damping = float(np.linalg.norm(error)), 1e-3
-    for _ in range(max_iterations):
+    for _ in range(problem.max_iterations):
         if norm <= tolerance:
             break
         H = J.T @ J
