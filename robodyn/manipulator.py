@@ -202,6 +202,53 @@ class Manipulator:
         """The link each joint moves (its child link), in joint order."""
         return [self._parsed.joint(j).child for j in self.joint_names]
 
+    @property
+    def armature(self) -> Vector:
+        """Rotor inertia reflected to each joint (Pinocchio's ``armature``, on M's diagonal),
+        shape (n,), [kg m^2] or [kg]; zero unless set by :meth:`with_joint_dynamics`."""
+        return np.array(self._armature, dtype=np.float64)
+
+    def with_joint_dynamics(
+        self,
+        *,
+        armature: ArrayLike | None = None,
+        damping: ArrayLike | None = None,
+        friction: ArrayLike | None = None,
+    ) -> Manipulator:
+        """A new arm, the same but for its joints' armature (reflected rotor inertia, added to
+        M's diagonal and to T), viscous damping and Coulomb friction, each shape (n,), >= 0
+        (None keeps this arm's). Actuated plants use it for their rigid part.
+
+        Raises:
+            InputError: a value that is not a finite vector of shape (n,) >= 0.
+        """
+        values = {}
+        for name, given, current in (
+            ("armature", armature, self._armature),
+            ("damping", damping, self._damping),
+            ("friction", friction, self._friction),
+        ):
+            value = current if given is None else self._vector(given, name)
+            if (value < 0).any():
+                raise self.joints.input_error(name, "values >= 0", str(np.asarray(value).tolist()))
+            values[name] = np.array(value, dtype=np.float64)
+        arm = Manipulator(
+            self._parsed, name=self.name, gravity=-float(self.gravity[2]), source=self.name
+        )
+        arm.package_dirs = list(self.package_dirs)
+        for model in (arm._model, arm._model_no_gravity):
+            model.armature = values["armature"].copy()
+            model.damping = values["damping"].copy()
+            model.friction = values["friction"].copy()
+        arm._armature, arm._damping, arm._friction = (
+            values["armature"],
+            values["damping"],
+            values["friction"],
+        )
+        arm._has_damping = bool(arm._damping.any())
+        arm._has_coulomb = bool(arm._friction.any())
+        return arm
+
     def __repr__(self) -> str:
         return f"Manipulator({self.name!r}, n={self.n}, joints={self.joint_names})"
 
@@ -323,9 +370,8 @@ class Manipulator:
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> float:
         """Kinetic energy T = qd^T M(q) qd / 2 in [J]."""
         qd = self._vector(qd, "qd")
-        bodies = pin.computeKineticEnergy(self._model, self._data, self._config(q, "q"), qd)
-        rotors = 0.5 * float(self._armature @ (qd * qd))  # Pinocchio's T leaves armature out
-        return float(bodies) + rotors
+        # Pinocchio 4's kinetic energy counts the armature's (rotor) energy too
+        return float(pin.computeKineticEnergy(self._model, self._data, self._config(q, "q"), qd))
 
     def potential_energy(self, q: ArrayLike) -> float:
         """Potential energy P(q) in [J], zero for every mass at height z = 0 of the world."""

@@ -115,7 +115,7 @@ class ArmSystem:
 
     def energy(self, X: Array) -> Array:
         """T + P at every row of X, shape (N, 2n) -> (N,), [J] (as ``arm.kinetic_energy +
-        arm.potential_energy``: bodies, plus the rotors' armature)."""
+        arm.potential_energy``; Pinocchio 4 counts the armature's rotor energy in T)."""
         n, model = self.n, self.arm.model
         data, energy, to_config = (
             self.arm.create_data(),
@@ -123,6 +123,4 @@ class ArmSystem:
             self.arm.joints.to_config,
         )
         Q, QD = X[:, :n], X[:, n:]
-        bodies = np.array([energy(model, data, to_config(q), qd) for q, qd in zip(Q, QD)])
-        armature = np.asarray(model.armature, dtype=float)
-        return np.asarray(bodies + 0.5 * (QD * QD) @ armature, dtype=np.float64)
+        return np.array([energy(model, data, to_config(q), qd) for q, qd in zip(Q, QD)])
