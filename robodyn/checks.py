@@ -241,18 +241,20 @@ def require_joints(arm: Any, what: str) -> None:
         )
 
 
-def check_arm(arm: Any, what: str) -> None:
-    """Refuse anything but a loaded arm (an rd.Manipulator) as ``what``'s arm.
+def check_arm(arm: Any, what: str, plants: bool = False) -> None:
+    """Refuse anything but a loaded arm (an rd.Manipulator; with ``plants``, also an actuated
+    rd.actuators.Plant) as ``what``'s arm.
 
     Raises:
-        InputError: arm is not an rd.Manipulator.
+        InputError: arm is neither.
     """
+    from robodyn.actuators.plant import Plant
     from robodyn.manipulator import Manipulator
 
-    if not isinstance(arm, Manipulator):
+    if not isinstance(arm, (Manipulator, Plant) if plants else Manipulator):
         raise InputError(
-            f"{what} needs an arm (an rd.Manipulator from rd.load or rd.arms), got "
-            f"{type(arm).__name__}",
+            f"{what} needs an arm (an rd.Manipulator from rd.load or rd.arms"
+            f"{', or a plant from rd.actuated' if plants else ''}), got {type(arm).__name__}",
             argument="arm",
             expected="rd.Manipulator",
             got=type(arm).__name__,

@@ -176,7 +176,8 @@ def check_properties(
 
     Args:
         arm: the arm; its public methods (M, C, V, G, F, ID, FD, energies, regressor) are the
-            ones checked.
+            ones checked. For an actuated plant, its mechanical part (reflected inertias, the
+            actuators' damping): with motors at L = 0 the book's arm-plus-motor form.
         samples: number of random states, >= 1.
         seed: seed of the random states.
         progress: show a progress bar (tqdm) on stderr.
@@ -185,7 +186,8 @@ def check_properties(
         InputError: samples is not an integer >= 1, or seed not an integer >= 0.
         RobodynError: the arm has no moving joints.
     """
-    check_arm(arm, "check_properties")
+    check_arm(arm, "check_properties", plants=True)
+    arm = getattr(arm, "equivalent", arm)  # a plant: its mechanical part, in joint torques
     samples = check_int(samples, "samples", minimum=1, maximum=10**7)
     seed = check_int(seed, "seed", minimum=0)
     require_joints(arm, "check_properties")

@@ -8,12 +8,15 @@ import time
 
 import numpy as np
 
+from robodyn.actuators import Plant, actuated
+from robodyn.actuators.spec import load_spec
 from robodyn.checks import check_path, check_time, check_writable
 from robodyn.cli.common import EXIT_OK, add_arm, format_array, load_arm, write_arm_page
-from robodyn.control import CONTROLLERS, TaskSpaceComputedTorque, demo_controller
+from robodyn.control import CONTROLLERS, TaskSpaceComputedTorque, Voltage, demo_controller
+from robodyn.manipulator import Manipulator
 from robodyn.simulation import Trajectory, simulate
 from robodyn.trajectory import default_goal
-from robodyn.viz.plotting import check_image_path
+from robodyn.viz.plotting import check_image_path, plot_trajectory
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -63,6 +66,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         metavar="Q",
         help="goal joint positions (default: q0 plus a quarter of each range, at most 1 rad)",
     )
+    sim.add_argument(
+        "--motors",
+        metavar="SPEC.toml",
+        help="drive the joints with actuators from a spec file (DC motors, hydraulics; see the "
+        "README): the controller's torques become voltages",
+    )
     sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory (.npz)")
     sim.add_argument("--csv", metavar="RUN.csv", help="write the trajectory as CSV")
     sim.add_argument("--plot", metavar="RUN.png", help="plot q, tau and energy to a PNG")
@@ -88,10 +97,15 @@ def run(args: argparse.Namespace) -> int:
         q0 = (q0 + q1) / 2  # the middle of the limits is often singular (an arm stretched out)
     q0 = arm.joints.vector(args.q0 if args.q0 is not None else q0, "--q0")
     q1 = arm.joints.vector(args.q1 if args.q1 is not None else q1, "--q1")
-    controller, reference, what = demo_controller(arm, args.controller, q0, q1, args.duration)
+    system: Manipulator | Plant = arm
+    if args.motors:
+        system = actuated(arm, load_spec(args.motors, arm.joint_names))
+    controller, reference, what = demo_controller(system, args.controller, q0, q1, args.duration)
+    if isinstance(system, Plant) and controller is not None:
+        controller, what = Voltage(system, controller), f"{what}, in volts ({system!r})"
     start = time.perf_counter()
     traj = simulate(
-        arm,
+        system,
         q0,
         np.zeros(arm.n),
         args.duration,
@@ -112,11 +126,19 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'final |q - q1|':<16}= {np.abs(traj.q[-1] - q1).max():.3g}")
     print(f"{'energy':<16}= {traj.energy[0]:.6g} J -> {traj.energy[-1]:.6g} J")
     print(f"{'wall time':<16}= {wall:.3g} s ({wall / steps * 1e6:.1f} us per step)")
+    currents = None
+    if isinstance(system, Plant):
+        currents = system.motor_currents(traj.qd, traj.actuator_state, traj.u)
+        for name, column in zip(currents[0], currents[1].T):
+            print(f"{'peak ' + name:<16}= {np.abs(column).max():.4g} A")
+        print(f"{'peak |u|':<16}= {np.abs(traj.u).max():.4g} ({', '.join(system.input_names)})")
     for path, write in ((args.out, traj.save), (args.csv, traj.to_csv)):
         if path:
             print(f"wrote {write(path)}")
     if args.plot:
-        print(f"wrote {traj.plot(args.plot, reference)}")
+        print(
+            f"wrote {plot_trajectory(traj, check_path(args.plot, '--plot'), reference, currents)}"
+        )
     if args.html:
         write_arm_page(arm, args.html, traj, target_path(controller, traj))
     return EXIT_OK

@@ -27,10 +27,15 @@ class Trajectory:
     Attributes:
         t: times, shape (N,), [s], increasing.
         q, qd, qdd: joint positions, velocities, accelerations, shape (N, n).
-        tau: the controller's joint torques, shape (N, n), [N m] or [N] (disturbances excluded).
-        energy: mechanical energy T + P, shape (N,), [J].
+        tau: the joint torques, shape (N, n), [N m] or [N]: the controller's (an arm), or the
+            actuators' at the joints (a plant); disturbances excluded.
+        energy: energy, shape (N,), [J]: T + P (an arm), plus the actuators' stored energy.
         robot: the arm's name.
         joint_names: the arm's joint names (n of them).
+        u: the inputs, shape (N, n): tau for an arm; volts, valve openings, torques for a plant.
+        actuator_state: shape (N, k): motor currents [A], cylinder pressures [Pa], valve
+            openings, in joint order (k = 0 for an arm).
+        actuator_state_names: their names, e.g. ``"theta1.i"``.
     """
 
     t: Array
@@ -41,8 +46,18 @@ class Trajectory:
     energy: Array
     robot: str = ""
     joint_names: list[str] = field(default_factory=list)
+    u: Array = field(default_factory=lambda: np.zeros((0, 0)))
+    actuator_state: Array = field(default_factory=lambda: np.zeros((0, 0)))
+    actuator_state_names: list[str] = field(default_factory=list)
 
     _FIELDS = ("t", "q", "qd", "qdd", "tau", "energy")
+    _OPTIONAL = ("u", "actuator_state")
+
+    def __post_init__(self) -> None:
+        if self.u.size == 0 and len(self.tau):
+            self.u = np.array(self.tau, dtype=np.float64)
+        if self.actuator_state.size == 0:
+            self.actuator_state = np.zeros((len(self.t), len(self.actuator_state_names)))
 
     def __len__(self) -> int:
         return len(self.t)
@@ -60,7 +75,7 @@ class Trajectory:
         """
         path = check_path(path, "path")
         check_writable(path)
-        arrays = {name: getattr(self, name) for name in self._FIELDS}
+        arrays = {name: getattr(self, name) for name in (*self._FIELDS, *self._OPTIONAL)}
         try:
             with path.open("wb") as stream:
                 np.savez(
@@ -68,6 +83,7 @@ class Trajectory:
                     **arrays,
                     robot=np.array(self.robot),
                     joint_names=np.array(self.joint_names, dtype=str),
+                    actuator_state_names=np.array(self.actuator_state_names, dtype=str),
                 )
         except OSError as err:
             raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
@@ -93,8 +109,10 @@ class Trajectory:
                 if not isinstance(data, np.lib.npyio.NpzFile):
                     raise TypeError("not an .npz archive")
                 missing = [k for k in (*cls._FIELDS, "robot", "joint_names") if k not in data]
-                arrays = {k: np.asarray(data[k]) for k in cls._FIELDS if k not in missing}
+                kept = (*cls._FIELDS, *cls._OPTIONAL)
+                arrays = {k: np.asarray(data[k]) for k in kept if k in data}
                 robot, names = data.get("robot"), data.get("joint_names")
+                state_names = data.get("actuator_state_names", np.zeros(0, dtype=str))
         except (OSError, ValueError, EOFError, TypeError, KeyError, zipfile.BadZipFile) as err:
             raise RobodynError(
                 f"cannot read {where} as a robodyn trajectory (.npz written by "
@@ -104,10 +122,11 @@ class Trajectory:
             raise RobodynError(
                 f"{where} is not a robodyn trajectory: it lacks {', '.join(missing)}"
             )
-        return cls(**_checked_arrays(arrays, robot, names, where))
+        return cls(**_checked_arrays(arrays, robot, names, state_names, where))
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write one row per time: t, q_<joint>..., qd_..., qdd_..., tau_..., energy.
+        """Write one row per time: t, q_<joint>..., qd_..., qdd_..., tau_..., energy, then (for a
+        plant) u_<input>... and the actuator states.
 
         Raises:
             RobodynError: the path cannot be written (also a full disk).
@@ -116,11 +135,16 @@ class Trajectory:
         check_writable(path)
         names = self.joint_names or [f"j{i}" for i in range(self.q.shape[1])]
         header = ["t"] + [f"{k}_{j}" for k in ("q", "qd", "qdd", "tau") for j in names]
-        table = np.column_stack([self.t, self.q, self.qd, self.qdd, self.tau, self.energy])
+        columns = [self.t, self.q, self.qd, self.qdd, self.tau, self.energy]
+        header.append("energy")
+        if self.actuator_state_names:  # a plant: its inputs and actuator states too
+            header += [f"u_{j}" for j in names] + list(self.actuator_state_names)
+            columns += [self.u, self.actuator_state]
+        table = np.column_stack(columns)
         try:
             with path.open("w", newline="") as stream:
                 writer = csv.writer(stream)
-                writer.writerow([*header, "energy"])
+                writer.writerow(header)
                 writer.writerows(table.tolist())
         except OSError as err:
             raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
@@ -138,7 +162,9 @@ class Trajectory:
         return plot_trajectory(self, check_path(path, "path"), reference)
 
 
-def _checked_arrays(arrays: dict[str, Any], robot: Any, names: Any, where: str) -> dict[str, Any]:
+def _checked_arrays(
+    arrays: dict[str, Any], robot: Any, names: Any, state_names: Any, where: str
+) -> dict[str, Any]:
     """The arrays of a loaded trajectory as float64, or a RobodynError naming what is wrong."""
 
     def bad(what: str) -> RobodynError:
@@ -148,7 +174,13 @@ def _checked_arrays(arrays: dict[str, Any], robot: Any, names: Any, where: str) 
         raise bad("robot must be a name")
     if names is None or names.ndim != 1 or (names.size and names.dtype.kind != "U"):
         raise bad("joint_names must be a list of names")
-    out: dict[str, Any] = {"robot": str(robot), "joint_names": [str(x) for x in names]}
+    if state_names.ndim != 1 or (state_names.size and state_names.dtype.kind != "U"):
+        raise bad("actuator_state_names must be a list of names")
+    out: dict[str, Any] = {
+        "robot": str(robot),
+        "joint_names": [str(x) for x in names],
+        "actuator_state_names": [str(x) for x in state_names],
+    }
     for key, value in arrays.items():
         if value.dtype.kind not in "iuf":
             raise bad(f"{key} holds {value.dtype} values, expected numbers")
@@ -167,4 +199,11 @@ def _checked_arrays(arrays: dict[str, Any], robot: Any, names: Any, where: str) 
             raise bad(f"{key} has shape {out[key].shape}, expected ({count}, {n})")
     if out["energy"].shape != (count,):
         raise bad(f"energy has shape {out['energy'].shape}, expected ({count},)")
+    if "u" in out and out["u"].shape != (count, n):
+        raise bad(f"u has shape {out['u'].shape}, expected ({count}, {n})")
+    k = len(out["actuator_state_names"])
+    if "actuator_state" in out and out["actuator_state"].shape != (count, k):
+        raise bad(
+            f"actuator_state has shape {out['actuator_state'].shape}, expected ({count}, {k})"
+        )
     return out

@@ -19,12 +19,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robodyn.actuators.plant import Plant
 from robodyn.checks import as_float_array, check_arm, check_time, checked_vector, vector_check
 from robodyn.errors import InputError, SimulationError
 from robodyn.simulation import integrators
 from robodyn.simulation.integrators import Law
 from robodyn.simulation.record import Trajectory
-from robodyn.simulation.system import ArmSystem, Disturbance
+from robodyn.simulation.system import ArmSystem, Disturbance, PlantSystem
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -36,7 +37,7 @@ MAX_STEPS = 10_000_000
 
 
 def simulate(
-    arm: Manipulator,
+    arm: Manipulator | Plant,
     q0: ArrayLike,
     qd0: ArrayLike,
     duration: float,
@@ -49,11 +50,13 @@ def simulate(
     progress: bool = False,
     rtol: float = 1e-9,
     atol: float = 1e-9,
+    actuator_state0: ArrayLike | None = None,
 ) -> Trajectory:
-    """Simulate ``arm`` from (q0, qd0) for ``duration`` seconds.
+    """Simulate ``arm`` (or an actuated plant) from (q0, qd0) for ``duration`` seconds.
 
     Args:
-        arm: the arm.
+        arm: the arm, or a plant from ``rd.actuated`` (then the controller returns the
+            actuator inputs: volts, valve openings, torques for bare joints).
         q0, qd0: initial joint positions and velocities, shape (n,).
         duration: simulated time, [s], > 0.
         dt: step of RK4 and spacing of the samples, [s]; the step used is
@@ -66,15 +69,27 @@ def simulate(
         disturbance: ``tau_d(t) -> (n,)`` added to the controller's torque.
         progress: show a progress bar (tqdm) on stderr.
         rtol, atol: tolerances of the adaptive methods, > 0.
+        actuator_state0: a plant's initial actuator states, shape (k,) (default zeros).
+            Stiff electrics (an L / R near the step) need dt well below L / R with RK4 (dt <=
+            L / R is stable, L / (5 R) accurate) or ``method="Radau"``; a diverging run stops
+            with a SimulationError saying so.
 
     Raises:
         InputError: a bad argument (shapes, times, method, tolerances).
         SimulationError: M(q) singular, the state diverged or left the model, or the controller
             returned a bad torque; names the time.
     """
-    check_arm(arm, "simulate")
+    check_arm(arm, "simulate", plants=True)
     q0 = arm.joints.vector(q0, "q0")
     qd0 = arm.joints.vector(qd0, "qd0")
+    plant = arm if isinstance(arm, Plant) else None
+    if plant is None and actuator_state0 is not None:
+        raise InputError(
+            "actuator_state0 is for actuated plants (rd.actuated); this is a bare arm",
+            argument="actuator_state0",
+            expected="None",
+            got=type(actuator_state0).__name__,
+        )
     duration = check_time(duration, "duration")
     dt = check_time(dt, "dt")
     method = integrators.check_method(method)
@@ -82,24 +97,48 @@ def simulate(
     steps = step_count(duration, dt)
     dt = duration / steps
     hold = hold_steps(control_dt, dt)
-    system = ArmSystem(arm, checked_disturbance(arm.n, disturbance))
-    law = controller_law(controller, arm.n, system.name)
-    x0 = np.concatenate([q0, qd0])
+    push = checked_disturbance(arm.n, disturbance)
+    system: ArmSystem | PlantSystem
+    if not isinstance(arm, Plant):
+        system, z0 = ArmSystem(arm, push), np.zeros(0)
+    else:
+        system = PlantSystem(arm, push)
+        z0 = np.zeros(arm.k) if actuator_state0 is None else _state0(arm, actuator_state0)
+    law = controller_law(controller, arm.n, system.name, wants_state=plant is not None)
+    x0 = np.concatenate([q0, qd0, z0])
     if method == "rk4":
         t, X, U, XD = integrators.rk4(system, x0, steps, dt, law, hold, progress)
     else:
         t, X, U, XD = integrators.adaptive(system, x0, steps, dt, law, hold, method, rtol, atol)
     n = arm.n
+    Q, QD, Z = X[:, :n].copy(), X[:, n : 2 * n].copy(), X[:, 2 * n :].copy()
+    tau = U if plant is None else np.array([plant.joint_torques(*s) for s in zip(QD, Z, U)])
     return Trajectory(
         t,
-        X[:, :n].copy(),
-        X[:, n:].copy(),
-        XD[:, n:].copy(),
-        U,
+        Q,
+        QD,
+        XD[:, n : 2 * n].copy(),
+        tau,
         system.energy(X),
         arm.name,
         list(arm.joint_names),
+        u=U,
+        actuator_state=Z,
+        actuator_state_names=[] if plant is None else list(plant.actuator_state_names),
     )
+
+
+def _state0(plant: Plant, value: ArrayLike) -> Array:
+    z = as_float_array(value, "actuator_state0")
+    if z.shape != (plant.k,) or not np.isfinite(z).all():
+        raise InputError(
+            f"actuator_state0 must be a finite vector of shape ({plant.k},): "
+            f"{', '.join(plant.actuator_state_names) or 'the plant has no actuator states'}",
+            argument="actuator_state0",
+            expected=f"shape ({plant.k},)",
+            got=f"shape {z.shape}",
+        )
+    return z
 
 
 def step_count(duration: float, dt: float) -> int:
@@ -141,7 +180,9 @@ def hold_steps(control_dt: float | None, dt: float) -> int | None:
     return steps
 
 
-def controller_law(controller: Controller | None, m: int, name: str) -> Law:
+def controller_law(
+    controller: Controller | None, m: int, name: str, wants_state: bool = False
+) -> Law:
     """The input law ``law(t, x) -> u`` of ``controller(t, q, qd) -> u`` (shape (m,)), with
     q = x[:n] and qd = x[n:2n] read-only views; every output is checked (a float64 array of
     shape (m,) passes in ~0.2 us), and a bad one raises SimulationError naming the time."""
@@ -159,8 +200,13 @@ def controller_law(controller: Controller | None, m: int, name: str) -> Law:
     n = m
     output = vector_check(m, lambda u, name: checked_vector(u, name, m))
 
+    with_state = wants_state and bool(getattr(controller, "needs_actuator_state", False))
+
     def law(t: float, x: Array) -> Array:
-        u = controller(t, x[:n], x[n : 2 * n])
+        if with_state:  # a controller of actuator states (a current loop) gets them too
+            u = controller(t, x[:n], x[n : 2 * n], x[2 * n :])  # type: ignore[call-arg]
+        else:
+            u = controller(t, x[:n], x[n : 2 * n])
         try:
             return output(u, "controller output")
         except InputError as err:

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from robodyn.checks import all_finite
 
 if TYPE_CHECKING:
+    from robodyn.actuators.plant import Plant
     from robodyn.manipulator import Manipulator
 
 Array = NDArray[np.float64]
@@ -124,3 +125,63 @@ class ArmSystem:
         )
         Q, QD = X[:, :n], X[:, n:]
         return np.array([energy(model, data, to_config(q), qd) for q, qd in zip(Q, QD)])
+
+
+class PlantSystem:
+    """An actuated plant as a :class:`System`: x = [q; qd; z], shape (2n + k,), u the actuator
+    inputs, shape (n,) (volts, valve openings, torques at bare joints).
+
+    Args:
+        plant: the plant (``rd.actuated``).
+        disturbance: ``tau_d(t) -> (n,)`` added to the joint torques, or None.
+    """
+
+    derivative: Callable[[float, Array, Array], Array]
+
+    def __init__(self, plant: Plant, disturbance: Disturbance | None = None) -> None:
+        self.plant = plant
+        self.arm = plant.equivalent
+        self.name = plant.name
+        self.n = plant.n
+        self.state_size = plant.state_size
+        self.input_size = plant.n
+        self._mechanics = ArmSystem(plant.equivalent)
+        n, fd = self.n, plant.equivalent.acceleration_function()
+        torques, rates, push = plant.actuator_torques, plant.actuator_derivative, disturbance
+
+        def derivative(t: float, x: Array, u: Array) -> Array:
+            qd, z = x[n : 2 * n], x[2 * n :]
+            tau = torques(qd, z, u)
+            if push is not None:
+                tau = tau + push(t)
+            return _concatenate((qd, fd(x[:n], qd, tau), rates(qd, z, u)))
+
+        #: ``derivative(t, x, u)`` -> xdot = [qd; FD(q, qd, tau_a + tau_d); zdot]
+        self.derivative = derivative
+
+    def stop_reason(self, t: float, x: Array) -> str | None:
+        """A radius at or below 0 (as for the bare arm); else None."""
+        return self._mechanics.stop_reason(t, x)
+
+    def failure(self, t: float, x: Array) -> str:
+        reason = self._mechanics.failure(t, x[: 2 * self.n])
+        if reason == "M(q) is singular":
+            return reason
+        return (
+            "the state diverged (NaN, infinity, or a step the integrator could not take); "
+            f"stiff electrics need dt well below L / R ({self._shortest_time_constant()}) "
+            'or method="Radau"'
+        )
+
+    def _shortest_time_constant(self) -> str:
+        from robodyn.actuators.dc_motor import DCMotor
+
+        constants = [a.L / a.R for a in self.plant.actuators if isinstance(a, DCMotor) and a.L]
+        return f"{min(constants):.3g} s here" if constants else "no motor has inductance"
+
+    def energy(self, X: Array) -> Array:
+        """The plant's energy at every row of X, shape (N, 2n + k) -> (N,), [J]."""
+        n, plant = self.n, self.plant
+        mechanical = self._mechanics.energy(X[:, : 2 * n])
+        stored = np.array([plant.actuator_energy(x[2 * n :]) for x in X])
+        return np.asarray(mechanical + stored, dtype=np.float64)

@@ -34,10 +34,14 @@ def check_image_path(path: Path) -> Path:
 
 
 def plot_trajectory(
-    trajectory: Trajectory, path: Path, reference: Callable[[float], Any] | None = None
+    trajectory: Trajectory,
+    path: Path,
+    reference: Callable[[float], Any] | None = None,
+    currents: tuple[list[str], np.ndarray] | None = None,
 ) -> Path:
     """Write a PNG with three panels: joint positions (dashed: the reference, if given),
-    joint torques, and mechanical energy. Returns the path written.
+    joint torques, and energy; a fourth with motor currents (names, (N, m) values [A]) when
+    given. Returns the path written.
 
     Raises:
         RobodynError: matplotlib is missing, the path's suffix is no image format, or the
@@ -56,7 +60,13 @@ def plot_trajectory(
     check_writable(path)
     t = trajectory.t
     names = trajectory.joint_names or [f"joint {i}" for i in range(trajectory.q.shape[1])]
-    figure, (ax_q, ax_tau, ax_e) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    panels = 4 if currents is not None and len(currents[0]) else 3
+    figure, axes = plt.subplots(panels, 1, figsize=(8, 2.7 * panels), sharex=True)
+    ax_q, ax_tau, ax_e = axes[:3]
+    if panels == 4:
+        axes[3].plot(t, currents[1])  # type: ignore[index]
+        axes[3].set_ylabel("motor current [A]")
+        axes[3].legend(currents[0], loc="best", fontsize="small")  # type: ignore[index]
     lines = ax_q.plot(t, trajectory.q)
     if reference is not None:
         desired = np.array([reference(tk)[0] for tk in t])
@@ -67,11 +77,11 @@ def plot_trajectory(
     ax_tau.plot(t, trajectory.tau)
     ax_tau.set_ylabel("tau [N m] or [N]")
     ax_e.plot(t, trajectory.energy, color="black")
-    ax_e.set_ylabel("energy T + P [J]")
-    ax_e.set_xlabel("t [s]")
+    ax_e.set_ylabel("energy [J]")
+    axes[-1].set_xlabel("t [s]")
     title = f"{trajectory.robot}: {len(t) - 1} steps over {trajectory.duration:g} s"
     ax_q.set_title(title + (" (dashed: reference)" if reference is not None else ""))
-    for ax in (ax_q, ax_tau, ax_e):
+    for ax in axes:
         ax.grid(True, alpha=0.3)
     figure.tight_layout()
     try:

@@ -1,0 +1,149 @@
+"""An armature-controlled DC motor driving a joint through a gear (the book's section 2.6).
+
+    L di/dt + R i + Kb gear qd = v         (the armature circuit; back-EMF Kb times rotor speed)
+    rotor speed gear * qd, rotor inertia Jm, rotor viscous friction Bm
+    joint torque  gear Km i - gear^2 Bm qd, reflected inertia gear^2 Jm on the joint
+
+With L = 0 the current follows the voltage, i = (v - Kb gear qd) / R, and the joint sees
+tau = (gear Km / R) v - gear^2 (Km Kb / R + Bm) qd: the Lagrange-Euler form survives with the
+voltage as input and the back-EMF as damping. SI units throughout: Km [N m/A], Kb [V s/rad],
+R [ohm], L [H], Jm [kg m^2], Bm [N m s/rad], gear [1] (rotor turns per joint turn, or per meter
+for a prismatic joint driven by a screw).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from robodyn.checks import check_scalar
+from robodyn.errors import InputError
+
+
+@dataclass(frozen=True)
+class DCMotor:
+    """A DC motor (see the module). ``voltage_limit`` [V] saturates the applied voltage,
+    ``current_limit`` [A] the current (for L = 0 the current drawn; for L > 0 the driver stops
+    the current growing past it); None: no limit.
+
+    Raises:
+        InputError: Km, R not > 0; Kb, L, Jm, Bm not >= 0; gear zero or not finite; a limit
+            not > 0.
+    """
+
+    Km: float
+    Kb: float
+    R: float
+    L: float = 0.0
+    Jm: float = 0.0
+    Bm: float = 0.0
+    gear: float = 1.0
+    voltage_limit: float | None = None
+    current_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        checked = {
+            "Km": check_scalar(self.Km, "Km", minimum=0.0, strict=True),
+            "Kb": check_scalar(self.Kb, "Kb", minimum=0.0),
+            "R": check_scalar(self.R, "R", minimum=0.0, strict=True),
+            "L": check_scalar(self.L, "L", minimum=0.0),
+            "Jm": check_scalar(self.Jm, "Jm", minimum=0.0),
+            "Bm": check_scalar(self.Bm, "Bm", minimum=0.0),
+            "gear": check_scalar(self.gear, "gear"),
+        }
+        if checked["gear"] == 0.0:
+            raise InputError(
+                "gear must be a non-zero ratio (rotor turns per joint turn), got 0",
+                argument="gear",
+                expected="non-zero finite number",
+                got="0",
+            )
+        for name in ("voltage_limit", "current_limit"):
+            value = getattr(self, name)
+            if value is not None:
+                checked[name] = check_scalar(value, name, minimum=0.0, strict=True)
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
+
+    # --- what the plant asks ------------------------------------------------------------------
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """("i",) when the motor has inductance (its current is a state), else ()."""
+        return ("i",) if self.L > 0 else ()
+
+    @property
+    def input_name(self) -> str:
+        return "v"
+
+    @property
+    def reflected_inertia(self) -> float:
+        """gear^2 Jm, [kg m^2]: the rotor's inertia as the joint feels it."""
+        return self.gear**2 * self.Jm
+
+    @property
+    def damping(self) -> float:
+        """The joint's viscous friction the motor adds: gear^2 Bm, plus the back-EMF damping
+        gear^2 Km Kb / R when L = 0, [N m s/rad]."""
+        back_emf = self.gear**2 * self.Km * self.Kb / self.R if self.L == 0 else 0.0
+        return self.gear**2 * self.Bm + back_emf
+
+    @property
+    def input_gain(self) -> float:
+        """gear Km / R [N m/V]: joint torque per volt when L = 0."""
+        return self.gear * self.Km / self.R
+
+    def voltage(self, v: float) -> float:
+        """The applied voltage after saturation, [V]."""
+        limit = self.voltage_limit
+        return v if limit is None else min(max(v, -limit), limit)
+
+    def current(self, v: float, qd: float, state: tuple[float, ...]) -> float:
+        """The armature current [A]: the state for L > 0, else (v - Kb gear qd) / R (limited)."""
+        if self.L > 0:
+            return state[0]
+        i = (self.voltage(v) - self.Kb * self.gear * qd) / self.R
+        limit = self.current_limit
+        return i if limit is None else min(max(i, -limit), limit)
+
+    def torque(self, v: float, qd: float, state: tuple[float, ...]) -> float:
+        """Joint torque gear Km i - gear^2 Bm qd, [N m]."""
+        return self.gear * self.Km * self.current(v, qd, state) - self.gear**2 * self.Bm * qd
+
+    def state_derivative(self, v: float, qd: float, state: tuple[float, ...]) -> tuple[float, ...]:
+        """di/dt = (v - R i - Kb gear qd) / L for L > 0 (zero where the driver's current limit
+        holds the current), else ()."""
+        if self.L == 0:
+            return ()
+        i = state[0]
+        di = (self.voltage(v) - self.R * i - self.Kb * self.gear * qd) / self.L
+        limit = self.current_limit
+        if limit is not None and abs(i) >= limit and di * i > 0:
+            di = 0.0
+        return (di,)
+
+    def stored_energy(self, state: tuple[float, ...]) -> float:
+        """L i^2 / 2 [J] in the inductance (the rotor's kinetic energy is in the arm's T)."""
+        return 0.5 * self.L * state[0] ** 2 if self.L > 0 else 0.0
+
+    def power_loss(self, v: float, qd: float, state: tuple[float, ...]) -> float:
+        """R i^2 + Bm (gear qd)^2 [W]: heat in the winding and the rotor's friction."""
+        i = self.current(v, qd, state)
+        return self.R * i * i + self.Bm * (self.gear * qd) ** 2
+
+    def input_power(self, v: float, qd: float, state: tuple[float, ...]) -> float:
+        """v i [W]: the electrical power the supply delivers."""
+        return self.voltage(v) * self.current(v, qd, state)
+
+    def electrical_time_constant(self) -> float:
+        """L / R [s] (0 without inductance): RK4 needs a step well below it (dt <= L / R keeps
+        it stable; dt <= L / (5 R) accurate) or an implicit method (``method="Radau"``)."""
+        return self.L / self.R
+
+    def __repr__(self) -> str:
+        fields = ", ".join(
+            f"{k}={getattr(self, k):g}"
+            for k in ("Km", "Kb", "R", "L", "Jm", "Bm", "gear")
+            if not (k in ("L", "Jm", "Bm") and getattr(self, k) == 0)
+            and not (k == "gear" and self.gear == 1)
+        )
+        return f"DCMotor({fields})"
