@@ -3,7 +3,8 @@
 tau = M(q) qdd + V(q, qd) + F(qd) + G(q)
 """
 
-from robodyn import arms, control, trajectory
+from robodyn import actuators, arms, control, trajectory
+from robodyn.actuators import actuated
 from robodyn.errors import (
     InertiaError,
     InputError,
@@ -45,6 +46,8 @@ __all__ = [
     "UnknownRobotError",
     "Viewer",
     "__version__",
+    "actuated",
+    "actuators",
     "arms",
     "available",
     "check_properties",

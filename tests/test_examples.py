@@ -40,8 +40,17 @@ def _identifies(out: str, folder: Path) -> None:
     assert _number(r"condition number (\S+),", out) < 1e3
 
 
+def _drives(out: str, folder: Path) -> None:
+    # the L = 0 plant in volts is the bare arm with reflected inertia: the same tracking
+    bare = _number(r"bare arm:\s+(\S+) rad", out)
+    driven = _number(r"motors in volts:\s+(\S+) rad", out)
+    assert driven < 1e-8 and abs(driven - bare) < 1e-10
+    assert (folder / "elbow_motors.png").stat().st_size > 10_000
+
+
 #: what each example's output must show (the physics it demonstrates), by script name
 EXPECTATIONS = {
+    "elbow_motors": _drives,
     "elbow_computed_torque": _tracks,
     "ur5_properties": _holds,
     "panda_identification": _identifies,

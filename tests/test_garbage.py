@@ -69,6 +69,7 @@ _ELBOW = rd.arms.elbow()
 _UR5 = rd.load("ur5")
 _TRAJ = rd.simulate(_ELBOW, [0.1, 0.2], [0.0, 0.0], 0.02)
 _VIEWER = rd.Viewer(_ELBOW, live=False)
+_PLANT = rd.actuated(_ELBOW, [rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, L=1e-3, gear=50), None])
 
 
 def _calls() -> dict[str, tuple[Callable[..., Any], int]]:
@@ -125,6 +126,27 @@ def _calls() -> dict[str, tuple[Callable[..., Any], int]]:
         ),
         "TaskSpace.force": (_ELBOW.task_space([0.3, 0.5], [0, 0]).force, 1),
         "TaskSpace.torque": (_ELBOW.task_space([0.3, 0.5], [0, 0]).torque, 1),
+        "actuated": (rd.actuated, 2),
+        "actuated(arm)": (lambda a: rd.actuated(_ELBOW, a), 1),
+        "actuators.DCMotor": (rd.actuators.DCMotor, 7),
+        "actuators.Hydraulic": (rd.actuators.Hydraulic, 7),
+        "Plant.dynamics": (_PLANT.dynamics, 2),
+        "Plant.linearize": (_PLANT.linearize, 4),
+        "Plant.energy": (_PLANT.energy, 1),
+        "Plant.power": (_PLANT.power, 2),
+        "Plant.holding": (_PLANT.holding, 1),
+        "Plant.M": (_PLANT.M, 1),
+        "simulate(plant)": (lambda *a: rd.simulate(_PLANT, *a), 4),
+        "simulate(actuator_state0)": (
+            lambda z: rd.simulate(_PLANT, [0, 0], [0, 0], 0.01, actuator_state0=z),
+            1,
+        ),
+        "control.Voltage": (rd.control.Voltage, 2),
+        "control.CurrentLoop": (lambda *a: rd.control.CurrentLoop(_PLANT, *a), 2),
+        "actuators.spec.load_spec": (
+            lambda p: __import__("robodyn.actuators.spec").actuators.spec.load_spec(p, ["a"]),
+            1,
+        ),
         "Trajectory.load": (rd.Trajectory.load, 1),
         "Trajectory.save": (_TRAJ.save, 1),
         "Trajectory.to_csv": (_TRAJ.to_csv, 1),

@@ -382,12 +382,12 @@ class Plant:
     ) -> tuple[Matrix, Matrix, Matrix]:
         """df/dqd, df/dz, df/du of an actuator function, by central differences (exact to
         rounding: the actuators are linear away from their limits)."""
-        h = 1e-4
         size = len(f(qd, z, u))
         columns = []
         for index, point in enumerate((qd, z, u)):
             block = []
-            for e in np.eye(len(point)):
+            for i, e in enumerate(np.eye(len(point))):
+                h = 1e-3 * (1.0 + abs(point[i]))  # relative: pressures are ~1e6 Pa
                 up, down = [qd, z, u], [qd, z, u]
                 up[index], down[index] = point + h * e, point - h * e
                 block.append((f(*up) - f(*down)) / (2 * h))

@@ -16,7 +16,7 @@ from robodyn.control import CONTROLLERS, TaskSpaceComputedTorque, Voltage, demo_
 from robodyn.manipulator import Manipulator
 from robodyn.simulation import Trajectory, simulate
 from robodyn.trajectory import default_goal
-from robodyn.viz.plotting import check_image_path, plot_trajectory
+from robodyn.viz.plotting import check_image_path
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -136,9 +136,7 @@ def run(args: argparse.Namespace) -> int:
         if path:
             print(f"wrote {write(path)}")
     if args.plot:
-        print(
-            f"wrote {plot_trajectory(traj, check_path(args.plot, '--plot'), reference, currents)}"
-        )
+        print(f"wrote {traj.plot(args.plot, reference, currents)}")
     if args.html:
         write_arm_page(arm, args.html, traj, target_path(controller, traj))
     return EXIT_OK

@@ -150,16 +150,22 @@ class Trajectory:
             raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
         return path
 
-    def plot(self, path: str | Path, reference: Callable[[float], Any] | None = None) -> Path:
+    def plot(
+        self,
+        path: str | Path,
+        reference: Callable[[float], Any] | None = None,
+        currents: tuple[list[str], Array] | None = None,
+    ) -> Path:
         """Write a PNG (or PDF, SVG) of joint positions (and the reference, if given), torques
-        and energy.
+        and energy, and of motor currents if given (names and values of shape (N, m), as
+        ``Plant.motor_currents`` returns them).
 
         Raises:
             RobodynError: matplotlib is missing, or the path's format is not an image format.
         """
         from robodyn.viz.plotting import plot_trajectory
 
-        return plot_trajectory(self, check_path(path, "path"), reference)
+        return plot_trajectory(self, check_path(path, "path"), reference, currents)
 
 
 def _checked_arrays(
