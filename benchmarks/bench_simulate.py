@@ -157,5 +157,44 @@ def main() -> None:
     )
 
 
+def plant_case(rounds: int, seconds: float) -> None:
+    """The elbow on two motors with inductance against the same arm with ideal torques: RK4
+    at 1 kHz, computed torque (in volts through a current loop on the plant), interleaved."""
+    from robodyn.actuators import DCMotor
+
+    arm = rd.arms.elbow()
+    motor = DCMotor(Km=0.05, Kb=0.05, R=1.0, L=2e-3, Jm=1e-4, Bm=1e-5, gear=50)
+    plant = rd.actuated(arm, [motor, motor])
+    reference = rd.trajectory.quintic([0.0, 0.0], [1.0, -0.75], seconds)
+    bare_law = rd.control.ComputedTorque(arm, reference, 100.0, 20.0)
+    plant_law = rd.control.Voltage(plant, rd.control.ComputedTorque(plant, reference, 100.0, 20.0))
+    z0 = plant.holding([0.0, 0.0])[0]
+    runs = {
+        "elbow, ideal torques": lambda: rd.simulate(
+            arm, [0, 0], [0, 0], seconds, 1e-3, bare_law, 1e-3
+        ),
+        "elbow on two motors with L (x = [q; qd; i])": lambda: rd.simulate(
+            plant, [0, 0], [0, 0], seconds, 1e-3, plant_law, 1e-3, actuator_state0=z0
+        ),
+    }
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    steps = round(seconds / 1e-3)
+    for _ in range(rounds):
+        for name, run in runs.items():
+            start = time.perf_counter()
+            run()
+            times[name].append((time.perf_counter() - start) / steps * 1e6)
+    baseline = statistics.median(times["elbow, ideal torques"])
+    print()
+    print(f"plant case: {seconds:g} s at dt = 1 ms, RK4, control sampled per step; medians")
+    print()
+    print("| run | us per step | vs ideal torques |")
+    print("|---|---:|---:|")
+    for name, samples in times.items():
+        median = statistics.median(samples)
+        print(f"| {name} | {median:.1f} | {median / baseline:.2f} |")
+
+
 if __name__ == "__main__":
     main()
+    plant_case(5, 1.0)

@@ -417,18 +417,18 @@ class Voltage:
         self._R = np.array([m.R if m else 0.0 for m in motors])
         self._emf = np.array([(m.Kb * m.gear if m and m.L > 0 else 0.0) for m in motors])
         self._inductive = np.array([bool(m and m.L > 0) for m in motors])
-        self._motor = np.array([m is not None for m in motors])
+        # v = a tau_a + b qd: a = R / (gear Km) per motor (1 at bare joints), b = Kb gear with L
+        self._a = np.where([m is not None for m in motors], self._R / self._gain, 1.0)
+        self._b = self._emf
 
     def current_reference(self, tau: Array) -> Array:
         """i_ref = tau_a / (gear Km) per motor (tau_a itself at bare joints), shape (n,)."""
         return np.asarray(tau / self._gain, dtype=np.float64)
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
-        tau = np.asarray(self.torque_controller(t, q, qd), dtype=np.float64)
-        i_ref = self.current_reference(tau)
         # L = 0: v = R tau_a / (gear Km); with L: R i_ref + Kb gear qd; bare joints: tau_a
-        v = np.where(self._motor, self._R * i_ref + self._emf * qd, tau)
-        return np.asarray(v, dtype=np.float64)
+        tau = self.torque_controller(t, q, qd)
+        return np.asarray(self._a * tau + self._b * qd, dtype=np.float64)
 
 
 class CurrentLoop(Voltage):

@@ -41,6 +41,13 @@ Actuator = DCMotor | Hydraulic
 _UNITS = {"i": "A", "p": "Pa", "valve": "1"}
 
 
+def _limited(actuator: Actuator | None) -> bool:
+    """True for an actuator with a saturation (not linear)."""
+    if isinstance(actuator, DCMotor):
+        return actuator.voltage_limit is not None or actuator.current_limit is not None
+    return isinstance(actuator, Hydraulic) and actuator.opening_limit is not None
+
+
 def actuated(arm: Manipulator, actuators: Sequence[Actuator | None]) -> Plant:
     """The plant of ``arm`` driven by ``actuators``: one entry per joint, in joint order
     (a DCMotor, a Hydraulic, or None for a joint that takes its torque directly).
@@ -105,6 +112,22 @@ class Plant:
         self.k = len(self.actuator_state_names)
         self.state_size = 2 * self.n + self.k
         self.input_size = self.n
+        # Without limits every actuator is linear: tau_a and zdot are matrices times (qd, z, u),
+        # taken once from the actuators' own equations (the simulation's fast path).
+        self._linear: tuple[Matrix, ...] | None = None
+        if not any(_limited(a) for a in entries):
+            zeros = (np.zeros(self.n), np.zeros(self.k), np.zeros(self.n))
+            torque = self._actuator_jacobians(self._actuator_torques, *zeros)
+            rate = self._actuator_jacobians(self._actuator_derivative, *zeros)
+            self._linear = (*torque, *rate)
+        #: stored energy = sum(energy_weights * z^2) / 2: L per current, C per pressure, 0 valves
+        self.energy_weights = np.zeros(self.k)
+        for a, sl in zip(entries, self._slices):
+            if isinstance(a, DCMotor) and a.L > 0:
+                self.energy_weights[sl] = a.L
+            elif isinstance(a, Hydraulic):
+                self.energy_weights[sl.start] = a.capacitance
+        self._frictionless: Manipulator | None = None
 
     # --- the mechanical part (the Manipulator's interface) -------------------------------------
 
@@ -213,9 +236,23 @@ class Plant:
 
     # --- actuators ------------------------------------------------------------------------------
 
+    def linear_actuators(self) -> Matrix | None:
+        """K, shape (n + k, 2n + k), with [tau_a; zdot] = K [qd; z; u] when no actuator has a
+        limit (they are then linear), else None."""
+        if self._linear is None:
+            return None
+        T_qd, T_z, T_u, D_qd, D_z, D_u = self._linear
+        return np.block([[T_qd, T_z, T_u], [D_qd, D_z, D_u]])
+
     def actuator_torques(self, qd: Vector, z: Vector, u: Vector) -> Vector:
         """tau_a, shape (n,): what the actuators add to the mechanical part (their damping is in
         plant.F)."""
+        if self._linear is not None:
+            T_qd, T_z, T_u = self._linear[:3]
+            return np.asarray(T_qd @ qd + T_z @ z + T_u @ u, dtype=np.float64)
+        return self._actuator_torques(qd, z, u)
+
+    def _actuator_torques(self, qd: Vector, z: Vector, u: Vector) -> Vector:
         tau = np.array(u, dtype=np.float64)
         for j, (a, s) in enumerate(zip(self.actuators, self._slices)):
             if a is not None:
@@ -228,8 +265,22 @@ class Plant:
         (for a motor gear Km i - gear^2 Bm qd)."""
         return self.actuator_torques(qd, z, u) - self._actuator_damping * qd
 
+    def joint_torques_of(self, QD: Matrix, Z: Matrix, U: Matrix) -> Matrix:
+        """:meth:`joint_torques` at every sample: QD (N, n), Z (N, k), U (N, n) -> (N, n)."""
+        K = self.linear_actuators()
+        if K is None:
+            return np.array([self.joint_torques(*s) for s in zip(QD, Z, U)]).reshape(QD.shape)
+        tau = np.hstack([QD, Z, U]) @ K[: self.n].T
+        return np.asarray(tau - self._actuator_damping * QD, dtype=np.float64)
+
     def actuator_derivative(self, qd: Vector, z: Vector, u: Vector) -> Vector:
         """zdot, shape (k,)."""
+        if self._linear is not None:
+            D_qd, D_z, D_u = self._linear[3:]
+            return np.asarray(D_qd @ qd + D_z @ z + D_u @ u, dtype=np.float64)
+        return self._actuator_derivative(qd, z, u)
+
+    def _actuator_derivative(self, qd: Vector, z: Vector, u: Vector) -> Vector:
         zdot = np.empty(self.k)
         for j, (a, s) in enumerate(zip(self.actuators, self._slices)):
             if a is not None and s.stop > s.start:
@@ -326,11 +377,15 @@ class Plant:
     def actuator_energy(self, z: ArrayLike) -> float:
         """Energy stored in the actuators, [J]: L i^2 / 2 per inductance, C p^2 / 2 per cylinder."""
         z = self._vector(z, self.k, "z")
-        return sum(
-            a.stored_energy(tuple(z[s].tolist()))
-            for a, s in zip(self.actuators, self._slices)
-            if a is not None and s.stop > s.start
-        )
+        return 0.5 * float(self.energy_weights @ (z * z))
+
+    @property
+    def inviscid(self) -> Manipulator:
+        """The mechanical part without its viscous damping (which :meth:`linear_actuators`'
+        users fold into their matrix), made once."""
+        if self._frictionless is None:
+            self._frictionless = self.equivalent.with_joint_dynamics(damping=np.zeros(self.n))
+        return self._frictionless
 
     def energy(self, x: ArrayLike) -> float:
         """T + P of arm and rotors plus the actuators' stored energy, [J]."""

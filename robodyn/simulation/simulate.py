@@ -112,7 +112,7 @@ def simulate(
         t, X, U, XD = integrators.adaptive(system, x0, steps, dt, law, hold, method, rtol, atol)
     n = arm.n
     Q, QD, Z = X[:, :n].copy(), X[:, n : 2 * n].copy(), X[:, 2 * n :].copy()
-    tau = U if plant is None else np.array([plant.joint_torques(*s) for s in zip(QD, Z, U)])
+    tau = U if plant is None else plant.joint_torques_of(QD, Z, U)
     return Trajectory(
         t,
         Q,

@@ -146,8 +146,13 @@ class PlantSystem:
         self.state_size = plant.state_size
         self.input_size = plant.n
         self._mechanics = ArmSystem(plant.equivalent)
-        n, fd = self.n, plant.equivalent.acceleration_function()
-        torques, rates, push = plant.actuator_torques, plant.actuator_derivative, disturbance
+        #: ``derivative(t, x, u)`` -> xdot = [qd; FD(q, qd, tau_a + tau_d); zdot]
+        self.derivative = self._fast(disturbance) or self._general(disturbance)
+
+    def _general(self, push: Disturbance | None) -> Callable[[float, Array, Array], Array]:
+        plant, n = self.plant, self.n
+        fd = plant.equivalent.acceleration_function()
+        torques, rates = plant.actuator_torques, plant.actuator_derivative
 
         def derivative(t: float, x: Array, u: Array) -> Array:
             qd, z = x[n : 2 * n], x[2 * n :]
@@ -156,8 +161,27 @@ class PlantSystem:
                 tau = tau + push(t)
             return _concatenate((qd, fd(x[:n], qd, tau), rates(qd, z, u)))
 
-        #: ``derivative(t, x, u)`` -> xdot = [qd; FD(q, qd, tau_a + tau_d); zdot]
-        self.derivative = derivative
+        return derivative
+
+    def _fast(self, push: Disturbance | None) -> Callable[[float, Array, Array], Array] | None:
+        """Linear actuators and viscous friction only: one matrix K gives [tau_a - damping qd;
+        zdot] from [qd; z; u], and Pinocchio's ABA (with the reflected inertias) the rest."""
+        plant, n = self.plant, self.n
+        K = plant.linear_actuators()
+        mechanics = plant.equivalent
+        if K is None or push is not None or mechanics.friction.any():
+            return None
+        K = K.copy()
+        K[:n, :n] -= np.diag(mechanics.damping)  # the viscous friction, folded in
+        fd = plant.inviscid.acceleration_function()
+        matmul = np.matmul
+
+        def derivative(t: float, x: Array, u: Array) -> Array:
+            out = matmul(K, _concatenate((x[n:], u)))  # x[n:] = [qd; z]
+            qd = x[n : 2 * n]
+            return _concatenate((qd, fd(x[:n], qd, out[:n]), out[n:]))
+
+        return derivative
 
     def stop_reason(self, t: float, x: Array) -> str | None:
         """A radius at or below 0 (as for the bare arm); else None."""
@@ -182,6 +206,6 @@ class PlantSystem:
     def energy(self, X: Array) -> Array:
         """The plant's energy at every row of X, shape (N, 2n + k) -> (N,), [J]."""
         n, plant = self.n, self.plant
-        mechanical = self._mechanics.energy(X[:, : 2 * n])
-        stored = np.array([plant.actuator_energy(x[2 * n :]) for x in X])
-        return np.asarray(mechanical + stored, dtype=np.float64)
+        Z = X[:, 2 * n :]
+        stored = 0.5 * (Z * Z) @ plant.energy_weights
+        return np.asarray(self._mechanics.energy(X[:, : 2 * n]) + stored, dtype=np.float64)
