@@ -27,6 +27,16 @@ from robodyn.viz.viewer import Viewer
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str) -> object:
+    """``rd.symbolic`` on first use: sympy stays off ``import robodyn``."""
+    if name == "symbolic":
+        import importlib
+
+        return importlib.import_module("robodyn.symbolic")
+    raise AttributeError(f"module 'robodyn' has no attribute {name!r}")
+
+
 __all__ = [
     "Identification",
     "InertiaError",
@@ -56,5 +66,6 @@ __all__ = [
     "identify",
     "load",
     "simulate",
+    "symbolic",
     "trajectory",
 ]

@@ -1,0 +1,387 @@
+"""Closed-form M, V, C, G of any loaded arm: :func:`derive` and the :class:`Derivation`.
+
+The forms are built by a recursive Newton-Euler pass written in sympy (the book's general
+derivation gives the same M, V, G; the recursion keeps the expressions linear in the number of
+joints, where a Lagrangian with Christoffel symbols differentiates M n^3 times):
+
+- G(q) is the recursion with qd = qdd = 0 under gravity;
+- V(q, qd) the recursion with qdd = 0 and no gravity (Coriolis and centripetal only);
+- column j of M(q) the recursion with qd = 0, qdd = e_j and no gravity;
+- C(q, qd) = (1/2) dV/dqd, which is the Christoffel-symbol C (V is quadratic in qd and its
+  Christoffel symbols are symmetric), so C qd = V and Mdot - 2C is skew-symmetric;
+- T = qd^T M qd / 2, P the bodies' m g z of their centers of mass.
+
+Each body enters through its ten dynamic parameters in its joint's frame (mass m, first
+moments m c, inertia about the joint origin), Pinocchio's and ``arm.parameters()``'s: numbers
+read from the model (short decimals become exact rationals) or, with ``symbols="inertial"``,
+symbols of those names.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import sympy as sp
+
+from robodyn.checks import check_arm, check_bool, check_int, require_joints
+from robodyn.errors import InputError, RobodynError
+
+if TYPE_CHECKING:
+    from robodyn.manipulator import Manipulator
+
+Vec3 = list[Any]
+_AXES = {"X": (1, 0, 0), "Y": (0, 1, 0), "Z": (0, 0, 1)}
+
+
+@dataclass
+class Derivation:
+    """Closed forms of an arm's dynamics tau = M qdd + V + G (friction aside: F is diagonal).
+
+    Attributes:
+        name: the arm's name.
+        q, qd: the joint symbols and their rates (lists of sympy symbols, joint order).
+        M: inertia matrix, sympy Matrix (n, n); V: Coriolis/centripetal vector (n, 1); C:
+            Coriolis matrix (n, n) with C qd = V; G: gravity vector (n, 1).
+        T, P: kinetic and potential energy [J] (sympy expressions).
+        parameters: the symbols kept for ``symbols="inertial"`` (else empty), in
+            ``arm.parameters()`` order (the first 10 n entries).
+        values: their values for this arm (substitute them to get its numbers).
+    """
+
+    name: str
+    q: list[sp.Symbol]
+    qd: list[sp.Symbol]
+    M: sp.Matrix
+    V: sp.Matrix
+    C: sp.Matrix
+    G: sp.Matrix
+    T: sp.Expr
+    P: sp.Expr
+    parameters: list[sp.Symbol] = field(default_factory=list)
+    values: dict[sp.Symbol, float] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return len(self.q)
+
+    def latex(self) -> str:
+        """M, V and G as LaTeX (``\\dot{q}`` for the rates), one equation each."""
+        names = {d: rf"\dot{{{sp.latex(s)}}}" for s, d in zip(self.q, self.qd)}
+        parts = [
+            rf"M(q) = {sp.latex(self.M, symbol_names=names)}",
+            rf"V(q, \dot{{q}}) = {sp.latex(self.V, symbol_names=names)}",
+            rf"G(q) = {sp.latex(self.G, symbol_names=names)}",
+        ]
+        return "\n\n".join(parts)
+
+    def lambdify(self) -> LambdifiedDynamics:
+        """NumPy functions ``M(q)``, ``V(q, qd)``, ``C(q, qd)``, ``G(q)`` of these forms (common
+        subexpressions shared); q of shape (n,) or stacked (N, n). With ``symbols="inertial"``
+        the parameters are substituted by :attr:`values` first."""
+        forms = {k: getattr(self, k) for k in ("M", "V", "C", "G")}
+        if self.values:
+            forms = {k: v.subs(self.values) for k, v in forms.items()}
+        return LambdifiedDynamics(self.q, self.qd, forms)
+
+    def check(self, arm: Manipulator, samples: int = 20, seed: int = 0) -> float:
+        """The worst relative difference of M, V and G from ``arm``'s Pinocchio dynamics over
+        ``samples`` seeded random states (q within the limits, |qd| <= 2)."""
+        check_arm(arm, "Derivation.check")
+        samples = check_int(samples, "samples", minimum=1, maximum=10**5)
+        f = self.lambdify()
+        rng = np.random.default_rng(check_int(seed, "seed"))
+        lower, upper = arm.position_limits
+        lower, upper = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
+        worst = 0.0
+        for _ in range(samples):
+            q, qd = rng.uniform(lower, upper), rng.uniform(-2, 2, arm.n)
+            for ours, theirs in (
+                (f.M(q), arm.M(q)),
+                (f.V(q, qd), arm.V(q, qd)),
+                (f.G(q), arm.G(q)),
+            ):
+                worst = max(worst, float(np.abs(ours - theirs).max() / (1 + np.abs(theirs).max())))
+        return worst
+
+    def to_python(self, path: str | Any) -> Any:
+        """Write a standalone Python module (NumPy only) with functions M(q), V(q, qd),
+        C(q, qd), G(q) of these forms; returns the path."""
+        from robodyn.symbolic.codegen import write_python
+
+        return write_python(self, path)
+
+    def to_c(self, path: str | Any) -> Any:
+        """Write a standalone C file with functions ``<name>_M(const double *q, double *out)``
+        and likewise V, C, G (row-major outputs); returns the path."""
+        from robodyn.symbolic.codegen import write_c
+
+        return write_c(self, path)
+
+
+class LambdifiedDynamics:
+    """NumPy functions of a :class:`Derivation` (see :meth:`Derivation.lambdify`)."""
+
+    def __init__(self, q: list[sp.Symbol], qd: list[sp.Symbol], forms: dict[str, sp.Matrix]):
+        self.n = len(q)
+        self._shapes = {k: v.shape for k, v in forms.items()}
+        entries = [e for k in ("M", "V", "C", "G") for e in forms[k]]
+        self._sizes = [len(forms[k]) for k in ("M", "V", "C", "G")]
+        self._f = sp.lambdify((q, qd), entries, modules="numpy", cse=True)
+
+    def _evaluate(self, q: Any, qd: Any) -> tuple[list[np.ndarray], tuple[int, ...]]:
+        q = np.asarray(q, dtype=float)
+        qd = np.zeros_like(q) if qd is None else np.asarray(qd, dtype=float)
+        if q.shape[-1:] != (self.n,) or q.ndim > 2 or qd.shape != q.shape:
+            raise InputError(
+                f"q and qd must have shape ({self.n},) or (N, {self.n}), got {q.shape} and "
+                f"{qd.shape}",
+                argument="q",
+                expected=f"(N, {self.n})",
+                got=str(q.shape),
+            )
+        lead = q.shape[:-1]
+        values = self._f(list(np.moveaxis(q, -1, 0)), list(np.moveaxis(qd, -1, 0)))
+        return [np.broadcast_to(np.asarray(v, dtype=float), lead) for v in values], lead
+
+    def _part(self, key: str, q: Any, qd: Any) -> np.ndarray:
+        values, lead = self._evaluate(q, qd)
+        start = sum(self._sizes[: ("M", "V", "C", "G").index(key)])
+        rows, cols = self._shapes[key]
+        block = np.stack(values[start : start + rows * cols], axis=-1)
+        shape = (*lead, rows, cols) if key in ("M", "C") else (*lead, rows)
+        return np.ascontiguousarray(block.reshape(shape))
+
+    def M(self, q: Any) -> np.ndarray:
+        """M(q): (n, n), or (N, n, n) for stacked q."""
+        return self._part("M", q, None)
+
+    def V(self, q: Any, qd: Any) -> np.ndarray:
+        """V(q, qd): (n,), or (N, n)."""
+        return self._part("V", q, qd)
+
+    def C(self, q: Any, qd: Any) -> np.ndarray:
+        """C(q, qd): (n, n), or (N, n, n)."""
+        return self._part("C", q, qd)
+
+    def G(self, q: Any) -> np.ndarray:
+        """G(q): (n,), or (N, n)."""
+        return self._part("G", q, None)
+
+
+# --- derive ----------------------------------------------------------------------------------
+
+
+def derive(arm: Manipulator, simplify: bool = True, symbols: str | None = None) -> Derivation:
+    """The closed forms of ``arm``'s M, V, C, G, T, P (see the module).
+
+    Args:
+        arm: any loaded arm (continuous joints become angles).
+        simplify: trigsimp each entry (seconds for three joints; use False beyond five).
+        symbols: None (numbers from the model) or ``"inertial"``: each body's mass, first
+            moments and inertia about its joint origin as symbols (``m_<link>``,
+            ``mcx_<link>``, ..., ``Izz_<link>``), whose values are in :attr:`Derivation.values`.
+
+    Raises:
+        InputError: not an arm, a non-bool simplify, or an unknown ``symbols``.
+        RobodynError: the arm has no moving joints, or a joint type without a closed form.
+    """
+    check_arm(arm, "derive")
+    require_joints(arm, "derive")
+    simplify = check_bool(simplify, "simplify")
+    if symbols not in (None, "inertial"):
+        raise InputError(
+            f"symbols must be None or 'inertial', got {symbols!r:.40}",
+            argument="symbols",
+            expected="None | 'inertial'",
+            got=repr(symbols)[:40],
+        )
+    model = arm.model
+    q = [sp.Symbol(_symbol_name(name), real=True) for name in arm.joint_names]
+    qd = [sp.Symbol(_symbol_name(name) + "_dot", real=True) for name in arm.joint_names]
+    bodies, parameters, values = _bodies(arm, symbols == "inertial")
+    axes = [_axis(model, i) for i in range(1, model.njoints)]
+    parents = [int(p) - 1 for p in list(model.parents)[1:]]  # -1: the base
+    placements = [_placement(model.jointPlacements[i]) for i in range(1, model.njoints)]
+    poses = _poses(q, axes, parents, placements)
+    g = float(-model.gravity.linear[2])
+    zero = [sp.Integer(0)] * arm.n
+    recursion = _Recursion(axes, parents, poses, bodies)
+    G = sp.Matrix(recursion.torques(zero, zero, g))
+    V = sp.Matrix(recursion.torques(qd, zero, 0))
+    columns = []
+    for j in range(arm.n):
+        unit = [sp.Integer(1 if k == j else 0) for k in range(arm.n)]
+        columns.append(recursion.torques(zero, unit, 0))
+    M = sp.Matrix(arm.n, arm.n, lambda r, c: columns[c][r])
+    M = (M + M.T) / 2  # exactly symmetric; the recursion gives both triangles alike
+    if simplify:
+        M, V, G = (x.applyfunc(_tidy) for x in (M, V, G))
+    C = V.jacobian(qd) / 2
+    if simplify:
+        C = C.applyfunc(_tidy)
+    qdv = sp.Matrix(qd)
+    T = (qdv.T * M * qdv)[0] / 2
+    P = recursion.potential(g)
+    return Derivation(arm.name, q, qd, M, V, C, G, T, P, parameters, values)
+
+
+def _tidy(expr: sp.Expr) -> sp.Expr:
+    return sp.trigsimp(sp.expand(sp.trigsimp(expr)))
+
+
+def _symbol_name(name: str) -> str:
+    clean = re.sub(r"\W", "_", name)
+    return clean if clean and not clean[0].isdigit() else f"q_{clean}"
+
+
+def _number(x: float) -> sp.Expr:
+    """x as sympy: 0 and +-1 exactly for rounding noise, short decimals as rationals."""
+    if abs(x) < 1e-12:
+        return sp.Integer(0)
+    for digits in range(0, 7):
+        rounded = round(x, digits)
+        if abs(x - rounded) <= 1e-12 * max(1.0, abs(x)):
+            return sp.Rational(repr(rounded)) if digits else sp.Integer(int(rounded))
+    return sp.Float(x, 17)
+
+
+def _vec(values: Sequence[float]) -> Vec3:
+    return [_number(float(v)) for v in values]
+
+
+def _axis(model: Any, i: int) -> tuple[str, Vec3]:
+    """(kind, axis in the joint frame) of joint i: kind "R" (revolute, also continuous) or "P"."""
+    joint = model.joints[i]
+    name = joint.shortname()
+    match = re.fullmatch(r"JointModel(R|P|RUB)([XYZ])", name)
+    if match:
+        kind = "P" if match.group(1) == "P" else "R"
+        return kind, [sp.Integer(v) for v in _AXES[match.group(2)]]
+    if name in ("JointModelRevoluteUnaligned", "JointModelRevoluteUnboundedUnaligned"):
+        return "R", _vec(joint.extract().axis)
+    if name == "JointModelPrismaticUnaligned":
+        return "P", _vec(joint.extract().axis)
+    raise RobodynError(f"joint {model.names[i]!r} ({name}) has no closed form in robodyn.symbolic")
+
+
+def _placement(placement: Any) -> tuple[sp.Matrix, sp.Matrix]:
+    R = sp.Matrix(3, 3, [_number(float(v)) for v in np.asarray(placement.rotation).ravel()])
+    return R, sp.Matrix(_vec(placement.translation))
+
+
+def _rotation(axis: Vec3, angle: sp.Expr) -> sp.Matrix:
+    """Rodrigues' rotation about the unit axis by angle."""
+    k = sp.Matrix(axis)
+    K = sp.Matrix([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return sp.eye(3) + sp.sin(angle) * K + (1 - sp.cos(angle)) * (K * K)
+
+
+def _poses(
+    q: list[sp.Symbol],
+    axes: list[tuple[str, Vec3]],
+    parents: list[int],
+    placements: list[tuple[sp.Matrix, sp.Matrix]],
+) -> list[tuple[sp.Matrix, sp.Matrix]]:
+    """World (R, o) of every joint frame after its motion."""
+    poses: list[tuple[sp.Matrix, sp.Matrix]] = []
+    for i, ((kind, axis), parent, (R_pl, p_pl)) in enumerate(zip(axes, parents, placements)):
+        R_p, o_p = poses[parent] if parent >= 0 else (sp.eye(3), sp.zeros(3, 1))
+        R_j = R_p * R_pl
+        o_j = o_p + R_p * p_pl
+        if kind == "R":
+            R_i, o_i = R_j * _rotation(axis, q[i]), o_j
+        else:
+            R_i, o_i = R_j, o_j + R_j * sp.Matrix(axis) * q[i]
+        poses.append((R_i, o_i))
+    return poses
+
+
+def _bodies(
+    arm: Manipulator, symbolic: bool
+) -> tuple[list[Any], list[sp.Symbol], dict[sp.Symbol, float]]:
+    """Per joint (m, h (3,), I_o (3, 3)) in the joint frame, and the symbols kept."""
+    model = arm.model
+    bodies, parameters, values = [], [], {}
+    names = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+    for i, link in zip(range(1, model.njoints), arm.body_names):
+        numbers = np.asarray(model.inertias[i].toDynamicParameters(), dtype=float)
+        if symbolic:
+            params = [sp.Symbol(f"{n}_{_symbol_name(link)}", real=True) for n in names]
+            parameters += params
+            values.update(dict(zip(params, numbers.tolist())))
+        else:
+            params = [_number(float(v)) for v in numbers]
+        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = params
+        I_o = sp.Matrix([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        bodies.append((m, sp.Matrix([hx, hy, hz]), I_o))
+    return bodies, parameters, values
+
+
+def _cross(a: sp.Matrix, b: sp.Matrix) -> sp.Matrix:
+    return sp.Matrix(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+class _Recursion:
+    """The recursive Newton-Euler pass in world coordinates, each body's wrench about its joint
+    origin (f = m a_o + alpha x h + w x (w x h), n = I_o alpha + w x (I_o w) + h x a_o)."""
+
+    def __init__(
+        self,
+        axes: list[tuple[str, Vec3]],
+        parents: list[int],
+        poses: list[tuple[sp.Matrix, sp.Matrix]],
+        bodies: list[Any],
+    ) -> None:
+        self.parents = parents
+        self.kinds = [kind for kind, _ in axes]
+        self.origins = [o for _, o in poses]
+        self.axes = [R * sp.Matrix(axis) for (_, axis), (R, _) in zip(axes, poses)]
+        self.world = [(m, R * h, R * J * R.T) for (m, h, J), (R, _) in zip(bodies, poses)]
+        self.children: list[list[int]] = [[] for _ in parents]
+        for i, p in enumerate(parents):
+            if p >= 0:
+                self.children[p].append(i)
+
+    def torques(self, qd: Sequence[sp.Expr], qdd: Sequence[sp.Expr], g: float) -> list[sp.Expr]:
+        n = len(self.parents)
+        zero = sp.zeros(3, 1)
+        w, alpha, a = [zero] * n, [zero] * n, [zero] * n
+        base_a = sp.Matrix([0, 0, _number(g)])  # the base accelerates up: gravity
+        for i, p in enumerate(self.parents):
+            w_p, alpha_p, a_p = (w[p], alpha[p], a[p]) if p >= 0 else (zero, zero, base_a)
+            o_p = self.origins[p] if p >= 0 else zero
+            s, r = self.axes[i], self.origins[i] - o_p
+            a_i = a_p + _cross(alpha_p, r) + _cross(w_p, _cross(w_p, r))
+            if self.kinds[i] == "R":
+                w[i] = w_p + s * qd[i]
+                alpha[i] = alpha_p + s * qdd[i] + _cross(w_p, s * qd[i])
+            else:
+                w[i], alpha[i] = w_p, alpha_p
+                a_i = a_i + s * qdd[i] + 2 * _cross(w_p, s * qd[i])
+            a[i] = a_i
+        forces: list[sp.Matrix] = [zero] * n
+        moments: list[sp.Matrix] = [zero] * n
+        tau: list[sp.Expr] = [sp.Integer(0)] * n
+        for i in reversed(range(n)):
+            m, h, inertia = self.world[i]
+            f = m * a[i] + _cross(alpha[i], h) + _cross(w[i], _cross(w[i], h))
+            moment = inertia * alpha[i] + _cross(w[i], inertia * w[i]) + _cross(h, a[i])
+            for c in self.children[i]:
+                f = f + forces[c]
+                moment = moment + moments[c] + _cross(self.origins[c] - self.origins[i], forces[c])
+            forces[i], moments[i] = f, moment
+            tau[i] = (self.axes[i].T * (moment if self.kinds[i] == "R" else f))[0]
+        return tau
+
+    def potential(self, g: float) -> sp.Expr:
+        """P = sum g (m z_o + h_z), the bodies' centers of mass at height (m z_o + h_z) / m."""
+        return sum(
+            (_number(g) * (m * o[2] + h[2]) for (m, h, _), o in zip(self.world, self.origins)),
+            sp.Integer(0),
+        )
