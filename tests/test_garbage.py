@@ -69,6 +69,7 @@ _ELBOW = rd.arms.elbow()
 _UR5 = rd.load("ur5")
 _TRAJ = rd.simulate(_ELBOW, [0.1, 0.2], [0.0, 0.0], 0.02)
 _VIEWER = rd.Viewer(_ELBOW, live=False)
+_LAMBDIFIED = rd.symbolic.derive(_ELBOW).lambdify()
 _PLANT = rd.actuated(_ELBOW, [rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, L=1e-3, gear=50), None])
 
 
@@ -147,6 +148,10 @@ def _calls() -> dict[str, tuple[Callable[..., Any], int]]:
             lambda p: __import__("robodyn.actuators.spec").actuators.spec.load_spec(p, ["a"]),
             1,
         ),
+        "symbolic.derive": (rd.symbolic.derive, 3),
+        "symbolic.textbook": (rd.symbolic.textbook, 1),
+        "symbolic.lambdify().M": (_LAMBDIFIED.M, 1),
+        "symbolic.lambdify().V": (_LAMBDIFIED.V, 2),
         "Trajectory.load": (rd.Trajectory.load, 1),
         "Trajectory.save": (_TRAJ.save, 1),
         "Trajectory.to_csv": (_TRAJ.to_csv, 1),

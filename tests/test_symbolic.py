@@ -175,7 +175,7 @@ def test_lambdified_forms_take_stacked_rows():
     for q, qd, M, V in zip(Q, QD, f.M(Q), f.V(Q, QD)):
         np.testing.assert_allclose(M, arm.M(q), atol=1e-12)
         np.testing.assert_allclose(V, arm.V(q, qd), atol=1e-12)
-    with pytest.raises(rd.InputError, match="must have shape"):
+    with pytest.raises(rd.InputError, match="must be finite, of shape"):
         f.M(np.zeros(3))
 
 

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import sympy as sp
 
-from robodyn.checks import check_arm, check_bool, check_int, require_joints
+from robodyn.checks import as_float_array, check_arm, check_bool, check_int, require_joints
 from robodyn.errors import InputError, RobodynError
 
 if TYPE_CHECKING:
@@ -123,35 +123,36 @@ class Derivation:
 
 
 class LambdifiedDynamics:
-    """NumPy functions of a :class:`Derivation` (see :meth:`Derivation.lambdify`)."""
+    """NumPy functions of a :class:`Derivation` (see :meth:`Derivation.lambdify`), one
+    compiled function per form, common subexpressions shared within it."""
 
     def __init__(self, q: list[sp.Symbol], qd: list[sp.Symbol], forms: dict[str, sp.Matrix]):
         self.n = len(q)
         self._shapes = {k: v.shape for k, v in forms.items()}
-        entries = [e for k in ("M", "V", "C", "G") for e in forms[k]]
-        self._sizes = [len(forms[k]) for k in ("M", "V", "C", "G")]
-        self._f = sp.lambdify((q, qd), entries, modules="numpy", cse=True)
+        self._functions = {
+            k: sp.lambdify((q, qd), list(v), modules="numpy", cse=True) for k, v in forms.items()
+        }
 
-    def _evaluate(self, q: Any, qd: Any) -> tuple[list[np.ndarray], tuple[int, ...]]:
-        q = np.asarray(q, dtype=float)
-        qd = np.zeros_like(q) if qd is None else np.asarray(qd, dtype=float)
-        if q.shape[-1:] != (self.n,) or q.ndim > 2 or qd.shape != q.shape:
+    def _part(self, key: str, q: Any, qd: Any) -> np.ndarray:
+        q = as_float_array(q, "q")
+        qd = np.zeros_like(q) if qd is None else as_float_array(qd, "qd")
+        finite = bool(np.isfinite(q).all() and np.isfinite(qd).all())
+        if q.shape[-1:] != (self.n,) or q.ndim > 2 or qd.shape != q.shape or not finite:
             raise InputError(
-                f"q and qd must have shape ({self.n},) or (N, {self.n}), got {q.shape} and "
-                f"{qd.shape}",
+                f"q and qd must be finite, of shape ({self.n},) or (N, {self.n}), got "
+                f"{q.shape} and {qd.shape}",
                 argument="q",
                 expected=f"(N, {self.n})",
                 got=str(q.shape),
             )
         lead = q.shape[:-1]
-        values = self._f(list(np.moveaxis(q, -1, 0)), list(np.moveaxis(qd, -1, 0)))
-        return [np.broadcast_to(np.asarray(v, dtype=float), lead) for v in values], lead
-
-    def _part(self, key: str, q: Any, qd: Any) -> np.ndarray:
-        values, lead = self._evaluate(q, qd)
-        start = sum(self._sizes[: ("M", "V", "C", "G").index(key)])
+        values = self._functions[key](list(np.moveaxis(q, -1, 0)), list(np.moveaxis(qd, -1, 0)))
+        if lead:
+            values = [np.broadcast_to(np.asarray(v, dtype=float), lead) for v in values]
+            block = np.stack(values, axis=-1)
+        else:
+            block = np.array(values, dtype=float)
         rows, cols = self._shapes[key]
-        block = np.stack(values[start : start + rows * cols], axis=-1)
         shape = (*lead, rows, cols) if key in ("M", "C") else (*lead, rows)
         return np.ascontiguousarray(block.reshape(shape))
 

@@ -62,7 +62,7 @@ def textbook(name: str) -> Derivation:
     Raises:
         InputError: another name.
     """
-    if name not in PARAMETERS:
+    if not isinstance(name, str) or name not in PARAMETERS:
         raise InputError(
             f"textbook arm {name!r} is unknown; valid: {', '.join(PARAMETERS)}",
             argument="name",

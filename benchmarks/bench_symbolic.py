@@ -1,0 +1,69 @@
+"""Cost of the symbolic derivation: derive + lambdify for elbow, cylindrical, a 4-joint chain and
+ur5, and the per-call time of the lambdified M against arm.M.
+
+Run: python benchmarks/bench_symbolic.py [--calls 2000]
+Targets: a 3-joint chain in seconds; ur5 with simplify=False (derive + lambdify) under a minute.
+"""
+
+import argparse
+import time
+import timeit
+
+import numpy as np
+
+import robodyn as rd
+from robodyn.bench import environment
+from robodyn.symbolic import derive
+
+INERTIA = '<inertia ixx="0.01" ixy="0.001" ixz="0" iyy="0.012" iyz="0.0005" izz="0.009"/>'
+LINKS = "".join(
+    f'<link name="l{i}"><inertial><origin xyz="{0.1 * i} 0.01 0.1"/>'
+    f'<mass value="{1 + 0.3 * i}"/>{INERTIA}</inertial></link>'
+    for i in range(1, 5)
+)
+JOINTS = "".join(
+    f'<joint name="j{i}" type="revolute"><parent link="{"base" if i == 1 else f"l{i - 1}"}"/>'
+    f'<child link="l{i}"/><origin xyz="0 0.05 0.25" rpy="{0.5 * (i % 2)} 0 0"/>'
+    f'<axis xyz="{"0 1 0" if i % 2 else "0 0 1"}"/>'
+    '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+    for i in range(1, 5)
+)
+FOUR = f'<robot name="four"><link name="base"/>{LINKS}{JOINTS}</robot>'
+
+
+def per_call(call, calls: int) -> float:
+    """Best of five: microseconds per call."""
+    return min(timeit.repeat(call, number=calls, repeat=5)) / calls * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=2000)
+    args = parser.parse_args()
+    print(environment())
+    print()
+    print("| arm | n | simplify | derive [s] | lambdify [s] | lambdified M [us] | arm.M [us] |")
+    print("|---|---:|---|---:|---:|---:|---:|")
+    cases = [
+        ("elbow", rd.load("elbow"), True),
+        ("cylindrical", rd.load("cylindrical"), True),
+        ("4-joint chain", rd.from_urdf_string(FOUR), False),
+        ("ur5", rd.load("ur5"), False),
+    ]
+    for label, arm, simplify in cases:
+        start = time.perf_counter()
+        d = derive(arm, simplify=simplify)
+        derived = time.perf_counter() - start
+        f = d.lambdify()
+        lambdified = time.perf_counter() - start - derived
+        q = np.random.default_rng(0).uniform(-1, 1, arm.n)
+        ours = per_call(lambda f=f, q=q: f.M(q), args.calls)
+        theirs = per_call(lambda arm=arm, q=q: arm.M(q), args.calls)
+        print(
+            f"| {label} | {arm.n} | {simplify} | {derived:.2f} | {lambdified:.2f} | {ours:.1f} "
+            f"| {theirs:.2f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
