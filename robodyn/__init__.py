@@ -22,6 +22,7 @@ from robodyn.loading import available, from_urdf_string, load
 from robodyn.manipulator import Manipulator
 from robodyn.properties import PropertyCheck, PropertyReport, check_properties
 from robodyn.simulation import Trajectory, simulate
+from robodyn.stacked import set_threads
 from robodyn.taskspace import TaskSpace
 from robodyn.viz.viewer import Viewer
 
@@ -65,6 +66,7 @@ __all__ = [
     "from_urdf_string",
     "identify",
     "load",
+    "set_threads",
     "simulate",
     "symbolic",
     "trajectory",

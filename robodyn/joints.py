@@ -23,9 +23,27 @@ from robodyn.checks import MAX_INPUT, as_float_array, vector_check
 from robodyn.errors import InputError
 
 Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
 
 _F64 = np.dtype(np.float64)
 _hypot = math.hypot
+
+
+class Stacked(InputError):
+    """Raised by a joint-vector check given a block of N states, shape (N, n) (already
+    checked: :attr:`rows`): the methods that take stacked states catch it and compute row by
+    row; anywhere else it reaches the user as an InputError saying stacks are not taken there.
+    """
+
+    def __init__(self, rows: NDArray[np.float64], name: str) -> None:
+        super().__init__(
+            f"{name} has shape {rows.shape}: stacked states (N, n) are not taken here; pass one "
+            f"state of shape ({rows.shape[1]},)",
+            argument=name,
+            expected=f"shape ({rows.shape[1]},)",
+            got=f"shape {rows.shape}",
+        )
+        self.rows = rows
 
 
 class JointSpace:
@@ -113,6 +131,8 @@ class JointSpace:
     def _checked(self, x: Any, name: str) -> Vector:
         """The slow path of :attr:`vector`: convert, or raise saying what is wrong."""
         x = as_float_array(x, name)
+        if x.ndim == 2 and x.shape[1] == self.n and len(x):
+            raise Stacked(self.rows(x, name), name)
         if x.shape != self._shape:
             raise self.input_error(name, f"shape {self._shape}", f"shape {x.shape}")
         if not np.isfinite(x).all():
@@ -135,6 +155,35 @@ class JointSpace:
                 got=np.array2string(x, precision=4),
             )
         return np.asarray(x, dtype=np.float64)
+
+    def rows(self, x: Any, name: str, count: int | None = None) -> Matrix:
+        """``x`` as a block of joint vectors, shape (N, n) (N = count if given), each finite and
+        of norm <= MAX_INPUT: one isfinite over the block; a bad row is named by its index.
+
+        Raises:
+            InputError: another shape, or a row with NaN, infinity or a huge value.
+        """
+        block = as_float_array(x, name)
+        expected = f"({count if count is not None else 'N'}, {self.n})"
+        if (
+            block.ndim != 2
+            or block.shape[1] != self.n
+            or (count is not None and len(block) != count)
+        ):
+            raise self.input_error(name, f"shape {expected}", f"shape {block.shape}")
+        # each entry within MAX_INPUT / sqrt(n) keeps each row's norm within MAX_INPUT
+        bad = np.flatnonzero(~(np.abs(block) <= MAX_INPUT / np.sqrt(self.n)).all(axis=1))
+        if len(bad):
+            row = int(bad[0])
+            raise InputError(
+                f"{name} row {row} holds NaN, infinity or a value beyond "
+                f"{MAX_INPUT / np.sqrt(self.n):.3g}: {np.array2string(block[row], precision=4)} "
+                f"({len(bad)} bad row{'s' if len(bad) > 1 else ''} of {len(block)})",
+                argument=name,
+                expected="finite rows",
+                got=f"row {row}",
+            )
+        return np.ascontiguousarray(block)
 
     def input_error(self, name: str, expected: str, got: str) -> InputError:
         """An InputError for argument ``name``, naming the robot and its joints."""

@@ -36,10 +36,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn import identification, kinematics, statespace, taskspace
-from robodyn.checks import all_finite, check_bool, check_scalar
+from robodyn import identification, kinematics, stacked, statespace, taskspace
+from robodyn.checks import all_finite, as_float_array, check_bool, check_scalar
 from robodyn.errors import SingularInertiaError, URDFError
-from robodyn.joints import JointSpace
+from robodyn.joints import JointSpace, Stacked
 from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
 
 Vector = NDArray[np.float64]
@@ -249,6 +249,34 @@ class Manipulator:
         arm._has_coulomb = bool(arm._friction.any())
         return arm
 
+    def with_payload(
+        self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0), frame: str | None = None
+    ) -> Manipulator:
+        """A new arm carrying a point mass ``mass`` [kg] at ``com`` (shape (3,), [m], in the
+        frame's axes) of ``frame`` (None: the tool): the payload of robustness studies.
+
+        Raises:
+            InputError: a mass that is not a finite number >= 0, a bad com or frame.
+        """
+        mass = check_scalar(mass, "mass", minimum=0.0, maximum=1e9)
+        offset = as_float_array(com, "com")
+        if offset.shape != (3,) or not np.isfinite(offset).all() or np.abs(offset).max() > 1e9:
+            raise self.joints.input_error(
+                "com", "a finite position of shape (3,)", f"{offset!r:.40}"
+            )
+        fid = self._tool_id if frame is None else self.frame_index(frame)
+        arm = self.with_joint_dynamics()
+        placement = self._model.frames[fid].placement  # frame in its joint's axes
+        joint = self._model.frames[fid].parentJoint
+        if joint == 0:
+            raise self.joints.input_error(
+                "frame", "a frame that moves", f"{frame!r} (welded to the world)"
+            )
+        payload = pin.Inertia(mass, placement.act(offset), np.zeros((3, 3)))
+        for model in (arm._model, arm._model_no_gravity):
+            model.inertias[joint] = model.inertias[joint] + payload
+        return arm
+
     def __repr__(self) -> str:
         return f"Manipulator({self.name!r}, n={self.n}, joints={self.joint_names})"
 
@@ -260,7 +288,10 @@ class Manipulator:
         Args:
             q: joint positions, shape (n,), [rad] or [m] per joint.
         """
-        return _crba(self._model, self._data, self._config(q, "q"))
+        try:
+            return _crba(self._model, self._data, self._config(q, "q"))
+        except Stacked as block:
+            return stacked.each(self.M, block.rows)
 
     def V(self, q: ArrayLike, qd: ArrayLike) -> Vector:
         """Coriolis and centripetal vector V(q, qd) = C(q, qd) qd, shape (n,), no gravity.
@@ -270,9 +301,13 @@ class Manipulator:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
         """
         # Pinocchio's nonLinearEffects is C qd + G; on the zero-gravity twin it is V alone.
-        return _nle(
-            self._model_no_gravity, self._data, self._config(q, "q"), self._vector(qd, "qd")
-        )
+        try:
+            return _nle(
+                self._model_no_gravity, self._data, self._config(q, "q"), self._vector(qd, "qd")
+            )
+        except Stacked:
+            Q, QD = self._blocks(q, qd)
+            return stacked.rnea(self, Q, QD, np.zeros_like(QD), gravity=False)
 
     def C(self, q: ArrayLike, qd: ArrayLike) -> Matrix:
         """Coriolis matrix C(q, qd), shape (n, n): ``C @ qd == V`` and Mdot - 2C is
@@ -282,7 +317,10 @@ class Manipulator:
             q: joint positions, shape (n,), [rad] or [m].
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
         """
-        return _coriolis(self._model, self._data, self._config(q, "q"), self._vector(qd, "qd"))
+        try:
+            return _coriolis(self._model, self._data, self._config(q, "q"), self._vector(qd, "qd"))
+        except Stacked:
+            return stacked.each(self.C, *self._blocks(q, qd))
 
     def G(self, q: ArrayLike) -> Vector:
         """Gravity vector G(q) = dP/dq, shape (n,), [N m] or [N].
@@ -290,7 +328,11 @@ class Manipulator:
         Args:
             q: joint positions, shape (n,), [rad] or [m].
         """
-        return _gravity(self._model, self._data, self._config(q, "q"))
+        try:
+            return _gravity(self._model, self._data, self._config(q, "q"))
+        except Stacked as block:
+            zero = np.zeros_like(block.rows)
+            return stacked.rnea(self, block.rows, zero, zero)
 
     def F(self, qd: ArrayLike) -> Vector:
         """Joint friction F(qd) = damping * qd + friction * sign(qd), shape (n,), [N m] or [N].
@@ -300,7 +342,10 @@ class Manipulator:
         Args:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
         """
-        qd = self._vector(qd, "qd")
+        try:
+            qd = self._vector(qd, "qd")
+        except Stacked as block:
+            return stacked.friction(self, block.rows)
         return self._damping * qd + self._friction * np.sign(qd)
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Vector:
@@ -311,7 +356,10 @@ class Manipulator:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
             qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
         """
-        q, qd, qdd = self._vectors(q, qd, qdd, _ID_NAMES)
+        try:
+            q, qd, qdd = self._vectors(q, qd, qdd, _ID_NAMES)
+        except Stacked:
+            return stacked.inverse_dynamics(self, *self._blocks(q, qd, qdd, names=_ID_NAMES))
         config = q if self._identity_map else self._to_config(q)
         tau = _rnea(self._model, self._data, config, qd, qdd)
         if self._has_damping:
@@ -331,7 +379,10 @@ class Manipulator:
         Raises:
             SingularInertiaError: M(q) is singular (e.g. the polar arm at r = 0).
         """
-        q, qd, tau = self._vectors(q, qd, tau, _FD_NAMES)
+        try:
+            q, qd, tau = self._vectors(q, qd, tau, _FD_NAMES)
+        except Stacked:
+            return stacked.forward_dynamics(self, *self._blocks(q, qd, tau, names=_FD_NAMES))
         if self._has_damping:
             tau = tau - self._damping * qd
         if self._has_coulomb:
@@ -367,15 +418,27 @@ class Manipulator:
 
         return fd
 
-    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> float:
-        """Kinetic energy T = qd^T M(q) qd / 2 in [J]."""
-        qd = self._vector(qd, "qd")
+    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> Any:
+        """Kinetic energy T = qd^T M(q) qd / 2 in [J] (a float; (N,) for stacked states)."""
+        try:
+            qd = self._vector(qd, "qd")
+        except Stacked:
+            return self._energies(q, qd)
         # Pinocchio 4's kinetic energy counts the armature's (rotor) energy too
         return float(pin.computeKineticEnergy(self._model, self._data, self._config(q, "q"), qd))
 
-    def potential_energy(self, q: ArrayLike) -> float:
-        """Potential energy P(q) in [J], zero for every mass at height z = 0 of the world."""
-        return float(pin.computePotentialEnergy(self._model, self._data, self._config(q, "q")))
+    def _energies(self, q: Any, qd: Any) -> Vector:
+        Q, QD = self._blocks(q, qd)
+        return stacked.each(self.kinetic_energy, Q, QD)
+
+    def potential_energy(self, q: ArrayLike) -> Any:
+        """Potential energy P(q) in [J], zero for every mass at height z = 0 of the world (a
+        float; (N,) for stacked states)."""
+        try:
+            config = self._config(q, "q")
+        except Stacked as block:
+            return stacked.each(self.potential_energy, block.rows)
+        return float(pin.computePotentialEnergy(self._model, self._data, config))
 
     # --- state-variable forms (robodyn.statespace) ---------------------------------------
 
@@ -435,7 +498,10 @@ class Manipulator:
         """T_wf, shape (4, 4): the pose of ``frame`` (None: the tool) in the world at joint
         positions q (shape (n,)); world <- frame, [m]."""
         fid = self._tool_id if frame is None else self.frame_index(frame)
-        _kinematics(self._model, self._data, self._config(q, "q"))
+        try:
+            _kinematics(self._model, self._data, self._config(q, "q"))
+        except Stacked as block:
+            return stacked.each(lambda row: self.frame_pose(row, frame), block.rows)
         pose: Matrix = _placement(self._model, self._data, fid).homogeneous  # a fresh array
         return pose
 
@@ -443,7 +509,10 @@ class Manipulator:
         """J, shape (6, n), rows [vx vy vz wx wy wz]: the velocity of the frame's origin and its
         angular velocity, both in world axes: ``[v; w] = J(q) qd``."""
         fid = self._tool_id if frame is None else self.frame_index(frame)
-        return _frame_jacobian(self._model, self._data, self._config(q, "q"), fid, _WORLD)
+        try:
+            return _frame_jacobian(self._model, self._data, self._config(q, "q"), fid, _WORLD)
+        except Stacked as block:
+            return stacked.each(lambda row: self.jacobian(row, frame), block.rows)
 
     def jacobian_dot_qd(self, q: ArrayLike, qd: ArrayLike, frame: str | None = None) -> Vector:
         """Jdot qd, shape (6,): the frame's classical acceleration at qdd = 0 (origin, then
@@ -517,6 +586,14 @@ class Manipulator:
         """
         return kinematics.inverse_kinematics(self, T, q0, frame, **options)
 
+    def _blocks(
+        self, *values: Any, names: tuple[str, ...] = ("q", "qd", "qdd")
+    ) -> tuple[Matrix, ...]:
+        """Checked blocks (N, n) of stacked arguments, all with the first one's N."""
+        first = self.joints.rows(values[0], names[0])
+        rest = [self.joints.rows(v, name, len(first)) for v, name in zip(values[1:], names[1:])]
+        return (first, *rest)
+
     def _axes(self, frame: str | None, axes: Any) -> Any:
         """axes, or the frame's default axes (names), computed once per frame."""
         if axes is not None:
@@ -537,7 +614,10 @@ class Manipulator:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
             qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
         """
-        return identification.regressor(self, q, qd, qdd)
+        try:
+            return identification.regressor(self, q, qd, qdd)
+        except Stacked:
+            return stacked.each(self.regressor, *self._blocks(q, qd, qdd, names=_ID_NAMES))
 
     def parameters(self) -> Vector:
         """phi, shape (p,) with p = 13 n: per joint, the 10 inertial parameters of the body it

@@ -309,7 +309,7 @@ def _energy(arm: Manipulator, s: _State, phi: np.ndarray) -> tuple[float, dict[s
 
     def H(t: float) -> float:
         q, qd = s.q + t * s.qd, s.qd + t * qdd
-        return arm.kinetic_energy(q, qd) + arm.potential_energy(q)
+        return float(arm.kinetic_energy(q, qd)) + float(arm.potential_energy(q))
 
     dH = _derivative(H, float(np.abs(s.qd).max() + np.sqrt(np.abs(qdd).max())))
     power = float(s.qd @ (tau - arm.F(s.qd)))

@@ -113,7 +113,7 @@ def hamiltonian(arm: Manipulator, q: ArrayLike, p: ArrayLike) -> float:
         SingularInertiaError: M(q) is singular.
     """
     p = arm.joints.vector(p, "p")
-    return 0.5 * float(p @ (inverse_inertia(arm, q) @ p)) + arm.potential_energy(q)
+    return 0.5 * float(p @ (inverse_inertia(arm, q) @ p)) + float(arm.potential_energy(q))
 
 
 def hamiltonian_dynamics(

@@ -152,6 +152,8 @@ def _calls() -> dict[str, tuple[Callable[..., Any], int]]:
         "symbolic.textbook": (rd.symbolic.textbook, 1),
         "symbolic.lambdify().M": (_LAMBDIFIED.M, 1),
         "symbolic.lambdify().V": (_LAMBDIFIED.V, 2),
+        "set_threads": (lambda k: rd.set_threads(k) and rd.set_threads(1), 1),
+        "with_payload": (_ELBOW.with_payload, 3),
         "Trajectory.load": (rd.Trajectory.load, 1),
         "Trajectory.save": (_TRAJ.save, 1),
         "Trajectory.to_csv": (_TRAJ.to_csv, 1),

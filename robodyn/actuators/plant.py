@@ -187,10 +187,10 @@ class Plant:
 
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> float:
         """The arm's and the rotors' kinetic energy, [J]."""
-        return self.equivalent.kinetic_energy(q, qd)
+        return float(self.equivalent.kinetic_energy(q, qd))
 
     def potential_energy(self, q: ArrayLike) -> float:
-        return self.equivalent.potential_energy(q)
+        return float(self.equivalent.potential_energy(q))
 
     def parameters(self) -> Vector:
         return self.equivalent.parameters()
@@ -392,7 +392,8 @@ class Plant:
         x = self._state(x)
         n = self.n
         q, qd = x[:n], x[n : 2 * n]
-        mechanical = self.equivalent.kinetic_energy(q, qd) + self.equivalent.potential_energy(q)
+        mechanical = float(self.equivalent.kinetic_energy(q, qd))
+        mechanical += float(self.equivalent.potential_energy(q))
         return mechanical + self.actuator_energy(x[2 * n :])
 
     def power(self, x: ArrayLike, u: ArrayLike) -> tuple[float, float]:

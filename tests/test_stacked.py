@@ -1,0 +1,106 @@
+"""Stacked states: every dynamics and kinematics method on (N, n) blocks equals its row-by-row
+single calls; bad rows are named; payloads and threads."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import random_state
+
+import robodyn as rd
+
+N = 23
+
+
+def _blocks(arm, rng):
+    rows = [random_state(arm, rng) for _ in range(N)]
+    return tuple(np.array(x) for x in zip(*rows))
+
+
+def test_stacked_calls_equal_single_calls(arm, rng):
+    Q, QD, QDD = _blocks(arm, rng)
+    TAU = np.array([arm.inverse_dynamics(*s) for s in zip(Q, QD, QDD)])
+    pairs = {
+        "M": (arm.M(Q), [arm.M(q) for q in Q]),
+        "V": (arm.V(Q, QD), [arm.V(q, v) for q, v in zip(Q, QD)]),
+        "C": (arm.C(Q, QD), [arm.C(q, v) for q, v in zip(Q, QD)]),
+        "G": (arm.G(Q), [arm.G(q) for q in Q]),
+        "F": (arm.F(QD), [arm.F(v) for v in QD]),
+        "ID": (arm.inverse_dynamics(Q, QD, QDD), TAU),
+        "FD": (
+            arm.forward_dynamics(Q, QD, TAU),
+            [arm.forward_dynamics(*s) for s in zip(Q, QD, TAU)],
+        ),
+        "T": (arm.kinetic_energy(Q, QD), [arm.kinetic_energy(q, v) for q, v in zip(Q, QD)]),
+        "P": (arm.potential_energy(Q), [arm.potential_energy(q) for q in Q]),
+        "J": (arm.jacobian(Q), [arm.jacobian(q) for q in Q]),
+        "pose": (arm.frame_pose(Q), [arm.frame_pose(q) for q in Q]),
+        "W": (arm.regressor(Q, QD, QDD), [arm.regressor(*s) for s in zip(Q, QD, QDD)]),
+    }
+    for name, (stacked, single) in pairs.items():
+        single = np.array(single)
+        assert stacked.shape == single.shape, name
+        scale = 1 + np.abs(single).max()
+        np.testing.assert_allclose(stacked, single, atol=1e-12 * scale, rtol=0, err_msg=name)
+    np.testing.assert_allclose(
+        arm.forward_dynamics(Q, QD, TAU), QDD, atol=1e-8 * (1 + np.abs(QDD).max())
+    )
+
+
+def test_a_bad_row_is_named_by_its_index(rng):
+    arm = rd.load("ur5")
+    Q, QD, QDD = _blocks(arm, rng)
+    Q[17, 2] = np.nan
+    with pytest.raises(rd.InputError, match="q row 17 holds NaN") as info:
+        arm.inverse_dynamics(Q, QD, QDD)
+    assert "1 bad row of 23" in str(info.value)
+    QD[4] = 1e60
+    with pytest.raises(rd.InputError, match="qd row 4 holds NaN, infinity or a value beyond"):
+        arm.V(Q[:10], QD[:10])
+    with pytest.raises(rd.InputError, match=r"qd has shape \(5, 6\), expected shape \(23, 6\)"):
+        arm.V(np.zeros((23, 6)), np.zeros((5, 6)))
+
+
+def test_a_singular_row_of_forward_dynamics_is_named():
+    polar = rd.arms.polar()
+    Q = np.array([[0.3, 1.0], [0.3, 0.0], [0.1, 0.5]])
+    with pytest.raises(rd.SingularInertiaError, match="row 1: M\\(q\\) of polar is singular"):
+        polar.forward_dynamics(Q, np.zeros((3, 2)), np.zeros((3, 2)))
+
+
+def test_methods_without_stacks_say_so():
+    with pytest.raises(rd.InputError, match="stacked states \\(N, n\\) are not taken here"):
+        rd.arms.elbow().hamiltonian(np.zeros((3, 2)), [0.0, 0.0])
+
+
+def test_threads_do_not_change_results(rng):
+    arm = rd.load("panda")
+    Q, QD, QDD = _blocks(arm, rng)
+    one = arm.inverse_dynamics(Q, QD, QDD)
+    previous = rd.set_threads(2)
+    try:
+        np.testing.assert_array_equal(arm.inverse_dynamics(Q, QD, QDD), one)
+    finally:
+        rd.set_threads(previous)
+    with pytest.raises(rd.InputError, match="count must be an integer in \\[1, 256\\]"):
+        rd.set_threads(0)
+
+
+def test_a_payload_at_the_tool_weighs_what_it_should(rng):
+    """The payload's gravity torque is J_v^T (m g) at the tool, from the arm's own Jacobian."""
+    for name in ("elbow", "ur5"):
+        arm = rd.load(name)
+        loaded = arm.with_payload(2.0)
+        q, qd, qdd = random_state(arm, rng)
+        weight = np.array([0.0, 0.0, 2.0 * 9.81])
+        np.testing.assert_allclose(
+            loaded.G(q) - arm.G(q), arm.jacobian(q)[:3].T @ weight, atol=1e-9
+        )
+        Jv = arm.jacobian(q)[:3]
+        np.testing.assert_allclose(loaded.M(q) - arm.M(q), 2.0 * Jv.T @ Jv, atol=1e-9)
+    offset = rd.load("ur5").with_payload(1.0, com=(0.0, 0.0, 0.1))
+    assert offset.parameters()[50] != rd.load("ur5").parameters()[50]
+    with pytest.raises(rd.InputError, match="mass must be"):
+        rd.arms.elbow().with_payload(-1.0)
+    with pytest.raises(rd.InputError, match="com has"):
+        rd.arms.elbow().with_payload(1.0, com=(0, 0))
