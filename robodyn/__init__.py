@@ -21,7 +21,7 @@ from robodyn.identification import Identification, identify
 from robodyn.loading import available, from_urdf_string, load
 from robodyn.manipulator import Manipulator
 from robodyn.properties import PropertyCheck, PropertyReport, check_properties
-from robodyn.simulation import Trajectory, simulate
+from robodyn.simulation import BatchTrajectory, Trajectory, simulate, simulate_batch
 from robodyn.stacked import set_threads
 from robodyn.taskspace import TaskSpace
 from robodyn.viz.viewer import Viewer
@@ -39,6 +39,7 @@ def __getattr__(name: str) -> object:
 
 
 __all__ = [
+    "BatchTrajectory",
     "Identification",
     "InertiaError",
     "InputError",
@@ -68,6 +69,7 @@ __all__ = [
     "load",
     "set_threads",
     "simulate",
+    "simulate_batch",
     "symbolic",
     "trajectory",
 ]

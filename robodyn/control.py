@@ -96,7 +96,7 @@ def _reference(target: Any, n: int | None) -> Reference:
 def _state(x: Any, size: int, name: str) -> Array:
     """A joint vector given to a controller called directly, or an InputError."""
     value = as_float_array(x, "q")
-    if value.shape != (size,):
+    if value.shape[-1:] != (size,) or value.ndim > 2:  # one state, or stacked (B, n)
         raise InputError(
             f"{name} got q of shape {value.shape}; it was built for {size} joints",
             argument="q",
@@ -125,7 +125,7 @@ class PD:
         q_d, qd_d, _ = self.reference(t)
         shape = self.Kp.shape
         if getattr(q, "shape", None) != shape or getattr(qd, "shape", None) != shape:
-            q, qd = (_state(x, len(self.Kp), type(self).__name__) for x in (q, qd))
+            q, qd = (_state(x, len(self.Kp), type(self).__name__) for x in (q, qd))  # or (B, n)
         return self.Kp * (q_d - q) + self.Kv * (qd_d - qd)
 
 

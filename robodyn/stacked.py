@@ -93,15 +93,22 @@ def forward_dynamics(arm: Manipulator, Q: Matrix, QD: Matrix, TAU: Matrix) -> Ma
     Raises:
         SingularInertiaError: M is singular at some row (the first is named).
     """
-    out = np.empty_like(QD)
-    torque = np.ascontiguousarray(TAU - friction(arm, QD))
-    pool = _pools(arm)["gravity"]
-    pin.abaInParallel(_THREADS, pool, configurations(arm, Q).T, QD.T, torque.T, out.T)
+    out = accelerations(arm, Q, QD, TAU)
     bad = np.flatnonzero(~np.isfinite(out).all(axis=1))
     if len(bad):
         row = int(bad[0])
         error = SingularInertiaError.at(arm.name, Q[row])
         raise SingularInertiaError(f"row {row}: {error}", q=Q[row]) from None
+    return out
+
+
+def accelerations(arm: Manipulator, Q: Matrix, QD: Matrix, TAU: Matrix) -> Matrix:
+    """qdd of every row without the singularity check: non-finite rows where M is singular
+    (for batch integrators that stop those runs alone)."""
+    out = np.empty_like(QD)
+    torque = np.ascontiguousarray(TAU - friction(arm, QD))
+    pool = _pools(arm)["gravity"]
+    pin.abaInParallel(_THREADS, pool, configurations(arm, Q).T, QD.T, torque.T, out.T)
     return out
 
 

@@ -69,6 +69,7 @@ _ELBOW = rd.arms.elbow()
 _UR5 = rd.load("ur5")
 _TRAJ = rd.simulate(_ELBOW, [0.1, 0.2], [0.0, 0.0], 0.02)
 _VIEWER = rd.Viewer(_ELBOW, live=False)
+_BATCH = rd.simulate_batch(_ELBOW, [[0.1, 0.2]], [[0.0, 0.0]], 0.01)
 _LAMBDIFIED = rd.symbolic.derive(_ELBOW).lambdify()
 _PLANT = rd.actuated(_ELBOW, [rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, L=1e-3, gear=50), None])
 
@@ -154,6 +155,9 @@ def _calls() -> dict[str, tuple[Callable[..., Any], int]]:
         "symbolic.lambdify().V": (_LAMBDIFIED.V, 2),
         "set_threads": (lambda k: rd.set_threads(k) and rd.set_threads(1), 1),
         "with_payload": (_ELBOW.with_payload, 3),
+        "simulate_batch": (lambda *a: rd.simulate_batch(_ELBOW, *a), 5),
+        "BatchTrajectory.load": (rd.BatchTrajectory.load, 1),
+        "BatchTrajectory[b]": (lambda b: _BATCH[b], 1),
         "Trajectory.load": (rd.Trajectory.load, 1),
         "Trajectory.save": (_TRAJ.save, 1),
         "Trajectory.to_csv": (_TRAJ.to_csv, 1),

@@ -338,7 +338,7 @@ class Plant:
         """(z, u) that hold the arm at rest at q against gravity: motor currents G / (gear Km)
         and voltages R i; cylinder pressures G / area with the valve closed (leakage held by
         an opening p (Kc + Cl) / flow_gain); torques G at bare joints."""
-        G = self.equivalent.G(q)
+        G = self.equivalent.G(self.equivalent.joints.vector(q, "q"))  # one state
         z, u = np.zeros(self.k), np.zeros(self.n)
         for j, (a, s) in enumerate(zip(self.actuators, self._slices)):
             if a is None:

@@ -1,0 +1,102 @@
+"""simulate_batch: B runs in one vectorized RK4 equal B single simulations; failures stay alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import robodyn as rd
+
+
+@pytest.mark.parametrize("control_dt", [None, 2e-3])
+def test_every_row_equals_its_own_simulation(control_dt):
+    arm = rd.load("ur5")
+    rng = np.random.default_rng(4)
+    Q0, QD0 = 0.2 * rng.standard_normal((6, 6)), 0.1 * rng.standard_normal((6, 6))
+    goal = np.array([0.6, -0.5, 0.8, -0.4, 0.5, 0.3])
+    controller = rd.control.ComputedTorque(
+        arm, rd.trajectory.quintic(np.zeros(6), goal, 0.3), 100, 20
+    )
+    batch = rd.simulate_batch(arm, Q0, QD0, 0.3, controller=controller, control_dt=control_dt)
+    assert len(batch) == 6 and batch.q.shape == (6, 301, 6) and batch.energy.shape == (6, 301)
+    for b in (0, 3, 5):
+        single = rd.simulate(arm, Q0[b], QD0[b], 0.3, controller=controller, control_dt=control_dt)
+        np.testing.assert_allclose(batch[b].q, single.q, atol=1e-12)
+        np.testing.assert_allclose(batch[b].qd, single.qd, atol=1e-12)
+        np.testing.assert_allclose(batch[b].tau, single.tau, atol=1e-9)
+        np.testing.assert_allclose(batch[b].energy, single.energy, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda arm: rd.control.PD(40.0, 8.0, [0.3, -0.2]),
+        lambda arm: rd.control.PDGravity(arm, 40.0, 8.0, [0.3, -0.2]),
+    ],
+)
+def test_the_joint_controllers_work_on_stacked_states(make):
+    arm = rd.arms.elbow(damping=[0.1, 0.2], friction=[0.05, 0.0])
+    Q0 = np.array([[0.0, 0.0], [0.5, 0.4], [-0.3, 1.0]])
+    controller = make(arm)
+    batch = rd.simulate_batch(arm, Q0, np.zeros((3, 2)), 0.2, controller=controller)
+    for b in range(3):
+        single = rd.simulate(arm, Q0[b], [0, 0], 0.2, controller=controller)
+        np.testing.assert_allclose(batch[b].q, single.q, atol=1e-12)
+
+
+def test_a_failing_run_stops_alone_and_is_reported():
+    polar = rd.arms.polar()
+    Q0 = [[0.3, 1.0], [0.3, 0.5], [0.3, 0.0]]
+    QD0 = [[0.0, 0.0], [0.0, -20.0], [0.0, 0.0]]
+    batch = rd.simulate_batch(polar, Q0, QD0, 0.5)
+    assert set(batch.failed) == {1, 2}
+    assert batch.failed[2] == (0.0, "M(q) is singular")
+    with pytest.raises(rd.SimulationError) as single:
+        rd.simulate(polar, Q0[1], QD0[1], 0.5)
+    assert batch.failed[1][0] == pytest.approx(single.value.t)
+    healthy = rd.simulate(polar, Q0[0], QD0[0], 0.5)
+    np.testing.assert_allclose(batch[0].q, healthy.q, atol=1e-12)
+    stopped = np.flatnonzero(batch.t > batch.failed[1][0] + 1e-9)[0]
+    held = batch.q[1, stopped:]
+    np.testing.assert_array_equal(held, np.broadcast_to(held[0], held.shape))  # held
+    np.testing.assert_allclose(held[0], single.value.q, rtol=1e-9)
+
+
+def test_a_controller_row_that_turns_nan_fails_that_run_only():
+    arm = rd.arms.elbow()
+
+    def law(t, Q, QD):
+        U = np.zeros_like(Q)
+        if t > 0.05:
+            U[1] = np.nan
+        return U
+
+    batch = rd.simulate_batch(arm, np.zeros((3, 2)) + 0.2, np.zeros((3, 2)), 0.1, controller=law)
+    assert list(batch.failed) == [1] and "controller" in batch.failed[1][1]
+
+
+def test_batches_save_and_load(tmp_path):
+    batch = rd.simulate_batch(rd.arms.polar(), [[0.3, 1.0], [0.3, 0.0]], np.zeros((2, 2)), 0.05)
+    back = rd.BatchTrajectory.load(batch.save(tmp_path / "batch.npz"))
+    np.testing.assert_array_equal(back.q, batch.q)
+    assert back.failed == batch.failed and back.joint_names == ["theta", "r"]
+    (tmp_path / "junk.npz").write_text("junk")
+    with pytest.raises(rd.RobodynError, match="cannot read .* as a robodyn batch"):
+        rd.BatchTrajectory.load(tmp_path / "junk.npz")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (dict(Q0=np.zeros((3, 3))), r"Q0 has shape \(3, 3\)"),
+        (dict(QD0=np.zeros((2, 2))), r"QD0 has shape \(2, 2\), expected shape \(3, 2\)"),
+        (dict(controller="pd"), "controller must be a callable"),
+        (dict(controller=lambda t, Q, QD: np.zeros(2)), r"controller returned shape \(2,\)"),
+        (dict(duration=0.0), "duration must be"),
+    ],
+)
+def test_bad_batch_arguments_are_input_errors(kwargs, match):
+    args = dict(Q0=np.zeros((3, 2)), QD0=np.zeros((3, 2)), duration=0.01)
+    args.update(kwargs)
+    with pytest.raises(rd.InputError, match=match):
+        rd.simulate_batch(rd.arms.elbow(), **args)
