@@ -3,9 +3,9 @@
 B runs of one arm step together in one vectorized RK4 on states of shape (B, 2n), their forward
 dynamics in one ``abaInParallel`` per stage. Controllers get (t, Q, QD) of shape (B, n) and
 return (B, n): robodyn's PD, PDGravity and ComputedTorque work unchanged (through the stacked
-dynamics). A run that diverges (NaN or infinite state, singular M, a bad controller row, a radius
-reaching 0) stops alone: its samples from then on repeat its last good state, and ``batch.failed`` says when and
-why; the other runs go on.
+dynamics). A run that diverges (NaN or infinite state, singular M, a bad controller row, a
+radius reaching 0) stops alone: its samples from then on repeat its last good state, and
+``batch.failed`` says when and why; the other runs go on.
 """
 
 from __future__ import annotations
