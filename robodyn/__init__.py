@@ -23,6 +23,7 @@ from robodyn.manipulator import Manipulator
 from robodyn.properties import PropertyCheck, PropertyReport, check_properties
 from robodyn.simulation import BatchTrajectory, Trajectory, simulate, simulate_batch
 from robodyn.stacked import set_threads
+from robodyn.sweep import sweep
 from robodyn.taskspace import TaskSpace
 from robodyn.viz.viewer import Viewer
 
@@ -70,6 +71,7 @@ __all__ = [
     "set_threads",
     "simulate",
     "simulate_batch",
+    "sweep",
     "symbolic",
     "trajectory",
 ]

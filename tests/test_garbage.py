@@ -158,6 +158,7 @@ def _calls() -> dict[str, tuple[Callable[..., Any], int]]:
         "simulate_batch": (lambda *a: rd.simulate_batch(_ELBOW, *a), 5),
         "BatchTrajectory.load": (rd.BatchTrajectory.load, 1),
         "BatchTrajectory[b]": (lambda b: _BATCH[b], 1),
+        "sweep": (lambda f, g, c: rd.sweep(f, g, client=5, chunk=c), 3),
         "Trajectory.load": (rd.Trajectory.load, 1),
         "Trajectory.save": (_TRAJ.save, 1),
         "Trajectory.to_csv": (_TRAJ.to_csv, 1),

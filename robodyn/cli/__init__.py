@@ -10,11 +10,21 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from robodyn.cli import bench, check, derive, dynamics, listing, show, simulate, taskspace
+from robodyn.cli import (
+    bench,
+    check,
+    derive,
+    dynamics,
+    listing,
+    show,
+    simulate,
+    sweep,
+    taskspace,
+)
 from robodyn.cli.common import EXIT_BAD_INPUT
 from robodyn.errors import InertiaError, RobodynError
 
-_COMMANDS = (dynamics, check, simulate, show, taskspace, derive, bench, listing)
+_COMMANDS = (dynamics, check, simulate, show, taskspace, derive, sweep, bench, listing)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

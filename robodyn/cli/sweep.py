@@ -1,0 +1,90 @@
+"""robodyn sweep ARM: a robustness study on Dask (gains x payloads), as a table and a heat map."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from robodyn.checks import check_path, check_writable
+from robodyn.cli.common import EXIT_OK
+
+
+def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register the command."""
+    sweep = commands.add_parser(
+        "sweep",
+        help="tracking error and peak torque over gains x payloads (Dask)",
+        description="Simulate ARM under a controller designed on the nominal arm while the "
+        "simulated arm carries a payload at its tool, for every combination of Kp, Kv and "
+        "payload, on a Dask cluster (local processes by default); print the table.",
+    )
+    sweep.add_argument("arm", metavar="ARM", help="a name rd.load takes")
+    sweep.add_argument(
+        "--controller", default="computed-torque", choices=("computed-torque", "pd-gravity", "pd")
+    )
+    sweep.add_argument("--Kp", type=float, nargs="+", default=[25.0, 100.0, 400.0])
+    sweep.add_argument("--Kv", type=float, nargs="+", default=[10.0, 20.0, 40.0])
+    sweep.add_argument("--payload", type=float, nargs="+", default=[0.0, 0.5, 1.0], help="[kg]")
+    sweep.add_argument("--duration", type=float, default=2.0, help="simulated time per point [s]")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)")
+    sweep.add_argument("--out", metavar="SWEEP.csv", help="write the table as CSV")
+    sweep.add_argument("--plot", metavar="SWEEP.png", help="heat maps of the RMS error")
+    sweep.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from robodyn.loading import load
+    from robodyn.sweep import robustness, sweep
+    from robodyn.viz.plotting import check_image_path
+
+    load(args.arm)  # a bad name fails here, not in every worker
+    for path in (args.out, args.plot):
+        if path:
+            check_writable(check_path(path, "path"))
+    if args.plot:
+        check_image_path(check_path(args.plot, "--plot"))
+    grid = {
+        "robot": [args.arm],
+        "controller": [args.controller],
+        "Kp": args.Kp,
+        "Kv": args.Kv,
+        "payload": args.payload,
+        "duration": [args.duration],
+    }
+    table = sweep(robustness, grid, client=args.scheduler, progress=sys.stderr.isatty())
+    shown = table.drop(columns=["robot", "controller", "duration"])
+    print(shown.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+    if args.out:
+        table.to_csv(args.out, index=False)
+        print(f"wrote {args.out}")
+    if args.plot:
+        print(f"wrote {heat_maps(table, args.plot)}")
+    return EXIT_OK
+
+
+def heat_maps(table: object, path: str) -> str:
+    """One heat map of log10 RMS error over (Kp, Kv) per payload."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    frame = table  # a pandas DataFrame
+    payloads = sorted(frame["payload"].unique())  # type: ignore[index]
+    figure, axes = plt.subplots(1, len(payloads), figsize=(4 * len(payloads), 3.6), squeeze=False)
+    for ax, payload in zip(axes[0], payloads):
+        part = frame[frame["payload"] == payload]  # type: ignore[index]
+        grid = part.pivot_table(index="Kv", columns="Kp", values="rms_error")
+        image = ax.imshow(np.log10(grid.values), origin="lower", cmap="viridis", aspect="auto")
+        ax.set_xticks(range(len(grid.columns)), [f"{v:g}" for v in grid.columns])
+        ax.set_yticks(range(len(grid.index)), [f"{v:g}" for v in grid.index])
+        ax.set_xlabel("Kp")
+        ax.set_ylabel("Kv")
+        ax.set_title(f"payload {payload:g} kg")
+        figure.colorbar(image, ax=ax, label="log10 RMS error")
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+    return path

@@ -1,0 +1,244 @@
+"""Parameter sweeps on Dask: :func:`sweep`, and the robustness study of ``robodyn sweep``.
+
+``rd.sweep(function, grid)`` evaluates ``function(**point)`` at every point of ``grid`` (a dict
+of name -> values, whose product is taken, or a list of dicts) on a Dask distributed cluster and
+returns a pandas DataFrame, one row per point in grid order: the point's parameters, then the
+metrics ``function`` returned (a dict). A point that raises records ``"<Type>: <message>"`` in an
+``error`` column; the others go on. Points travel in chunks, each sized to run about a second
+(a Dask task costs ~50 ms here), so short simulations do not drown in scheduling.
+
+Needs the ``distributed`` extra (``pip install robodyn[distributed]``: dask.distributed, pandas),
+imported only here.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from robodyn.checks import check_int
+from robodyn.errors import InputError, RobodynError
+
+#: The seconds of work one Dask task should carry at least.
+TASK_SECONDS = 1.0
+
+
+def _extras() -> tuple[Any, Any]:
+    try:
+        import dask.distributed as distributed
+        import pandas
+    except ImportError as err:
+        raise RobodynError(
+            "rd.sweep needs dask.distributed and pandas; you can install them by "
+            "`pip install robodyn[distributed]`"
+        ) from err
+    return distributed, pandas
+
+
+def points(grid: Any) -> list[dict[str, Any]]:
+    """The points of a grid: the product of a dict's value lists (in its key order, the last
+    key varying fastest), or a list of dicts as given.
+
+    Raises:
+        InputError: neither, or empty.
+    """
+    if isinstance(grid, dict) and grid:
+        names = list(grid)
+        values = [
+            list(v) if isinstance(v, (list, tuple, np.ndarray, range)) else [v]
+            for v in grid.values()
+        ]
+        found = [dict(zip(names, combo)) for combo in itertools.product(*values)]
+    elif isinstance(grid, (list, tuple)) and all(isinstance(p, dict) for p in grid):
+        found = [dict(p) for p in grid]
+    else:
+        found = []
+    if not found or not all(isinstance(k, str) for p in found for k in p):
+        raise InputError(
+            f"grid must be a dict of name -> values or a list of dicts of parameters, got "
+            f"{grid!r:.80}",
+            argument="grid",
+            expected="dict of lists | list of dicts",
+            got=repr(grid)[:80],
+        )
+    return found
+
+
+def run_chunk(
+    function: Callable[..., dict[str, Any]], chunk: Sequence[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """``function(**point)`` for each point of a chunk; an exception becomes an ``error`` entry
+    (the sweep goes on)."""
+    results = []
+    for point in chunk:
+        try:
+            metrics = function(**point)
+            if not isinstance(metrics, dict):
+                raise TypeError(f"the function returned {type(metrics).__name__}, expected a dict")
+            results.append(dict(metrics))
+        except Exception as err:  # noqa: BLE001 - the user's function: its error is a result
+            results.append({"error": f"{type(err).__name__}: {err}"})
+    return results
+
+
+def sweep(
+    function: Callable[..., dict[str, Any]],
+    grid: Any,
+    client: Any = None,
+    chunk: int | None = None,
+    progress: bool = True,
+) -> Any:
+    """``function(**point)`` at every point of ``grid`` on Dask; a pandas DataFrame in grid
+    order (see the module).
+
+    Args:
+        function: ``function(**point) -> dict`` of metrics; picklable (module-level functions
+            and closures both travel).
+        grid: dict of name -> values (their product) or a list of dicts.
+        client: None (a LocalCluster of processes on this machine, one per core, closed after),
+            a ``dask.distributed.Client``, or a scheduler address ``"tcp://host:8786"``.
+        chunk: points per task; None: timed on the first point so that a task runs about
+            TASK_SECONDS, and at most the points per worker.
+        progress: a progress bar over the chunks (tqdm, on stderr).
+
+    Raises:
+        InputError: a bad grid, chunk or function.
+        RobodynError: dask.distributed or pandas missing, or the scheduler cannot be reached.
+    """
+    distributed, pandas = _extras()
+    if not callable(function):
+        raise InputError(
+            f"function must be a callable (**point) -> dict, got {type(function).__name__}",
+            argument="function",
+            expected="callable",
+            got=type(function).__name__,
+        )
+    todo = points(grid)
+    if chunk is not None:
+        chunk = check_int(chunk, "chunk", minimum=1, maximum=10**7)
+    owned = client is None
+    if owned:
+        cluster = distributed.LocalCluster(
+            n_workers=os.cpu_count() or 2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+        )
+        client = distributed.Client(cluster)
+    elif isinstance(client, str):
+        try:
+            client = distributed.Client(client, timeout="10s")
+        except (OSError, TimeoutError) as err:
+            raise RobodynError(f"cannot reach the Dask scheduler at {client!r}: {err}") from err
+        owned = True
+    elif not isinstance(client, distributed.Client):
+        raise InputError(
+            f"client must be None, a dask.distributed.Client or a scheduler address, got "
+            f"{type(client).__name__}",
+            argument="client",
+            expected="None | Client | 'tcp://host:port'",
+            got=type(client).__name__,
+        )
+    try:
+        rows = _run(client, function, todo, chunk, progress)
+    finally:
+        if owned:
+            cluster_of = getattr(client, "cluster", None)
+            client.close()
+            if cluster_of is not None:
+                cluster_of.close()
+    table = pandas.DataFrame([{**point, **row} for point, row in zip(todo, rows)])
+    return table
+
+
+def _run(
+    client: Any,
+    function: Callable[..., dict[str, Any]],
+    todo: list[dict[str, Any]],
+    chunk: int | None,
+    progress: bool,
+) -> list[dict[str, Any]]:
+    first_start = time.perf_counter()
+    first = run_chunk(function, todo[:1])  # timed here: it sizes the chunks
+    seconds = time.perf_counter() - first_start
+    rest = todo[1:]
+    if not rest:
+        return first
+    workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
+    if chunk is None:
+        chunk = max(1, math.ceil(TASK_SECONDS / max(seconds, 1e-6)))
+        chunk = min(chunk, math.ceil(len(rest) / workers))
+    chunks = [rest[i : i + chunk] for i in range(0, len(rest), chunk)]
+    futures = client.map(run_chunk, [function] * len(chunks), chunks, pure=False)
+    index = {future.key: k for k, future in enumerate(futures)}
+    results: list[list[dict[str, Any]] | None] = [None] * len(futures)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), initial=1, desc="sweep", unit="point", leave=False)
+    from dask.distributed import as_completed
+
+    try:
+        for future in as_completed(futures):  # type: ignore[no-untyped-call]
+            k = index[future.key]
+            results[k] = future.result()
+            if bar is not None:
+                bar.update(len(chunks[k]))
+    except KeyboardInterrupt:
+        client.cancel(futures)
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    return first + [row for block in results if block is not None for row in block]
+
+
+# --- the robustness study of robodyn sweep -------------------------------------------------------
+
+
+def robustness(
+    robot: str,
+    controller: str,
+    Kp: float,
+    Kv: float,
+    payload: float,
+    duration: float = 2.0,
+) -> dict[str, float]:
+    """Tracking of a controller designed on the nominal ``robot`` while the simulated arm
+    carries ``payload`` [kg] at its tool: RMS and peak joint error [rad or m] along the
+    demonstration quintic, and peak torque [N m or N]."""
+    import robodyn as rd
+    from robodyn.trajectory import default_goal
+
+    nominal = rd.load(robot)
+    actual = nominal.with_payload(payload)
+    q0, q1 = default_goal(nominal)
+    reference = rd.trajectory.quintic(q0, q1, 0.75 * duration)
+    if controller == "computed-torque":
+        law: Any = rd.control.ComputedTorque(nominal, reference, Kp, Kv)
+    elif controller == "pd-gravity":
+        law = rd.control.PDGravity(nominal, Kp, Kv, reference)
+    elif controller == "pd":
+        law = rd.control.PD(Kp, Kv, reference)
+    else:
+        raise InputError(
+            f"controller {controller!r} is unknown; valid: computed-torque, pd-gravity, pd",
+            argument="controller",
+            expected="computed-torque | pd-gravity | pd",
+            got=repr(controller),
+        )
+    traj = rd.simulate(actual, q0, np.zeros(nominal.n), duration, controller=law)
+    desired = np.array([reference(t)[0] for t in traj.t])
+    error = traj.q - desired
+    return {
+        "rms_error": float(np.sqrt(np.mean(error**2))),
+        "peak_error": float(np.abs(error).max()),
+        "peak_torque": float(np.abs(traj.tau).max()),
+    }

@@ -1,0 +1,111 @@
+"""rd.sweep on a Dask LocalCluster: equal to the serial loop, errors recorded, a given client."""
+
+from __future__ import annotations
+
+import math
+
+import dask.distributed as distributed  # noqa: E402 - the distributed extra is in "test"
+import pytest
+
+import robodyn as rd
+from robodyn.sweep import points, robustness, run_chunk
+
+
+def _square(x: float, y: float) -> dict[str, float]:
+    if x < 0:
+        raise ValueError("x must be >= 0")
+    return {"sum": x + y, "root": math.sqrt(x) * y}
+
+
+@pytest.fixture(scope="module")
+def client():
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    )
+    with distributed.Client(cluster) as c:
+        yield c
+    cluster.close()
+
+
+def test_a_sweep_equals_the_serial_loop_in_grid_order(client):
+    grid = {"x": [0.0, 1.0, 4.0, 9.0], "y": [1.0, 2.0, 3.0]}
+    table = rd.sweep(_square, grid, client=client, chunk=2, progress=False)
+    expected = [dict(point, **_square(**point)) for point in points(grid)]
+    assert table.to_dict("records") == expected
+    assert list(table.columns) == ["x", "y", "sum", "root"]
+
+
+def test_a_failing_point_records_its_error_and_the_others_complete(client):
+    table = rd.sweep(
+        _square,
+        [{"x": 1.0, "y": 1.0}, {"x": -1.0, "y": 2.0}, {"x": 4.0, "y": 1.0}],
+        client=client,
+        progress=False,
+    )
+    assert table["error"].isna().tolist() == [True, False, True]
+    assert table.loc[1, "error"] == "ValueError: x must be >= 0"
+    assert table.loc[2, "root"] == 2.0
+
+
+def test_a_sweep_starts_its_own_local_cluster_and_runs_simulations():
+    grid = {
+        "robot": ["elbow"],
+        "controller": ["computed-torque"],
+        "Kp": [100.0],
+        "Kv": [20.0],
+        "payload": [0.0, 1.0],
+        "duration": [0.5],
+    }
+    table = rd.sweep(robustness, grid, progress=False)
+    assert table.loc[0, "rms_error"] < 1e-9 < table.loc[1, "rms_error"]  # nominal tracks exactly
+    direct = robustness("elbow", "computed-torque", 100.0, 20.0, 1.0, 0.5)
+    assert table.loc[1, "rms_error"] == pytest.approx(direct["rms_error"], rel=1e-12)
+
+
+def test_chunks_run_points_in_order_and_keep_errors():
+    rows = run_chunk(
+        _square, [{"x": 4.0, "y": 1.0}, {"x": -1.0, "y": 0.0}, {"x": 1.0, "y": 1.0, "z": 2}]
+    )
+    assert rows[0] == {"sum": 5.0, "root": 2.0}
+    assert rows[1]["error"].startswith("ValueError") and rows[2]["error"].startswith("TypeError")
+
+
+@pytest.mark.parametrize("grid", [{}, [], "x", [1, 2], {"x": []}])
+def test_a_bad_grid_is_an_input_error(grid):
+    with pytest.raises(rd.InputError, match="grid must be"):
+        points(grid)
+
+
+def test_a_bad_client_is_refused():
+    with pytest.raises(rd.InputError, match="client must be None"):
+        rd.sweep(_square, {"x": [1.0], "y": [1.0]}, client=5)
+    with pytest.raises(rd.InputError, match="function must be a callable"):
+        rd.sweep("f", {"x": [1.0]})
+
+
+def test_the_cli_sweeps_and_plots(tmp_path, capsys):
+    from robodyn.cli import main
+
+    code = main(
+        [
+            "sweep",
+            "elbow",
+            "--Kp",
+            "25",
+            "100",
+            "--Kv",
+            "10",
+            "--payload",
+            "0",
+            "1",
+            "--duration",
+            "0.5",
+            "--out",
+            str(tmp_path / "s.csv"),
+            "--plot",
+            str(tmp_path / "s.png"),
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 0 and "rms_error" in out and (tmp_path / "s.png").stat().st_size > 5000
+    assert len((tmp_path / "s.csv").read_text().splitlines()) == 5
