@@ -40,9 +40,9 @@ def vector_check(
 
     def vector(x: Any, name: str) -> NDArray[np.float64]:
         try:
-            if x.dtype is _F64:
-                values = x.tolist()
-                if _hypot(*values) <= MAX_INPUT and len(values) == n:
+            # len first: a stacked block (N, n) skips the list of all its values
+            if x.dtype is _F64 and len(x) == n:
+                if _hypot(*x.tolist()) <= MAX_INPUT:  # TypeError for a 2-D block's rows
                     return x  # type: ignore[no-any-return]
         except (AttributeError, TypeError):
             pass

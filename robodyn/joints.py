@@ -112,15 +112,14 @@ class JointSpace:
         """
         try:
             if a.dtype is _F64 and b.dtype is _F64 and c.dtype is _F64:
-                va, vb, vc = a.tolist(), b.tolist(), c.tolist()
                 n = self.n
                 if (
-                    _hypot(*va) <= MAX_INPUT
-                    and _hypot(*vb) <= MAX_INPUT
-                    and _hypot(*vc) <= MAX_INPUT
-                    and len(va) == n
-                    and len(vb) == n
-                    and len(vc) == n
+                    len(a) == n
+                    and len(b) == n
+                    and len(c) == n
+                    and _hypot(*a.tolist()) <= MAX_INPUT
+                    and _hypot(*b.tolist()) <= MAX_INPUT
+                    and _hypot(*c.tolist()) <= MAX_INPUT
                 ):
                     return a, b, c
         except (AttributeError, TypeError):
@@ -163,7 +162,9 @@ class JointSpace:
         Raises:
             InputError: another shape, or a row with NaN, infinity or a huge value.
         """
-        block = as_float_array(x, name)
+        block = (
+            x if isinstance(x, np.ndarray) and x.dtype == np.float64 else as_float_array(x, name)
+        )
         expected = f"({count if count is not None else 'N'}, {self.n})"
         if (
             block.ndim != 2

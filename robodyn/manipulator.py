@@ -291,7 +291,7 @@ class Manipulator:
         try:
             return _crba(self._model, self._data, self._config(q, "q"))
         except Stacked as block:
-            return stacked.each(self.M, block.rows)
+            return stacked.inertia(self, block.rows)
 
     def V(self, q: ArrayLike, qd: ArrayLike) -> Vector:
         """Coriolis and centripetal vector V(q, qd) = C(q, qd) qd, shape (n,), no gravity.
@@ -320,7 +320,7 @@ class Manipulator:
         try:
             return _coriolis(self._model, self._data, self._config(q, "q"), self._vector(qd, "qd"))
         except Stacked:
-            return stacked.each(self.C, *self._blocks(q, qd))
+            return stacked.coriolis(self, *self._blocks(q, qd))
 
     def G(self, q: ArrayLike) -> Vector:
         """Gravity vector G(q) = dP/dq, shape (n,), [N m] or [N].

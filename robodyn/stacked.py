@@ -83,8 +83,13 @@ def friction(arm: Manipulator, QD: Matrix) -> Matrix:
     return np.asarray(arm.damping * QD + arm.friction * np.sign(QD), dtype=np.float64)
 
 
+def _has_friction(arm: Manipulator) -> bool:
+    return bool(arm.damping.any() or arm.friction.any())
+
+
 def inverse_dynamics(arm: Manipulator, Q: Matrix, QD: Matrix, QDD: Matrix) -> Matrix:
-    return rnea(arm, Q, QD, QDD) + friction(arm, QD)
+    tau = rnea(arm, Q, QD, QDD)
+    return tau + friction(arm, QD) if _has_friction(arm) else tau
 
 
 def forward_dynamics(arm: Manipulator, Q: Matrix, QD: Matrix, TAU: Matrix) -> Matrix:
@@ -106,10 +111,24 @@ def accelerations(arm: Manipulator, Q: Matrix, QD: Matrix, TAU: Matrix) -> Matri
     """qdd of every row without the singularity check: non-finite rows where M is singular
     (for batch integrators that stop those runs alone)."""
     out = np.empty_like(QD)
-    torque = np.ascontiguousarray(TAU - friction(arm, QD))
+    torque = np.ascontiguousarray(TAU - friction(arm, QD) if _has_friction(arm) else TAU)
     pool = _pools(arm)["gravity"]
     pin.abaInParallel(_THREADS, pool, configurations(arm, Q).T, QD.T, torque.T, out.T)
     return out
+
+
+def inertia(arm: Manipulator, Q: Matrix) -> Matrix:
+    """M of every row, shape (N, n, n): CRBA in a loop without per-row checks."""
+    model, data, crba = arm.model, arm.data, pin.crba
+    return np.array([crba(model, data, config) for config in configurations(arm, Q)])
+
+
+def coriolis(arm: Manipulator, Q: Matrix, QD: Matrix) -> Matrix:
+    """C of every row, shape (N, n, n)."""
+    model, data, coriolis_matrix = arm.model, arm.data, pin.computeCoriolisMatrix
+    return np.array(
+        [coriolis_matrix(model, data, config, qd) for config, qd in zip(configurations(arm, Q), QD)]
+    )
 
 
 def each(function: Any, *blocks: Matrix) -> NDArray[Any]:

@@ -1,0 +1,162 @@
+"""Many states, many runs: stacked dynamics against a Python loop of raw Pinocchio calls and the
+direct ModelPool calls; simulate_batch against mujoco.rollout; a Dask sweep against a loop.
+
+Run: python benchmarks/bench_batch.py [--quick]   (needs the bench and distributed extras)
+Targets: stacked ID/FD within 1.2x of rneaInParallel/abaInParallel and >= 2x faster than the
+raw loop for ID at N >= 10^4; simulate_batch faster than mujoco.rollout for B >= 256; a sweep
+of 256 one-second simulations on Dask <= 1.2x the plain loop (cluster start-up excluded).
+"""
+
+import argparse
+import os
+import statistics
+import time
+import warnings
+
+import numpy as np
+import pinocchio as pin
+
+import robodyn as rd
+from robodyn.bench import environment
+from robodyn.sweep import robustness
+
+warnings.simplefilter("ignore", rd.RobodynWarning)
+
+
+def best(call, repeat: int = 5) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        call()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def stacked_table(sizes) -> None:
+    arm = rd.load("ur5")
+    model, data = pin.Model(arm.model), None
+    data = model.createData()
+    pool = pin.ModelPool(model, 1)
+    print(
+        "| call | N | robodyn stacked [us/state] | direct parallel call [us/state] | raw loop [us/state] | vs direct | raw / robodyn |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for N in sizes:
+        rng = np.random.default_rng(0)
+        Q, QD, QDD = (rng.uniform(-1, 1, (N, 6)) for _ in range(3))
+        out = np.empty((N, 6))
+        TAU = arm.inverse_dynamics(Q, QD, QDD)
+        cases = {
+            "ID": (
+                lambda: arm.inverse_dynamics(Q, QD, QDD),
+                lambda: pin.rneaInParallel(1, pool, Q.T, QD.T, QDD.T, out.T),
+                lambda: [pin.rnea(model, data, q, v, a) for q, v, a in zip(Q, QD, QDD)],
+            ),
+            "FD": (
+                lambda: arm.forward_dynamics(Q, QD, TAU),
+                lambda: pin.abaInParallel(1, pool, Q.T, QD.T, TAU.T, out.T),
+                lambda: [pin.aba(model, data, q, v, t) for q, v, t in zip(Q, QD, TAU)],
+            ),
+            "M": (
+                lambda: arm.M(Q),
+                None,
+                lambda: [pin.crba(model, data, q) for q in Q],
+            ),
+        }
+        for name, (ours, direct, raw) in cases.items():
+            repeat = 5 if N <= 10_000 else 2
+            t_ours = best(ours, repeat) / N * 1e6
+            t_raw = best(raw, repeat) / N * 1e6
+            if direct is not None:
+                t_direct = best(direct, repeat) / N * 1e6
+                print(
+                    f"| {name} | {N} | {t_ours:.2f} | {t_direct:.2f} | {t_raw:.2f} | {t_ours / t_direct:.2f} | {t_raw / t_ours:.2f} |"
+                )
+            else:
+                print(
+                    f"| {name} | {N} | {t_ours:.2f} | - | {t_raw:.2f} | - | {t_raw / t_ours:.2f} |"
+                )
+
+
+def rollout_table(batches, seconds: float) -> None:
+    import mujoco
+    from bench_simulate import mujoco_model
+    from mujoco import rollout
+
+    arm = rd.load("ur5")
+    model = mujoco_model(arm)
+    steps = round(seconds / 1e-3)
+    print()
+    print(
+        f"| B | simulate_batch [us per run-step] | mujoco.rollout [us per run-step] | rollout / robodyn |"
+    )
+    print("|---:|---:|---:|---:|")
+    for B in batches:
+        rng = np.random.default_rng(1)
+        Q0 = 0.3 * rng.standard_normal((B, 6))
+        QD0 = np.zeros((B, 6))
+        datas = [mujoco.MjData(model)]
+        state = np.zeros((B, mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
+        probe = mujoco.MjData(model)
+        for b in range(B):
+            probe.qpos[:], probe.qvel[:] = Q0[b], 0.0
+            mujoco.mj_getState(model, probe, state[b], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        control = np.zeros((B, steps, model.nu))
+        t_ours = best(lambda: rd.simulate_batch(arm, Q0, QD0, seconds), 3) / (B * steps) * 1e6
+        t_mj = (
+            best(lambda: rollout.rollout(model, datas, state, control, nstep=steps), 3)
+            / (B * steps)
+            * 1e6
+        )
+        print(f"| {B} | {t_ours:.2f} | {t_mj:.2f} | {t_mj / t_ours:.2f} |")
+
+
+def sweep_table(points: int) -> None:
+    import dask.distributed as distributed
+
+    grid = [
+        dict(
+            robot="elbow",
+            controller="computed-torque",
+            Kp=25.0 * (1 + i % 8),
+            Kv=10.0 + i % 4,
+            payload=0.1 * (i % 5),
+            duration=1.0,
+        )
+        for i in range(points)
+    ]
+    start = time.perf_counter()
+    for point in grid:
+        robustness(**point)
+    loop = time.perf_counter() - start
+    cluster = distributed.LocalCluster(
+        n_workers=os.cpu_count() or 2, threads_per_worker=1, processes=True, dashboard_address=None
+    )
+    with distributed.Client(cluster) as client:
+        client.run(lambda: __import__("robodyn").load("elbow"))  # warm the workers' imports
+        start = time.perf_counter()
+        rd.sweep(robustness, grid, client=client, progress=False)
+        dask = time.perf_counter() - start
+    cluster.close()
+    print()
+    print(f"| sweep of {points} one-second simulations | wall [s] | vs loop |")
+    print("|---|---:|---:|")
+    print(f"| plain loop | {loop:.2f} | 1.00 |")
+    print(
+        f"| rd.sweep on a LocalCluster of {os.cpu_count()} processes | {dask:.2f} | {dask / loop:.2f} |"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smaller sizes")
+    args = parser.parse_args()
+    print(environment(), f"{os.cpu_count()} cores, {rd.set_threads(1)} thread for ModelPool calls")
+    print()
+    stacked_table([100, 1000, 10_000] if args.quick else [100, 1000, 10_000, 100_000])
+    rollout_table([1, 16, 256] if args.quick else [1, 16, 256, 1024], 0.2 if args.quick else 1.0)
+    sweep_table(32 if args.quick else 256)
+
+
+if __name__ == "__main__":
+    main()
