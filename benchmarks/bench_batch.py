@@ -9,7 +9,6 @@ of 256 one-second simulations on Dask <= 1.2x the plain loop (cluster start-up e
 
 import argparse
 import os
-import statistics
 import time
 import warnings
 
@@ -88,7 +87,7 @@ def rollout_table(batches, seconds: float) -> None:
     steps = round(seconds / 1e-3)
     print()
     print(
-        f"| B | simulate_batch [us per run-step] | mujoco.rollout [us per run-step] | rollout / robodyn |"
+        "| B | simulate_batch [us per run-step] | mujoco.rollout [us per run-step] | rollout / robodyn |"
     )
     print("|---:|---:|---:|---:|")
     for B in batches:
