@@ -31,11 +31,15 @@ def _gain(value: ArrayLike, name: str, n: int | None) -> Array:
     gain = as_float_array(value, name, ndmin=1)
     if gain.shape == (1,) and n is not None:
         gain = np.full(n, gain[0])
-    if gain.ndim != 1 or (n is not None and gain.shape != (n,)) or not np.isfinite(gain).all():
+    per_run = gain.ndim == 2 and n is not None and gain.shape[1] == n  # (B, n): one row per run
+    if (
+        not per_run and (gain.ndim != 1 or (n is not None and gain.shape != (n,)))
+    ) or not np.isfinite(gain).all():
         raise InputError(
-            f"{name} must be a finite scalar or shape ({n},), got shape {gain.shape}",
+            f"{name} must be a finite scalar, shape ({n},), or (B, {n}) for per-run gains of "
+            f"simulate_batch; got shape {gain.shape}",
             argument=name,
-            expected=f"scalar or shape ({n},)",
+            expected=f"scalar, ({n},) or (B, {n})",
             got=f"shape {gain.shape}",
         )
     if (gain < 0).any():
@@ -123,8 +127,11 @@ class PD:
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
         q_d, qd_d, _ = self.reference(t)
-        shape = self.Kp.shape
-        if getattr(q, "shape", None) != shape or getattr(qd, "shape", None) != shape:
+        shape = self.Kp.shape[-1:]
+        if (
+            getattr(q, "shape", (None,))[-1:] != shape
+            or getattr(qd, "shape", (None,))[-1:] != shape
+        ):
             q, qd = (_state(x, len(self.Kp), type(self).__name__) for x in (q, qd))  # or (B, n)
         return self.Kp * (q_d - q) + self.Kv * (qd_d - qd)
 
@@ -331,6 +338,8 @@ class TaskSpaceComputedTorque(_TaskController):
         self.null_damping = check_scalar(null_damping, "null_damping", minimum=0.0)
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
+        if np.ndim(q) == 2:  # stacked states of simulate_batch: row by row
+            return np.array([self(t, qi, qdi) for qi, qdi in zip(q, qd)])
         arm = self.arm
         ts = arm.task_space(q, qd, self.frame, self.axes)
         e, yd_d, ydd_d = self.target.error(t, arm.frame_pose(q, self.frame))
@@ -355,6 +364,8 @@ class TaskSpacePD(_TaskController):
     """
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
+        if np.ndim(q) == 2:  # stacked states of simulate_batch: row by row
+            return np.array([self(t, qi, qdi) for qi, qdi in zip(q, qd)])
         arm = self.arm
         J = arm.jacobian(q, self.frame)[self.target.rows]
         e, yd_d, _ = self.target.error(t, arm.frame_pose(q, self.frame))

@@ -100,3 +100,45 @@ def test_bad_batch_arguments_are_input_errors(kwargs, match):
     args.update(kwargs)
     with pytest.raises(rd.InputError, match=match):
         rd.simulate_batch(rd.arms.elbow(), **args)
+
+
+def test_per_run_gains_and_task_space_controllers_run_in_a_batch():
+    arm = rd.arms.elbow()
+    Q0 = np.array([[0.5, -0.4], [0.6, -0.5]])
+    Kp = np.array([[100.0, 100.0], [25.0, 25.0]])  # one row of gains per run
+    Kv = np.array([[20.0, 20.0], [10.0, 10.0]])
+    reference = rd.trajectory.quintic([0.5, -0.4], [1.0, -0.75], 0.2)
+    batch = rd.simulate_batch(
+        arm, Q0, np.zeros((2, 2)), 0.2, controller=rd.control.ComputedTorque(arm, reference, Kp, Kv)
+    )
+    for b in range(2):
+        single = rd.simulate(
+            arm,
+            Q0[b],
+            [0, 0],
+            0.2,
+            controller=rd.control.ComputedTorque(arm, reference, Kp[b], Kv[b]),
+        )
+        np.testing.assert_allclose(batch[b].q, single.q, atol=1e-12)
+    Q0 = np.array([[0.5, -0.4], [0.51, -0.41]])
+    y0 = arm.frame_pose(Q0[0])[[0, 2], 3]
+    task = rd.control.TaskSpaceComputedTorque(
+        arm, rd.trajectory.quintic(y0, y0 + 0.02, 0.2), 100, 20
+    )
+    batch = rd.simulate_batch(arm, Q0, np.zeros((2, 2)), 0.2, controller=task)
+    single = rd.simulate(arm, Q0[1], [0, 0], 0.2, controller=task)
+    np.testing.assert_allclose(batch[1].q, single.q, atol=1e-12)
+
+
+def test_a_controller_that_raises_on_one_run_fails_that_run_only():
+    arm = rd.arms.elbow()
+
+    def law(t, Q, QD):
+        if Q.ndim == 2 and t > 0.02:
+            raise rd.InputError("this block is bad", argument="q", expected="", got="")
+        if Q.ndim == 1 and Q[0] > 0.45:
+            raise rd.InputError("run too far", argument="q", expected="", got="")
+        return np.zeros_like(Q)
+
+    batch = rd.simulate_batch(arm, [[0.1, 0.0], [0.5, 0.0]], np.zeros((2, 2)), 0.05, controller=law)
+    assert list(batch.failed) == [1] and "run too far" in batch.failed[1][1]

@@ -211,8 +211,12 @@ class _Batch:
         QD.setflags(write=False)
         try:
             U = np.asarray(self.controller(t, Q, QD), dtype=np.float64)
+        except RobodynError:
+            if t == 0.0:
+                raise
+            U = self._row_by_row(t, Q, QD)  # find the runs it refuses, and stop those alone
         except (TypeError, ValueError) as err:
-            if t == 0.0 and not isinstance(err, RobodynError):
+            if t == 0.0:
                 raise InputError(
                     f"controller(0, Q0, QD0) failed on stacked states: {err}",
                     argument="controller",
@@ -231,6 +235,15 @@ class _Batch:
         for b in np.flatnonzero(bad):
             self._fail(int(b), t, "the controller returned NaN or infinity")
         return np.where(self.alive[:, None], U, 0.0)
+
+    def _row_by_row(self, t: float, Q: Array, QD: Array) -> Array:
+        U = np.zeros((self.B, self.n))
+        for b in np.flatnonzero(self.alive):
+            try:
+                U[b] = self.controller(t, Q[b], QD[b])
+            except RobodynError as err:
+                self._fail(int(b), t, f"the controller refused the state: {err}")
+        return U
 
     def derivative(self, X: Array, U: Array) -> Array:
         n, arm = self.n, self.arm
