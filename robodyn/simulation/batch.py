@@ -19,9 +19,9 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn import stacked
-from robodyn.checks import MAX_INPUT, check_arm, check_path, check_time, check_writable
+from robodyn.checks import MAX_INPUT, check_arm, check_path, check_time
 from robodyn.errors import InputError, RobodynError
-from robodyn.simulation.record import Trajectory
+from robodyn.simulation.record import Trajectory, write_npz
 from robodyn.simulation.simulate import hold_steps, step_count
 
 if TYPE_CHECKING:
@@ -81,28 +81,21 @@ class BatchTrajectory:
 
     def save(self, path: str | Path) -> Path:
         """Write the batch to a .npz file; returns the path."""
-        path = check_path(path, "path")
-        check_writable(path)
         failed = np.array([[b, t] for b, (t, _) in self.failed.items()], dtype=float).reshape(-1, 2)
         reasons = np.array([r for _, r in self.failed.values()], dtype=str)
-        try:
-            with path.open("wb") as stream:
-                np.savez(
-                    stream,
-                    t=self.t,
-                    q=self.q,
-                    qd=self.qd,
-                    qdd=self.qdd,
-                    tau=self.tau,
-                    energy=self.energy,
-                    failed=failed,
-                    reasons=reasons,
-                    robot=np.array(self.robot),
-                    joint_names=np.array(self.joint_names, dtype=str),
-                )
-        except OSError as err:
-            raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
-        return path
+        return write_npz(
+            path,
+            t=self.t,
+            q=self.q,
+            qd=self.qd,
+            qdd=self.qdd,
+            tau=self.tau,
+            energy=self.energy,
+            failed=failed,
+            reasons=reasons,
+            robot=np.array(self.robot),
+            joint_names=np.array(self.joint_names, dtype=str),
+        )
 
     @classmethod
     def load(cls, path: str | Path) -> BatchTrajectory:

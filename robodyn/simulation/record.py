@@ -73,21 +73,14 @@ class Trajectory:
         Raises:
             RobodynError: the path cannot be written.
         """
-        path = check_path(path, "path")
-        check_writable(path)
         arrays = {name: getattr(self, name) for name in (*self._FIELDS, *self._OPTIONAL)}
-        try:
-            with path.open("wb") as stream:
-                np.savez(
-                    stream,
-                    **arrays,
-                    robot=np.array(self.robot),
-                    joint_names=np.array(self.joint_names, dtype=str),
-                    actuator_state_names=np.array(self.actuator_state_names, dtype=str),
-                )
-        except OSError as err:
-            raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
-        return path
+        return write_npz(
+            path,
+            **arrays,
+            robot=np.array(self.robot),
+            joint_names=np.array(self.joint_names, dtype=str),
+            actuator_state_names=np.array(self.actuator_state_names, dtype=str),
+        )
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:
@@ -166,6 +159,22 @@ class Trajectory:
         from robodyn.viz.plotting import plot_trajectory
 
         return plot_trajectory(self, check_path(path, "path"), reference, currents)
+
+
+def write_npz(path: str | Path, **arrays: Any) -> Path:
+    """Write ``arrays`` to a .npz file at ``path``; returns the path.
+
+    Raises:
+        RobodynError: the path cannot be written (a missing folder, a full disk, ...).
+    """
+    path = check_path(path, "path")
+    check_writable(path)
+    try:
+        with path.open("wb") as stream:
+            np.savez(stream, **arrays)
+    except OSError as err:
+        raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
+    return path
 
 
 def _checked_arrays(
