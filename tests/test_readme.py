@@ -1,4 +1,5 @@
-"""The README's Python snippets that show what they print print exactly that."""
+"""The Python snippets of the README and the docs that show what they print print exactly
+that (the docs cannot drift from the code)."""
 
 from __future__ import annotations
 
@@ -9,20 +10,26 @@ from pathlib import Path
 
 import pytest
 
-README = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
-SHOWN = re.findall(
-    r"```python\n((?:(?!```).)*?)```\s*\nprints\s*\n\s*```\n((?:(?!```).)*?)```", README, re.S
+ROOT = Path(__file__).resolve().parent.parent
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+PATTERN = r"```python\n((?:(?!```).)*?)```\s*\nprints\s*\n\s*```\n((?:(?!```).)*?)```"
+SHOWN = [
+    (page.name, code, printed)
+    for page in PAGES
+    for code, printed in re.findall(PATTERN, page.read_text(encoding="utf-8"), re.S)
+]
+
+
+def test_the_pages_show_printed_snippets():
+    assert len(SHOWN) >= 6 and any(page == "README.md" for page, _, _ in SHOWN)
+
+
+@pytest.mark.parametrize(
+    "page, code, printed", SHOWN, ids=[f"{page}-{i}" for i, (page, _, _) in enumerate(SHOWN)]
 )
-
-
-def test_the_readme_shows_printed_snippets():
-    assert len(SHOWN) >= 2
-
-
-@pytest.mark.parametrize("code, printed", SHOWN, ids=[f"snippet{i}" for i in range(len(SHOWN))])
-def test_a_readme_snippet_prints_what_the_readme_shows(code, printed, monkeypatch, tmp_path):
+def test_a_snippet_prints_what_its_page_shows(page, code, printed, monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        exec(compile(code, "README.md", "exec"), {})
+        exec(compile(code, page, "exec"), {})
     assert out.getvalue().strip() == printed.strip()

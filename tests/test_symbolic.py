@@ -19,7 +19,9 @@ from robodyn.symbolic import derive, errata, substitute, textbook
 
 errata_module = __import__("importlib").import_module("robodyn.symbolic.errata")
 
-README = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+SYMBOLIC_PAGE = (Path(__file__).resolve().parent.parent / "docs" / "symbolic.md").read_text(
+    encoding="utf-8"
+)
 
 CHAIN_RPR = """<robot name="rpr">
   <link name="base"/>
@@ -202,9 +204,9 @@ def test_every_erratum_differs_and_every_other_entry_agrees():
         assert sp.simplify(e.printed - e.derived) != 0
 
 
-def test_the_readme_errata_table_is_generated():
-    block = re.search(r"<!-- errata:start -->\n(.*?)\n<!-- errata:end -->", README, re.S)
-    assert block, "README has no generated errata block"
+def test_the_documented_errata_table_is_generated():
+    block = re.search(r"<!-- errata:start -->\n(.*?)\n<!-- errata:end -->", SYMBOLIC_PAGE, re.S)
+    assert block, "docs/symbolic.md has no generated errata block"
     assert block.group(1).strip() == errata_module.markdown().strip()
 
 
