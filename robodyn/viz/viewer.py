@@ -212,6 +212,25 @@ class Viewer:
     def __repr__(self) -> str:
         return f"Viewer({self.arm.name!r}, url={self.url!r})"
 
+    def _repr_html_(self) -> str:
+        """The scene inline in Jupyter: the self-contained page (animation included) in an
+        iframe, so it shows without a server and stays in the saved notebook."""
+        import html
+
+        from robodyn.viz.page import scene_html
+
+        page = html.escape(scene_html(self.window), quote=True)
+        return (
+            f'<iframe srcdoc="{page}" style="width: 100%; height: 420px; border: none" '
+            'title="robodyn Meshcat scene"></iframe>'
+        )
+
+    def animate(self, traj: Trajectory, speed: float = 1.0) -> Viewer:
+        """Add traj's motion to the scene as a Meshcat animation (what :meth:`save_html`
+        writes); returns the viewer, so that a notebook cell ending in it shows the motion."""
+        self._animate(traj, speed)
+        return self
+
     # --- internals -----------------------------------------------------------------------
 
     def _frames(self, traj: Trajectory, speed: float) -> tuple[np.ndarray, np.ndarray]:
