@@ -33,3 +33,25 @@ def test_a_snippet_prints_what_its_page_shows(page, code, printed, monkeypatch, 
     with contextlib.redirect_stdout(out):
         exec(compile(code, page, "exec"), {})
     assert out.getvalue().strip() == printed.strip()
+
+
+BLOCK = r"```python\n((?:(?!```).)*?)```"
+RUNNABLE = [
+    (page.name, re.findall(BLOCK, page.read_text(encoding="utf-8"), re.S)) for page in PAGES
+]
+
+
+@pytest.mark.parametrize(
+    "page, blocks", [(p, b) for p, b in RUNNABLE if b], ids=[p for p, b in RUNNABLE if b]
+)
+def test_every_python_block_of_a_page_runs(page, blocks, monkeypatch, tmp_path):
+    """A page's blocks run in order in one namespace, as a reader would paste them."""
+    monkeypatch.chdir(tmp_path)
+    namespace: dict[str, object] = {}
+    with contextlib.redirect_stdout(io.StringIO()):
+        for k, code in enumerate(blocks):
+            exec(compile(code, f"{page} block {k}", "exec"), namespace)
+
+
+def test_every_page_with_python_has_its_blocks_run():
+    assert sum(len(b) for _, b in RUNNABLE) >= 10
