@@ -25,7 +25,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn import kinematics
-from robodyn.checks import as_float_array
+from robodyn.checks import as_float_array, checked_vector
 from robodyn.errors import InputError, SingularInertiaError, SingularJacobianError
 
 if TYPE_CHECKING:
@@ -77,11 +77,13 @@ class TaskSpace:
     def force(self, tau: ArrayLike) -> Vector:
         """The task force of joint torques tau (shape (n,)): Jbar^T tau, shape (m,) (J^-T tau
         for a square J)."""
-        return np.asarray(self.Jbar.T @ _vector(tau, self.J.shape[1], "tau"), dtype=np.float64)
+        return np.asarray(
+            self.Jbar.T @ checked_vector(tau, "tau", self.J.shape[1]), dtype=np.float64
+        )
 
     def torque(self, f: ArrayLike) -> Vector:
         """Joint torques J^T f, shape (n,), producing the task force f (shape (m,))."""
-        return np.asarray(self.J.T @ _vector(f, self.J.shape[0], "f"), dtype=np.float64)
+        return np.asarray(self.J.T @ checked_vector(f, "f", self.J.shape[0]), dtype=np.float64)
 
     def kinetic_energy(self) -> float:
         """ydot^T M_y ydot / 2, [J]: the arm's kinetic energy when J is square."""
@@ -186,15 +188,3 @@ def _rotation(T: ArrayLike) -> Matrix:
             got=f"shape {value.shape}",
         )
     return R
-
-
-def _vector(x: ArrayLike, size: int, name: str) -> Vector:
-    value = as_float_array(x, name)
-    if value.shape != (size,) or not np.isfinite(value).all():
-        raise InputError(
-            f"{name} must be a finite vector of shape ({size},), got shape {value.shape}",
-            argument=name,
-            expected=f"shape ({size},)",
-            got=f"shape {value.shape}",
-        )
-    return value

@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
-
-import pytest
 
 import robodyn as rd
 
@@ -29,8 +26,7 @@ def test_every_page_is_in_the_navigation():
 
 
 def test_the_site_builds_strictly(tmp_path):
-    if shutil.which("mkdocs") is None and not os.environ.get("CI"):
-        pytest.skip("the docs extra is not installed (pip install '.[docs]')")  # CI always builds
+    # the docs extra is part of the test extra: the site is always built
     result = subprocess.run(
         [sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(tmp_path / "site")],
         cwd=ROOT,

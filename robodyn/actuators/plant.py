@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robodyn.actuators.dc_motor import DCMotor
 from robodyn.actuators.hydraulic import Hydraulic
-from robodyn.checks import as_float_array, check_arm
+from robodyn.checks import check_arm, checked_vector
 from robodyn.errors import InputError, RobodynError
 
 if TYPE_CHECKING:
@@ -422,16 +422,7 @@ class Plant:
         return self._vector(u, self.n, "u")
 
     def _vector(self, value: ArrayLike, size: int, name: str) -> Vector:
-        x = as_float_array(value, name)
-        if x.shape != (size,) or not np.isfinite(x).all():
-            raise InputError(
-                f"{name} must be a finite vector of shape ({size},) for the plant of "
-                f"{self.name}, got shape {x.shape}",
-                argument=name,
-                expected=f"shape ({size},)",
-                got=f"shape {x.shape}",
-            )
-        return x
+        return checked_vector(value, name, size)
 
     def _actuator_jacobians(
         self, f: Any, qd: Vector, z: Vector, u: Vector
