@@ -1,0 +1,22 @@
+"""Controllers: any callable ``controller(t, q, qd) -> tau``, or a :class:`Controller` with
+memory. Joint space (:mod:`~robodyn.control.joint`), task space (:mod:`~robodyn.control.task`)
+and actuator inputs on plants (:mod:`~robodyn.control.voltage`)."""
+
+from robodyn.control.base import Controller
+from robodyn.control.demo import CONTROLLERS, demo_controller
+from robodyn.control.joint import PD, ComputedTorque, PDGravity
+from robodyn.control.task import TaskSpaceComputedTorque, TaskSpacePD
+from robodyn.control.voltage import CurrentLoop, Voltage
+
+__all__ = [
+    "CONTROLLERS",
+    "ComputedTorque",
+    "Controller",
+    "CurrentLoop",
+    "PD",
+    "PDGravity",
+    "TaskSpaceComputedTorque",
+    "TaskSpacePD",
+    "Voltage",
+    "demo_controller",
+]

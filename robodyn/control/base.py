@@ -1,0 +1,165 @@
+"""The controller protocol: :class:`Controller` (controllers with memory) and the checks every
+controller shares (gains, references, states).
+
+A controller is any callable ``controller(t, q, qd) -> tau``; one with memory subclasses
+:class:`Controller`: it has a state z of ``state_size`` entries that the simulation integrates
+with the plant (``period=None``: ``zdot = derivative(t, q, qd, z)``, by the same integrator and
+at the same stages as the plant) or updates at the sample times ``t = k period``
+(``z_next = update(t, q, qd, z)``, the output held between samples). Its output is
+``output(t, q, qd, z)``. At a sample time t_k the output uses the state z_k and the update gives
+z_(k+1), the state-space difference equation u_k = h(y_k, z_k), z_(k+1) = g(y_k, z_k).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robodyn.checks import as_float_array, check_time
+from robodyn.errors import InputError
+from robodyn.trajectory import Hold, Reference
+
+Array = NDArray[np.float64]
+
+
+class Controller:
+    """Base of controllers with memory (see the module).
+
+    Subclasses set ``state_size`` and ``state_names`` and define :meth:`output`, and
+    :meth:`derivative` (continuous state) or :meth:`update` (sampled state); the defaults are
+    no state, ``z0 = 0``, ``zdot = 0`` and, for a sampled controller, the forward-Euler step
+    ``z + period * derivative(...)`` of its continuous law (so any continuous controller runs
+    digitally once it has a ``period``). A controller whose ``uses_actuator_state`` is True
+    also receives ``s=``, the plant's actuator states (shape (k,)), in all three.
+
+    Attributes:
+        state_size: entries of z (0: none).
+        state_names: one name per entry of z.
+        period: None (continuous) or the sample period [s], a whole multiple of the step.
+        uses_actuator_state: whether output/derivative/update receive ``s=``.
+    """
+
+    state_size: int = 0
+    state_names: list[str] = []
+    period: float | None = None
+    uses_actuator_state: bool = False
+
+    def initial_state(self, q0: Array, qd0: Array) -> Array:
+        """z0, shape (state_size,), at the start (q0, qd0, shape (n,)); zeros by default."""
+        return np.zeros(self.state_size)
+
+    def output(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
+        """tau (shape (n,)): torques, or the actuator inputs on a plant."""
+        raise NotImplementedError(f"{type(self).__name__} defines no output()")
+
+    def derivative(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
+        """zdot, shape (state_size,), of a continuous state; zeros by default."""
+        return np.zeros(self.state_size)
+
+    def update(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
+        """z at the next sample, shape (state_size,); by default z + period * derivative."""
+        period = self.period if self.period is not None else 0.0
+        return np.asarray(z + period * self.derivative(t, q, qd, z, **kwargs), dtype=np.float64)
+
+    def __call__(self, t: float, q: Array, qd: Array) -> Array:
+        """The output at the initial state z0 (the whole controller when it has no state)."""
+        z = self.initial_state(q, qd) if self.state_size else _EMPTY
+        return self.output(t, q, qd, z)
+
+
+_EMPTY = np.zeros(0)
+_EMPTY.flags.writeable = False
+
+
+def check_period(period: Any) -> float | None:
+    """A controller's sample period: None or a time > 0 [s].
+
+    Raises:
+        InputError: not None and not a finite time > 0.
+    """
+    return None if period is None else check_time(period, "period")
+
+
+def gain(value: ArrayLike, name: str, n: int | None) -> Array:
+    gain = as_float_array(value, name, ndmin=1)
+    if gain.shape == (1,) and n is not None:
+        gain = np.full(n, gain[0])
+    per_run = gain.ndim == 2 and n is not None and gain.shape[1] == n  # (B, n): one row per run
+    if (
+        not per_run and (gain.ndim != 1 or (n is not None and gain.shape != (n,)))
+    ) or not np.isfinite(gain).all():
+        raise InputError(
+            f"{name} must be a finite scalar, shape ({n},), or (B, {n}) for per-run gains of "
+            f"simulate_batch; got shape {gain.shape}",
+            argument=name,
+            expected=f"scalar, ({n},) or (B, {n})",
+            got=f"shape {gain.shape}",
+        )
+    if (gain < 0).any():
+        raise InputError(
+            f"{name} must be >= 0 (a negative gain destabilizes), got {gain.tolist()}",
+            argument=name,
+            expected=">= 0",
+            got=str(gain.tolist()),
+        )
+    return gain
+
+
+def probe_reference(reference: Any, size: int | None, pose: bool = False) -> tuple[Any, ...]:
+    """reference(0.0), checked: three arrays, the first (n,) (or (4, 4) for a pose reference)."""
+    try:
+        values = tuple(reference(0.0))
+    except (TypeError, ValueError) as err:
+        values = ()
+        if isinstance(err, ValueError) and not isinstance(err, InputError):
+            raise InputError(
+                f"reference(0) failed: {err}",
+                argument="reference",
+                expected="(q_d, qd_d, qdd_d)",
+                got=type(err).__name__,
+            ) from err
+    shapes = [np.shape(v) for v in values] if len(values) == 3 else []
+    first_ok = bool(shapes) and (
+        shapes[0] == (4, 4)
+        if pose
+        else len(shapes[0]) == 1 and shapes[0][0] == (size or shapes[0][0])
+    )
+    if not first_ok:
+        raise InputError(
+            "a reference must be a callable r(t) -> (q_d, qd_d, qdd_d) of arrays of shape "
+            f"({size if size is not None else 'n'},) (or a set point); r(0) gave {values!r:.80}",
+            argument="reference",
+            expected="r(t) -> three arrays",
+            got=repr(values)[:80],
+        )
+    return values
+
+
+def as_reference(target: Any, n: int | None) -> Reference:
+    if callable(target):
+        probe_reference(target, n)
+        return target  # type: ignore[no-any-return]
+    reference = Hold(target)
+    if n is not None and reference.q.shape != (n,):
+        raise InputError(
+            f"q_ref has shape {reference.q.shape}, expected ({n},)",
+            argument="q_ref",
+            expected=f"shape ({n},)",
+            got=f"shape {reference.q.shape}",
+        )
+    return reference
+
+
+def checked_state(x: Any, size: int, name: str) -> Array:
+    """A joint vector given to a controller called directly, or an InputError."""
+    value = as_float_array(x, "q")
+    if value.shape[-1:] != (size,) or value.ndim > 2:  # one state, or stacked (B, n)
+        raise InputError(
+            f"{name} got q of shape {value.shape}; it was built for {size} joints",
+            argument="q",
+            expected=f"shape ({size},)",
+            got=f"shape {value.shape}",
+        )
+    return value

@@ -1,0 +1,63 @@
+"""The demonstration controllers of ``robodyn simulate --controller``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from robodyn.control.base import Array
+from robodyn.control.joint import PD, ComputedTorque, PDGravity
+from robodyn.control.task import TaskSpaceComputedTorque
+from robodyn.errors import InputError
+from robodyn.trajectory import Reference, quintic
+
+#: The controllers of ``robodyn simulate --controller``.
+CONTROLLERS = ("computed-torque", "pd-gravity", "pd", "task-space", "none")
+
+
+def demo_controller(
+    arm: Any, kind: str, q0: Array, q1: Array, duration: float
+) -> tuple[Any, Reference | None, str]:
+    """(controller, joint reference or None, description) of a demonstration run from q0 to q1
+    (shape (n,)) over ``duration`` [s]: computed torque (Kp = 100, Kv = 20: critically damped
+    at 10 rad/s) tracking a quintic that arrives at 3/4 of the duration; PD or PD plus gravity
+    with gains 100 and 20 scaled by M(q1)'s diagonal (each joint's inertia), regulating to q1;
+    task-space computed torque (the same gains) moving the tool along a straight-line quintic
+    (a pose quintic with six axes) from its pose at q0 to its pose at q1; or no control."""
+    if kind == "computed-torque":
+        reference = quintic(q0, q1, 0.75 * duration)
+        controller = ComputedTorque(arm, reference, Kp=100.0, Kv=20.0)
+        return (
+            controller,
+            reference,
+            f"computed torque tracking a quintic to q1 in {0.75 * duration:g} s",
+        )
+    if kind in ("pd", "pd-gravity"):
+        scale = np.diag(arm.M(q1))  # gains sized to each joint's inertia
+        if kind == "pd":
+            return PD(100.0 * scale, 20.0 * scale, q1), None, "pd regulating to q1"
+        return PDGravity(arm, 100.0 * scale, 20.0 * scale, q1), None, "pd-gravity regulating to q1"
+    if kind == "task-space":
+        from robodyn.trajectory import pose_quintic
+
+        axes = arm.task_axes()
+        T0, T1 = arm.frame_pose(q0), arm.frame_pose(q1)
+        rows = ["x", "y", "z"]
+        if all(a in rows for a in axes):
+            index = [rows.index(a) for a in axes]
+            task: Any = quintic(T0[index, 3], T1[index, 3], 0.75 * duration)
+        else:
+            task = pose_quintic(T0, T1, 0.75 * duration)
+        # a plant: its mechanical part, so that the torques are what the actuators must add
+        tracker = TaskSpaceComputedTorque(getattr(arm, "equivalent", arm), task, Kp=100.0, Kv=20.0)
+        what = f"task-space computed torque moving the tool ({', '.join(axes)}) along a quintic"
+        return tracker, None, f"{what} in {0.75 * duration:g} s"
+    if kind == "none":
+        return None, None, "free motion"
+    raise InputError(
+        f"controller {kind!r} is unknown; valid: {', '.join(CONTROLLERS)}",
+        argument="controller",
+        expected=" | ".join(CONTROLLERS),
+        got=repr(kind),
+    )
