@@ -156,3 +156,16 @@ class InverseKinematicsError(RobodynError):
         super().__init__(message)
         self.q = q
         self.residual = residual
+
+
+class MissingDependencyError(RobodynError):
+    """An optional dependency is not installed; the message names the extra that brings it.
+
+    Attributes:
+        module: the module that could not be imported.
+        extra: the robodyn extra that installs it (``pip install "robodyn[<extra>]"``).
+    """
+
+    def __init__(self, message: str, module: str, extra: str) -> None:
+        super().__init__(message)
+        self.module, self.extra = module, extra
