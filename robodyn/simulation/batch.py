@@ -1,33 +1,41 @@
 """Many runs at once: :func:`simulate_batch` and the :class:`BatchTrajectory` it returns.
 
-B runs of one arm step together in one vectorized RK4 on states of shape (B, 2n), their forward
-dynamics in one ``abaInParallel`` per stage. Controllers get (t, Q, QD) of shape (B, n) and
-return (B, n): robodyn's PD, PDGravity and ComputedTorque work unchanged (through the stacked
-dynamics). A run that diverges (NaN or infinite state, singular M, a bad controller row, a
-radius reaching 0) stops alone: its samples from then on repeat its last good state, and
-``batch.failed`` says when and why; the other runs go on.
+B runs of one arm or plant step together through the integrator that :func:`rd.simulate` uses
+(RK4 on states of shape (B, state_size)), their forward dynamics in one ``abaInParallel`` per
+stage (:class:`~robodyn.simulation.system.Rows`). Controllers get (t, Q, QD) of shape (B, n) and
+return (B, n): robodyn's PD, PDGravity, ComputedTorque and controllers with memory work
+unchanged (through the stacked dynamics). Each row equals ``rd.simulate`` of that row. A run
+that diverges (NaN or infinite state, singular M, a bad controller row, a radius reaching 0)
+stops alone: its samples from then on repeat its last good state, and ``batch.failed`` says
+when and why; the other runs go on.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn import stacked
-from robodyn.checks import MAX_INPUT, check_arm, check_path, check_time
+from robodyn.actuators.plant import Plant
+from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_path, check_time
 from robodyn.errors import InputError, RobodynError
-from robodyn.simulation.record import Trajectory, write_npz
-from robodyn.simulation.simulate import hold_steps, step_count
+from robodyn.simulation import integrators
+from robodyn.simulation.closed_loop import close_loop, controller_period
+from robodyn.simulation.record import Trajectory, checked_arrays, write_npz
+from robodyn.simulation.simulate import hold_steps, plant_system, step_count
+from robodyn.simulation.system import Disturbance, Rows
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
 
 Array = NDArray[np.float64]
+#: Most values a batch may record (B runs x N samples x its columns): 4 GB of float64.
+MAX_BATCH_VALUES = 500_000_000
+_KEYS = ("t", "q", "qd", "qdd", "tau", "energy", "u", "actuator_state", "controller_state")
 
 
 @dataclass
@@ -40,6 +48,8 @@ class BatchTrajectory:
         energy: T + P, shape (B, N), [J].
         failed: run index -> (time [s], reason) for the runs that stopped.
         robot, joint_names: as in :class:`Trajectory`.
+        u: the inputs, shape (B, N, n) (tau for an arm); actuator_state (B, N, k) and
+            controller_state (B, N, c) with their names, as in :class:`Trajectory`.
     """
 
     t: Array
@@ -51,6 +61,20 @@ class BatchTrajectory:
     failed: dict[int, tuple[float, str]] = field(default_factory=dict)
     robot: str = ""
     joint_names: list[str] = field(default_factory=list)
+    u: Array = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    actuator_state: Array = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    actuator_state_names: list[str] = field(default_factory=list)
+    controller_state: Array = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    controller_state_names: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        B, N = self.q.shape[:2]
+        if self.u.size == 0:
+            self.u = np.array(self.tau, dtype=np.float64)
+        if self.actuator_state.size == 0:
+            self.actuator_state = np.zeros((B, N, len(self.actuator_state_names)))
+        if self.controller_state.size == 0:
+            self.controller_state = np.zeros((B, N, len(self.controller_state_names)))
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
@@ -77,6 +101,11 @@ class BatchTrajectory:
             self.energy[b],
             self.robot,
             list(self.joint_names),
+            u=self.u[b],
+            actuator_state=self.actuator_state[b],
+            actuator_state_names=list(self.actuator_state_names),
+            controller_state=self.controller_state[b],
+            controller_state_names=list(self.controller_state_names),
         )
 
     def save(self, path: str | Path) -> Path:
@@ -85,21 +114,20 @@ class BatchTrajectory:
         reasons = np.array([r for _, r in self.failed.values()], dtype=str)
         return write_npz(
             path,
-            t=self.t,
-            q=self.q,
-            qd=self.qd,
-            qdd=self.qdd,
-            tau=self.tau,
-            energy=self.energy,
+            **{key: getattr(self, key) for key in _KEYS},
             failed=failed,
             reasons=reasons,
             robot=np.array(self.robot),
             joint_names=np.array(self.joint_names, dtype=str),
+            actuator_state_names=np.array(self.actuator_state_names, dtype=str),
+            controller_state_names=np.array(self.controller_state_names, dtype=str),
         )
 
     @classmethod
     def load(cls, path: str | Path) -> BatchTrajectory:
-        """Read a batch written by :meth:`save`.
+        """Read a batch written by :meth:`save`, checking every array as
+        :meth:`Trajectory.load` does (numbers, finite, shapes, increasing t) and the failed
+        runs (indices in range, times within t, reasons).
 
         Raises:
             FileNotFoundError: no file there.
@@ -110,202 +138,323 @@ class BatchTrajectory:
         path = check_path(path, "path")
         if not path.exists():
             raise FileNotFoundError(f"no batch file at {str(path)!r}")
+        where = repr(str(path))
+        if not path.is_file():
+            raise RobodynError(f"cannot read {where} as a robodyn batch: not a regular file")
+        required = ("t", "q", "qd", "qdd", "tau", "energy", "failed", "reasons", "robot")
         try:
             with np.load(path, allow_pickle=False) as data:
-                arrays = {
-                    k: np.asarray(data[k])
-                    for k in (
-                        "t",
-                        "q",
-                        "qd",
-                        "qdd",
-                        "tau",
-                        "energy",
-                        "failed",
-                        "reasons",
-                        "robot",
-                        "joint_names",
-                    )
-                }
+                if not isinstance(data, np.lib.npyio.NpzFile):
+                    raise TypeError("not an .npz archive")
+                missing = [k for k in (*required, "joint_names") if k not in data]
+                arrays = {k: np.asarray(data[k]) for k in _KEYS if k in data}
+                failed, reasons = (
+                    np.asarray(data[k]) if k in data else None for k in ("failed", "reasons")
+                )
+                robot, names = data.get("robot"), data.get("joint_names")
+                empty = np.zeros(0, dtype=str)
+                state_names = data.get("actuator_state_names", empty)
+                controller_names = data.get("controller_state_names", empty)
         except (OSError, ValueError, EOFError, KeyError, TypeError, zipfile.BadZipFile) as err:
             raise RobodynError(
-                f"cannot read {str(path)!r} as a robodyn batch: {type(err).__name__}: {err}"
+                f"cannot read {where} as a robodyn batch (.npz written by BatchTrajectory.save):"
+                f" {type(err).__name__}: {err}"
             ) from err
-        B, N = arrays["q"].shape[:2] if arrays["q"].ndim == 3 else (-1, -1)
-        shapes_ok = (
-            arrays["t"].shape == (N,)
-            and all(arrays[k].shape == arrays["q"].shape for k in ("qd", "qdd", "tau"))
-            and arrays["energy"].shape == (B, N)
-            and all(np.isfinite(arrays[k]).all() for k in ("t",))
+        if missing:
+            raise RobodynError(f"{where} is not a robodyn batch: it lacks {', '.join(missing)}")
+        out = checked_arrays(
+            arrays, robot, names, state_names, controller_names, where, what="batch"
         )
-        if B < 0 or not shapes_ok:
-            raise RobodynError(f"{str(path)!r} is not a consistent robodyn batch (array shapes)")
-        failed = {
-            int(b): (float(t), str(r)) for (b, t), r in zip(arrays["failed"], arrays["reasons"])
-        }
-        q, qd, qdd, tau, energy = (
-            arrays[k].astype(float) for k in ("q", "qd", "qdd", "tau", "energy")
+        out["failed"] = _checked_failures(failed, reasons, out, where)
+        return cls(**out)
+
+
+def _checked_failures(failed: Any, reasons: Any, out: dict[str, Any], where: str) -> Any:
+    """The failed runs of a loaded batch, {run: (time, reason)}, or a RobodynError."""
+    B, t = len(out["q"]), out["t"]
+    ok = (
+        failed is not None
+        and reasons is not None
+        and failed.dtype.kind in "iuf"
+        and failed.ndim == 2
+        and failed.shape[1] == 2
+        and reasons.shape == (len(failed),)
+        and (reasons.size == 0 or reasons.dtype.kind == "U")
+        and bool(np.isfinite(failed).all())
+    )
+    runs = failed[:, 0] if ok else np.zeros(0)
+    if ok:
+        ok = bool(
+            (runs == np.round(runs)).all()
+            and ((runs >= 0) & (runs < B)).all()
+            and len(set(runs.tolist())) == len(runs)
+            and ((failed[:, 1] >= t[0]) & (failed[:, 1] <= t[-1])).all()
         )
-        names = [str(x) for x in arrays["joint_names"]]
-        t = arrays["t"].astype(float)
-        return cls(t, q, qd, qdd, tau, energy, failed, str(arrays["robot"]), names)
+    if not ok:
+        raise RobodynError(
+            f"{where} is not a valid robodyn batch: failed must list distinct runs in [0, {B}) "
+            f"with times within [{t[0]:g}, {t[-1]:g}] s and one reason each"
+        )
+    return {int(b): (float(time), str(r)) for (b, time), r in zip(failed, reasons)}
 
 
 def simulate_batch(
-    arm: Manipulator,
+    arm: Manipulator | Plant,
     Q0: ArrayLike,
     QD0: ArrayLike,
     duration: float,
     dt: float = 1e-3,
     controller: Any = None,
     control_dt: float | None = None,
+    actuator_state0: ArrayLike | None = None,
+    *,
+    disturbance: Disturbance | None = None,
 ) -> BatchTrajectory:
-    """B runs of ``arm`` from the rows of Q0, QD0 (shape (B, n)) for ``duration`` [s], RK4 with
-    step dt [s]; ``controller(t, Q, QD) -> (B, n)`` (None: no torque), evaluated at every stage
-    (``control_dt=None``) or sampled and held every control_dt seconds.
+    """B runs of ``arm`` (or a plant) from the rows of Q0, QD0 (shape (B, n)) for ``duration``
+    [s], RK4 with step dt [s], as :func:`rd.simulate` runs each row.
+
+    Args:
+        arm: an arm, or a plant (``rd.actuated``).
+        Q0, QD0: initial states, shape (B, n), B >= 1.
+        duration, dt: as for :func:`rd.simulate`.
+        controller: ``controller(t, Q, QD) -> (B, n)`` (None: no input), or an
+            :class:`rd.control.Controller` on stacked states (its state (B, c)); evaluated at
+            every stage or sampled every control_dt seconds (or its own ``period``).
+        actuator_state0: a plant's initial actuator states, (k,) for every run or (B, k).
+        disturbance: ``tau_d(t) -> (n,) or (B, n)`` added to the joint torques.
 
     Raises:
-        InputError: bad arguments (shapes, times, a controller that is no callable or returns
-            the wrong shape at t = 0).
+        InputError: bad arguments (shapes, times, B = 0, a batch too large to record, a
+            controller that is no callable or returns the wrong shape at t = 0).
     """
-    check_arm(arm, "simulate_batch")
+    check_arm(arm, "simulate_batch", plants=True)
     Q = arm.joints.rows(Q0, "Q0")
     QD = arm.joints.rows(QD0, "QD0", len(Q))
+    B = len(Q)
+    if B == 0:
+        raise InputError(
+            "Q0 holds no run; a batch needs at least one row (B >= 1)",
+            argument="Q0",
+            expected="shape (B, n), B >= 1",
+            got="shape (0, n)",
+        )
     duration, dt = check_time(duration, "duration"), check_time(dt, "dt")
     steps = step_count(duration, dt)
     dt = duration / steps
-    hold = hold_steps(control_dt, dt)
-    if controller is not None and not callable(controller):
+    hold = hold_steps(controller_period(controller, control_dt, dt), dt)
+    push = _batch_disturbance(arm.n, B, disturbance)
+    one, _ = plant_system(arm, None, None)
+    system = Rows(one, push)
+    Z0 = _actuator_states(arm, actuator_state0, B)
+    width = 5 * arm.n + Z0.shape[1] + 1 + int(getattr(controller, "state_size", 0) or 0)
+    if B * (steps + 1) * width > MAX_BATCH_VALUES:
         raise InputError(
-            f"controller must be a callable (t, Q, QD) -> (B, n), got {type(controller).__name__}",
-            argument="controller",
-            expected="callable",
-            got=type(controller).__name__,
+            f"{B} runs x {steps + 1} samples x {width} values exceed the {MAX_BATCH_VALUES:.0e} "
+            "values a batch may record; split the batch or use a larger dt",
+            argument="Q0",
+            expected=f"B * N * {width} <= {MAX_BATCH_VALUES:.0e}",
+            got=f"{B * (steps + 1) * width:.3g}",
         )
-    return _Batch(arm, controller, len(Q)).run(Q, QD, steps, dt, hold)
+    runs = _Runs(B, arm.n)
+    loop = close_loop(system, controller, np.hstack([Q, QD, Z0]), hold, batch=runs)
+    t, X, U, XD = integrators.rk4(
+        loop.system, loop.x0, steps, dt, loop.law, hold, False, loop.update, runs.guard(system)
+    )
+    return _record(arm, system, loop.m, loop.state_names, runs, t, X, U, XD)
 
 
-class _Batch:
-    """The vectorized RK4 with per-run failure."""
+def _actuator_states(arm: Any, value: ArrayLike | None, B: int) -> Array:
+    k = int(getattr(arm, "k", 0))
+    if value is None:
+        return np.zeros((B, k))
+    if not isinstance(arm, Plant):
+        raise InputError(
+            "actuator_state0 is for actuated plants (rd.actuated); this is a bare arm",
+            argument="actuator_state0",
+            expected="None",
+            got=type(value).__name__,
+        )
+    Z = as_float_array(value, "actuator_state0")
+    if Z.shape == (k,):
+        Z = np.tile(Z, (B, 1))
+    if Z.shape != (B, k) or not np.isfinite(Z).all():
+        raise InputError(
+            f"actuator_state0 must be finite, of shape ({k},) or ({B}, {k}) "
+            f"({', '.join(arm.actuator_state_names) or 'the plant has no actuator states'}); "
+            f"got shape {Z.shape}",
+            argument="actuator_state0",
+            expected=f"({k},) or ({B}, {k})",
+            got=f"shape {Z.shape}",
+        )
+    return Z
 
-    def __init__(self, arm: Manipulator, controller: Any, B: int) -> None:
-        self.arm, self.controller, self.B, self.n = arm, controller, B, arm.n
-        self.failed: dict[int, tuple[float, str]] = {}
-        self.alive = np.ones(B, dtype=bool)
-        self.zero = np.zeros((B, arm.n))
-        self.radius = [arm.joint_names.index(j) for j in arm.radius_joints]
 
-    def law(self, t: float, X: Array) -> Array:
-        if self.controller is None:
-            return self.zero
-        n = self.n
-        Q, QD = X[:, :n], X[:, n:]
-        Q.setflags(write=False)
-        QD.setflags(write=False)
-        try:
-            U = np.asarray(self.controller(t, Q, QD), dtype=np.float64)
-        except RobodynError:
-            if t == 0.0:
-                raise
-            U = self._row_by_row(t, Q, QD)  # find the runs it refuses, and stop those alone
-        except (TypeError, ValueError) as err:
-            if t == 0.0:
-                raise InputError(
-                    f"controller(0, Q0, QD0) failed on stacked states: {err}",
-                    argument="controller",
-                    expected="(t, Q, QD) -> (B, n)",
-                    got=type(err).__name__,
-                ) from err
-            raise
-        if U.shape != (self.B, n):
+def _batch_disturbance(n: int, B: int, disturbance: Any) -> Disturbance | None:
+    """tau_d(t) as (n,) or (B, n), checked at every call."""
+    if disturbance is None:
+        return None
+    if not callable(disturbance):
+        raise InputError(
+            f"disturbance must be a callable t -> tau_d of shape ({n},) or ({B}, {n}), got "
+            f"{type(disturbance).__name__}",
+            argument="disturbance",
+            expected="callable",
+            got=type(disturbance).__name__,
+        )
+
+    def push(t: float) -> Array:
+        tau_d = as_float_array(disturbance(t), "disturbance")
+        if tau_d.shape not in ((n,), (B, n)) or not np.isfinite(tau_d).all():
             raise InputError(
-                f"controller returned shape {U.shape} at t = {t:g} s; expected ({self.B}, {n})",
-                argument="controller",
-                expected=f"shape ({self.B}, {n})",
-                got=f"shape {U.shape}",
+                f"disturbance({t:g}) returned shape {tau_d.shape}; expected finite torques of "
+                f"shape ({n},) or ({B}, {n})",
+                argument="disturbance",
+                expected=f"({n},) or ({B}, {n})",
+                got=f"shape {tau_d.shape}",
             )
-        bad = ~np.isfinite(U).all(axis=1) & self.alive
-        for b in np.flatnonzero(bad):
-            self._fail(int(b), t, "the controller returned NaN or infinity")
-        return np.where(self.alive[:, None], U, 0.0)
+        return tau_d
 
-    def _row_by_row(self, t: float, Q: Array, QD: Array) -> Array:
-        U = np.zeros((self.B, self.n))
-        for b in np.flatnonzero(self.alive):
-            try:
-                U[b] = self.controller(t, Q[b], QD[b])
-            except RobodynError as err:
-                self._fail(int(b), t, f"the controller refused the state: {err}")
-        return U
+    push(0.0)
+    return push
 
-    def derivative(self, X: Array, U: Array) -> Array:
-        n, arm = self.n, self.arm
-        Q, QD = X[:, :n], X[:, n:]
-        QDD = stacked.accelerations(arm, np.ascontiguousarray(Q), np.ascontiguousarray(QD), U)
-        return np.hstack([QD, QDD])
 
-    def _fail(self, b: int, t: float, reason: str) -> None:
+class _Runs:
+    """Which runs of a batch still go on, and why the others stopped: the batch's law wrapper
+    (a controller refusing one run stops that run only) and the integrator's step guard."""
+
+    def __init__(self, B: int, n: int) -> None:
+        self.B, self.n = B, n
+        self.alive = np.ones(B, dtype=bool)
+        self.failed: dict[int, tuple[float, str]] = {}
+
+    def fail(self, b: int, t: float, reason: str) -> None:
         if self.alive[b]:
             self.alive[b] = False
             self.failed[b] = (t, reason)
 
-    def run(self, Q: Array, QD: Array, steps: int, h: float, hold: int | None) -> BatchTrajectory:
-        n, arm = self.n, self.arm
-        X = np.hstack([Q, QD])
-        half, h6 = 0.5 * h, h / 6.0
-        continuous, period = hold is None, hold or 1
-        states, inputs, rates = [X.copy()], [], []
-        U = self.law(0.0, X)
-        for k in range(steps):
-            t = k * h
-            if k and (continuous or k % period == 0):
-                U = self.law(t, X)
-            k1 = self.derivative(X, U)
-            rates.append(k1[:, n:])
-            inputs.append(U)
-            tm = t + half
-            X2 = X + half * k1
-            k2 = self.derivative(X2, self.law(tm, X2) if continuous else U)
-            X3 = X + half * k2
-            k3 = self.derivative(X3, self.law(tm, X3) if continuous else U)
-            X4 = X + h * k3
-            k4 = self.derivative(X4, self.law(t + h, X4) if continuous else U)
-            k23 = k2 + k3
-            after = X + h6 * (k1 + k23 + k23 + k4)
-            bad = ~(np.abs(after) <= MAX_INPUT).all(axis=1) & self.alive
+    def law(self, controller: Any, m: int) -> Callable[[float, Array], Array]:
+        """The law of a controller without memory, ``controller(t, Q, QD) -> (B, m)``."""
+        n = self.n
+        if controller is None:
+            zero = np.zeros((self.B, m))
+            zero.flags.writeable = False
+            return lambda t, X: zero
+
+        def stacked(t: float, X: Array) -> Any:
+            return controller(t, X[:, :n], X[:, n : 2 * n])
+
+        def row(t: float, x: Array) -> Any:
+            return controller(t, x[:n], x[n : 2 * n])
+
+        return self.rows(stacked, m, row)
+
+    def rows(
+        self, f: Callable[[float, Array], Any], width: int, row: Any = None
+    ) -> Callable[[float, Array], Array]:
+        """``f(t, X) -> (B, width)`` checked; when it refuses (a RobodynError) the runs are
+        taken one by one (``row(t, x) -> (width,)``, default f on one row) and the refused
+        ones stop; rows with NaN or infinity stop too. Stopped runs get zeros."""
+        B = self.B
+        one = row if row is not None else (lambda t, x: np.asarray(f(t, x[None, :]))[0])
+
+        def law(t: float, X: Array) -> Array:
+            try:
+                out = np.asarray(f(t, X), dtype=np.float64)
+            except RobodynError:
+                if t == 0.0:
+                    raise
+                out = np.zeros((B, width))
+                for b in np.flatnonzero(self.alive):
+                    try:
+                        out[b] = one(t, X[b])
+                    except RobodynError as err:
+                        self.fail(int(b), t, f"the controller refused the state: {err}")
+            except (TypeError, ValueError) as err:
+                if t == 0.0:
+                    raise InputError(
+                        f"controller(0, Q0, QD0) failed on stacked states: {err}",
+                        argument="controller",
+                        expected="(t, Q, QD) -> (B, n)",
+                        got=type(err).__name__,
+                    ) from err
+                raise
+            if out.shape != (B, width):
+                raise InputError(
+                    f"controller returned shape {out.shape} at t = {t:g} s; expected "
+                    f"({B}, {width})",
+                    argument="controller",
+                    expected=f"shape ({B}, {width})",
+                    got=f"shape {out.shape}",
+                )
+            bad = ~np.isfinite(out).all(axis=1) & self.alive
             for b in np.flatnonzero(bad):
-                singular = not np.isfinite(k1[b]).all()
-                self._fail(int(b), t, "M(q) is singular" if singular else "the state diverged")
-            for i in self.radius:  # a radius at or below 0: the model ends there
-                for b in np.flatnonzero(~(after[:, i] > 0.0) & self.alive):
-                    self._fail(
-                        int(b), t, f"{arm.joint_names[i]} reached 0 (a radius must stay > 0)"
-                    )
-            X = np.where(self.alive[:, None], after, X)  # a stopped run keeps its last state
-            states.append(X.copy())
-        t_end = steps * h
-        U = self.law(t_end, X) if continuous or steps % period == 0 else U
-        inputs.append(U)
-        rates.append(self.derivative(X, U)[:, n:])
-        S = np.stack(states, axis=1)  # (B, N, 2n)
-        QDD = np.nan_to_num(np.stack(rates, axis=1))
-        TAU = np.stack(inputs, axis=1)
-        energy = _energies(arm, S)
-        return BatchTrajectory(
-            np.arange(steps + 1, dtype=np.float64) * h,
-            S[:, :, :n].copy(),
-            S[:, :, n:].copy(),
-            QDD,
-            TAU,
-            energy,
-            dict(sorted(self.failed.items())),
-            arm.name,
-            list(arm.joint_names),
-        )
+                self.fail(int(b), t, "the controller returned NaN or infinity")
+            return np.where(self.alive[:, None], out, 0.0)
+
+        return law
+
+    def rows_update(self, f: Callable[[float, Array], Array], size: int, k: int) -> Any:
+        """A sampled controller's update ``f(t, X) -> X`` (its k states after the ``size``
+        of the plant) on every live run; stopped runs keep their state."""
+        states = self.rows(lambda t, X: f(t, X)[:, size:], k)
+
+        def update(t: float, X: Array) -> Array:
+            return np.where(self.alive[:, None], np.hstack((X[:, :size], states(t, X))), X)
+
+        return update
+
+    def guard(self, system: Rows) -> Callable[[float, Array, Array], Array]:
+        """The integrator's check of each step: runs that diverge or leave the model stop and
+        keep their state before the step."""
+
+        def guard(t: float, X: Array, after: Array) -> Array:
+            finite: Any = (np.abs(after) <= MAX_INPUT).all(axis=1)
+            bad = (~finite | system.outside(after)) & self.alive
+            for b in np.flatnonzero(bad):
+                reason = system.stop_reason(t, after[b]) if finite[b] else None
+                self.fail(int(b), t, reason or system.failure(t, X[b]))
+            return np.where(self.alive[:, None], after, X)
+
+        return guard
 
 
-def _energies(arm: Manipulator, S: Array) -> Array:
-    """T + P of every sample of every run, (B, N), one Pinocchio pass each."""
-    n, model, data = arm.n, arm.model, arm.create_data()
-    energy, to_config = pin.computeMechanicalEnergy, arm.joints.to_config
-    return np.array([[energy(model, data, to_config(s[:n]), s[n:]) for s in run] for run in S])
+def _record(
+    arm: Any,
+    system: Rows,
+    m: int,
+    names: list[str],
+    runs: _Runs,
+    t: Array,
+    X: Array,
+    U: Array,
+    XD: Array,
+) -> BatchTrajectory:
+    """The BatchTrajectory of the samples (N, B, ...) of the integrator."""
+    n, S = arm.n, system.state_size
+    states = np.transpose(X, (1, 0, 2))  # (B, N, columns)
+    inputs = np.ascontiguousarray(np.transpose(U, (1, 0, 2))[:, :, :m])
+    qdd = np.nan_to_num(np.transpose(XD[:, :, n : 2 * n], (1, 0, 2)))
+    Q, QD = states[:, :, :n].copy(), states[:, :, n : 2 * n].copy()
+    Z = states[:, :, 2 * n : S].copy()
+    plant = arm if isinstance(arm, Plant) else None
+    tau = (
+        inputs
+        if plant is None
+        else np.array([plant.joint_torques_of(qd, z, u) for qd, z, u in zip(QD, Z, inputs)])
+    )
+    return BatchTrajectory(
+        t,
+        Q,
+        QD,
+        np.ascontiguousarray(qdd),
+        tau,
+        system.energy(states[:, :, :S]),
+        dict(sorted(runs.failed.items())),
+        arm.name,
+        list(arm.joint_names),
+        u=inputs,
+        actuator_state=Z,
+        actuator_state_names=[] if plant is None else list(plant.actuator_state_names),
+        controller_state=states[:, :, S:].copy(),
+        controller_state_names=names,
+    )

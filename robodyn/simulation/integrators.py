@@ -24,6 +24,8 @@ from robodyn.simulation.system import System
 
 Array = NDArray[np.float64]
 Law = Callable[[float, Array], Array]  # (t, x) -> u, x read-only
+Update = Callable[[float, Array], Array]  # (t, x) -> x with a sampled controller's state updated
+Guard = Callable[[float, Array, Array], Array]  # (t, x, after) -> the states kept
 Samples = tuple[Array, Array, Array, Array]
 #: The adaptive methods of scipy.integrate.solve_ivp.
 ADAPTIVE_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
@@ -37,9 +39,23 @@ def _frozen(x: Array) -> Array:
 
 
 def rk4(
-    system: System, x0: Array, steps: int, dt: float, law: Law, hold: int | None, progress: bool
+    system: System,
+    x0: Array,
+    steps: int,
+    dt: float,
+    law: Law,
+    hold: int | None,
+    progress: bool,
+    update: Update | None = None,
+    guard: Guard | None = None,
 ) -> Samples:
-    """Classic fixed-step RK4 with step ``dt`` [s] for ``steps`` steps from x0."""
+    """Classic fixed-step RK4 with step ``dt`` [s] for ``steps`` steps from x0, shape
+    (state_size,) or stacked runs (B, state_size).
+
+    ``update(t, x) -> x`` (sampled runs) replaces the state at each sample time after the law
+    has read it (a sampled controller's own state); ``guard(t, x, after) -> after`` checks each
+    step (default: a non-finite state or one that left the model raises; a batch instead stops
+    the runs concerned and returns their held states)."""
     f, stop = system.derivative, system.stop_reason
     h, half, h6 = dt, 0.5 * dt, dt / 6.0
     x = _frozen(np.array(x0, dtype=float))
@@ -47,10 +63,15 @@ def rk4(
     continuous = hold is None
     period = hold or 1
     u = law(0.0, x)
+    start = x if update is None or continuous else update(0.0, x)
     for k in _progress(steps, progress, system.name):
         t = k * h
         if k and (continuous or k % period == 0):
             u = law(t, x)
+            if update is not None:
+                x = update(t, x)
+        elif k == 0:
+            x = start
         k1 = f(t, x, u)
         XD.append(k1)
         U.append(u)
@@ -68,7 +89,9 @@ def rk4(
             k4 = f(te, x + h * k3, u)
         k23 = k2 + k3
         after = _frozen(x + h6 * (k1 + k23 + k23 + k4))
-        if not _hypot(*after.tolist()) <= MAX_INPUT or stop(te, after) is not None:
+        if guard is not None:
+            after = _frozen(guard(t, x, after))
+        elif not _hypot(*after.tolist()) <= MAX_INPUT or stop(te, after) is not None:
             halt(system, t, x, after)
         x = after
         X.append(x)
@@ -101,9 +124,11 @@ def adaptive(
     method: str,
     rtol: float,
     atol: float,
+    update: Update | None = None,
 ) -> Samples:
     """scipy's ``solve_ivp`` with ``method``, sampled every ``dt`` [s]: one solve for a
-    continuous law, one per control interval for a sampled one."""
+    continuous law, one per control interval for a sampled one (``update`` as for
+    :func:`rk4`)."""
     from scipy.integrate import solve_ivp
 
     f = system.derivative
@@ -123,6 +148,8 @@ def adaptive(
     for start, stop in zip(edges[:-1], edges[1:]):
         if hold:
             held.append(law(grid[start], x))
+            if update is not None:
+                x = _frozen(np.array(update(grid[start], x)))
         try:
             solution = solve_ivp(
                 rhs,

@@ -36,6 +36,9 @@ class Trajectory:
         actuator_state: shape (N, k): motor currents [A], cylinder pressures [Pa], valve
             openings, in joint order (k = 0 for an arm).
         actuator_state_names: their names, e.g. ``"theta1.i"``.
+        controller_state: the controller's own state z, shape (N, c) (c = 0 without one): at
+            a sample time, the state its output used there.
+        controller_state_names: their names (``Controller.state_names``).
     """
 
     t: Array
@@ -49,15 +52,19 @@ class Trajectory:
     u: Array = field(default_factory=lambda: np.zeros((0, 0)))
     actuator_state: Array = field(default_factory=lambda: np.zeros((0, 0)))
     actuator_state_names: list[str] = field(default_factory=list)
+    controller_state: Array = field(default_factory=lambda: np.zeros((0, 0)))
+    controller_state_names: list[str] = field(default_factory=list)
 
     _FIELDS = ("t", "q", "qd", "qdd", "tau", "energy")
-    _OPTIONAL = ("u", "actuator_state")
+    _OPTIONAL = ("u", "actuator_state", "controller_state")
 
     def __post_init__(self) -> None:
         if self.u.size == 0 and len(self.tau):
             self.u = np.array(self.tau, dtype=np.float64)
         if self.actuator_state.size == 0:
             self.actuator_state = np.zeros((len(self.t), len(self.actuator_state_names)))
+        if self.controller_state.size == 0:
+            self.controller_state = np.zeros((len(self.t), len(self.controller_state_names)))
 
     def __len__(self) -> int:
         return len(self.t)
@@ -80,6 +87,7 @@ class Trajectory:
             robot=np.array(self.robot),
             joint_names=np.array(self.joint_names, dtype=str),
             actuator_state_names=np.array(self.actuator_state_names, dtype=str),
+            controller_state_names=np.array(self.controller_state_names, dtype=str),
         )
 
     @classmethod
@@ -106,6 +114,7 @@ class Trajectory:
                 arrays = {k: np.asarray(data[k]) for k in kept if k in data}
                 robot, names = data.get("robot"), data.get("joint_names")
                 state_names = data.get("actuator_state_names", np.zeros(0, dtype=str))
+                controller_names = data.get("controller_state_names", np.zeros(0, dtype=str))
         except (OSError, ValueError, EOFError, TypeError, KeyError, zipfile.BadZipFile) as err:
             raise RobodynError(
                 f"cannot read {where} as a robodyn trajectory (.npz written by "
@@ -115,11 +124,11 @@ class Trajectory:
             raise RobodynError(
                 f"{where} is not a robodyn trajectory: it lacks {', '.join(missing)}"
             )
-        return cls(**_checked_arrays(arrays, robot, names, state_names, where))
+        return cls(**checked_arrays(arrays, robot, names, state_names, controller_names, where))
 
     def to_csv(self, path: str | Path) -> Path:
         """Write one row per time: t, q_<joint>..., qd_..., qdd_..., tau_..., energy, then (for a
-        plant) u_<input>... and the actuator states.
+        plant) u_<input>... and the actuator states, then the controller's states.
 
         Raises:
             RobodynError: the path cannot be written (also a full disk).
@@ -133,6 +142,9 @@ class Trajectory:
         if self.actuator_state_names:  # a plant: its inputs and actuator states too
             header += [f"u_{j}" for j in names] + list(self.actuator_state_names)
             columns += [self.u, self.actuator_state]
+        if self.controller_state_names:
+            header += [f"controller_{c}" for c in self.controller_state_names]
+            columns.append(self.controller_state)
         table = np.column_stack(columns)
         try:
             with path.open("w", newline="") as stream:
@@ -177,24 +189,38 @@ def write_npz(path: str | Path, **arrays: Any) -> Path:
     return path
 
 
-def _checked_arrays(
-    arrays: dict[str, Any], robot: Any, names: Any, state_names: Any, where: str
+def checked_arrays(
+    arrays: dict[str, Any],
+    robot: Any,
+    names: Any,
+    state_names: Any,
+    controller_names: Any,
+    where: str,
+    what: str = "trajectory",
 ) -> dict[str, Any]:
-    """The arrays of a loaded trajectory as float64, or a RobodynError naming what is wrong."""
+    """The arrays of a loaded trajectory (or batch: with ``what="batch"`` every array but t has
+    a leading run axis (B, ...)) as float64, or a RobodynError naming what is wrong."""
+
+    kind = what
 
     def bad(what: str) -> RobodynError:
-        return RobodynError(f"{where} is not a valid robodyn trajectory: {what}")
+        return RobodynError(f"{where} is not a valid robodyn {kind}: {what}")
 
     if robot is None or robot.shape != () or robot.dtype.kind != "U":
         raise bad("robot must be a name")
     if names is None or names.ndim != 1 or (names.size and names.dtype.kind != "U"):
         raise bad("joint_names must be a list of names")
-    if state_names.ndim != 1 or (state_names.size and state_names.dtype.kind != "U"):
-        raise bad("actuator_state_names must be a list of names")
+    for key, value in (
+        ("actuator_state_names", state_names),
+        ("controller_state_names", controller_names),
+    ):
+        if value is None or value.ndim != 1 or (value.size and value.dtype.kind != "U"):
+            raise bad(f"{key} must be a list of names")
     out: dict[str, Any] = {
         "robot": str(robot),
         "joint_names": [str(x) for x in names],
         "actuator_state_names": [str(x) for x in state_names],
+        "controller_state_names": [str(x) for x in controller_names],
     }
     for key, value in arrays.items():
         if value.dtype.kind not in "iuf":
@@ -209,16 +235,21 @@ def _checked_arrays(
     if (np.diff(t) <= 0).any():
         raise bad("t must increase from sample to sample")
     count = len(t)
-    for key in ("q", "qd", "qdd", "tau"):
-        if out[key].shape != (count, n):
-            raise bad(f"{key} has shape {out[key].shape}, expected ({count}, {n})")
-    if out["energy"].shape != (count,):
-        raise bad(f"energy has shape {out['energy'].shape}, expected ({count},)")
-    if "u" in out and out["u"].shape != (count, n):
-        raise bad(f"u has shape {out['u'].shape}, expected ({count}, {n})")
+    runs: tuple[int, ...] = ()
+    if kind == "batch":
+        first = out["q"].shape[:1] if out["q"].ndim == 3 else None
+        if not first or first[0] < 1:
+            raise bad(f"q has shape {out['q'].shape}, expected (B, {count}, {n}) with B >= 1")
+        runs = first
     k = len(out["actuator_state_names"])
-    if "actuator_state" in out and out["actuator_state"].shape != (count, k):
-        raise bad(
-            f"actuator_state has shape {out['actuator_state'].shape}, expected ({count}, {k})"
-        )
+    c = len(out["controller_state_names"])
+    expected = {
+        **{key: (*runs, count, n) for key in ("q", "qd", "qdd", "tau", "u")},
+        "energy": (*runs, count),
+        "actuator_state": (*runs, count, k),
+        "controller_state": (*runs, count, c),
+    }
+    for key, shape in expected.items():
+        if key in out and out[key].shape != shape:
+            raise bad(f"{key} has shape {out[key].shape}, expected {shape}")
     return out

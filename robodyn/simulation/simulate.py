@@ -20,10 +20,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.actuators.plant import Plant
-from robodyn.checks import as_float_array, check_arm, check_time, checked_vector, vector_check
-from robodyn.errors import InputError, SimulationError
+from robodyn.checks import as_float_array, check_arm, check_time
+from robodyn.errors import InputError
 from robodyn.simulation import integrators
-from robodyn.simulation.integrators import Law
+from robodyn.simulation.closed_loop import Loop, close_loop, controller_period
 from robodyn.simulation.record import Trajectory
 from robodyn.simulation.system import ArmSystem, Disturbance, PlantSystem
 
@@ -61,10 +61,14 @@ def simulate(
         duration: simulated time, [s], > 0.
         dt: step of RK4 and spacing of the samples, [s]; the step used is
             duration / ceil(duration / dt) <= dt.
-        controller: ``controller(t, q, qd) -> tau`` (shape (n,)); None applies no torque. q and
-            qd are read-only arrays; its output is checked at every call.
+        controller: ``controller(t, q, qd) -> tau`` (shape (n,)), or an
+            :class:`rd.control.Controller` with memory (its state z integrated with the plant at
+            every stage, or updated at its sample times; recorded in
+            ``traj.controller_state``); None applies no torque. q and qd are read-only arrays;
+            every output is checked at every call.
         control_dt: None: the control law is evaluated at every integrator stage; a number:
             it is sampled every control_dt seconds (a whole multiple of the step) and held.
+            A controller's own ``period`` does the same (both given: they must agree).
         method: "rk4" (fixed step) or a ``scipy.integrate.solve_ivp`` method.
         disturbance: ``tau_d(t) -> (n,)`` added to the controller's torque.
         progress: show a progress bar (tqdm) on stderr.
@@ -75,56 +79,85 @@ def simulate(
             with a SimulationError saying so.
 
     Raises:
-        InputError: a bad argument (shapes, times, method, tolerances).
+        InputError: a bad argument (shapes, times, method, tolerances, a period that is not a
+            whole multiple of the step, a controller of actuator states on a bare arm).
         SimulationError: M(q) singular, the state diverged or left the model, or the controller
             returned a bad torque; names the time.
     """
     check_arm(arm, "simulate", plants=True)
     q0 = arm.joints.vector(q0, "q0")
     qd0 = arm.joints.vector(qd0, "qd0")
-    plant = arm if isinstance(arm, Plant) else None
-    if plant is None and actuator_state0 is not None:
-        raise InputError(
-            "actuator_state0 is for actuated plants (rd.actuated); this is a bare arm",
-            argument="actuator_state0",
-            expected="None",
-            got=type(actuator_state0).__name__,
-        )
     duration = check_time(duration, "duration")
     dt = check_time(dt, "dt")
     method = integrators.check_method(method)
     rtol, atol = integrators.check_tolerances(rtol, atol)
     steps = step_count(duration, dt)
     dt = duration / steps
-    hold = hold_steps(control_dt, dt)
-    push = checked_disturbance(arm.n, disturbance)
-    system: ArmSystem | PlantSystem
-    if not isinstance(arm, Plant):
-        system, z0 = ArmSystem(arm, push), np.zeros(0)
-    else:
-        system = PlantSystem(arm, push)
-        z0 = np.zeros(arm.k) if actuator_state0 is None else _state0(arm, actuator_state0)
-    law = controller_law(controller, arm.n, system.name, wants_state=plant is not None)
-    x0 = np.concatenate([q0, qd0, z0])
+    hold = hold_steps(controller_period(controller, control_dt, dt), dt)
+    system, z0 = plant_system(arm, checked_disturbance(arm.n, disturbance), actuator_state0)
+    loop = close_loop(system, controller, np.concatenate([q0, qd0, z0]), hold)
     if method == "rk4":
-        t, X, U, XD = integrators.rk4(system, x0, steps, dt, law, hold, progress)
+        t, X, U, XD = integrators.rk4(
+            loop.system, loop.x0, steps, dt, loop.law, hold, progress, loop.update
+        )
     else:
-        t, X, U, XD = integrators.adaptive(system, x0, steps, dt, law, hold, method, rtol, atol)
-    n = arm.n
-    Q, QD, Z = X[:, :n].copy(), X[:, n : 2 * n].copy(), X[:, 2 * n :].copy()
-    tau = U if plant is None else plant.joint_torques_of(QD, Z, U)
+        t, X, U, XD = integrators.adaptive(
+            loop.system, loop.x0, steps, dt, loop.law, hold, method, rtol, atol, loop.update
+        )
+    return record(arm, system, loop, t, X, U, XD)
+
+
+def plant_system(
+    arm: Manipulator | Plant, push: Disturbance | None, actuator_state0: ArrayLike | None
+) -> tuple[ArmSystem | PlantSystem, Array]:
+    """The system of an arm or a plant, and the plant's initial actuator states (k,).
+
+    Raises:
+        InputError: actuator states for a bare arm, or of the wrong shape.
+    """
+    if not isinstance(arm, Plant):
+        if actuator_state0 is not None:
+            raise InputError(
+                "actuator_state0 is for actuated plants (rd.actuated); this is a bare arm",
+                argument="actuator_state0",
+                expected="None",
+                got=type(actuator_state0).__name__,
+            )
+        return ArmSystem(arm, push), np.zeros(0)
+    z0 = np.zeros(arm.k) if actuator_state0 is None else _state0(arm, actuator_state0)
+    return PlantSystem(arm, push), z0
+
+
+def record(
+    arm: Manipulator | Plant,
+    system: ArmSystem | PlantSystem,
+    loop: Loop,
+    t: Array,
+    X: Array,
+    U: Array,
+    XD: Array,
+) -> Trajectory:
+    """The Trajectory of a run's samples: times (N,), states (N, 2n + k + c), the law's
+    outputs (N, m + c) and the state derivatives (N, 2n + k + c)."""
+    n, S, m = arm.n, system.state_size, loop.m
+    Q, QD, Z = X[:, :n].copy(), X[:, n : 2 * n].copy(), X[:, 2 * n : S].copy()
+    inputs = U[:, :m].copy() if U.shape[1] != m else U
+    plant = arm if isinstance(arm, Plant) else None
+    tau = inputs if plant is None else plant.joint_torques_of(QD, Z, inputs)
     return Trajectory(
         t,
         Q,
         QD,
         XD[:, n : 2 * n].copy(),
         tau,
-        system.energy(X),
+        system.energy(X[:, :S]),
         arm.name,
         list(arm.joint_names),
-        u=U,
+        u=inputs,
         actuator_state=Z,
         actuator_state_names=[] if plant is None else list(plant.actuator_state_names),
+        controller_state=X[:, S:].copy(),
+        controller_state_names=loop.state_names,
     )
 
 
@@ -178,48 +211,6 @@ def hold_steps(control_dt: float | None, dt: float) -> int | None:
             got=f"{period:g} s",
         )
     return steps
-
-
-def controller_law(
-    controller: Controller | None, m: int, name: str, wants_state: bool = False
-) -> Law:
-    """The input law ``law(t, x) -> u`` of ``controller(t, q, qd) -> u`` (shape (m,)), with
-    q = x[:n] and qd = x[n:2n] read-only views; every output is checked (a float64 array of
-    shape (m,) passes in ~0.2 us), and a bad one raises SimulationError naming the time."""
-    if controller is None:
-        zero = np.zeros(m)
-        zero.flags.writeable = False
-        return lambda t, x: zero
-    if not callable(controller):
-        raise InputError(
-            f"controller must be a callable (t, q, qd) -> tau, got {type(controller).__name__}",
-            argument="controller",
-            expected="callable",
-            got=type(controller).__name__,
-        )
-    n = m
-    output = vector_check(m, lambda u, name: checked_vector(u, name, m))
-
-    with_state = wants_state and bool(getattr(controller, "needs_actuator_state", False))
-
-    def law(t: float, x: Array) -> Array:
-        if with_state:  # a controller of actuator states (a current loop) gets them too
-            u = controller(t, x[:n], x[n : 2 * n], x[2 * n :])  # type: ignore[call-arg]
-        else:
-            u = controller(t, x[:n], x[n : 2 * n])
-        try:
-            return output(u, "controller output")
-        except InputError as err:
-            got = "None" if u is None else err.got
-            raise SimulationError(
-                f"simulation of {name} stopped at t = {t:.6g} s: the controller returned "
-                f"{got}; expected finite torques of shape ({m},)",
-                t=t,
-                q=np.array(x[:n]),
-                qd=np.array(x[n : 2 * n]),
-            ) from err
-
-    return law
 
 
 def checked_disturbance(n: int, disturbance: Disturbance | None) -> Disturbance | None:

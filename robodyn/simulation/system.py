@@ -77,6 +77,8 @@ class ArmSystem:
         self.disturbance = disturbance
         self.acceleration = arm.acceleration_function()
         self._radius = [arm.joint_names.index(j) for j in arm.radius_joints]
+        #: indices in q of the radius joints (which must stay > 0)
+        self.radius_indices = tuple(self._radius)
         #: ``derivative(t, x, u)`` -> xdot = [qd; FD(q, qd, u + tau_d(t))], shape (2n,): a
         #: closure over the arm's constants (a third less overhead per call than a method)
         self.derivative = self._derivative_function()
@@ -146,6 +148,7 @@ class PlantSystem:
         self.state_size = plant.state_size
         self.input_size = plant.n
         self._mechanics = ArmSystem(plant.equivalent)
+        self.radius_indices = self._mechanics.radius_indices
         #: ``derivative(t, x, u)`` -> xdot = [qd; FD(q, qd, tau_a + tau_d); zdot]
         self.derivative = self._fast(disturbance) or self._general(disturbance)
 
@@ -209,3 +212,78 @@ class PlantSystem:
         Z = X[:, 2 * n :]
         stored = 0.5 * (Z * Z) @ plant.energy_weights
         return np.asarray(self._mechanics.energy(X[:, : 2 * n]) + stored, dtype=np.float64)
+
+
+class Rows:
+    """B runs of a system stepped together: states (B, state_size), inputs (B, input_size).
+
+    The arm's forward dynamics of all rows is one ``abaInParallel`` (robodyn.stacked); a
+    plant's linear actuators are one matrix product, others go row by row. A row whose
+    derivative is not finite (a singular M) yields non-finite rows, for the batch to stop.
+
+    Args:
+        one: the system of one run (:class:`ArmSystem` or :class:`PlantSystem`).
+        disturbance: ``tau_d(t) -> (n,) or (B, n)`` added to the joint torques, or None.
+    """
+
+    derivative: Callable[[float, Array, Array], Array]
+
+    def __init__(self, one: ArmSystem | PlantSystem, disturbance: Disturbance | None) -> None:
+        from robodyn import stacked
+
+        self.one = one
+        self.name, self.n = one.name, one.n
+        self.state_size, self.input_size = one.state_size, one.input_size
+        self.radius = list(one.radius_indices)
+        n, push, arm = one.n, disturbance, one.arm
+        accelerations, contiguous, hstack = stacked.accelerations, np.ascontiguousarray, np.hstack
+        plant = getattr(one, "plant", None)
+        if plant is None:
+
+            def derivative(t: float, X: Array, U: Array) -> Array:
+                QD = contiguous(X[:, n:])
+                tau = U if push is None else U + push(t)
+                return hstack((QD, accelerations(arm, contiguous(X[:, :n]), QD, tau)))
+
+            self.derivative = derivative
+            return
+        K = plant.linear_actuators()
+        torques, rates = plant.actuator_torques, plant.actuator_derivative
+
+        def actuators(X: Array, U: Array) -> tuple[Array, Array]:
+            if K is not None:
+                out = hstack((X[:, n:], U)) @ K.T
+                return out[:, :n], out[:, n:]
+            rows = [
+                (torques(x[n : 2 * n], x[2 * n :], u), rates(x[n : 2 * n], x[2 * n :], u))
+                for x, u in zip(X, U)
+            ]
+            return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+
+        def plant_derivative(t: float, X: Array, U: Array) -> Array:
+            QD = contiguous(X[:, n : 2 * n])
+            tau, Zd = actuators(X, U)
+            if push is not None:
+                tau = tau + push(t)
+            QDD = accelerations(arm, contiguous(X[:, :n]), QD, contiguous(tau))
+            return hstack((QD, QDD, Zd.reshape(len(X), -1)))
+
+        self.derivative = plant_derivative
+
+    def outside(self, X: Array) -> Any:
+        """Rows whose state left the model (a radius at or below 0), shape (B,) bool."""
+        if not self.radius:
+            return np.zeros(len(X), dtype=bool)
+        return np.asarray(~(X[:, self.radius] > 0.0).all(axis=1))
+
+    def stop_reason(self, t: float, x: Array) -> str | None:
+        """Why run x (one row) must stop, or None."""
+        return self.one.stop_reason(t, x)
+
+    def failure(self, t: float, x: Array) -> str:
+        """Why run x (one row) became non-finite."""
+        return self.one.failure(t, x)
+
+    def energy(self, S: Array) -> Array:
+        """The energy of every sample of every run, (B, N, state_size) -> (B, N), [J]."""
+        return np.array([self.one.energy(run) for run in S]).reshape(S.shape[:2])

@@ -1,0 +1,331 @@
+"""A controller wired to a system for the integrators: :func:`close_loop`.
+
+A plain callable ``controller(t, q, qd) -> u`` becomes the input law ``law(t, x) -> u``. A
+:class:`~robodyn.control.Controller` with a state z of k entries extends the state to
+x = [x_plant; z] (shape (state_size + k,), or (B, state_size + k) for a batch): a continuous one
+(``period=None``) by an input [u; zdot] that :class:`ClosedLoop` integrates with the plant at
+every integrator stage; a sampled one by ``update(t, x)``, which the integrators call at the
+sample times (its zdot is zero between samples). Every output is checked at every call; a bad
+one stops the run (a SimulationError naming the time), or in a batch only that run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robodyn.checks import checked_vector, vector_check
+from robodyn.errors import InputError, SimulationError
+from robodyn.simulation.integrators import Law, Update
+from robodyn.simulation.system import System
+
+Array = NDArray[np.float64]
+
+
+def _frozen(x: Array) -> Array:
+    x.setflags(write=False)
+    return x
+
+
+class ClosedLoop:
+    """A system with a controller's state appended: x = [x_plant; z], u = [u_plant; zdot].
+
+    Attributes:
+        system: the plant's system; k: entries of z.
+    """
+
+    def __init__(self, system: Any, k: int) -> None:
+        self.system, self.k = system, k
+        self.name, self.n = system.name, system.n
+        self.size = system.state_size  # entries of x_plant
+        self.state_size = system.state_size + k
+        self.input_size = system.input_size + k
+        S, m, f = self.size, system.input_size, system.derivative
+        concatenate = np.concatenate
+
+        def derivative(t: float, x: Array, u: Array) -> Array:
+            return concatenate((f(t, x[..., :S], u[..., :m]), u[..., m:]), axis=-1)
+
+        self.derivative = derivative
+
+    def stop_reason(self, t: float, x: Array) -> str | None:
+        return self.system.stop_reason(t, x[: self.size])  # type: ignore[no-any-return]
+
+    def failure(self, t: float, x: Array) -> str:
+        return self.system.failure(t, x[: self.size])  # type: ignore[no-any-return]
+
+    def __getattr__(self, name: str) -> Any:  # energy, outside, ...: the plant's
+        return getattr(self.system, name)
+
+
+@dataclass
+class Loop:
+    """What :func:`close_loop` gives the integrators.
+
+    Attributes:
+        system: the system to integrate (a :class:`ClosedLoop` when the controller has state).
+        law: ``law(t, x) -> u``; update: the sampled state's update, or None.
+        hold: integrator steps per control sample, None for continuous control.
+        x0: the initial state, the controller's appended.
+        m: entries of the plant's input u (the rest of the law's output is zdot).
+        state_names: the controller's state names (k of them).
+    """
+
+    system: Any
+    law: Law
+    update: Update | None
+    hold: int | None
+    x0: Array
+    m: int
+    state_names: list[str]
+
+
+def controller_period(controller: Any, control_dt: float | None, dt: float) -> float | None:
+    """The sample period of a run: the controller's own ``period`` or ``control_dt``.
+
+    Raises:
+        InputError: both are set and differ, or a continuous controller state is sampled.
+    """
+    own = getattr(controller, "period", None) if _is_controller(controller) else None
+    if own is not None and control_dt is not None and abs(own - control_dt) > 1e-12 * own:
+        raise InputError(
+            f"control_dt = {control_dt:g} s differs from the controller's period = {own:g} s; "
+            "give one of them",
+            argument="control_dt",
+            expected=f"None or {own:g}",
+            got=f"{control_dt:g}",
+        )
+    return own if own is not None else control_dt
+
+
+def _is_controller(controller: Any) -> bool:
+    from robodyn.control.base import Controller
+
+    return isinstance(controller, Controller)
+
+
+def _state_size(controller: Any) -> int:
+    return int(controller.state_size) if _is_controller(controller) else 0
+
+
+def close_loop(
+    system: System,
+    controller: Any,
+    x0: Array,
+    hold: int | None,
+    *,
+    batch: Any = None,
+) -> Loop:
+    """Wire ``controller`` (None, a callable, or a Controller) to ``system`` from x0 (the
+    plant's state, (state_size,) or (B, state_size) with ``batch``, the runs' bookkeeping).
+
+    Raises:
+        InputError: a controller that is not callable, a bad initial state, a controller of
+            actuator states on a system without them.
+    """
+    n, S, m, name = system.n, system.state_size, system.input_size, system.name
+    if controller is not None and not callable(controller) and not _is_controller(controller):
+        raise InputError(
+            f"controller must be a callable (t, q, qd) -> u or an rd.control.Controller, got "
+            f"{type(controller).__name__}",
+            argument="controller",
+            expected="callable or Controller",
+            got=type(controller).__name__,
+        )
+    k = _state_size(controller)
+    uses_s = _is_controller(controller) and bool(controller.uses_actuator_state)
+    if uses_s and S == 2 * n:
+        raise InputError(
+            f"{type(controller).__name__} reads the actuator states (uses_actuator_state), but "
+            f"{name} is a bare arm: run it on a plant (rd.actuated)",
+            argument="controller",
+            expected="a plant",
+            got="an arm",
+        )
+    if k == 0 and not uses_s:  # no memory: the plain law (a Controller's __call__)
+        law = batch.law(controller, m) if batch is not None else controller_law(controller, m, name)
+        return Loop(system, law, None, hold, x0, m, [])
+    names = list(getattr(controller, "state_names", [])) or [f"z{i}" for i in range(k)]
+    if len(names) != k:
+        raise InputError(
+            f"{type(controller).__name__}.state_names has {len(names)} names for state_size = {k}",
+            argument="controller",
+            expected=f"{k} names",
+            got=str(len(names)),
+        )
+    z0 = _initial_states(controller, x0, n, k)
+    loop_system = ClosedLoop(system, k) if k else system
+    evaluate = _evaluator(controller, n, S, uses_s, sampled=hold is not None)
+    checked = _checked(evaluate, m, k, name, stacked=batch is not None, n=n)
+    law = batch.rows(checked, m + k) if batch is not None else checked
+    update = None
+    if hold is not None and k:
+        step = _updater(controller, n, S, uses_s)
+        step = _checked_update(step, k, name, stacked=batch is not None, n=n)
+        update = batch.rows_update(step, S, k) if batch is not None else step
+    return Loop(loop_system, law, update, hold, np.concatenate([x0, z0], axis=-1), m, names)
+
+
+def _initial_states(controller: Any, x0: Array, n: int, k: int) -> Array:
+    """z0 of every run: (k,) or (B, k)."""
+    rows = x0 if x0.ndim == 2 else x0[None, :]
+    Z = []
+    for x in rows:
+        z = np.asarray(controller.initial_state(x[:n].copy(), x[n : 2 * n].copy()), dtype=float)
+        if z.shape != (k,) or not np.isfinite(z).all():
+            raise InputError(
+                f"{type(controller).__name__}.initial_state gave shape {z.shape}; expected a "
+                f"finite vector of shape ({k},) (its state_size)",
+                argument="controller",
+                expected=f"shape ({k},)",
+                got=f"shape {z.shape}",
+            )
+        Z.append(z)
+    return np.array(Z) if x0.ndim == 2 else Z[0]
+
+
+def _evaluator(
+    controller: Any, n: int, S: int, uses_s: bool, sampled: bool
+) -> Callable[[float, Array], tuple[Any, Any]]:
+    """(t, x) -> (u, zdot) of a Controller on x = [q; qd; s; z] (zdot None when sampled)."""
+    output, derivative = controller.output, controller.derivative
+    both = getattr(controller, "evaluate", None)
+
+    def evaluate(t: float, x: Array) -> tuple[Any, Any]:
+        q, qd, z = x[..., :n], x[..., n : 2 * n], x[..., S:]
+        kwargs = {"s": x[..., 2 * n : S]} if uses_s else {}
+        if sampled:
+            return output(t, q, qd, z, **kwargs), None
+        if both is not None:
+            return both(t, q, qd, z, **kwargs)  # type: ignore[no-any-return]
+        return output(t, q, qd, z, **kwargs), derivative(t, q, qd, z, **kwargs)
+
+    return evaluate
+
+
+def _updater(controller: Any, n: int, S: int, uses_s: bool) -> Callable[[float, Array], Any]:
+    update = controller.update
+
+    def step(t: float, x: Array) -> Any:
+        q, qd, z = x[..., :n], x[..., n : 2 * n], x[..., S:]
+        kwargs = {"s": x[..., 2 * n : S]} if uses_s else {}
+        return update(t, q, qd, z, **kwargs)
+
+    return step
+
+
+def _bad_output(
+    name: str, n: int, t: float, x: Array, what: str, got: str, shape: str
+) -> SimulationError:
+    return SimulationError(
+        f"simulation of {name} stopped at t = {t:.6g} s: the controller's {what} was {got}; "
+        f"expected finite values of shape {shape}",
+        t=t,
+        q=np.array(x[:n]),
+        qd=np.array(x[n : 2 * n]),
+    )
+
+
+def _as_rows(value: Any, width: int, what: str) -> Array:
+    out = np.asarray(value, dtype=np.float64)
+    if out.ndim != 2 or out.shape[1] != width:
+        raise InputError(
+            f"the controller's {what} has shape {out.shape}; expected (B, {width})",
+            argument="controller",
+            expected=f"(B, {width})",
+            got=f"shape {out.shape}",
+        )
+    return out
+
+
+def _checked(
+    evaluate: Callable[[float, Array], tuple[Any, Any]],
+    m: int,
+    k: int,
+    name: str,
+    stacked: bool,
+    n: int,
+) -> Law:
+    """law(t, x) -> [u; zdot], each part checked (zeros for zdot of a sampled state)."""
+    if stacked:
+
+        def rows_law(t: float, X: Array) -> Array:
+            u, zdot = evaluate(t, X)
+            U = _as_rows(u, m, "output")
+            Zd = np.zeros((len(X), k)) if zdot is None else _as_rows(zdot, k, "derivative")
+            return np.concatenate((U, Zd), axis=1)
+
+        return rows_law
+    u_check = vector_check(m, lambda u, what: checked_vector(u, what, m))
+    zeros = np.zeros(k)
+
+    def law(t: float, x: Array) -> Array:
+        u, zdot = evaluate(t, x)
+        try:
+            u = u_check(u, "controller output")
+        except InputError as err:
+            raise _bad_output(name, n, t, x, "output", _got(u, err), f"({m},)") from err
+        if zdot is None:
+            zdot = zeros
+        else:
+            try:
+                zdot = checked_vector(zdot, "controller derivative", k)
+            except InputError as err:
+                raise _bad_output(name, n, t, x, "derivative", _got(zdot, err), f"({k},)") from err
+        return np.concatenate((u, zdot))
+
+    return law
+
+
+def _checked_update(
+    step: Callable[[float, Array], Any], k: int, name: str, stacked: bool, n: int
+) -> Any:
+    """update(t, x) -> x with z replaced by the controller's update, checked."""
+
+    def update(t: float, x: Array) -> Array:
+        z = step(t, x)
+        if stacked:
+            Z = _as_rows(z, k, "update")
+            return np.concatenate((x[:, :-k], Z), axis=1)
+        try:
+            z = checked_vector(z, "controller update", k)
+        except InputError as err:
+            raise _bad_output(name, n, t, x, "update", _got(z, err), f"({k},)") from err
+        return _frozen(np.concatenate((x[:-k], z)))
+
+    return update
+
+
+def _got(value: Any, err: InputError) -> str:
+    return "None" if value is None else str(err.got)
+
+
+def controller_law(controller: Any, m: int, name: str) -> Law:
+    """The input law ``law(t, x) -> u`` of ``controller(t, q, qd) -> u`` (shape (m,)), with
+    q = x[:n] and qd = x[n:2n] read-only views; every output is checked (a float64 array of
+    shape (m,) passes in ~0.2 us), and a bad one raises SimulationError naming the time."""
+    if controller is None:
+        zero = np.zeros(m)
+        zero.flags.writeable = False
+        return lambda t, x: zero
+    n = m
+    output = vector_check(m, lambda u, what: checked_vector(u, what, m))
+
+    def law(t: float, x: Array) -> Array:
+        u = controller(t, x[:n], x[n : 2 * n])
+        try:
+            return output(u, "controller output")
+        except InputError as err:
+            raise SimulationError(
+                f"simulation of {name} stopped at t = {t:.6g} s: the controller returned "
+                f"{_got(u, err)}; expected finite torques of shape ({m},)",
+                t=t,
+                q=np.array(x[:n]),
+                qd=np.array(x[n : 2 * n]),
+            ) from err
+
+    return law
