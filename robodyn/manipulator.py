@@ -26,6 +26,7 @@ which the dynamics would overflow); every output is a fresh array.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import os
 from collections.abc import Callable, Sequence
@@ -38,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robodyn import identification, kinematics, stacked, statespace, taskspace
 from robodyn.checks import all_finite, as_float_array, check_bool, check_scalar
+from robodyn.description import ArmDescription, Payload
 from robodyn.errors import SingularInertiaError, URDFError
 from robodyn.joints import JointSpace, Stacked
 from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
@@ -63,7 +65,10 @@ class Manipulator:
     """A fixed-base manipulator: its URDF, its Pinocchio model and its dynamics.
 
     Build one with :func:`robodyn.load`, :func:`robodyn.from_urdf_string` or the textbook arms
-    of :mod:`robodyn.arms`; the constructor takes URDF text.
+    of :mod:`robodyn.arms`; the constructor takes URDF text. An arm never changes once built:
+    it comes from one :class:`~robodyn.description.ArmDescription` (:attr:`description`), and
+    its variants (:meth:`with_payload`, :meth:`with_joint_dynamics`) are new arms built from
+    new descriptions, so they compose in any order.
 
     Args:
         urdf: URDF text (or an already validated :class:`~robodyn.urdf.ParsedURDF`).
@@ -99,10 +104,52 @@ class Manipulator:
         else:
             parsed = parse_urdf(urdf, source, validate_inertia=validate_inertia)
         model = _build_model(parsed, source)
-        model.name = name or parsed.name
-        model.gravity = pin.Motion(np.array([0.0, 0.0, -g]), np.zeros(3))
-        self._parsed = parsed
-        self.package_dirs: list[Path] = [Path(d) for d in package_dirs]
+        specs = [parsed.joint(j) for j in list(model.names)[1:]]
+        description = ArmDescription(
+            urdf=parsed,
+            name=name or parsed.name,
+            gravity=g,
+            armature=tuple(float(a) for a in model.armature),
+            damping=tuple(j.damping for j in specs),
+            friction=tuple(j.friction for j in specs),
+            source=source,
+            package_dirs=tuple(Path(d) for d in package_dirs),
+        )
+        self._build(description, model)
+
+    @classmethod
+    def from_description(cls, description: ArmDescription) -> Manipulator:
+        """The arm that ``description`` describes (``arm.description`` rebuilds ``arm``).
+
+        Raises:
+            URDFError: Pinocchio cannot build the description's URDF.
+        """
+        arm = cls.__new__(cls)
+        arm._build(description, _build_model(description.urdf, description.source))
+        return arm
+
+    def _build(self, description: ArmDescription, model: pin.Model) -> None:
+        """Set up this arm from ``description`` and Pinocchio's model of its URDF: the one place
+        where a model is changed, before anything computes on it."""
+        model.name = description.name
+        model.gravity = pin.Motion(np.array([0.0, 0.0, -description.gravity]), np.zeros(3))
+        self._description = description
+        self._armature = np.array(description.armature, dtype=np.float64)
+        self._damping = np.array(description.damping, dtype=np.float64)
+        self._friction = np.array(description.friction, dtype=np.float64)
+        for array in (self._armature, self._damping, self._friction):
+            array.setflags(write=False)
+        model.armature = self._armature.copy()  # reflected rotor inertia, on M's diagonal
+        model.damping = self._damping.copy()
+        model.friction = self._friction.copy()
+        for payload in description.payloads:
+            # the tool (None) is the model's last frame; a name is checked by with_payload
+            fid = model.nframes - 1 if payload.frame is None else model.getFrameId(payload.frame)
+            frame = model.frames[fid]
+            # the point mass, in its joint's axes (frame.placement: frame in its joint's axes)
+            com = frame.placement.act(np.array(payload.com, dtype=np.float64))
+            inertia = pin.Inertia(payload.mass, com, np.zeros((3, 3)))
+            model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + inertia
         self._model = model
         self._data = model.createData()
         # V = nonLinearEffects without gravity: one pass on a zero-gravity twin of the model,
@@ -110,21 +157,16 @@ class Manipulator:
         self._model_no_gravity = pin.Model(model)
         self._model_no_gravity.gravity = pin.Motion.Zero()
 
-        self.name: str = model.name
+        self.name: str = description.name
         self.n: int = model.nv
-        specs = [parsed.joint(j) for j in list(model.names)[1:]]
+        parsed = description.urdf
         #: The joint coordinates: checks and the q <-> configuration map (robodyn.joints).
-        self.joints = JointSpace(model, [j.type for j in specs], self.name)
+        self.joints = JointSpace(
+            model, [parsed.joint(j).type for j in list(model.names)[1:]], self.name
+        )
         self.joint_names: list[str] = list(self.joints.names)
-        self._damping: Vector = np.array([j.damping for j in specs], dtype=np.float64)
-        self._friction: Vector = np.array([j.friction for j in specs], dtype=np.float64)
-        model.damping = self._damping.copy()
-        model.friction = self._friction.copy()
         self._has_damping = bool(self._damping.any())
         self._has_coulomb = bool(self._friction.any())
-        self._armature: Vector = np.array(
-            model.armature, dtype=np.float64
-        )  # reflected rotor inertia
         self._vector = self.joints.vector
         self._vectors = self.joints.vectors
         self._config = self.joints.config
@@ -138,9 +180,16 @@ class Manipulator:
     # --- description ---------------------------------------------------------------------
 
     @property
+    def description(self) -> ArmDescription:
+        """What this arm is built from: URDF, gravity, joint dynamics and payloads
+        (immutable; ``Manipulator.from_description(arm.description)`` rebuilds the arm)."""
+        return self._description
+
+    @property
     def model(self) -> pin.Model:
         """The ``pinocchio.Model`` behind this arm (for power users; treat it as read-only:
-        robodyn keeps a zero-gravity twin of it for V)."""
+        robodyn keeps a zero-gravity twin of it for V, and variants are built from
+        :attr:`description`, never from the model)."""
         return self._model
 
     @property
@@ -157,13 +206,19 @@ class Manipulator:
 
     @property
     def urdf(self) -> str:
-        """The URDF text this arm was built from."""
-        return self._parsed.text
+        """The URDF text this arm was built from (without its payloads and joint dynamics
+        changed by variants: see :attr:`description`)."""
+        return self._description.urdf.text
 
     @property
     def parsed_urdf(self) -> ParsedURDF:
         """The validated URDF (its links, joints and the XML given to Pinocchio)."""
-        return self._parsed
+        return self._description.urdf
+
+    @property
+    def package_dirs(self) -> list[Path]:
+        """Folders that ``package://`` mesh URIs resolve against (for the viewer)."""
+        return list(self._description.package_dirs)
 
     @property
     def joint_types(self) -> list[str]:
@@ -174,7 +229,7 @@ class Manipulator:
     def radius_joints(self) -> list[str]:
         """Prismatic joints declared to be radii (the polar and cylindrical arms' r): the model
         ends where one reaches 0, so a simulation stops there."""
-        return list(self._parsed.radius_joints)
+        return list(self._description.urdf.radius_joints)
 
     @property
     def gravity(self) -> Vector:
@@ -200,13 +255,18 @@ class Manipulator:
     @property
     def body_names(self) -> list[str]:
         """The link each joint moves (its child link), in joint order."""
-        return [self._parsed.joint(j).child for j in self.joint_names]
+        return [self._description.urdf.joint(j).child for j in self.joint_names]
 
     @property
     def armature(self) -> Vector:
         """Rotor inertia reflected to each joint (Pinocchio's ``armature``, on M's diagonal),
         shape (n,), [kg m^2] or [kg]; zero unless set by :meth:`with_joint_dynamics`."""
         return np.array(self._armature, dtype=np.float64)
+
+    @property
+    def payloads(self) -> list[Payload]:
+        """The point masses this arm carries (:meth:`with_payload`), in the order added."""
+        return list(self._description.payloads)
 
     def with_joint_dynamics(
         self,
@@ -215,45 +275,39 @@ class Manipulator:
         damping: ArrayLike | None = None,
         friction: ArrayLike | None = None,
     ) -> Manipulator:
-        """A new arm, the same but for its joints' armature (reflected rotor inertia, added to
-        M's diagonal and to T), viscous damping and Coulomb friction, each shape (n,), >= 0
-        (None keeps this arm's). Actuated plants use it for their rigid part.
+        """A new arm, the same (payloads included) but for its joints' armature (reflected
+        rotor inertia, added to M's diagonal and to T), viscous damping and Coulomb friction,
+        each shape (n,), >= 0 (None keeps this arm's). Actuated plants use it for their rigid
+        part.
 
         Raises:
             InputError: a value that is not a finite vector of shape (n,) >= 0.
         """
-        values = {}
-        for name, given, current in (
-            ("armature", armature, self._armature),
-            ("damping", damping, self._damping),
-            ("friction", friction, self._friction),
-        ):
-            value = current if given is None else self._vector(given, name)
-            if (value < 0).any():
-                raise self.joints.input_error(name, "values >= 0", str(np.asarray(value).tolist()))
-            values[name] = np.array(value, dtype=np.float64)
-        arm = Manipulator(
-            self._parsed, name=self.name, gravity=-float(self.gravity[2]), source=self.name
+        description = self._description
+        return Manipulator.from_description(
+            dataclasses.replace(
+                description,
+                armature=self._joint_values(armature, "armature", description.armature),
+                damping=self._joint_values(damping, "damping", description.damping),
+                friction=self._joint_values(friction, "friction", description.friction),
+            )
         )
-        arm.package_dirs = list(self.package_dirs)
-        for model in (arm._model, arm._model_no_gravity):
-            model.armature = values["armature"].copy()
-            model.damping = values["damping"].copy()
-            model.friction = values["friction"].copy()
-        arm._armature, arm._damping, arm._friction = (
-            values["armature"],
-            values["damping"],
-            values["friction"],
-        )
-        arm._has_damping = bool(arm._damping.any())
-        arm._has_coulomb = bool(arm._friction.any())
-        return arm
+
+    def _joint_values(self, given: Any, name: str, current: tuple[float, ...]) -> tuple[float, ...]:
+        """``given`` as a tuple of n values >= 0; ``current`` when None."""
+        if given is None:
+            return current
+        value = self._vector(given, name)
+        if (value < 0).any():
+            raise self.joints.input_error(name, "values >= 0", str(np.asarray(value).tolist()))
+        return tuple(float(v) for v in value)
 
     def with_payload(
         self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0), frame: str | None = None
     ) -> Manipulator:
         """A new arm carrying a point mass ``mass`` [kg] at ``com`` (shape (3,), [m], in the
-        frame's axes) of ``frame`` (None: the tool): the payload of robustness studies.
+        frame's axes) of ``frame`` (None: the tool), on top of this arm's payloads: the payload
+        of robustness studies.
 
         Raises:
             InputError: a mass that is not a finite number >= 0, a bad com or frame.
@@ -265,17 +319,15 @@ class Manipulator:
                 "com", "a finite position of shape (3,)", f"{offset!r:.40}"
             )
         fid = self._tool_id if frame is None else self.frame_index(frame)
-        arm = self.with_joint_dynamics()
-        placement = self._model.frames[fid].placement  # frame in its joint's axes
-        joint = self._model.frames[fid].parentJoint
-        if joint == 0:
+        if self._model.frames[fid].parentJoint == 0:
             raise self.joints.input_error(
                 "frame", "a frame that moves", f"{frame!r} (welded to the world)"
             )
-        payload = pin.Inertia(mass, placement.act(offset), np.zeros((3, 3)))
-        for model in (arm._model, arm._model_no_gravity):
-            model.inertias[joint] = model.inertias[joint] + payload
-        return arm
+        payload = Payload(mass, (float(offset[0]), float(offset[1]), float(offset[2])), frame)
+        payloads = (*self._description.payloads, payload)
+        return Manipulator.from_description(
+            dataclasses.replace(self._description, payloads=payloads)
+        )
 
     def __repr__(self) -> str:
         return f"Manipulator({self.name!r}, n={self.n}, joints={self.joint_names})"
@@ -510,9 +562,10 @@ class Manipulator:
         angular velocity, both in world axes: ``[v; w] = J(q) qd``."""
         fid = self._tool_id if frame is None else self.frame_index(frame)
         try:
-            return _frame_jacobian(self._model, self._data, self._config(q, "q"), fid, _WORLD)
+            J = _frame_jacobian(self._model, self._data, self._config(q, "q"), fid, _WORLD)
         except Stacked as block:
             return stacked.each(lambda row: self.jacobian(row, frame), block.rows)
+        return J if J.ndim == 2 else J.reshape(6, 1)  # Pinocchio gives one joint's J as (6,)
 
     def jacobian_dot_qd(self, q: ArrayLike, qd: ArrayLike, frame: str | None = None) -> Vector:
         """Jdot qd, shape (6,): the frame's classical acceleration at qdd = 0 (origin, then
