@@ -232,12 +232,15 @@ def require_joints(arm: Any, what: str) -> None:
     """Refuse an arm with no moving joints (n = 0) for ``what``, which needs some.
 
     Raises:
-        RobodynError: arm.n == 0.
+        InputError: arm.n == 0 (an InputError is a RobodynError).
     """
     if arm.n == 0:
-        raise RobodynError(
+        raise InputError(
             f"{what} needs moving joints, and {arm.name} has none (every joint of its URDF is "
-            "fixed): expected an arm with at least one revolute, continuous or prismatic joint"
+            "fixed): expected an arm with at least one revolute, continuous or prismatic joint",
+            argument="arm",
+            expected="an arm with n >= 1 joints",
+            got=f"{arm.name} with n = 0",
         )
 
 
@@ -275,3 +278,76 @@ def check_bool(value: Any, name: str) -> bool:
             got=repr(value)[:60],
         )
     return bool(value)
+
+
+#: Largest deviation of a rigid transform's rotation block from orthonormality (|R^T R - I|)
+#: and of its bottom row from [0, 0, 0, 1] that :func:`rigid_transform` accepts.
+RIGID_TOLERANCE = 1e-6
+
+
+def rigid_transform(T: Any, name: str) -> NDArray[np.float64]:
+    """``T`` as a float64 (4, 4) rigid transform (a copy): finite, a rotation block T[:3, :3]
+    orthonormal to RIGID_TOLERANCE with det +1 (no reflection), a position T[:3, 3] of norm
+    <= MAX_INPUT [m], and a bottom row [0, 0, 0, 1] (to RIGID_TOLERANCE).
+
+    Raises:
+        InputError: anything else, saying which of these fails and what came.
+    """
+    value = as_float_array(T, name)
+    expected = "a 4 x 4 rigid transform [[R, p], [0, 0, 0, 1]], R a rotation"
+
+    def refuse(message: str, got: str) -> InputError:
+        return InputError(f"{name}{message}", argument=name, expected=expected, got=got)
+
+    if value.shape != (4, 4):
+        raise refuse(
+            f" has shape {value.shape}, expected (4, 4): {expected}", f"shape {value.shape}"
+        )
+    if not np.isfinite(value).all():
+        raise refuse(
+            f" holds NaN or infinity, expected {expected}", np.array2string(value, precision=4)
+        )
+    bottom = value[3]
+    if np.abs(bottom - (0.0, 0.0, 0.0, 1.0)).max() > RIGID_TOLERANCE:
+        raise refuse(
+            f"'s bottom row is {bottom.tolist()}, expected [0, 0, 0, 1]", str(bottom.tolist())
+        )
+    R = value[:3, :3]
+    deviation = float(np.abs(R.T @ R - np.eye(3)).max())
+    if deviation > RIGID_TOLERANCE:
+        raise refuse(
+            f"'s rotation block T[:3, :3] is not orthonormal: |R^T R - I| = {deviation:.3g}, "
+            f"expected at most {RIGID_TOLERANCE:g}",
+            np.array2string(R, precision=4),
+        )
+    det = float(np.linalg.det(R))
+    if det < 0:
+        raise refuse(
+            f"'s rotation block T[:3, :3] has det {det:.3g}: a reflection, expected a rotation "
+            "(det +1)",
+            np.array2string(R, precision=4),
+        )
+    distance = float(np.linalg.norm(value[:3, 3]))
+    if distance > MAX_INPUT:
+        raise refuse(
+            f"'s position T[:3, 3] has norm {distance:.3g} [m], beyond {MAX_INPUT:g}",
+            np.array2string(value[:3, 3], precision=4),
+        )
+    return value
+
+
+def check_callable(value: Any, name: str, signature: str) -> Any:
+    """``value`` if it is callable; ``signature`` says how it is called in the message, e.g.
+    ``"(t, q, qd) -> tau"``.
+
+    Raises:
+        InputError: not callable.
+    """
+    if not callable(value):
+        raise InputError(
+            f"{name} must be a callable {signature}, got {type(value).__name__}",
+            argument=name,
+            expected=f"callable {signature}",
+            got=type(value).__name__,
+        )
+    return value

@@ -27,7 +27,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import as_float_array, check_int, check_scalar
+from robodyn.checks import (
+    as_float_array,
+    check_int,
+    check_scalar,
+    checked_vector,
+    require_joints,
+    rigid_transform,
+)
 from robodyn.errors import InputError, InverseKinematicsError
 
 if TYPE_CHECKING:
@@ -39,8 +46,6 @@ Matrix = NDArray[np.float64]
 #: Task-space coordinate names, in the rows order of a Jacobian.
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_jacobian: Callable[..., Matrix] = pin.computeFrameJacobian
-_kinematics: Callable[..., Any] = pin.forwardKinematics
 _placement: Callable[..., Any] = pin.updateFramePlacement
 
 
@@ -75,6 +80,24 @@ def frame_id(arm: Manipulator, frame: str | None) -> int:
         expected="a name of arm.frames, or None",
         got=repr(frame)[:60],
     )
+
+
+def require_moving_frame(arm: Manipulator, fid: int, what: str) -> None:
+    """Refuse, for ``what``, the frame of index fid when no joint moves it (it is fixed to the
+    base: ``"universe"``, the base link).
+
+    Raises:
+        InputError: the frame's parent joint is the universe.
+    """
+    if arm.model.frames[fid].parentJoint == 0:
+        name, tool = frame_name(arm, fid), frame_name(arm, arm.model.nframes - 1)
+        raise InputError(
+            f"frame {name!r} of {arm.name} moves with no joint (it is fixed to the base): {what} "
+            f"needs a frame that the joints move, e.g. the tool {tool!r}",
+            argument="frame",
+            expected="a frame moved by the joints",
+            got=repr(name),
+        )
 
 
 def frame_pose(arm: Manipulator, q: ArrayLike, frame: str | None = None) -> Matrix:
@@ -118,26 +141,54 @@ def axis_indices(arm: Manipulator, axes: Any, frame: str | None) -> list[int]:
 
 def default_axes(arm: Manipulator, frame: str | None) -> list[int]:
     """All six rows when n >= 6; else the translations along which the frame moves at some of
-    eight seeded states within the limits (x and z for the planar textbook arms)."""
+    eight seeded states within the limits (x and z for the planar textbook arms).
+
+    Raises:
+        InputError: the arm has no joints, the frame moves with none, or it never translates
+            (the message names the rotations to ask for instead).
+    """
+    require_joints(arm, "task_axes (the default axes of task_space and manipulability)")
+    fid = frame_id(arm, frame)
+    require_moving_frame(arm, fid, "task_axes")
     if arm.n >= 6:
         return list(range(6))
     rng = np.random.default_rng(0)
-    lower, upper = arm.position_limits
-    lower = np.where(np.isfinite(lower), lower, -np.pi)
-    upper = np.where(np.isfinite(upper), upper, np.pi)
-    reach = np.zeros(3)
+    low, high = sampling_box(*arm.position_limits)
+    reach = np.zeros(6)
     for _ in range(8):
-        reach = np.maximum(
-            reach, np.abs(jacobian(arm, rng.uniform(lower, upper), frame)[:3]).max(1)
+        reach = np.maximum(reach, np.abs(jacobian(arm, rng.uniform(low, high), frame)).max(1))
+    moving = [i for i in range(6) if reach[i] > 1e-9 * max(1.0, reach.max())]
+    if not any(i < 3 for i in moving):
+        turns = [AXES[i] for i in moving]
+        raise InputError(
+            f"frame {frame_name(arm, fid)!r} of {arm.name} never translates (its origin stays on "
+            f"the joint axes), so it has no default task axes: pass axes={turns!r}",
+            argument="axes",
+            expected=f"axes among {turns}",
+            got="None",
         )
-    return [i for i in range(3) if reach[i] > 1e-9 * max(1.0, reach.max())]
+    return [i for i in moving if i < 3]
+
+
+def sampling_box(lower: Vector, upper: Vector) -> tuple[Vector, Vector]:
+    """(low, high), each (n,): where seeded states are drawn, within the joint limits: a finite
+    limit's side of one turn (2 pi) when the other limit is infinite, [-pi, pi] when both are."""
+    turn = 2.0 * np.pi
+    low = np.where(np.isfinite(lower), lower, np.where(np.isfinite(upper), upper - turn, -np.pi))
+    high = np.where(np.isfinite(upper), upper, low + turn)
+    return low, high
 
 
 def manipulability(
     arm: Manipulator, q: ArrayLike, frame: str | None = None, axes: Any = None
 ) -> float:
     """Yoshikawa's measure sqrt(det(J J^T)) of the rows ``axes`` of J (default as in
-    :func:`axis_indices`: for the elbow arm, x and z give a1 a2 |sin(theta2)|)."""
+    :func:`axis_indices`: for the elbow arm, x and z give a1 a2 |sin(theta2)|).
+
+    Raises:
+        InputError: the arm has no joints, or bad axes.
+    """
+    require_joints(arm, "manipulability")
     J = jacobian(arm, q, frame)[axis_indices(arm, axes, frame)]
     return math.sqrt(max(float(np.linalg.det(J @ J.T)), 0.0))
 
@@ -167,18 +218,22 @@ def inverse_kinematics(
     starts within the limits, until the error's norm is below ``tolerance`` ([m] and [rad]).
 
     Raises:
-        InputError: target is neither a 4 x 4 pose nor a 3-vector, or q0 is bad.
+        InputError: the arm has no joints, the frame moves with none, target is neither a
+            rigid transform (see checks.rigid_transform) nor a finite 3-vector, or q0 or an
+            option is bad.
         InverseKinematicsError: no start converged (the target is out of reach, or beyond the
             joint limits); it says how close the best attempt came and keeps its q.
     """
+    require_joints(arm, "inverse_kinematics")  # Pinocchio crashes on an arm without joints
     fid = frame_id(arm, frame)
+    require_moving_frame(arm, fid, "inverse_kinematics")
     goal = _target(target)
     tolerance = check_scalar(tolerance, "tolerance", minimum=0.0, strict=True)
     max_iterations = check_int(max_iterations, "max_iterations", minimum=1, maximum=10**6)
     restarts = check_int(restarts, "restarts", minimum=0, maximum=10**4)
     lower, upper = arm.position_limits
-    low, high = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)  # one turn covers all
-    start = np.clip(np.where(np.isfinite(lower + upper), (lower + upper) / 2, 0.0), lower, upper)
+    low, high = sampling_box(lower, upper)  # restarts: within the limits, one turn if unlimited
+    start = (low + high) / 2
     if q0 is not None:
         start = np.clip(arm.joints.vector(q0, "q0"), lower, upper)
     rng = np.random.default_rng(0)
@@ -203,19 +258,17 @@ def inverse_kinematics(
 
 
 def _target(target: ArrayLike) -> pin.SE3 | Vector:
+    """The goal: a pose T_wf (4, 4) as an SE3, or a position (3,) in world axes [m]."""
     value = as_float_array(target, "target")
-    if value.shape == (3,) and np.isfinite(value).all():
-        return value
-    if value.shape == (4, 4) and np.isfinite(value).all():
-        rotation = value[:3, :3]
-        if np.abs(rotation.T @ rotation - np.eye(3)).max() < 1e-6 and np.linalg.det(rotation) > 0:
-            return pin.SE3(value)
+    if value.shape == (4, 4):
+        return pin.SE3(rigid_transform(value, "target"))
+    if value.shape == (3,):
+        return checked_vector(value, "target", 3)
     raise InputError(
-        f"target must be a 4 x 4 pose (a rotation and a position) or a position of shape (3,), "
-        f"got shape {value.shape}"
-        + (" that is no rigid transform" if value.shape == (4, 4) else ""),
+        f"target has shape {value.shape}, expected a 4 x 4 pose T_wf (world <- frame, shape "
+        "(4, 4)) or a position of shape (3,) [m]",
         argument="target",
-        expected="(4, 4) homogeneous transform or (3,) position",
+        expected="(4, 4) rigid transform or (3,) position",
         got=f"shape {value.shape}",
     )
 
@@ -224,13 +277,14 @@ def _residual(
     arm: Manipulator, fid: int, goal: pin.SE3 | Vector, q: Vector
 ) -> tuple[Vector, Matrix]:
     """(error, its Jacobian in q) of the frame at q against the goal."""
-    model, data = arm.model, arm.data
+    model, data, n = arm.model, arm.data, arm.n
     pin.computeJointJacobians(model, data, arm.joints.to_config(q))  # and the kinematics
     placement = _placement(model, data, fid)
+    # reshaped: Pinocchio hands a one-joint arm's (6, 1) Jacobian out as a vector (6,)
     if isinstance(goal, np.ndarray):
-        J = pin.getFrameJacobian(model, data, fid, _WORLD)[:3]
+        J = np.reshape(pin.getFrameJacobian(model, data, fid, _WORLD), (6, n))[:3]
         return np.array(placement.translation) - goal, J
-    J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL)
+    J = np.reshape(pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL), (6, n))
     error_pose = goal.actInv(placement)  # T_goal^-1 T_frame
     return np.array(pin.log6(error_pose).vector), pin.Jlog6(error_pose) @ J
 

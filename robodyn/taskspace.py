@@ -25,8 +25,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn import kinematics
-from robodyn.checks import as_float_array, checked_vector
-from robodyn.errors import InputError, SingularInertiaError, SingularJacobianError
+from robodyn.checks import checked_vector, require_joints, rigid_transform
+from robodyn.errors import SingularInertiaError, SingularJacobianError
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -106,21 +106,23 @@ def task_space(
         fid: Pinocchio's frame index.
         rows: distinct, sorted indices of the task coordinates.
         expressed_in: T_wc, shape (4, 4), a fixed frame (a camera) whose axes the coordinates
-            are expressed in; None: world axes.
+            are expressed in (a rigid transform, see checks.rigid_transform); None: world axes.
 
     Raises:
         SingularJacobianError: J is rank-deficient at q (see SINGULAR_RTOL).
         SingularInertiaError: M(q) is singular.
-        InputError: bad arguments.
+        InputError: bad arguments, an arm without joints, a frame that no joint moves.
     """
+    require_joints(arm, "task_space")
     q, qd = arm.joints.vector(q, "q"), arm.joints.vector(qd, "qd")
     model, data, config = arm.model, arm.data, arm.joints.to_config(q)
-    J6 = _jacobian(model, data, config, fid, _WORLD)
+    # reshaped: Pinocchio hands a one-joint arm's (6, 1) Jacobian out as a vector (6,)
+    J6 = np.reshape(_jacobian(model, data, config, fid, _WORLD), (6, arm.n))
     _kinematics(model, data, config, qd, arm.joints.zeros)
     acceleration = _classical(model, data, fid, _WORLD)
     Jdot6 = np.concatenate([acceleration.linear, acceleration.angular])
     if expressed_in is not None:
-        R = _rotation(expressed_in)
+        R = rigid_transform(expressed_in, "expressed_in")[:3, :3]
         J6 = np.vstack([R.T @ J6[:3], R.T @ J6[3:]])
         Jdot6 = np.concatenate([R.T @ Jdot6[:3], R.T @ Jdot6[3:]])
     J, Jdot_qd = (J6, Jdot6) if len(rows) == 6 else (J6[list(rows)], Jdot6[list(rows)])
@@ -130,6 +132,7 @@ def task_space(
     if len(rows) > arm.n or not values[0] > SINGULAR_RTOL * values[-1]:
         if not np.isfinite(X).all():
             raise SingularInertiaError.at(arm.name, q)
+        kinematics.require_moving_frame(arm, fid, "task_space")  # not the axes' fault
         raise _singular(arm, J, q, [kinematics.AXES[i] for i in rows])
     M_y = (vectors / values) @ vectors.T
     Jbar = X @ M_y
@@ -175,16 +178,3 @@ def _singular(arm: Manipulator, J: Matrix, q: Vector, axes: list[str]) -> Singul
         q=q.copy(),
         smallest_singular_value=smallest,
     )
-
-
-def _rotation(T: ArrayLike) -> Matrix:
-    value = as_float_array(T, "expressed_in")
-    R = value[:3, :3] if value.shape == (4, 4) else None
-    if R is None or not np.isfinite(value).all() or np.abs(R.T @ R - np.eye(3)).max() > 1e-6:
-        raise InputError(
-            "expressed_in must be a 4 x 4 rigid transform T_wc (world <- camera)",
-            argument="expressed_in",
-            expected="(4, 4) rigid transform",
-            got=f"shape {value.shape}",
-        )
-    return R

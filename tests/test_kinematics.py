@@ -102,7 +102,128 @@ def test_an_unreachable_target_says_how_close_it_came():
     assert np.linalg.norm(elbow.frame_pose(info.value.q)[:3, 3]) == pytest.approx(2.0, abs=1e-6)
 
 
-@pytest.mark.parametrize("target", [np.eye(3), np.zeros(4), 2 * np.eye(4), "pose"])
-def test_inverse_kinematics_refuses_what_is_no_pose_or_position(target):
-    with pytest.raises(rd.InputError, match="target must (be a 4 x 4 pose|hold real numbers)"):
+# --- faults: arms without joints, one joint, limits beyond pi, bad targets ----------------------
+
+NO_JOINTS = (
+    '<robot name="statue"><link name="base"/><link name="head"><inertial><mass value="1"/>'
+    '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
+    '<joint name="neck" type="fixed"><parent link="base"/><child link="head"/>'
+    '<origin xyz="0 0 1"/></joint></robot>'
+)
+
+
+def one_joint_urdf(lower: float = -3.0, upper: float = 3.0) -> str:
+    """A link of 1 m turning about z on one revolute joint of limits [lower, upper], its tool
+    at the link's end."""
+    return (
+        '<robot name="one"><link name="base"/><link name="l"><inertial><mass value="1"/>'
+        '<origin xyz="0.5 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" '
+        'izz="0.01"/></inertial></link><joint name="j" type="revolute"><parent link="base"/>'
+        f'<child link="l"/><axis xyz="0 0 1"/><limit lower="{lower}" upper="{upper}" '
+        'effort="1" velocity="1"/></joint><link name="tool"/><joint name="tool_joint" '
+        'type="fixed"><parent link="l"/><child link="tool"/><origin xyz="1 0 0"/></joint></robot>'
+    )
+
+
+def test_inverse_kinematics_refuses_an_arm_without_moving_joints():
+    """Pinocchio crashes the interpreter on it: the refusal comes first."""
+    arm = rd.from_urdf_string(NO_JOINTS)
+    with pytest.raises(rd.InputError, match="inverse_kinematics needs moving joints"):
+        arm.inverse_kinematics(np.eye(4))
+    with pytest.raises(rd.InputError, match="inverse_kinematics needs moving joints"):
+        arm.inverse_kinematics([0.0, 0.0, 1.0])
+
+
+def test_task_axes_and_manipulability_refuse_an_arm_without_moving_joints():
+    arm = rd.from_urdf_string(NO_JOINTS)
+    with pytest.raises(rd.InputError, match="needs moving joints, and statue has none"):
+        arm.task_axes()
+    with pytest.raises(rd.InputError, match="needs moving joints, and statue has none"):
+        arm.manipulability([])
+    with pytest.raises(rd.InputError, match="manipulability needs moving joints"):
+        arm.manipulability([], axes=["x"])
+
+
+def test_a_one_joint_arm_has_a_six_by_one_jacobian():
+    arm = rd.from_urdf_string(one_joint_urdf())
+    J = arm.jacobian([0.3])
+    assert J.shape == (6, 1)
+    np.testing.assert_allclose(J[:, 0], [-np.sin(0.3), np.cos(0.3), 0, 0, 0, 1], atol=1e-12)
+    assert arm.jacobian(np.array([[0.3], [0.4]])).shape == (2, 6, 1)
+    assert arm.task_axes() == ["x", "y"]
+    assert arm.manipulability([0.3], axes=["rz"]) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    "lower, upper, q", [(-3.0, 3.0, 0.7), (5.0, 10.0, 7.5), (-10.0, -6.0, -8.0)]
+)
+def test_inverse_kinematics_of_a_one_joint_arm_reaches_a_reachable_pose(lower, upper, q):
+    """Also with limits beyond pi, where random restarts must sample within the limits."""
+    arm = rd.from_urdf_string(one_joint_urdf(lower, upper))
+    T = arm.frame_pose([q])
+    found = arm.inverse_kinematics(T, q0=[lower])
+    assert lower <= found[0] <= upper
+    np.testing.assert_allclose(arm.frame_pose(found), T, atol=1e-9)
+    found = arm.inverse_kinematics(T[:3, 3], q0=[upper])
+    np.testing.assert_allclose(arm.frame_pose(found)[:3, 3], T[:3, 3], atol=1e-9)
+
+
+def test_inverse_kinematics_restarts_sample_within_limits_beyond_pi():
+    """The first start (q0 = 5) stops at the limit, short of the target at 9.5 rad; only a
+    restart drawn within [5, 10] reaches it."""
+    arm = rd.from_urdf_string(one_joint_urdf(5.0, 10.0))
+    T = arm.frame_pose([9.5])
+    q = arm.inverse_kinematics(T, q0=[5.0], max_iterations=3)
+    np.testing.assert_allclose(arm.frame_pose(q), T, atol=1e-9)
+
+
+def _pose(**changes):
+    T = np.eye(4)
+    T[:3, 3] = [0.3, 0.1, 0.4]
+    for key, value in changes.items():
+        T[tuple(int(c) for c in key[1:])] = value
+    return T
+
+
+@pytest.mark.parametrize(
+    "target, message",
+    [
+        (np.diag([1.0, 1.0, -1.0, 1.0]), "det -1: a reflection"),
+        (_pose(t30=0.5), "bottom row .* expected \\[0, 0, 0, 1\\]"),
+        (_pose(t33=2.0), "bottom row"),
+        (2 * np.eye(4), "bottom row|not orthonormal"),
+        (_pose(t01=0.3), "not orthonormal"),
+        (_pose(t03=np.nan), "target holds NaN or infinity"),
+        (_pose(t03=1e300), "position .* beyond"),
+        (np.array([np.nan, 0.0, 0.0]), "target holds NaN, infinity"),
+        (np.array([1e300, 0.0, 0.0]), "target holds NaN, infinity or values beyond"),
+        (np.eye(3), "target has shape \\(3, 3\\), expected a 4 x 4 pose .* or a position"),
+        (np.zeros(4), "target has shape \\(4,\\)"),
+        ("pose", "target must hold real numbers"),
+    ],
+)
+def test_inverse_kinematics_refuses_what_is_no_pose_or_position(target, message):
+    with pytest.raises(rd.InputError, match=message):
         rd.load("ur5").inverse_kinematics(target)
+
+
+def test_inverse_kinematics_refuses_a_frame_fixed_to_the_base():
+    ur5 = rd.load("ur5")
+    with pytest.raises(rd.InputError, match="frame 'base_link' of ur5 moves with no joint"):
+        ur5.inverse_kinematics(np.eye(4), frame="base_link")
+
+
+@pytest.mark.parametrize(
+    "option, value, message",
+    [
+        ("tolerance", 0.0, "tolerance must be a finite number > 0"),
+        ("max_iterations", 0, "max_iterations must be an integer in \\[1,"),
+        ("restarts", -1, "restarts must be an integer in \\[0,"),
+        ("q0", [0.1, np.nan, 0, 0, 0, 0], "q0 holds NaN"),
+        ("q0", [0.1, 0.2], "q0 has shape \\(2,\\)"),
+    ],
+)
+def test_inverse_kinematics_refuses_bad_options_and_seeds(option, value, message):
+    ur5 = rd.load("ur5")
+    with pytest.raises(rd.InputError, match=message):
+        ur5.inverse_kinematics(ur5.frame_pose(np.full(6, 0.3)), **{option: value})

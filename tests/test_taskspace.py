@@ -183,3 +183,79 @@ def test_a_rotation_axis_needs_a_pose_reference():
         rd.control.TaskSpaceComputedTorque(
             arm, rd.trajectory.quintic([0, 0, 0], [1, 1, 1], 1.0), 1, 1
         )
+
+
+# --- faults: arms without joints, one joint, fixed frames, bad camera poses --------------------
+
+
+def test_task_space_refuses_an_arm_without_moving_joints():
+    from test_kinematics import NO_JOINTS
+
+    arm = rd.from_urdf_string(NO_JOINTS)
+    with pytest.raises(rd.InputError, match="needs moving joints, and statue has none"):
+        arm.task_space([], [])
+    with pytest.raises(rd.InputError, match="task_space needs moving joints"):
+        arm.task_space([], [], axes=["x"])
+
+
+def test_a_one_joint_arm_has_a_task_space():
+    """The tool at (cos q, sin q): along x alone, M_y = m_eff / sin(q)^2 with the arm's
+    M = J_x^2 M_y; the joint's energy equals the task's."""
+    from test_kinematics import one_joint_urdf
+
+    arm = rd.from_urdf_string(one_joint_urdf())
+    q, qd = np.array([0.7]), np.array([0.4])
+    ts = arm.task_space(q, qd, axes=["x"])
+    assert ts.J.shape == (1, 1) and ts.M.shape == (1, 1) and ts.Jbar.shape == (1, 1)
+    np.testing.assert_allclose(ts.J, [[-np.sin(0.7)]], atol=1e-12)
+    np.testing.assert_allclose(ts.M, arm.M(q) / np.sin(0.7) ** 2, rtol=1e-12)
+    assert ts.kinetic_energy() == pytest.approx(arm.kinetic_energy(q, qd), rel=1e-12)
+    assert arm.task_space(q, qd, axes=["rz"]).M == pytest.approx(arm.M(q))
+
+
+@pytest.mark.parametrize("frame", ["base_link", "universe"])
+def test_task_space_of_a_frame_fixed_to_the_base_names_the_frame_not_the_axes(frame):
+    ur5 = rd.load("ur5")
+    with pytest.raises(rd.InputError, match=f"frame '{frame}' of ur5 moves with no joint") as info:
+        ur5.task_space(np.full(6, 0.3), np.zeros(6), frame)
+    assert "rank-deficient" not in str(info.value) and "axes x" not in str(info.value)
+    elbow = rd.arms.elbow()
+    with pytest.raises(rd.InputError, match="frame 'universe' of elbow moves with no joint"):
+        elbow.task_space([0.3, 0.5], [0, 0], "universe")
+    with pytest.raises(rd.InputError, match="frame 'universe' of elbow moves with no joint"):
+        elbow.task_axes("universe")
+
+
+def test_the_default_axes_of_a_frame_that_only_turns_ask_for_axes():
+    """The one-joint arm's link frame sits on the joint axis: it turns and never translates."""
+    from test_kinematics import one_joint_urdf
+
+    arm = rd.from_urdf_string(one_joint_urdf())
+    with pytest.raises(rd.InputError, match="frame 'l' of one never translates.*axes=\\['rz'\\]"):
+        arm.task_axes("l")
+    assert arm.task_space([0.3], [0.1], "l", axes=["rz"]).J.shape == (1, 1)
+
+
+def _camera(**changes):
+    T = np.eye(4)
+    T[:3, 3] = [1.0, 2.0, 0.5]
+    for key, value in changes.items():
+        T[tuple(int(c) for c in key[1:])] = value
+    return T
+
+
+@pytest.mark.parametrize(
+    "T, message",
+    [
+        (np.diag([1.0, -1.0, 1.0, 1.0]), "expressed_in's rotation .* det -1: a reflection"),
+        (_camera(t31=0.2), "expressed_in's bottom row .* expected \\[0, 0, 0, 1\\]"),
+        (_camera(t12=0.1), "expressed_in's rotation .* not orthonormal"),
+        (_camera(t13=np.inf), "expressed_in holds NaN or infinity"),
+        (np.eye(3), "expressed_in has shape \\(3, 3\\), expected \\(4, 4\\)"),
+        ("camera", "expressed_in must hold real numbers"),
+    ],
+)
+def test_task_space_refuses_a_camera_pose_that_is_no_rigid_transform(T, message):
+    ur5 = rd.load("ur5")
+    with pytest.raises(rd.InputError, match=message):
+        ur5.task_space(np.full(6, 0.3), np.zeros(6), expressed_in=T)
