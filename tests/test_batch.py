@@ -142,3 +142,67 @@ def test_a_controller_that_raises_on_one_run_fails_that_run_only():
 
     batch = rd.simulate_batch(arm, [[0.1, 0.0], [0.5, 0.0]], np.zeros((2, 2)), 0.05, controller=law)
     assert list(batch.failed) == [1] and "run too far" in batch.failed[1][1]
+
+
+# --- one integrator: the batch's edges (issue 16) ---------------------------------------------
+
+
+def test_a_batch_without_runs_is_refused() -> None:
+    arm = rd.load("elbow")
+    with pytest.raises(rd.RobodynError, match=r"a batch needs at least one row"):
+        rd.simulate_batch(arm, np.zeros((0, 2)), np.zeros((0, 2)), 0.1)
+
+
+def test_a_batch_too_large_to_record_is_refused_up_front() -> None:
+    arm = rd.load("elbow")
+    Q = np.zeros((10_000, 2))
+    with pytest.raises(rd.RobodynError, match=r"exceed the 5e\+08 values a batch may record"):
+        rd.simulate_batch(arm, Q, Q, 10_000.0, dt=1e-3)
+
+
+def _saved_batch(tmp_path, **changes):  # noqa: ANN001, ANN202
+    arm = rd.load("elbow")
+    batch = rd.simulate_batch(arm, np.zeros((2, 2)), np.zeros((2, 2)), 0.05)
+    path = batch.save(tmp_path / "good.npz")
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays.update(changes)
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, **arrays)
+    return bad, arrays
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda a: {"q": np.where(True, np.nan, a["q"])}, "q holds NaN or infinity"),
+        (lambda a: {"qd": a["qd"].astype(str)}, "qd holds <U32 values, expected numbers"),
+        (lambda a: {"tau": a["tau"][:, :-1]}, r"tau has shape \(2, 50, 2\), expected \(2, 51, 2\)"),
+        (lambda a: {"energy": a["energy"][0]}, r"energy has shape \(51,\), expected \(2, 51\)"),
+        (lambda a: {"t": a["t"][::-1].copy()}, "t must increase"),
+        (lambda a: {"failed": np.array([[5.0, 0.01]]), "reasons": np.array(["x"])}, r"in \[0, 2\)"),
+        (lambda a: {"failed": np.array([[0.0, 9.0]]), "reasons": np.array(["x"])}, "times within"),
+        (lambda a: {"failed": np.array([[0.5, 0.0]]), "reasons": np.array(["x"])}, "distinct runs"),
+        (lambda a: {"q": a["q"][0]}, r"q has shape \(51, 2\), expected \(B, 51, 2\)"),
+        (lambda a: {"robot": np.array(3.0)}, "robot must be a name"),
+    ],
+)
+def test_batch_load_checks_every_array_as_trajectory_load_does(tmp_path, change, match) -> None:  # noqa: ANN001
+    good = rd.BatchTrajectory.load(_saved_batch(tmp_path)[0])
+    assert len(good) == 2
+    _, arrays = _saved_batch(tmp_path)
+    bad, _ = _saved_batch(tmp_path, **change(arrays))
+    with pytest.raises(rd.RobodynError, match=match):
+        rd.BatchTrajectory.load(bad)
+
+
+def test_batch_load_round_trips_plants_and_controller_states(tmp_path) -> None:  # noqa: ANN001
+    arm = rd.load("elbow")
+    plant = rd.actuated(arm, [rd.actuators.DCMotor(0.5, 0.5, 1.0, L=0.01, gear=10.0), None])
+    pid = rd.control.PID(plant, [0.2, 0.1], 5.0, 1.0, 1.0)
+    batch = rd.simulate_batch(plant, np.zeros((2, 2)), np.zeros((2, 2)), 0.05, controller=pid)
+    back = rd.BatchTrajectory.load(batch.save(tmp_path / "b.npz"))
+    for key in ("q", "u", "actuator_state", "controller_state", "energy"):
+        np.testing.assert_array_equal(getattr(back, key), getattr(batch, key))
+    assert back.controller_state_names == ["theta1.integral", "theta2.integral"]
+    assert back[1].actuator_state_names == ["theta1.i"]

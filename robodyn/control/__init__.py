@@ -4,7 +4,7 @@ and actuator inputs on plants (:mod:`~robodyn.control.voltage`)."""
 
 from robodyn.control.base import Controller
 from robodyn.control.demo import CONTROLLERS, demo_controller
-from robodyn.control.joint import PD, ComputedTorque, PDGravity
+from robodyn.control.joint import PD, PID, ComputedTorque, PDGravity
 from robodyn.control.task import TaskSpaceComputedTorque, TaskSpacePD
 from robodyn.control.voltage import CurrentLoop, Voltage
 
@@ -15,6 +15,7 @@ __all__ = [
     "CurrentLoop",
     "PD",
     "PDGravity",
+    "PID",
     "TaskSpaceComputedTorque",
     "TaskSpacePD",
     "Voltage",

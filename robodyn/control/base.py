@@ -51,8 +51,11 @@ class Controller:
         return np.zeros(self.state_size)
 
     def output(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
-        """tau (shape (n,)): torques, or the actuator inputs on a plant."""
-        raise NotImplementedError(f"{type(self).__name__} defines no output()")
+        """tau (shape (n,)): torques, or the actuator inputs on a plant. A controller without
+        state that defines ``__call__(t, q, qd)`` instead gets this output from it."""
+        if type(self).__call__ is Controller.__call__:
+            raise NotImplementedError(f"{type(self).__name__} defines no output()")
+        return self(t, q, qd)
 
     def derivative(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """zdot, shape (state_size,), of a continuous state; zeros by default."""

@@ -26,6 +26,10 @@ from robodyn.simulation.system import System
 Array = NDArray[np.float64]
 
 
+#: zdot of a sampled controller (its state changes at the samples only)
+_SAMPLED = object()
+
+
 def _frozen(x: Array) -> Array:
     x.setflags(write=False)
     return x
@@ -191,7 +195,7 @@ def _initial_states(controller: Any, x0: Array, n: int, k: int) -> Array:
 def _evaluator(
     controller: Any, n: int, S: int, uses_s: bool, sampled: bool
 ) -> Callable[[float, Array], tuple[Any, Any]]:
-    """(t, x) -> (u, zdot) of a Controller on x = [q; qd; s; z] (zdot None when sampled)."""
+    """(t, x) -> (u, zdot) of a Controller on x = [q; qd; s; z] (zdot _SAMPLED if sampled)."""
     output, derivative = controller.output, controller.derivative
     both = getattr(controller, "evaluate", None)
 
@@ -199,7 +203,7 @@ def _evaluator(
         q, qd, z = x[..., :n], x[..., n : 2 * n], x[..., S:]
         kwargs = {"s": x[..., 2 * n : S]} if uses_s else {}
         if sampled:
-            return output(t, q, qd, z, **kwargs), None
+            return output(t, q, qd, z, **kwargs), _SAMPLED
         if both is not None:
             return both(t, q, qd, z, **kwargs)  # type: ignore[no-any-return]
         return output(t, q, qd, z, **kwargs), derivative(t, q, qd, z, **kwargs)
@@ -256,7 +260,7 @@ def _checked(
         def rows_law(t: float, X: Array) -> Array:
             u, zdot = evaluate(t, X)
             U = _as_rows(u, m, "output")
-            Zd = np.zeros((len(X), k)) if zdot is None else _as_rows(zdot, k, "derivative")
+            Zd = np.zeros((len(X), k)) if zdot is _SAMPLED else _as_rows(zdot, k, "derivative")
             return np.concatenate((U, Zd), axis=1)
 
         return rows_law
@@ -269,7 +273,7 @@ def _checked(
             u = u_check(u, "controller output")
         except InputError as err:
             raise _bad_output(name, n, t, x, "output", _got(u, err), f"({m},)") from err
-        if zdot is None:
+        if zdot is _SAMPLED:
             zdot = zeros
         else:
             try:
