@@ -327,7 +327,7 @@ def rigid_transform(T: Any, name: str) -> NDArray[np.float64]:
             "(det +1)",
             np.array2string(R, precision=4),
         )
-    distance = float(np.linalg.norm(value[:3, 3]))
+    distance = _hypot(*value[:3, 3].tolist())  # no overflow to inf for huge entries
     if distance > MAX_INPUT:
         raise refuse(
             f"'s position T[:3, 3] has norm {distance:.3g} [m], beyond {MAX_INPUT:g}",

@@ -3,6 +3,10 @@
 A reference is any callable ``reference(t) -> (q_d, qd_d, qdd_d)``, each shape (n,), in
 [rad] or [m] and their time derivatives, with t in [s]. Before t = 0 and after the end, the
 references here hold their end points at rest (a sinusoid has no end).
+
+Their points are finite and of norm at most MAX_INPUT, their times of magnitude at most
+MAX_TIME and at least MIN_TIME apart, so that no output overflows to infinity or NaN; a time
+``t`` outside [-MAX_TIME, MAX_TIME] (or NaN, or no number) is an InputError.
 """
 
 from __future__ import annotations
@@ -14,7 +18,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import as_float_array, check_time
+from robodyn.checks import (
+    MAX_INPUT,
+    MIN_TIME,
+    as_float_array,
+    check_time,
+    checked_vector,
+    rigid_transform,
+)
 from robodyn.errors import InputError
 
 if TYPE_CHECKING:
@@ -23,10 +34,14 @@ if TYPE_CHECKING:
 Array = NDArray[np.float64]
 Reference = Callable[[float], tuple[Array, Array, Array]]
 
+#: Largest magnitude of a time t that the references take, [s] (check_time's longest span).
+MAX_TIME = 1e9
+
 
 def _points(value: ArrayLike, name: str, n: int | None = None) -> Array:
+    """A vector of shape (n,) (any length when n is None), finite, of norm <= MAX_INPUT."""
     x = as_float_array(value, name, ndmin=1)
-    if x.ndim != 1 or (n is not None and x.shape != (n,)) or not np.isfinite(x).all():
+    if x.ndim != 1 or (n is not None and x.shape != (n,)):
         expected = f"a finite vector of shape ({n if n is not None else 'n'},)"
         raise InputError(
             f"{name} must be {expected}, got shape {x.shape}",
@@ -34,7 +49,16 @@ def _points(value: ArrayLike, name: str, n: int | None = None) -> Array:
             expected=expected,
             got=f"shape {x.shape}",
         )
-    return x
+    return checked_vector(x, name, len(x))
+
+
+def _bad_time(t: object) -> InputError:
+    return InputError(
+        f"t must be a finite time in [-{MAX_TIME:g}, {MAX_TIME:g}] s, got {t!r:.40}",
+        argument="t",
+        expected=f"a number in [-{MAX_TIME:g}, {MAX_TIME:g}]",
+        got=repr(t)[:40],
+    )
 
 
 def _per_joint(value: ArrayLike, name: str, n: int) -> Array:
@@ -78,18 +102,23 @@ class Quintic:
 
     def __call__(self, t: float) -> tuple[Array, Array, Array]:
         T = self.duration
-        if t <= 0.0:
-            return self.q0.copy(), self._zero.copy(), self._zero.copy()
-        if t >= T:
-            return self.q1.copy(), self._zero.copy(), self._zero.copy()
-        s = t / T
-        s2 = s * s
-        s3 = s2 * s
-        position = s3 * (10.0 - 15.0 * s + 6.0 * s2)
-        velocity = s2 * (30.0 - 60.0 * s + 30.0 * s2) / T
-        acceleration = s * (60.0 - 180.0 * s + 120.0 * s2) / (T * T)
-        d = self._delta
-        return self.q0 + position * d, velocity * d, acceleration * d
+        try:
+            if 0.0 < t < T:
+                s = t / T
+                s2 = s * s
+                s3 = s2 * s
+                position = s3 * (10.0 - 15.0 * s + 6.0 * s2)
+                velocity = s2 * (30.0 - 60.0 * s + 30.0 * s2) / T
+                acceleration = s * (60.0 - 180.0 * s + 120.0 * s2) / (T * T)
+                d = self._delta
+                return self.q0 + position * d, velocity * d, acceleration * d
+            if T <= t <= MAX_TIME:
+                return self.q1.copy(), self._zero.copy(), self._zero.copy()
+            if -MAX_TIME <= t <= 0.0:
+                return self.q0.copy(), self._zero.copy(), self._zero.copy()
+        except (TypeError, ValueError):  # t is no number (a str, None, an array)
+            pass
+        raise _bad_time(t)
 
     def __repr__(self) -> str:
         return f"quintic(q0={self.q0.tolist()}, q1={self.q1.tolist()}, duration={self.duration})"
@@ -123,6 +152,12 @@ class Sinusoid:
         self.duration = math.inf
 
     def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        try:
+            ok = -MAX_TIME <= t <= MAX_TIME
+        except (TypeError, ValueError):  # t is no number
+            ok = False
+        if not ok:
+            raise _bad_time(t)
         angle = self._omega * t + self.phase
         s, c = np.sin(angle), np.cos(angle)
         w = self._omega
@@ -139,7 +174,15 @@ class ViaPoints:
     def __init__(self, times: Sequence[float], points: ArrayLike) -> None:
         from scipy.interpolate import CubicSpline
 
-        self.times = _points(times, "times")
+        self.times = as_float_array(times, "times", ndmin=1)
+        if self.times.ndim != 1 or not np.abs(self.times).max(initial=0.0) <= MAX_TIME:
+            raise InputError(
+                f"times must be finite times within [-{MAX_TIME:g}, {MAX_TIME:g}] s, shape (k,), "
+                f"got {np.array2string(self.times, precision=4, threshold=10)}",
+                argument="times",
+                expected=f"shape (k,), |t| <= {MAX_TIME:g}",
+                got=np.array2string(self.times, precision=4, threshold=10),
+            )
         values = as_float_array(points, "points")
         if values.ndim != 2 or values.shape[0] != len(self.times) or len(self.times) < 2:
             raise InputError(
@@ -149,11 +192,12 @@ class ViaPoints:
                 expected="(len(times), n)",
                 got=f"shape {values.shape}",
             )
-        if not np.isfinite(values).all():
+        if not np.abs(values).max() <= MAX_INPUT:
             raise InputError(
-                "points hold NaN or infinity; expected finite joint positions",
+                f"points hold NaN, infinity or values beyond {MAX_INPUT:g}; expected finite "
+                "joint positions",
                 argument="points",
-                expected="finite numbers",
+                expected=f"finite numbers of magnitude <= {MAX_INPUT:g}",
                 got=np.array2string(values, precision=4, threshold=20),
             )
         if not np.all(np.diff(self.times) > 0):
@@ -163,6 +207,14 @@ class ViaPoints:
                 expected="increasing",
                 got=str(self.times.tolist()),
             )
+        if not np.diff(self.times).min() >= MIN_TIME:
+            raise InputError(
+                f"times must be at least {MIN_TIME:g} s apart (closer points make the spline's "
+                f"acceleration overflow), got {str(self.times.tolist())[:80]}",
+                argument="times",
+                expected=f"steps >= {MIN_TIME:g} s",
+                got=str(self.times.tolist())[:80],
+            )
         self.points = values
         self.duration = float(self.times[-1])
         self._spline = CubicSpline(self.times, values, bc_type="clamped")
@@ -170,11 +222,17 @@ class ViaPoints:
         self._acceleration = self._spline.derivative(2)
 
     def __call__(self, t: float) -> tuple[Array, Array, Array]:
-        if t <= self.times[0] or t >= self.times[-1]:
-            end = self.points[0] if t <= self.times[0] else self.points[-1]
-            zero = np.zeros_like(end)
-            return end.copy(), zero, zero.copy()
-        return self._spline(t), self._velocity(t), self._acceleration(t)
+        first, last = self.times[0], self.times[-1]
+        try:
+            if first < t < last:
+                return self._spline(t), self._velocity(t), self._acceleration(t)
+            if last <= t <= MAX_TIME or -MAX_TIME <= t <= first:
+                end = self.points[0] if t <= first else self.points[-1]
+                zero = np.zeros_like(end)
+                return end.copy(), zero, zero.copy()
+        except (TypeError, ValueError):  # t is no number
+            pass
+        raise _bad_time(t)
 
 
 def quintic(q0: ArrayLike, q1: ArrayLike, duration: float) -> Quintic:
@@ -210,7 +268,7 @@ class PoseQuintic:
     """
 
     def __init__(self, T0: ArrayLike, T1: ArrayLike, duration: float) -> None:
-        self.T0, self.T1 = _pose(T0, "T0"), _pose(T1, "T1")
+        self.T0, self.T1 = rigid_transform(T0, "T0"), rigid_transform(T1, "T1")
         self.duration = check_time(duration, "duration")
         self._timing = Quintic([0.0], [1.0], self.duration)
         R0 = self.T0[:3, :3]
@@ -235,24 +293,6 @@ def pose_quintic(T0: ArrayLike, T1: ArrayLike, duration: float) -> PoseQuintic:
     """Rest-to-rest pose motion from T0 to T1 (each (4, 4)) over ``duration`` [s]; see
     :class:`PoseQuintic`."""
     return PoseQuintic(T0, T1, duration)
-
-
-def _pose(value: ArrayLike, name: str) -> Array:
-    T = as_float_array(value, name)
-    ok = T.shape == (4, 4) and bool(np.isfinite(T).all())
-    if ok:
-        R = T[:3, :3]
-        ok = bool(np.abs(R.T @ R - np.eye(3)).max() < 1e-6 and np.linalg.det(R) > 0)
-        ok = ok and bool(np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]))
-    if not ok:
-        raise InputError(
-            f"{name} must be a 4 x 4 rigid transform (a rotation and a position), got shape "
-            f"{T.shape}",
-            argument=name,
-            expected="(4, 4) rigid transform",
-            got=f"shape {T.shape}",
-        )
-    return T
 
 
 def _log3(R: Array) -> Array:

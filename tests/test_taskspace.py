@@ -259,3 +259,8 @@ def test_task_space_refuses_a_camera_pose_that_is_no_rigid_transform(T, message)
     ur5 = rd.load("ur5")
     with pytest.raises(rd.InputError, match=message):
         ur5.task_space(np.full(6, 0.3), np.zeros(6), expressed_in=T)
+
+
+def test_a_fixed_pose_target_that_is_a_reflection_is_refused_by_name():
+    with pytest.raises(rd.InputError, match="reference's rotation block .* a reflection"):
+        rd.control.TaskSpaceComputedTorque(rd.load("ur5"), np.diag([1.0, 1.0, -1.0, 1.0]), 1, 1)

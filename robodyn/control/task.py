@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import as_float_array, check_arm, check_scalar
+from robodyn.checks import as_float_array, check_arm, check_scalar, rigid_transform
 from robodyn.control.base import Array, gain, probe_reference
 from robodyn.errors import InputError
 from robodyn.trajectory import Hold
@@ -34,7 +34,7 @@ class _TaskTarget:
         if fixed is not None and fixed.shape == (4, 4):
             from robodyn.trajectory import pose_quintic
 
-            pose = pose_quintic(fixed, fixed, 1.0)
+            pose = pose_quintic(rigid_transform(fixed, "reference"), fixed, 1.0)
             self.reference: Any = pose
         elif fixed is not None:
             self.reference = Hold(fixed)
