@@ -179,7 +179,7 @@ def test_the_plants_linearization_agrees_with_finite_differences(rng):
     plant = rd.actuated(arm, [DCMotor(**MOTOR, L=0.01), None])
     q, qd, _ = random_state(arm, rng)
     z, u = np.array([1.5]), np.array([3.0, 2.0])
-    A, B = plant.linearize(q, qd, z, u)
+    A, B = plant.linearize(q, qd, u, z0=z)
     x = np.concatenate([q, qd, z])
     h = 1e-6
     A_fd = np.column_stack(
@@ -270,7 +270,7 @@ def test_a_plant_trajectory_keeps_inputs_and_actuator_states_in_its_file(tmp_pat
         (lambda: rd.actuated(rd.arms.elbow(), [None]), "actuators must be a list of 2 entries"),
         (
             lambda: rd.actuated(rd.arms.elbow(), [None, "motor"]),
-            "theta2 must be an rd.actuators.DCMotor",
+            "theta2 must be an rd.actuators.Actuator",
         ),
         (lambda: rd.actuated("elbow", [None, None]), "actuated needs an arm"),
         (
@@ -292,10 +292,10 @@ def test_bad_actuators_are_clear_robodyn_errors(make, match):
 def test_current_limits_and_voltage_limits_saturate():
     motor = DCMotor(**MOTOR, voltage_limit=5.0, current_limit=1.0)
     assert motor.voltage(12.0) == 5.0 and motor.voltage(-12.0) == -5.0
-    assert motor.current(12.0, 0.0, ()) == 1.0  # (5 - 0) / 2 = 2.5 A, limited to 1
+    assert motor.current(0.0, np.zeros(0), 12.0) == 1.0  # (5 - 0) / 2 = 2.5 A, limited to 1
     inductive = DCMotor(**MOTOR, L=1e-3, current_limit=1.0)
-    assert inductive.state_derivative(10.0, 0.0, (1.0,)) == (0.0,)
-    assert inductive.state_derivative(-10.0, 0.0, (1.0,))[0] < 0
+    assert inductive.derivative(0.0, np.array([1.0]), 10.0).tolist() == [0.0]
+    assert inductive.derivative(0.0, np.array([1.0]), -10.0)[0] < 0
 
 
 def test_a_motor_spec_file_drives_the_cli(tmp_path, capsys):

@@ -13,21 +13,27 @@ for a prismatic joint driven by a screw).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from robodyn.actuators.base import Actuator, Array, Inversion, check_derived
 from robodyn.checks import check_scalar
 from robodyn.errors import InputError
 
 
-@dataclass(frozen=True)
-class DCMotor:
+@dataclass(frozen=True, repr=False)
+class DCMotor(Actuator):
     """A DC motor (see the module). ``voltage_limit`` [V] saturates the applied voltage,
     ``current_limit`` [A] the current (for L = 0 the current drawn; for L > 0 the driver stops
     the current growing past it); None: no limit.
 
     Raises:
         InputError: Km, R not > 0; Kb, L, Jm, Bm not >= 0; gear zero or not finite; a limit
-            not > 0.
+            not > 0; a parameter that is a bool, a string, NaN or infinite; or parameters
+            whose products (gear Km, gear^2 Jm, the back-EMF damping, L / R, ...) underflow
+            to 0 or overflow.
     """
 
     Km: float
@@ -63,29 +69,61 @@ class DCMotor:
                 checked[name] = check_scalar(value, name, minimum=0.0, strict=True)
         for name, value in checked.items():
             object.__setattr__(self, name, value)
+        self._check_products()
 
-    # --- what the plant asks ------------------------------------------------------------------
+    def _check_products(self) -> None:
+        """Refuse parameters whose products the model divides by or adds up underflow to 0 or
+        overflow: the model would hand out inf or NaN later."""
+        g, Km, R, L = self.gear, self.Km, self.R, self.L
+        products = {
+            "gear * Km": (abs(g) * Km, True),
+            "R / (gear Km)": (R / (abs(g) * Km) if abs(g) * Km > 0 else math.inf, True),
+            "gear Km / R": (abs(g) * Km / R, True),
+            "gear^2 Jm": (g * g * self.Jm, self.Jm > 0),
+            "gear^2 Bm": (g * g * self.Bm, self.Bm > 0),
+            "gear^2 Km Kb / R": (g * g * Km * self.Kb / R, self.Kb > 0),
+            "Kb gear": (self.Kb * abs(g), self.Kb > 0),
+            "L / R": (L / R, L > 0),
+            "R / L": (R / L if L > 0 else 0.0, L > 0),
+        }
+        check_derived(self, products)
+
+    # --- what the plant asks (the Actuator protocol) ------------------------------------------
 
     @property
-    def state_names(self) -> tuple[str, ...]:
+    def state_names(self) -> tuple[str, ...]:  # type: ignore[override]
         """("i",) when the motor has inductance (its current is a state), else ()."""
         return ("i",) if self.L > 0 else ()
 
     @property
-    def input_name(self) -> str:
+    def state_units(self) -> tuple[str, ...]:
+        return ("A",) if self.L > 0 else ()
+
+    @property
+    def input_name(self) -> str:  # type: ignore[override]
         return "v"
 
     @property
-    def reflected_inertia(self) -> float:
+    def reflected_inertia(self) -> float:  # type: ignore[override]
         """gear^2 Jm, [kg m^2]: the rotor's inertia as the joint feels it."""
         return self.gear**2 * self.Jm
 
     @property
-    def damping(self) -> float:
+    def damping(self) -> float:  # type: ignore[override]
         """The joint's viscous friction the motor adds: gear^2 Bm, plus the back-EMF damping
         gear^2 Km Kb / R when L = 0, [N m s/rad]."""
         back_emf = self.gear**2 * self.Km * self.Kb / self.R if self.L == 0 else 0.0
         return self.gear**2 * self.Bm + back_emf
+
+    @property
+    def energy_weights(self) -> tuple[float, ...]:  # type: ignore[override]
+        """(L,): the inductance stores L i^2 / 2 (the rotor's kinetic energy is in the arm's T)."""
+        return (self.L,) if self.L > 0 else ()
+
+    @property
+    def is_linear(self) -> bool:
+        """True without voltage and current limits."""
+        return self.voltage_limit is None and self.current_limit is None
 
     @property
     def input_gain(self) -> float:
@@ -97,47 +135,64 @@ class DCMotor:
         limit = self.voltage_limit
         return v if limit is None else min(max(v, -limit), limit)
 
-    def current(self, v: float, qd: float, state: tuple[float, ...]) -> float:
+    def current(self, qd: float, z: Array, u: float) -> float:
         """The armature current [A]: the state for L > 0, else (v - Kb gear qd) / R (limited)."""
         if self.L > 0:
-            return state[0]
-        i = (self.voltage(v) - self.Kb * self.gear * qd) / self.R
+            return float(z[0])
+        i = (self.voltage(u) - self.Kb * self.gear * qd) / self.R
         limit = self.current_limit
         return i if limit is None else min(max(i, -limit), limit)
 
-    def torque(self, v: float, qd: float, state: tuple[float, ...]) -> float:
+    def torque(self, qd: float, z: Array, u: float) -> float:
         """Joint torque gear Km i - gear^2 Bm qd, [N m]."""
-        return self.gear * self.Km * self.current(v, qd, state) - self.gear**2 * self.Bm * qd
+        return self.gear * self.Km * self.current(qd, z, u) - self.gear**2 * self.Bm * qd
 
-    def state_derivative(self, v: float, qd: float, state: tuple[float, ...]) -> tuple[float, ...]:
+    def derivative(self, qd: float, z: Array, u: float) -> Array:
         """di/dt = (v - R i - Kb gear qd) / L for L > 0 (zero where the driver's current limit
-        holds the current), else ()."""
+        holds the current), shape (1,); else shape (0,)."""
         if self.L == 0:
-            return ()
-        i = state[0]
-        di = (self.voltage(v) - self.R * i - self.Kb * self.gear * qd) / self.L
+            return np.zeros(0)
+        i = float(z[0])
+        di = (self.voltage(u) - self.R * i - self.Kb * self.gear * qd) / self.L
         limit = self.current_limit
         if limit is not None and abs(i) >= limit and di * i > 0:
             di = 0.0
-        return (di,)
+        return np.array([di])
 
-    def stored_energy(self, state: tuple[float, ...]) -> float:
+    def stored_energy(self, z: Array) -> float:
         """L i^2 / 2 [J] in the inductance (the rotor's kinetic energy is in the arm's T)."""
-        return 0.5 * self.L * state[0] ** 2 if self.L > 0 else 0.0
+        return 0.5 * self.L * float(z[0]) ** 2 if self.L > 0 else 0.0
 
-    def power_loss(self, v: float, qd: float, state: tuple[float, ...]) -> float:
+    def power_loss(self, qd: float, z: Array, u: float) -> float:
         """R i^2 + Bm (gear qd)^2 [W]: heat in the winding and the rotor's friction."""
-        i = self.current(v, qd, state)
+        i = self.current(qd, z, u)
         return self.R * i * i + self.Bm * (self.gear * qd) ** 2
 
-    def input_power(self, v: float, qd: float, state: tuple[float, ...]) -> float:
+    def input_power(self, qd: float, z: Array, u: float) -> float:
         """v i [W]: the electrical power the supply delivers."""
-        return self.voltage(v) * self.current(v, qd, state)
+        return self.voltage(u) * self.current(qd, z, u)
 
-    def electrical_time_constant(self) -> float:
-        """L / R [s] (0 without inductance): RK4 needs a step well below it (dt <= L / R keeps
-        it stable; dt <= L / (5 R) accurate) or an implicit method (``method="Radau"``)."""
-        return self.L / self.R
+    def inversion(self) -> Inversion:
+        """v = R tau / (gear Km), plus the back-EMF Kb gear qd when the current is a state
+        (then i = tau / (gear Km) once it settles): exact for L = 0, quasi-static with L."""
+        inductive = self.L > 0
+        return Inversion(
+            per_torque=self.R / (self.gear * self.Km),
+            per_rate=self.Kb * self.gear if inductive else 0.0,
+            state=0 if inductive else None,
+            state_per_torque=1.0 / (self.gear * self.Km),
+            limit=self.voltage_limit,
+        )
+
+    def holding(self, tau: float) -> tuple[Array, float]:
+        """(z, v) holding tau at rest: i = tau / (gear Km), v = R i."""
+        current = tau / (self.gear * self.Km)
+        return np.array([current] if self.L > 0 else []), self.R * current
+
+    def electrical_time_constant(self) -> float | None:
+        """L / R [s], None without inductance: RK4 needs a step well below it (dt <= L / R
+        keeps it stable; dt <= L / (5 R) accurate) or an implicit method (``method="Radau"``)."""
+        return self.L / self.R if self.L > 0 else None
 
     def __repr__(self) -> str:
         fields = ", ".join(

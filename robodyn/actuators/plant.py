@@ -9,58 +9,134 @@ voltage). In those terms
 
 where tau_a is what the actuators add: (gear Km / R) v for a motor with L = 0, gear Km i for
 one with inductance (i a state), area p for a hydraulic cylinder (p a state), the torque
-itself for a joint without actuator. With only L = 0 motors and bare joints this is the
-Lagrange-Euler form with the voltage as input, ``tau_a = input_matrix @ v``, and every
-property of Table 2.3-1 still holds (``rd.check_properties(plant)``).
+itself for a joint without actuator; for any :class:`~robodyn.actuators.base.Actuator`,
+``torque(qd, z, u) + damping qd``: the plant asks its actuators only through that protocol.
+With only L = 0 motors and bare joints this is the Lagrange-Euler form with the voltage as
+input, ``tau_a = input_matrix @ v``, and every property of Table 2.3-1 still holds
+(``rd.check_properties(plant)``).
 
 The state is x = [q; qd; z] with z the actuator states in joint order
-(``actuator_state_names``: ``"theta1.i"`` [A], ``"h.p"`` [Pa], ``"h.valve"``), the input u has
-one entry per joint (``input_names``: volts ``".v"``, valve openings ``".u"``, torques ``".tau"``).
+(``actuator_state_names``: ``"theta1.i"`` [A], ``"h.p"`` [Pa], ``"h.valve"``, the
+``state_names`` of each actuator after its joint's name), the input u has one entry per joint
+(``input_names``: volts ``".v"``, valve openings ``".u"``, torques ``".tau"``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.actuators.dc_motor import DCMotor
-from robodyn.actuators.hydraulic import Hydraulic
-from robodyn.checks import check_arm, checked_vector
+from robodyn.actuators.base import Actuator
+from robodyn.checks import as_float_array, check_arm, check_scalar, checked_vector
 from robodyn.errors import InputError, RobodynError
 
 if TYPE_CHECKING:
+    import pinocchio as pin
+
     from robodyn.manipulator import Manipulator
     from robodyn.taskspace import TaskSpace
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
-Actuator = DCMotor | Hydraulic
-_UNITS = {"i": "A", "p": "Pa", "valve": "1"}
-
-
-def _limited(actuator: Actuator | None) -> bool:
-    """True for an actuator with a saturation (not linear)."""
-    if isinstance(actuator, DCMotor):
-        return actuator.voltage_limit is not None or actuator.current_limit is not None
-    return isinstance(actuator, Hydraulic) and actuator.opening_limit is not None
 
 
 def actuated(arm: Manipulator, actuators: Sequence[Actuator | None]) -> Plant:
     """The plant of ``arm`` driven by ``actuators``: one entry per joint, in joint order
-    (a DCMotor, a Hydraulic, or None for a joint that takes its torque directly).
+    (an :class:`~robodyn.actuators.base.Actuator` such as a DCMotor or a Hydraulic, or None
+    for a joint that takes its torque directly).
 
     Raises:
-        InputError: not an arm, a list of the wrong length, or an entry that is no actuator.
+        InputError: not an arm, a list of the wrong length, an entry that is no Actuator, or
+            an actuator whose attributes or methods give bad values at rest.
     """
     return Plant(arm, actuators)
 
 
+def _checked_actuator(joint: str, actuator: Any) -> Actuator | None:
+    """``actuator`` (or None), its attributes checked and its methods tried once at rest."""
+    if actuator is None:
+        return None
+    if not isinstance(actuator, Actuator):
+        raise InputError(
+            f"the actuator of joint {joint} must be an rd.actuators.Actuator (a DCMotor, a "
+            f"Hydraulic, a subclass of yours) or None, got {type(actuator).__name__}",
+            argument="actuators",
+            expected="Actuator | None",
+            got=type(actuator).__name__,
+        )
+    what = f"the actuator of joint {joint} ({type(actuator).__name__})"
+    names = actuator.state_names
+    if not isinstance(names, tuple) or not all(isinstance(s, str) and s for s in names):
+        raise InputError(
+            f"{what}: state_names must be a tuple of non-empty names, got {names!r:.60}",
+            argument="state_names",
+            expected="tuple[str, ...]",
+            got=repr(names)[:60],
+        )
+    k = len(names)
+    units = actuator.state_units
+    if len(set(names)) != k or not isinstance(units, tuple) or len(units) != k:
+        raise InputError(
+            f"{what}: state_names must be distinct, with one entry of state_units each; got "
+            f"{names!r:.60} and {units!r:.60}",
+            argument="state_names",
+            expected="distinct names, one unit each",
+            got=repr(names)[:60],
+        )
+    if not isinstance(actuator.input_name, str) or not actuator.input_name:
+        raise InputError(
+            f"{what}: input_name must be a non-empty str, got {actuator.input_name!r:.60}",
+            argument="input_name",
+            expected="str",
+            got=repr(actuator.input_name)[:60],
+        )
+    check_scalar(actuator.reflected_inertia, f"{what}: reflected_inertia", minimum=0.0)
+    check_scalar(actuator.damping, f"{what}: damping", minimum=0.0)
+    weights = actuator.energy_weights
+    if weights is not None:
+        w = as_float_array(weights, f"{what}: energy_weights")
+        if w.shape != (k,) or not np.isfinite(w).all() or (w < 0).any():
+            raise InputError(
+                f"{what}: energy_weights must be None or {k} finite values >= 0, got "
+                f"{weights!r:.60}",
+                argument="energy_weights",
+                expected=f"None or shape ({k},), >= 0",
+                got=repr(weights)[:60],
+            )
+    z = np.zeros(k)
+    try:
+        torque = actuator.torque(0.0, z.copy(), 0.0)
+        rate = as_float_array(actuator.derivative(0.0, z.copy(), 0.0), f"{what}: derivative")
+        energy = actuator.stored_energy(z.copy())
+    except (TypeError, ValueError, ArithmeticError, IndexError, NotImplementedError) as err:
+        if isinstance(err, RobodynError):
+            raise
+        raise InputError(
+            f"{what} fails at rest (qd = 0, z = 0, u = 0): {type(err).__name__}: {err}",
+            argument="actuators",
+            expected="torque, derivative and stored_energy defined",
+            got=type(err).__name__,
+        ) from err
+    for name, value in (("torque", torque), ("stored_energy", energy)):
+        check_scalar(value, f"{what}: {name}(...) at rest", maximum=np.inf)
+    if rate.shape != (k,) or not np.isfinite(rate).all():
+        raise InputError(
+            f"{what}: derivative(qd, z, u) must return {k} finite values (one per state "
+            f"{names}), got shape {rate.shape} at rest",
+            argument="derivative",
+            expected=f"shape ({k},)",
+            got=f"shape {rate.shape}",
+        )
+    return actuator
+
+
 class Plant:
-    """An arm with actuators (see the module). Its dynamics methods are the Manipulator's, in
-    joint-torque terms of the mechanical part; :meth:`dynamics` is the whole state equation.
+    """An arm with actuators (see the module). Its dynamics and kinematics methods are the
+    Manipulator's, with the same signatures, in joint-torque terms of the mechanical part (so
+    stacked rows work alike); :meth:`dynamics` is the whole state equation.
 
     Attributes:
         arm: the bare arm.
@@ -68,6 +144,8 @@ class Plant:
         actuators: one entry per joint (None: a bare joint).
         n: joints; k: actuator states; state_size: 2 n + k; input_size: n.
         input_names, actuator_state_names: as in the module.
+        energy_weights: w, shape (k,), with stored energy sum(w z^2) / 2 when every actuator
+            declares such a form, else None (then :meth:`actuator_energy` asks each one).
     """
 
     def __init__(self, arm: Manipulator, actuators: Sequence[Actuator | None]) -> None:
@@ -76,27 +154,19 @@ class Plant:
         if entries is None or len(entries) != arm.n:
             raise InputError(
                 f"actuators must be a list of {arm.n} entries, one per joint of {arm.name} "
-                f"({', '.join(arm.joint_names)}), each a DCMotor, a Hydraulic or None; got "
-                f"{actuators!r:.80}",
+                f"({', '.join(arm.joint_names)}), each an rd.actuators.Actuator (DCMotor, "
+                f"Hydraulic, ...) or None; got {actuators!r:.80}",
                 argument="actuators",
                 expected=f"list of {arm.n}",
                 got=repr(actuators)[:80],
             )
-        for joint, entry in zip(arm.joint_names, entries):
-            if entry is not None and not isinstance(entry, (DCMotor, Hydraulic)):
-                raise InputError(
-                    f"the actuator of joint {joint} must be an rd.actuators.DCMotor, "
-                    f"rd.actuators.Hydraulic or None, got {type(entry).__name__}",
-                    argument="actuators",
-                    expected="DCMotor | Hydraulic | None",
-                    got=type(entry).__name__,
-                )
+        entries = [_checked_actuator(j, a) for j, a in zip(arm.joint_names, entries)]
         self.arm = arm
         self.actuators: tuple[Actuator | None, ...] = tuple(entries)
         self.n = arm.n
         self.name = arm.name
-        reflected = np.array([a.reflected_inertia if a else 0.0 for a in entries])
-        self._actuator_damping = np.array([a.damping if a else 0.0 for a in entries])
+        reflected = np.array([float(a.reflected_inertia) if a else 0.0 for a in entries])
+        self._actuator_damping = np.array([float(a.damping) if a else 0.0 for a in entries])
         self.equivalent = arm.with_joint_dynamics(
             armature=arm.armature + reflected, damping=arm.damping + self._actuator_damping
         )
@@ -112,24 +182,25 @@ class Plant:
         self.k = len(self.actuator_state_names)
         self.state_size = 2 * self.n + self.k
         self.input_size = self.n
-        # Without limits every actuator is linear: tau_a and zdot are matrices times (qd, z, u),
-        # taken once from the actuators' own equations (the simulation's fast path).
+        self._driven = [(j, a, s) for j, (a, s) in enumerate(zip(entries, self._slices)) if a]
+        # Linear actuators: tau_a and zdot are matrices times (qd, z, u), taken once from the
+        # actuators' own equations (the simulation's fast path).
         self._linear: tuple[Matrix, ...] | None = None
-        if not any(_limited(a) for a in entries):
+        if all(a is None or a.is_linear for a in entries):
             zeros = (np.zeros(self.n), np.zeros(self.k), np.zeros(self.n))
             torque = self._actuator_jacobians(self._actuator_torques, *zeros)
             rate = self._actuator_jacobians(self._actuator_derivative, *zeros)
             self._linear = (*torque, *rate)
-        #: stored energy = sum(energy_weights * z^2) / 2: L per current, C per pressure, 0 valves
-        self.energy_weights = np.zeros(self.k)
+        self.energy_weights: Vector | None = np.zeros(self.k)
         for a, sl in zip(entries, self._slices):
-            if isinstance(a, DCMotor) and a.L > 0:
-                self.energy_weights[sl] = a.L
-            elif isinstance(a, Hydraulic):
-                self.energy_weights[sl.start] = a.capacitance
+            if a is not None and a.energy_weights is None:
+                self.energy_weights = None
+                break
+            if a is not None:
+                self.energy_weights[sl] = np.asarray(a.energy_weights, dtype=np.float64)
         self._frictionless: Manipulator | None = None
 
-    # --- the mechanical part (the Manipulator's interface) -------------------------------------
+    # --- the mechanical part: the Manipulator's interface, same signatures --------------------
 
     @property
     def joint_names(self) -> list[str]:
@@ -148,6 +219,15 @@ class Plant:
         return self.arm.radius_joints
 
     @property
+    def gravity(self) -> Vector:
+        return self.arm.gravity
+
+    @property
+    def armature(self) -> Vector:
+        """The joints' armature with the actuators' reflected inertias, shape (n,)."""
+        return self.equivalent.armature
+
+    @property
     def damping(self) -> Vector:
         """The joints' viscous friction with the actuators' damping, shape (n,)."""
         return self.equivalent.damping
@@ -160,8 +240,25 @@ class Plant:
     def joints(self) -> Any:
         return self.equivalent.joints
 
+    @property
+    def model(self) -> pin.Model:
+        """The mechanical part's pinocchio.Model."""
+        return self.equivalent.model
+
+    @property
+    def frames(self) -> list[str]:
+        return self.equivalent.frames
+
+    @property
+    def body_names(self) -> list[str]:
+        return self.equivalent.body_names
+
+    @property
+    def urdf(self) -> str:
+        return self.arm.urdf
+
     def M(self, q: ArrayLike) -> Matrix:
-        """M(q) + diag(gear^2 Jm), shape (n, n)."""
+        """M(q) + diag(reflected inertias), shape (n, n) (stacked: (N, n, n))."""
         return self.equivalent.M(q)
 
     def V(self, q: ArrayLike, qd: ArrayLike) -> Vector:
@@ -174,7 +271,8 @@ class Plant:
         return self.equivalent.G(q)
 
     def F(self, qd: ArrayLike) -> Vector:
-        """The arm's friction plus gear^2 Bm qd, plus gear^2 Km Kb / R qd for L = 0 motors."""
+        """The arm's friction plus the actuators' damping: gear^2 Bm qd, plus
+        gear^2 Km Kb / R qd for L = 0 motors."""
         return self.equivalent.F(qd)
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Vector:
@@ -185,12 +283,32 @@ class Plant:
         """qdd of the mechanical part under actuator torques tau_a, shape (n,)."""
         return self.equivalent.forward_dynamics(q, qd, tau)
 
-    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> float:
-        """The arm's and the rotors' kinetic energy, [J]."""
-        return float(self.equivalent.kinetic_energy(q, qd))
+    def acceleration_function(
+        self, data: pin.Data | None = None
+    ) -> Callable[[Vector, Vector, Vector], Vector]:
+        return self.equivalent.acceleration_function(data)
 
-    def potential_energy(self, q: ArrayLike) -> float:
-        return float(self.equivalent.potential_energy(q))
+    def create_data(self) -> pin.Data:
+        return self.equivalent.create_data()
+
+    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> Any:
+        """The arm's and the rotors' kinetic energy, [J] (a float; (N,) for stacked rows)."""
+        return self.equivalent.kinetic_energy(q, qd)
+
+    def potential_energy(self, q: ArrayLike) -> Any:
+        """[J] (a float; (N,) for stacked rows)."""
+        return self.equivalent.potential_energy(q)
+
+    def momentum(self, q: ArrayLike, qd: ArrayLike) -> Vector:
+        return self.equivalent.momentum(q, qd)
+
+    def hamiltonian(self, q: ArrayLike, p: ArrayLike) -> float:
+        return self.equivalent.hamiltonian(q, p)
+
+    def hamiltonian_dynamics(
+        self, q: ArrayLike, p: ArrayLike, tau: ArrayLike
+    ) -> tuple[Vector, Vector]:
+        return self.equivalent.hamiltonian_dynamics(q, p, tau)
 
     def parameters(self) -> Vector:
         return self.equivalent.parameters()
@@ -201,44 +319,97 @@ class Plant:
     def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Matrix:
         return self.equivalent.regressor(q, qd, qdd)
 
+    def frame_index(self, frame: str | None) -> int:
+        return self.equivalent.frame_index(frame)
+
     def frame_pose(self, q: ArrayLike, frame: str | None = None) -> Matrix:
         return self.equivalent.frame_pose(q, frame)
-
-    def task_space(
-        self, q: ArrayLike, qd: ArrayLike, frame: str | None = None, axes: Any = None
-    ) -> TaskSpace:
-        return self.equivalent.task_space(q, qd, frame, axes)
-
-    def task_axes(self, frame: str | None = None) -> list[str]:
-        return self.equivalent.task_axes(frame)
 
     def jacobian(self, q: ArrayLike, frame: str | None = None) -> Matrix:
         return self.equivalent.jacobian(q, frame)
 
+    def jacobian_dot_qd(self, q: ArrayLike, qd: ArrayLike, frame: str | None = None) -> Vector:
+        return self.equivalent.jacobian_dot_qd(q, qd, frame)
+
+    def manipulability(self, q: ArrayLike, frame: str | None = None, axes: Any = None) -> float:
+        return self.equivalent.manipulability(q, frame, axes)
+
+    def task_axes(self, frame: str | None = None) -> list[str]:
+        return self.equivalent.task_axes(frame)
+
+    def task_space(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        frame: str | None = None,
+        axes: Any = None,
+        *,
+        expressed_in: ArrayLike | None = None,
+    ) -> TaskSpace:
+        """The task-space dynamics of the mechanical part (see Manipulator.task_space)."""
+        return self.equivalent.task_space(q, qd, frame, axes, expressed_in=expressed_in)
+
+    def inverse_kinematics(
+        self, T: ArrayLike, q0: ArrayLike | None = None, frame: str | None = None, **options: Any
+    ) -> Vector:
+        return self.equivalent.inverse_kinematics(T, q0, frame, **options)
+
+    def to_pinocchio(self, q: ArrayLike) -> Vector:
+        return self.equivalent.to_pinocchio(q)
+
+    def from_pinocchio(self, config: ArrayLike) -> Vector:
+        return self.equivalent.from_pinocchio(config)
+
+    def with_payload(
+        self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0), frame: str | None = None
+    ) -> Plant:
+        """The same actuators on the arm carrying a payload (see Manipulator.with_payload)."""
+        return Plant(self.arm.with_payload(mass, com, frame), self.actuators)
+
+    def with_joint_dynamics(
+        self,
+        *,
+        armature: ArrayLike | None = None,
+        damping: ArrayLike | None = None,
+        friction: ArrayLike | None = None,
+    ) -> Plant:
+        """The same actuators on the arm with other joint dynamics (the arm's own, without the
+        actuators'; see Manipulator.with_joint_dynamics)."""
+        arm = self.arm.with_joint_dynamics(armature=armature, damping=damping, friction=friction)
+        return Plant(arm, self.actuators)
+
     @property
     def input_matrix(self) -> Matrix:
-        """B, shape (n, n), with plant.M qdd + V + plant.F + G = B u: diag(gear Km / R) for
-        motors without inductance, 1 for bare joints.
+        """B, shape (n, n), with plant.M qdd + V + plant.F + G = B u: 1 / per_torque of each
+        actuator's :meth:`~robodyn.actuators.base.Actuator.inversion` (gear Km / R for a motor
+        without inductance), 1 for bare joints.
 
         Raises:
-            RobodynError: some actuator has a state (inductance, a cylinder): its input acts
-                through that state, not directly.
+            RobodynError: some actuator has a state (inductance, a cylinder) or no inversion:
+                its input acts through a state, not directly.
         """
-        stateful = [j for j, s in zip(self.joint_names, self._slices) if s.stop > s.start]
+        gains = np.ones(self.n)
+        stateful = []
+        for j, a, s in self._driven:
+            inversion = a.inversion()
+            if s.stop > s.start or inversion is None or inversion.per_rate != 0:
+                stateful.append(self.joint_names[j])
+            else:
+                gains[j] = 1.0 / inversion.per_torque
         if stateful:
             raise RobodynError(
                 f"the plant has actuator states at {', '.join(stateful)}: their inputs act "
                 "through the states (use dynamics(x, u) or linearize); input_matrix needs every "
-                "actuator to be a motor with L = 0 or a bare joint"
+                "actuator to be a motor with L = 0 (or one whose torque is its input times a "
+                "gain) or a bare joint"
             )
-        gains = [a.input_gain if isinstance(a, DCMotor) else 1.0 for a in self.actuators]
-        return np.diag(np.array(gains, dtype=np.float64))
+        return np.diag(gains)
 
     # --- actuators ------------------------------------------------------------------------------
 
     def linear_actuators(self) -> Matrix | None:
-        """K, shape (n + k, 2n + k), with [tau_a; zdot] = K [qd; z; u] when no actuator has a
-        limit (they are then linear), else None."""
+        """K, shape (n + k, 2n + k), with [tau_a; zdot] = K [qd; z; u] when every actuator is
+        linear (``is_linear``), else None."""
         if self._linear is None:
             return None
         T_qd, T_z, T_u, D_qd, D_z, D_u = self._linear
@@ -254,10 +425,9 @@ class Plant:
 
     def _actuator_torques(self, qd: Vector, z: Vector, u: Vector) -> Vector:
         tau = np.array(u, dtype=np.float64)
-        for j, (a, s) in enumerate(zip(self.actuators, self._slices)):
-            if a is not None:
-                state = tuple(z[s].tolist())
-                tau[j] = a.torque(float(u[j]), float(qd[j]), state) + a.damping * float(qd[j])
+        for j, a, s in self._driven:
+            rate = float(qd[j])
+            tau[j] = a.torque(rate, z[s].copy(), float(u[j])) + a.damping * rate
         return tau
 
     def joint_torques(self, qd: Vector, z: Vector, u: Vector) -> Vector:
@@ -282,9 +452,9 @@ class Plant:
 
     def _actuator_derivative(self, qd: Vector, z: Vector, u: Vector) -> Vector:
         zdot = np.empty(self.k)
-        for j, (a, s) in enumerate(zip(self.actuators, self._slices)):
-            if a is not None and s.stop > s.start:
-                zdot[s] = a.state_derivative(float(u[j]), float(qd[j]), tuple(z[s].tolist()))
+        for j, a, s in self._driven:
+            if s.stop > s.start:
+                zdot[s] = a.derivative(float(qd[j]), z[s].copy(), float(u[j]))
         return zdot
 
     def dynamics(self, x: ArrayLike, u: ArrayLike) -> Vector:
@@ -304,26 +474,26 @@ class Plant:
         self,
         q0: ArrayLike,
         qd0: ArrayLike | None = None,
-        z0: ArrayLike | None = None,
         u0: ArrayLike | None = None,
+        *,
+        z0: ArrayLike | None = None,
     ) -> tuple[Matrix, Matrix]:
         """(A, B), shapes (2n + k, 2n + k) and (2n + k, n), of xdot = dynamics(x, u) about
         (q0, qd0 = 0, z0, u0): the arm's part from Pinocchio's analytic ABA derivatives, the
-        actuators' (linear away from their limits) exactly by their coefficients. z0 defaults
-        to the actuator states that hold the arm at rest against gravity, u0 to the inputs
-        that keep them there."""
+        actuators' by central differences of their equations (exact for linear ones). z0
+        defaults to the actuator states that hold the arm at rest against gravity, u0 to the
+        inputs that keep them there (:meth:`holding`)."""
         n, k = self.n, self.k
         q0 = self.equivalent.joints.vector(q0, "q0")
         qd0 = np.zeros(n) if qd0 is None else self.equivalent.joints.vector(qd0, "qd0")
-        z_hold, u_hold = self.holding(q0)
+        if z0 is None or u0 is None:
+            z_hold, u_hold = self.holding(q0)
         z0 = z_hold if z0 is None else self._vector(z0, k, "z0")
         u0 = u_hold if u0 is None else self._input(u0)
         tau0 = self.actuator_torques(qd0, z0, u0)
         A_arm, B_arm = self.equivalent.linearize(q0, qd0, tau0)  # B_arm = [0; M^-1]
         Minv = B_arm[n:]
-        dtau_dqd, dtau_dz, dtau_du = self._actuator_jacobians(
-            lambda qd, z, u: self.actuator_torques(qd, z, u), qd0, z0, u0
-        )
+        dtau_dqd, dtau_dz, dtau_du = self._actuator_jacobians(self.actuator_torques, qd0, z0, u0)
         dz_dqd, dz_dz, dz_du = self._actuator_jacobians(self.actuator_derivative, qd0, z0, u0)
         A = np.zeros((2 * n + k, 2 * n + k))
         A[: 2 * n, : 2 * n] = A_arm
@@ -335,49 +505,84 @@ class Plant:
         return A, B
 
     def holding(self, q: ArrayLike) -> tuple[Vector, Vector]:
-        """(z, u) that hold the arm at rest at q against gravity: motor currents G / (gear Km)
-        and voltages R i; cylinder pressures G / area with the valve closed (leakage held by
-        an opening p (Kc + Cl) / flow_gain); torques G at bare joints."""
+        """(z, u), shapes (k,) and (n,), that hold the arm at rest at q against gravity: each
+        actuator's ``holding(G_j)`` (motor currents G / (gear Km) and voltages R i; cylinder
+        pressures G / area with the valve opened to make up the leakage); torques G at bare
+        joints.
+
+        Raises:
+            RobodynError: an actuator cannot hold its joint's gravity torque there (no state
+                holds it, or it needs a non-finite state or input).
+        """
         G = self.equivalent.G(self.equivalent.joints.vector(q, "q"))  # one state
-        z, u = np.zeros(self.k), np.zeros(self.n)
-        for j, (a, s) in enumerate(zip(self.actuators, self._slices)):
-            if a is None:
-                u[j] = G[j]
-            elif isinstance(a, DCMotor):
-                current = G[j] / (a.gear * a.Km)
-                u[j] = a.R * current
-                if a.L > 0:
-                    z[s] = [current]
-            else:
-                p = G[j] / a.area
-                opening = p * (a.pressure_gain + a.leakage) / a.flow_gain
-                u[j] = opening
-                z[s] = [p, opening] if a.valve_time_constant > 0 else [p]
+        z, u = np.zeros(self.k), G.copy()
+        for j, a, s in self._driven:
+            state, u[j] = a.holding(float(G[j]))
+            z[s] = state
+        if not (np.isfinite(z).all() and np.isfinite(u).all()):
+            raise RobodynError(
+                f"{self.name} cannot be held at q = {np.asarray(q).tolist()}: holding its "
+                f"gravity torques G = {G.tolist()} needs states {z.tolist()} and inputs "
+                f"{u.tolist()}, not all finite"
+            )
         return z, u
 
     def motor_currents(self, QD: ArrayLike, Z: ArrayLike, U: ArrayLike) -> tuple[list[str], Matrix]:
-        """(names, currents): each DC motor's armature current [A] at every sample, shape
-        (N, motors), from the samples' velocities QD (N, n), actuator states Z (N, k) and inputs
-        U (N, n): the state for motors with inductance, (v - Kb gear qd) / R without."""
-        QD, Z, U = (np.atleast_2d(np.asarray(a, dtype=np.float64)) for a in (QD, Z, U))
-        names, columns = [], []
-        for j, (a, s) in enumerate(zip(self.actuators, self._slices)):
-            if isinstance(a, DCMotor):
-                names.append(f"{self.joint_names[j]}.i")
-                columns.append(
-                    [
-                        a.current(float(u[j]), float(qd[j]), tuple(z[s].tolist()))
-                        for qd, z, u in zip(QD, Z, U)
-                    ]
+        """(names, currents): the armature current [A] of every actuator that has one
+        (``Actuator.current`` not None: the DC motors), shape (N, motors), from the samples'
+        velocities QD (N, n), actuator states Z (N, k) and inputs U (N, n).
+
+        Raises:
+            InputError: QD, Z, U not finite blocks of those shapes with the same N.
+        """
+        blocks: list[Matrix] = []
+        for name, value, width in (("QD", QD, self.n), ("Z", Z, self.k), ("U", U, self.n)):
+            block = as_float_array(value, name)
+            if block.ndim == 1 and block.shape == (width,):
+                block = block[None, :]
+            rows = len(blocks[0]) if blocks else (len(block) if block.ndim == 2 else -1)
+            if block.ndim != 2 or block.shape != (rows, width) or not np.isfinite(block).all():
+                raise InputError(
+                    f"motor_currents: {name} must be a finite block of shape (N, {width}) "
+                    f"(N samples{f', N = {rows}' if blocks else ''}); got shape {block.shape}",
+                    argument=name,
+                    expected=f"finite, shape (N, {width})",
+                    got=f"shape {block.shape}",
                 )
+            blocks.append(block)
+        QD, Z, U = blocks
+        zeros = np.zeros(self.k)
+        names, columns = [], []
+        for j, a, s in self._driven:
+            if a.current(0.0, zeros[s].copy(), 0.0) is None:
+                continue
+            names.append(f"{self.joint_names[j]}.i")
+            columns.append(
+                [
+                    float(a.current(float(qd[j]), z[s].copy(), float(u[j])))
+                    for qd, z, u in zip(QD, Z, U)
+                ]
+            )
         return names, np.array(columns, dtype=np.float64).T.reshape(len(QD), len(names))
 
     # --- energy --------------------------------------------------------------------------------
 
     def actuator_energy(self, z: ArrayLike) -> float:
-        """Energy stored in the actuators, [J]: L i^2 / 2 per inductance, C p^2 / 2 per cylinder."""
+        """Energy stored in the actuators, [J]: the sum of their ``stored_energy`` (L i^2 / 2
+        per inductance, C p^2 / 2 per cylinder)."""
         z = self._vector(z, self.k, "z")
-        return 0.5 * float(self.energy_weights @ (z * z))
+        return float(self.actuator_energies(z[None, :])[0])
+
+    def actuator_energies(self, Z: Matrix) -> Vector:
+        """:meth:`actuator_energy` of every row of Z, shape (N, k) -> (N,), [J] (one product
+        when every actuator declares ``energy_weights``)."""
+        if self.energy_weights is not None:
+            return np.asarray(0.5 * (Z * Z) @ self.energy_weights, dtype=np.float64)
+        stored = np.zeros(len(Z))
+        for _, a, s in self._driven:
+            if s.stop > s.start:
+                stored += [float(a.stored_energy(z[s].copy())) for z in Z]
+        return stored
 
     @property
     def inviscid(self) -> Manipulator:
@@ -397,20 +602,19 @@ class Plant:
         return mechanical + self.actuator_energy(x[2 * n :])
 
     def power(self, x: ArrayLike, u: ArrayLike) -> tuple[float, float]:
-        """(power delivered into the actuators [W]: v i, p flow_gain x_v, tau qd at bare
-        joints; power dissipated [W]: R i^2, rotor friction, leakage, and the joints' friction).
-        Along any motion d(energy)/dt = delivered - dissipated."""
+        """(power delivered into the actuators [W]: v i, p flow_gain x_v, each actuator's
+        ``input_power``, tau qd at bare joints; power dissipated [W]: R i^2, rotor friction,
+        leakage (``power_loss``), and the joints' friction). Along any motion
+        d(energy)/dt = delivered - dissipated."""
         x, u = self._state(x), self._input(u)
         n = self.n
         qd, z = x[n : 2 * n], x[2 * n :]
-        delivered, lost = 0.0, float(qd @ self.arm.F(qd))
-        for j, (a, s) in enumerate(zip(self.actuators, self._slices)):
-            if a is None:
-                delivered += float(u[j] * qd[j])
-                continue
-            state = tuple(z[s].tolist())
-            delivered += a.input_power(float(u[j]), float(qd[j]), state)
-            lost += a.power_loss(float(u[j]), float(qd[j]), state)
+        bare = [j for j, a in enumerate(self.actuators) if a is None]
+        delivered, lost = float(u[bare] @ qd[bare]), float(qd @ self.arm.F(qd))
+        for j, a, s in self._driven:
+            rate, state, v = float(qd[j]), z[s].copy(), float(u[j])
+            delivered += float(a.input_power(rate, state, v))
+            lost += float(a.power_loss(rate, state, v))
         return delivered, lost
 
     # --- checks --------------------------------------------------------------------------------
@@ -428,7 +632,7 @@ class Plant:
         self, f: Any, qd: Vector, z: Vector, u: Vector
     ) -> tuple[Matrix, Matrix, Matrix]:
         """df/dqd, df/dz, df/du of an actuator function, by central differences (exact to
-        rounding: the actuators are linear away from their limits)."""
+        rounding for linear actuators)."""
         size = len(f(qd, z, u))
         columns = []
         for index, point in enumerate((qd, z, u)):
@@ -446,6 +650,11 @@ class Plant:
         return f"Plant({self.name!r}: {kinds})"
 
     @property
+    def state_slices(self) -> list[slice]:
+        """Per joint, the slice of z that holds its actuator's states (empty for none)."""
+        return list(self._slices)
+
+    @property
     def state_units(self) -> list[str]:
-        """The unit of each actuator state: "A", "Pa" or "1"."""
-        return [_UNITS[name.rsplit(".", 1)[1]] for name in self.actuator_state_names]
+        """The unit of each actuator state (its actuator's ``state_units``: "A", "Pa", ...)."""
+        return [unit for a in self.actuators if a for unit in a.state_units]

@@ -201,16 +201,15 @@ class PlantSystem:
         )
 
     def _shortest_time_constant(self) -> str:
-        from robodyn.actuators.dc_motor import DCMotor
-
-        constants = [a.L / a.R for a in self.plant.actuators if isinstance(a, DCMotor) and a.L]
+        times = [a.electrical_time_constant() for a in self.plant.actuators if a is not None]
+        constants = [c for c in times if c is not None]
         return f"{min(constants):.3g} s here" if constants else "no motor has inductance"
 
     def energy(self, X: Array) -> Array:
         """The plant's energy at every row of X, shape (N, 2n + k) -> (N,), [J]."""
         n, plant = self.n, self.plant
         Z = X[:, 2 * n :]
-        stored = 0.5 * (Z * Z) @ plant.energy_weights
+        stored = plant.actuator_energies(Z)
         return np.asarray(self._mechanics.energy(X[:, : 2 * n]) + stored, dtype=np.float64)
 
 

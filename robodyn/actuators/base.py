@@ -1,0 +1,195 @@
+"""The actuator protocol: :class:`Actuator`, the base of DCMotor, Hydraulic and yours.
+
+An actuator drives one joint. It has states z of its own (``state_names``, k of them, maybe
+none), takes one input u (``input_name``: volts, a valve opening, ...), and applies the joint
+torque ``torque(qd, z, u)`` [N m] (or force [N] on a prismatic joint) while its states move by
+``zdot = derivative(qd, z, u)``; qd is its joint's rate. ``reflected_inertia`` [kg m^2] is added
+to the diagonal of M at its joint and ``damping`` [N m s/rad] to the joint's viscous friction
+(the plant puts ``damping * qd`` into plant.F, so the torque law sees ``torque + damping qd``).
+``stored_energy(z)`` [J] is the energy its states hold; the plant's energy adds it to T + P.
+
+The plant asks nothing else of an actuator, and never its type: the optional methods below
+have defaults that hold for any actuator, and DCMotor and Hydraulic override them with their
+closed forms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robodyn.checks import MAX_INPUT
+from robodyn.errors import InputError, RobodynError
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Inversion:
+    """How an actuator produces a joint torque tau from its input, once its states settle:
+    ``u = per_torque * tau + per_rate * qd``. ``state`` is the index (in its own states) of a
+    state that follows the torque as ``z[state] = state_per_torque * tau`` (a motor's current,
+    for a current loop), or None; ``limit`` the saturation |u| <= limit of the input, or None."""
+
+    per_torque: float
+    per_rate: float = 0.0
+    state: int | None = None
+    state_per_torque: float = 0.0
+    limit: float | None = None
+
+
+class Actuator:
+    """Base of actuators (see the module). A subclass sets ``state_names``, ``input_name``,
+    ``reflected_inertia`` and ``damping`` (attributes or properties) and defines
+    :meth:`torque`, :meth:`derivative` and :meth:`stored_energy`; the base needs no
+    constructor arguments.
+
+    Attributes:
+        state_names: its own states, e.g. ``("i",)``; ``()`` for none.
+        state_units: the unit of each state, for plots (default ``"1"`` each).
+        input_name: the input's name, e.g. ``"v"``.
+        reflected_inertia: added to M's diagonal at its joint, >= 0, [kg m^2] or [kg].
+        damping: viscous friction it adds at its joint, >= 0, [N m s/rad] or [N s/m].
+        energy_weights: w with ``stored_energy(z) = sum(w z^2) / 2`` when the stored energy is
+            that diagonal quadratic form (the plant then sums it for many samples at once),
+            else None.
+    """
+
+    state_names: tuple[str, ...] = ()
+    input_name: str = "u"
+    reflected_inertia: float = 0.0
+    damping: float = 0.0
+    energy_weights: tuple[float, ...] | None = None
+
+    @property
+    def state_units(self) -> tuple[str, ...]:
+        return ("1",) * len(self.state_names)
+
+    @property
+    def is_linear(self) -> bool:
+        """True when torque and derivative are linear in (qd, z, u) (no saturation): the plant
+        then takes their coefficients once and simulates by one matrix product. False by
+        default, which is always correct (only slower)."""
+        return False
+
+    def torque(self, qd: float, z: Array, u: float) -> float:
+        """The joint torque it applies [N m] (or force [N]) at joint rate qd, states z (k,),
+        input u."""
+        raise NotImplementedError(f"{type(self).__name__} defines no torque(qd, z, u)")
+
+    def derivative(self, qd: float, z: Array, u: float) -> Array:
+        """zdot, shape (k,); zeros(0) for an actuator without states."""
+        if self.state_names:
+            raise NotImplementedError(f"{type(self).__name__} defines no derivative(qd, z, u)")
+        return np.zeros(0)
+
+    def stored_energy(self, z: Array) -> float:
+        """Energy its states hold [J]: sum(w z^2) / 2 with declared ``energy_weights``, 0 for
+        an actuator without states."""
+        if self.energy_weights is not None:
+            return 0.5 * float(np.dot(self.energy_weights, np.square(z)))
+        if self.state_names:
+            raise NotImplementedError(
+                f"{type(self).__name__} defines neither stored_energy(z) nor energy_weights"
+            )
+        return 0.0
+
+    # --- optional: what controllers, messages and energy balances ask --------------------------
+
+    def inversion(self) -> Inversion | None:
+        """How to produce a joint torque from the input (for ``rd.control.Voltage``), or None
+        when it has no such inversion (the default)."""
+        return None
+
+    def electrical_time_constant(self) -> float | None:
+        """Its fastest electrical time constant [s] (L / R for a motor), which an explicit
+        integrator's step must stay well below; None when it has none (the default)."""
+        return None
+
+    def current(self, qd: float, z: Array, u: float) -> float | None:
+        """The armature current [A] of an electric motor, None for other actuators."""
+        return None
+
+    def power_loss(self, qd: float, z: Array, u: float) -> float:
+        """Power it dissipates [W]; 0 by default (then :meth:`input_power` is the net power)."""
+        return 0.0
+
+    def input_power(self, qd: float, z: Array, u: float) -> float:
+        """Power its supply delivers [W]. By default the energy balance: what it stores per
+        second plus what it gives the joint plus what it loses,
+        ``d stored_energy / dt + torque qd + power_loss``."""
+        zdot = np.asarray(self.derivative(qd, z, u), dtype=np.float64)
+        rate = 0.0
+        if zdot.size:
+            if self.energy_weights is not None:
+                rate = float(np.dot(self.energy_weights, z * zdot))
+            else:  # d E / dt = grad E . zdot, by a central difference along zdot
+                h = 1e-6 * (1.0 + float(np.abs(z).max())) / (1.0 + float(np.abs(zdot).max()))
+                up, down = self.stored_energy(z + h * zdot), self.stored_energy(z - h * zdot)
+                rate = (up - down) / (2 * h)
+        return rate + self.torque(qd, z, u) * qd + self.power_loss(qd, z, u)
+
+    def holding(self, tau: float) -> tuple[Array, float]:
+        """(z, u), z shape (k,): the states and input that hold the static torque tau [N m] at
+        rest (qd = 0), where ``derivative(0, z, u) = 0`` and ``torque(0, z, u) = tau``. By
+        default found by Newton's method on those k + 1 equations (one step when linear).
+
+        Raises:
+            RobodynError: Newton's method found no such state.
+        """
+        k = len(self.state_names)
+        x = np.zeros(k + 1)  # [z; u]
+
+        def residual(x: Array) -> Array:
+            z, u = x[:k], float(x[k])
+            zdot = np.asarray(self.derivative(0.0, z, u), dtype=np.float64)
+            return np.append(zdot, self.torque(0.0, z, u) - tau)
+
+        for _ in range(50):
+            r = residual(x)
+            scale = 1.0 + np.abs(x)
+            if np.abs(r).max() <= 1e-12 * (1.0 + abs(tau)):
+                return x[:k].copy(), float(x[k])
+            h = 1e-6 * scale
+            J = np.column_stack(
+                [
+                    (residual(x + hi * e) - residual(x - hi * e)) / (2 * hi)
+                    for hi, e in zip(h, np.eye(k + 1))
+                ]
+            )
+            try:
+                x = x - np.linalg.solve(J, r)
+            except np.linalg.LinAlgError:
+                break
+            if not np.isfinite(x).all():
+                break
+        raise RobodynError(
+            f"{type(self).__name__} has no state holding a torque of {tau:.6g} at rest "
+            "(Newton's method did not converge); define holding(tau) for it"
+        )
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+def check_derived(owner: object, values: dict[str, tuple[float, bool]]) -> None:
+    """Refuse parameters whose derived quantities (``name: (value, must_be_nonzero)``), which
+    the model divides by or multiplies with, underflow to 0 or overflow: the model would hand
+    out infinity or NaN later.
+
+    Raises:
+        InputError: a value beyond MAX_INPUT, or a non-zero one below 1 / MAX_INPUT.
+    """
+    for what, (value, nonzero) in values.items():
+        if not value <= MAX_INPUT or (nonzero and not value >= 1.0 / MAX_INPUT):
+            kind = type(owner).__name__
+            raise InputError(
+                f"{kind} parameters give {what} = {value:.3g}, outside "
+                f"[{1 / MAX_INPUT:g}, {MAX_INPUT:g}]: the model would divide by 0 or overflow "
+                f"({owner!r})",
+                argument=kind,
+                expected=f"{what} in [{1 / MAX_INPUT:g}, {MAX_INPUT:g}]",
+                got=f"{value:.3g}",
+            )
