@@ -12,6 +12,7 @@ nav:
   - Properties: properties.md
   - Identification: identification.md
   - Simulation: simulation.md
+  - Controllers with memory: controllers.md
   - Task space: taskspace.md
   - Actuators: actuators.md
   - Symbolic derivation: symbolic.md

@@ -110,6 +110,43 @@ def rollout_table(batches, seconds: float) -> None:
         print(f"| {B} | {t_ours:.2f} | {t_mj:.2f} | {t_mj / t_ours:.2f} |")
 
 
+def plant_table(batches, seconds: float) -> None:
+    """A batch of plants (the elbow on two inductive DC motors, volts from a PD) against a batch
+    of the bare elbow (torques from the same PD), per run-step, interleaved rounds; and a PID
+    (a controller with memory) on the bare batch."""
+    arm = rd.load("elbow")
+    motor = rd.actuators.DCMotor(Km=0.5, Kb=0.5, R=1.0, L=1e-3, Jm=1e-4, Bm=1e-4, gear=20.0)
+    plant = rd.actuated(arm, [motor, motor])
+    goal = np.array([0.4, -0.3])
+    torque = rd.control.PD(200.0, 40.0, goal)
+    volts = rd.control.PD(20.0, 4.0, goal)
+    pid = rd.control.PID(arm, goal, 200.0, 100.0, 40.0)
+    steps = round(seconds / 1e-3)
+    print()
+    print(
+        "| B | bare arms, PD [us per run-step] | plants, PD in volts [us per run-step] | "
+        "plants / bare | bare arms, PID [us per run-step] | PID / PD |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|")
+    for B in batches:
+        rng = np.random.default_rng(2)
+        Q0, QD0 = 0.3 * rng.standard_normal((B, 2)), np.zeros((B, 2))
+        cases = {
+            "bare": lambda: rd.simulate_batch(arm, Q0, QD0, seconds, controller=torque),
+            "plant": lambda: rd.simulate_batch(plant, Q0, QD0, seconds, controller=volts),
+            "pid": lambda: rd.simulate_batch(arm, Q0, QD0, seconds, controller=pid),
+        }
+        times = {name: [] for name in cases}
+        for _ in range(3):
+            for name, run in cases.items():
+                times[name].append(best(run, 1) / (B * steps) * 1e6)
+        bare, plants, memory = (min(times[k]) for k in ("bare", "plant", "pid"))
+        print(
+            f"| {B} | {bare:.2f} | {plants:.2f} | {plants / bare:.2f} | {memory:.2f} | "
+            f"{memory / bare:.2f} |"
+        )
+
+
 def sweep_table(points: int) -> None:
     import dask.distributed as distributed
 
@@ -154,6 +191,7 @@ def main() -> None:
     print()
     stacked_table([100, 1000, 10_000] if args.quick else [100, 1000, 10_000, 100_000])
     rollout_table([1, 16, 256] if args.quick else [1, 16, 256, 1024], 0.2 if args.quick else 1.0)
+    plant_table([1, 16, 256] if args.quick else [1, 16, 256, 1024], 0.2 if args.quick else 1.0)
     sweep_table(32 if args.quick else 256)
 
 

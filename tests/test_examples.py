@@ -48,12 +48,24 @@ def _drives(out: str, folder: Path) -> None:
     assert (folder / "elbow_motors.png").stat().st_size > 10_000
 
 
+def _integrates(out: str, folder: Path) -> None:
+    # PD rests where Kp e = G(q) (the root the example computes); the integral removes e and
+    # carries gravity: Ki z = G(q_ref), up to the little error left after 4 s
+    assert _number(r"PD against the static balance: (\S+) rad", out) < 1e-6
+    assert _number(r"PD final error\s+\[\s*([0-9.]+)", out) > 0.1
+    assert _number(r"\nPID largest final error: (\S+) rad", out) < 1e-4
+    assert _number(r"sampled PID largest final error: (\S+) rad", out) < 1e-4
+    assert _number(r"Ki z - G\(goal\): (\S+) N m", out) < 0.05
+    assert (folder / "elbow_pid.png").stat().st_size > 10_000
+
+
 #: what each example's output must show (the physics it demonstrates), by script name
 EXPECTATIONS = {
     "elbow_motors": _drives,
     "elbow_computed_torque": _tracks,
     "ur5_properties": _holds,
     "panda_identification": _identifies,
+    "elbow_pid": _integrates,
 }
 
 
