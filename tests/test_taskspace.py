@@ -13,40 +13,131 @@ from conftest import random_state
 import robodyn as rd
 
 
-def _identity_residual(arm, q, qd, tau, **options):
-    ts = arm.task_space(q, qd, **options)
+# --- oracles independent of the task-space code: finite differences of frame_pose --------------
+
+H = 1e-3  # time step of the differences along a path [s] (fourth-order stencils)
+E = 1e-5  # half-window of the rotation's central difference [s]
+
+CASES = [
+    ("elbow", None, None),
+    ("elbow", "link2", ["x", "ry"]),
+    ("polar", None, None),
+    ("cylindrical", None, ["x", "y", "z"]),
+    ("ur5", None, None),
+    ("ur5", "wrist_2_link", ["x", "y", "z", "rz"]),
+    ("panda", None, None),
+    ("panda", None, ["x", "y", "z"]),
+    ("double_pendulum_continuous", None, ["y", "rx"]),
+]
+_ARMS: dict[str, rd.Manipulator] = {}
+
+
+def _arm(name):
+    if name not in _ARMS:
+        textbook = name in ("elbow", "polar", "cylindrical")
+        _ARMS[name] = (
+            getattr(rd.arms, name)(damping=0.2, friction=0.1) if textbook else rd.load(name)
+        )
+    return _ARMS[name]
+
+
+def _measured_motion(arm, q, qd, qdd, frame):
+    """([v; w], [a; alpha]) of the frame at t = 0 along q(t) = q + t qd + t^2 / 2 qdd, world
+    axes, from frame_pose alone: fourth-order central differences of the origin's position and
+    of the angular velocity log3(R(t + E) R(t - E)^T) / 2E."""
+
+    def pose(t):
+        return arm.frame_pose(q + t * qd + 0.5 * t * t * qdd, frame)
+
+    def omega(t):
+        return pin.log3(pose(t + E)[:3, :3] @ pose(t - E)[:3, :3].T) / (2 * E)
+
+    p = {k: pose(k * H)[:3, 3] for k in (-2, -1, 0, 1, 2)}
+    w = {k: omega(k * H) for k in (-2, -1, 1, 2)}
+    v = (p[-2] - 8 * p[-1] + 8 * p[1] - p[2]) / (12 * H)
+    a = (-p[-2] + 16 * p[-1] - 30 * p[0] + 16 * p[1] - p[2]) / (12 * H**2)
+    alpha = (w[-2] - 8 * w[-1] + 8 * w[1] - w[2]) / (12 * H)
+    return np.concatenate([v, omega(0.0)]), np.concatenate([a, alpha])
+
+
+def _measured_jacobian(arm, q, frame):
+    """J (6, n), world axes, column j the frame's motion along q + t e_j."""
+    zero = np.zeros(arm.n)
+    return np.column_stack([_measured_motion(arm, q, e, zero, frame)[0] for e in np.eye(arm.n)])
+
+
+def _rows(ts):
+    return [rd.kinematics.AXES.index(a) for a in ts.axes]
+
+
+@pytest.mark.parametrize("name, frame, axes", CASES)
+def test_task_velocity_and_jdot_qd_are_the_measured_motion_of_the_frame(name, frame, axes, rng):
+    """ydot = J qd and Jdot qd (the acceleration at qdd = 0) against the differences of the
+    frame's pose: a LOCAL-frame J, another frame's J or a wrong Jdot qd fails this."""
+    arm = _arm(name)
+    for _ in range(3):
+        q, qd, _ = random_state(arm, rng)
+        ts = arm.task_space(q, qd, frame, axes)
+        twist, acceleration = _measured_motion(arm, q, qd, np.zeros(arm.n), frame)
+        rows = _rows(ts)
+        np.testing.assert_allclose(ts.ydot, twist[rows], atol=1e-7 * (1 + np.abs(twist).max()))
+        np.testing.assert_allclose(
+            ts.Jdot_qd, acceleration[rows], atol=1e-6 * (1 + np.abs(acceleration).max())
+        )
+
+
+def _measured_residual(arm, q, qd, tau, frame=None, axes=None, R=np.eye(3)):
+    """|M_y ydd + V_y + F_y + G_y - M_y J M^-1 tau|, relative, with qdd = FD(tau), and ydd and J
+    measured from the pose (in the axes R, world <- camera), not taken from the task space."""
+    ts = arm.task_space(q, qd, frame, axes, expressed_in=_camera_of(R))
     qdd = arm.forward_dynamics(q, qd, tau)
-    ydd = ts.J @ qdd + ts.Jdot_qd
+    rotate = np.kron(np.eye(2), R).T
+    rows = _rows(ts)
+    ydd = (rotate @ _measured_motion(arm, q, qd, qdd, frame)[1])[rows]
+    J = (rotate @ _measured_jacobian(arm, q, frame))[rows]
     lhs = ts.M @ ydd + ts.V + ts.F + ts.G
-    rhs = ts.M @ ts.J @ np.linalg.solve(arm.M(q), tau)
-    return np.abs(lhs - rhs).max() / (1 + np.abs(rhs).max())
+    rhs = ts.M @ J @ np.linalg.solve(arm.M(q), tau)
+    return np.abs(lhs - rhs).max() / (1 + np.abs(rhs).max() + np.abs(ts.M @ ydd).max())
 
 
-@pytest.mark.parametrize(
-    "name, axes",
-    [
-        ("elbow", ["x", "z"]),
-        ("polar", None),
-        ("cylindrical", ["x", "y", "z"]),
-        ("ur5", None),
-        ("panda", None),
-        ("panda", ["x", "y", "z"]),
-    ],
-)
-def test_the_task_space_equation_holds_at_random_states(name, axes, rng):
-    arm = (
-        rd.load(name)
-        if name in ("ur5", "panda")
-        else getattr(rd.arms, name)(damping=0.2, friction=0.1)
-    )
-    for _ in range(5):
+def _camera_of(R):
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = [1.0, 2.0, 0.5]
+    return T
+
+
+@pytest.mark.parametrize("name, frame, axes", CASES)
+def test_the_task_space_equation_holds_for_the_measured_acceleration(name, frame, axes, rng):
+    """M_y ydd + V_y + F_y + G_y = M_y J M^-1 tau with the arm's forward dynamics qdd and the
+    frame's acceleration ydd measured along q + t qd + t^2 / 2 qdd (with friction)."""
+    arm = _arm(name)
+    for _ in range(3):
         q, qd, tau = random_state(arm, rng)
-        tau = tau + arm.G(q)
-        assert _identity_residual(arm, q, qd, tau, axes=axes) < 1e-9
+        assert _measured_residual(arm, q, qd, tau + arm.G(q), frame, axes) < 1e-6
+
+
+@pytest.mark.parametrize("name, frame, axes", CASES)
+def test_the_task_inertia_gives_the_kinetic_energy_of_the_measured_task_velocity(
+    name, frame, axes, rng
+):
+    """1/2 ydot^T M_y ydot = T(q, qd) for qd = M^-1 J^T f (any qd when J is square), ydot and J
+    measured from the pose: M_y is the inertia the frame's motion feels."""
+    arm = _arm(name)
+    for _ in range(3):
+        q, qd, _ = random_state(arm, rng)
+        ts = arm.task_space(q, qd, frame, axes)
+        rows = _rows(ts)
+        J = _measured_jacobian(arm, q, frame)[rows]
+        if len(rows) < arm.n:
+            qd = np.linalg.solve(arm.M(q), J.T @ rng.standard_normal(len(rows)))
+            qd /= np.abs(qd).max()  # rates of order 1: the differences' error stays small
+        ydot = _measured_motion(arm, q, qd, np.zeros(arm.n), frame)[0][rows]
+        assert 0.5 * ydot @ ts.M @ ydot == pytest.approx(arm.kinetic_energy(q, qd), rel=1e-7)
 
 
 @pytest.mark.parametrize("name", ["elbow", "cylindrical", "ur5"])
-def test_kinetic_energy_in_task_space_is_the_arms_for_a_square_jacobian(name, rng):
+def test_force_and_torque_map_through_a_square_jacobian(name, rng):
     arm = rd.load(name)
     q, qd, _ = random_state(arm, rng)
     ts = arm.task_space(q, qd)
@@ -98,7 +189,7 @@ def test_camera_axes_rotate_the_coordinates_and_keep_the_identity(rng):
     R = np.kron(np.eye(2), T_wc[:3, :3])
     np.testing.assert_allclose(camera.J, R.T @ world.J, atol=1e-12)
     np.testing.assert_allclose(camera.M, R.T @ world.M @ R, rtol=1e-9, atol=1e-9)
-    assert _identity_residual(arm, q, qd, tau + arm.G(q), expressed_in=T_wc) < 1e-9
+    assert _measured_residual(arm, q, qd, tau + arm.G(q), R=T_wc[:3, :3]) < 1e-6
 
 
 def test_the_pose_quintic_is_consistent_with_its_own_derivatives():
