@@ -12,7 +12,6 @@ from conftest import random_state
 
 import robodyn as rd
 
-
 # --- oracles independent of the task-space code: finite differences of frame_pose --------------
 
 H = 1e-3  # time step of the differences along a path [s] (fourth-order stencils)
@@ -86,9 +85,10 @@ def test_task_velocity_and_jdot_qd_are_the_measured_motion_of_the_frame(name, fr
         )
 
 
-def _measured_residual(arm, q, qd, tau, frame=None, axes=None, R=np.eye(3)):
+def _measured_residual(arm, q, qd, tau, frame=None, axes=None, R=None):
     """|M_y ydd + V_y + F_y + G_y - M_y J M^-1 tau|, relative, with qdd = FD(tau), and ydd and J
     measured from the pose (in the axes R, world <- camera), not taken from the task space."""
+    R = np.eye(3) if R is None else R
     ts = arm.task_space(q, qd, frame, axes, expressed_in=_camera_of(R))
     qdd = arm.forward_dynamics(q, qd, tau)
     rotate = np.kron(np.eye(2), R).T
