@@ -57,7 +57,6 @@ class Hydraulic(Actuator):
         C, tau = self.volume / (4.0 * self.bulk_modulus), self.valve_time_constant
         ratios = {
             "volume / (4 bulk_modulus)": (C, True),
-            "1 / capacitance": (1.0 / C if C > 0 else np.inf, True),
             "area / capacitance": (self.area / C if C > 0 else np.inf, True),
             "flow_gain / capacitance": (self.flow_gain / C if C > 0 else np.inf, True),
             "1 / valve_time_constant": (1.0 / tau if tau > 0 else 0.0, tau > 0),
