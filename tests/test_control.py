@@ -198,7 +198,15 @@ def test_the_demonstration_controllers_reach_the_goal(kind):
         assert controller is None and reference is None
     elif kind == "pd":  # no gravity compensation: a steady-state error remains
         assert 1e-3 < np.abs(traj.q[-1] - q1).max() < 0.5
-    else:
-        assert np.abs(traj.q[-1] - q1).max() < 1e-2
+    elif kind == "computed-torque":  # exact model from e(0) = 0: e'' + Kv e' + Kp e = 0 keeps 0
+        q_d = np.array([reference(t)[0] for t in traj.t])
+        assert np.abs(traj.q - q_d).max() < 1e-8
+    else:  # PD + G: V = qd^T M qd / 2 + e^T Kp e / 2 is a Lyapunov function, dV/dt = -qd^T Kv qd
+        e = q1 - traj.q
+        V = [
+            0.5 * qd @ arm.M(q) @ qd + 0.5 * ei @ (controller.Kp * ei)
+            for q, qd, ei in zip(traj.q, traj.qd, e)
+        ]
+        assert (np.diff(V) <= 1e-9 * V[0]).all() and V[-1] < 1e-4 * V[0]
     with pytest.raises(rd.InputError, match="controller 'lqr' is unknown"):
         rd.control.demo_controller(arm, "lqr", q0, q1, 3.0)

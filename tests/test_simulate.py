@@ -7,7 +7,7 @@ import threading
 import numpy as np
 import pytest
 from closed_forms import closed_form
-from scipy.integrate import solve_ivp
+from scipy.integrate import cumulative_simpson, solve_ivp
 
 import robodyn as rd
 
@@ -56,17 +56,20 @@ def test_energy_decreases_with_friction():
     assert traj.energy[-1] < traj.energy[0] - 1.0
 
 
-def test_trajectory_records_consistent_accelerations_and_energy(rng):
-    arm = rd.load("ur5")
-    controller = rd.control.PDGravity(arm, 50.0, 10.0, np.full(6, 0.2))
-    traj = rd.simulate(arm, np.zeros(6), np.zeros(6), 0.2, controller=controller)
-    for k in (0, 57, len(traj) - 1):
-        q, qd = traj.q[k], traj.qd[k]
-        np.testing.assert_allclose(traj.tau[k], controller(traj.t[k], q, qd), atol=1e-12)
-        np.testing.assert_allclose(traj.qdd[k], arm.forward_dynamics(q, qd, traj.tau[k]))
-        assert traj.energy[k] == pytest.approx(
-            arm.kinetic_energy(q, qd) + arm.potential_energy(q), rel=1e-12
-        )
+def test_the_recorded_accelerations_and_energy_agree_with_the_motion_and_its_power():
+    # independent of the calls the recorder makes: qdd against central differences of the
+    # recorded qd, and the energy against the work of the applied torques minus friction
+    arm = rd.arms.elbow(damping=[0.3, 0.1])
+    controller = rd.control.PDGravity(arm, 50.0, 10.0, [0.6, -0.4])
+    dt = 1e-3
+    traj = rd.simulate(arm, [0.0, 0.0], [0.5, -0.5], 1.0, dt=dt, controller=controller)
+    qd = traj.qd  # fourth-order central differences (the start is fast: qdd decays at ~60/s)
+    central = (qd[:-4] - 8 * qd[1:-3] + 8 * qd[3:-1] - qd[4:]) / (12 * dt)
+    np.testing.assert_allclose(traj.qdd[2:-2], central, atol=1e-5 * np.abs(traj.qdd).max())
+    power = np.einsum("ij,ij->i", traj.qd, traj.tau - arm.F(traj.qd))
+    work = cumulative_simpson(power, dx=dt, initial=0.0)
+    np.testing.assert_allclose(traj.energy - traj.energy[0], work, atol=1e-5)
+    assert np.abs(work).max() > 1.0  # the balance is not trivially zero
 
 
 @pytest.mark.parametrize("name", ["elbow", "ur5", "cylindrical"])
