@@ -148,11 +148,14 @@ def as_float_array(value: Any, name: str, ndmin: int = 0) -> np.ndarray:
 
 
 def _holds_bool(value: Any) -> bool:
-    """True when a (nested) list or tuple holds a boolean, which NumPy would read as 0 or 1."""
+    """True when a (nested) list, tuple or object array holds a boolean, which NumPy would
+    read as 0 or 1."""
     if isinstance(value, (bool, np.bool_)):
         return True
     if isinstance(value, (list, tuple)):
         return any(_holds_bool(v) for v in value)
+    if isinstance(value, np.ndarray) and value.dtype == object:
+        return any(_holds_bool(v) for v in value.flat)
     return False
 
 

@@ -97,6 +97,8 @@ class JointSpace:
         self.zeros.setflags(write=False)
         #: ``vector(x, name)``: x as a float64 array of shape (n,), finite, |x| <= MAX_INPUT.
         self.vector = vector_check(self.n, self._checked)
+        #: ``state(x, name)``: a state x = [q; qd] as a float64 array of shape (2n,), checked.
+        self.state = vector_check(2 * self.n, self._checked_state)
         #: ``config(q, name)``: checked q as Pinocchio's configuration (q itself when nq == n).
         self.config = self.vector if self.identity_map else self._config_via_map
 
@@ -129,13 +131,23 @@ class JointSpace:
 
     def _checked(self, x: Any, name: str) -> Vector:
         """The slow path of :attr:`vector`: convert, or raise saying what is wrong."""
+        return self._checked_size(x, name, 1)
+
+    def _checked_state(self, x: Any, name: str) -> Vector:
+        """The slow path of :attr:`state`."""
+        return self._checked_size(x, name, 2)
+
+    def _checked_size(self, x: Any, name: str, width: int) -> Vector:
+        """x as a checked float64 vector of shape (width * n,); Stacked for a block of them."""
         x = as_float_array(x, name)
-        if x.ndim == 2 and x.shape[1] == self.n and len(x):
-            raise Stacked(self.rows(x, name), name)
-        if x.shape != self._shape:
-            raise self.input_error(name, f"shape {self._shape}", f"shape {x.shape}")
+        size = width * self.n
+        if x.ndim == 2 and x.shape[1] == size and len(x):
+            raise Stacked(self.rows(x, name, width=width), name)
+        if x.shape != (size,):
+            expected = f"shape ({size},)" if width == 1 else f"({size},) = [q; qd]"
+            raise self.input_error(name, expected, f"shape {x.shape}")
         if not np.isfinite(x).all():
-            bad = [self.names[i] for i in np.flatnonzero(~np.isfinite(x))]
+            bad = [self.names[i % self.n] for i in np.flatnonzero(~np.isfinite(x))]
             raise InputError(
                 f"{name} holds NaN or infinity at joint{'s' if len(bad) > 1 else ''} "
                 f"{', '.join(bad)}; expected finite numbers",
@@ -144,7 +156,7 @@ class JointSpace:
                 got=np.array2string(x, precision=4),
             )
         if _hypot(*x.tolist()) > MAX_INPUT:
-            bad = [self.names[i] for i in np.flatnonzero(np.abs(x) > MAX_INPUT / 10.0)]
+            bad = [self.names[i % self.n] for i in np.flatnonzero(np.abs(x) > MAX_INPUT / 10.0)]
             raise InputError(
                 f"{name} = {np.array2string(x, precision=4)} is too large "
                 f"(at {', '.join(bad) or 'several joints'}): expected a vector of norm <= "
@@ -155,9 +167,10 @@ class JointSpace:
             )
         return np.asarray(x, dtype=np.float64)
 
-    def rows(self, x: Any, name: str, count: int | None = None) -> Matrix:
-        """``x`` as a block of joint vectors, shape (N, n) (N = count if given), each finite and
-        of norm <= MAX_INPUT: one isfinite over the block; a bad row is named by its index.
+    def rows(self, x: Any, name: str, count: int | None = None, width: int = 1) -> Matrix:
+        """``x`` as a block of joint vectors, shape (N, width * n) (N = count if given; width 2
+        for states [q; qd]), each finite and of norm <= MAX_INPUT: one isfinite over the block;
+        a bad row is named by its index.
 
         Raises:
             InputError: another shape, or a row with NaN, infinity or a huge value.
@@ -165,12 +178,9 @@ class JointSpace:
         block = (
             x if isinstance(x, np.ndarray) and x.dtype == np.float64 else as_float_array(x, name)
         )
-        expected = f"({count if count is not None else 'N'}, {self.n})"
-        if (
-            block.ndim != 2
-            or block.shape[1] != self.n
-            or (count is not None and len(block) != count)
-        ):
+        size = width * self.n
+        expected = f"({count if count is not None else 'N'}, {size})"
+        if block.ndim != 2 or block.shape[1] != size or (count is not None and len(block) != count):
             raise self.input_error(name, f"shape {expected}", f"shape {block.shape}")
         # each entry within MAX_INPUT / sqrt(n) keeps each row's norm within MAX_INPUT
         bad = np.flatnonzero(~(np.abs(block) <= MAX_INPUT / np.sqrt(self.n)).all(axis=1))
@@ -217,17 +227,20 @@ class JointSpace:
         return np.array(config)
 
     def from_config(self, config: Any) -> Vector:
-        """Joint positions q, shape (n,), from Pinocchio's configuration, shape (nq,).
+        """Joint positions q, shape (n,), from Pinocchio's configuration, shape (nq,); (N, n)
+        from stacked configurations (N, nq).
 
         Raises:
-            InputError: config is not a finite vector of shape (nq,).
+            InputError: config is not a finite vector of shape (nq,) or a block (N, nq).
         """
         config = as_float_array(config, "config")
-        if config.shape != (self.nq,) or not np.isfinite(config).all():
+        if config.shape[-1:] != (self.nq,) or config.ndim > 2 or not np.isfinite(config).all():
             raise self.input_error(
-                "config", f"finite numbers of shape ({self.nq},)", f"shape {config.shape}"
+                "config",
+                f"finite numbers of shape ({self.nq},) or (N, {self.nq})",
+                f"shape {config.shape}",
             )
-        q = np.empty(self.n)
-        q[self._lin_v] = config[self._lin_q]
-        q[self._cont_v] = np.arctan2(config[self._sin_q], config[self._cos_q])
+        q = np.empty((*config.shape[:-1], self.n))
+        q[..., self._lin_v] = config[..., self._lin_q]
+        q[..., self._cont_v] = np.arctan2(config[..., self._sin_q], config[..., self._cos_q])
         return q

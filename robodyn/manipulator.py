@@ -41,7 +41,7 @@ from robodyn import identification, kinematics, stacked, statespace, taskspace
 from robodyn.checks import all_finite, as_float_array, check_bool, check_scalar
 from robodyn.description import ArmDescription, Payload
 from robodyn.errors import SingularInertiaError, URDFError
-from robodyn.joints import JointSpace, Stacked
+from robodyn.joints import JointSpace
 from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
 
 Vector = NDArray[np.float64]
@@ -59,6 +59,8 @@ _placement: Callable[..., Any] = pin.updateFramePlacement
 _frame_jacobian: Callable[..., Matrix] = pin.computeFrameJacobian
 _classical: Callable[..., Any] = pin.getFrameClassicalAcceleration
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_ID_NAMES = ("q", "qd", "qdd")
+_FD_NAMES = ("q", "qd", "tau")
 
 
 class Manipulator:
@@ -334,17 +336,16 @@ class Manipulator:
 
     # --- dynamics --------------------------------------------------------------------------
 
+    @stacked.rows("q", batch=stacked.inertia)
     def M(self, q: ArrayLike) -> Matrix:
         """Inertia matrix M(q), shape (n, n), symmetric positive definite for a physical arm.
 
         Args:
             q: joint positions, shape (n,), [rad] or [m] per joint.
         """
-        try:
-            return _crba(self._model, self._data, self._config(q, "q"))
-        except Stacked as block:
-            return stacked.inertia(self, block.rows)
+        return _crba(self._model, self._data, self._config(q, "q"))
 
+    @stacked.rows("q", "qd", batch=stacked.coriolis_vector)
     def V(self, q: ArrayLike, qd: ArrayLike) -> Vector:
         """Coriolis and centripetal vector V(q, qd) = C(q, qd) qd, shape (n,), no gravity.
 
@@ -353,14 +354,11 @@ class Manipulator:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
         """
         # Pinocchio's nonLinearEffects is C qd + G; on the zero-gravity twin it is V alone.
-        try:
-            return _nle(
-                self._model_no_gravity, self._data, self._config(q, "q"), self._vector(qd, "qd")
-            )
-        except Stacked:
-            Q, QD = self._blocks(q, qd)
-            return stacked.rnea(self, Q, QD, np.zeros_like(QD), gravity=False)
+        return _nle(
+            self._model_no_gravity, self._data, self._config(q, "q"), self._vector(qd, "qd")
+        )
 
+    @stacked.rows("q", "qd", batch=stacked.coriolis)
     def C(self, q: ArrayLike, qd: ArrayLike) -> Matrix:
         """Coriolis matrix C(q, qd), shape (n, n): ``C @ qd == V`` and Mdot - 2C is
         skew-symmetric.
@@ -369,23 +367,18 @@ class Manipulator:
             q: joint positions, shape (n,), [rad] or [m].
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
         """
-        try:
-            return _coriolis(self._model, self._data, self._config(q, "q"), self._vector(qd, "qd"))
-        except Stacked:
-            return stacked.coriolis(self, *self._blocks(q, qd))
+        return _coriolis(self._model, self._data, self._config(q, "q"), self._vector(qd, "qd"))
 
+    @stacked.rows("q", batch=stacked.gravity)
     def G(self, q: ArrayLike) -> Vector:
         """Gravity vector G(q) = dP/dq, shape (n,), [N m] or [N].
 
         Args:
             q: joint positions, shape (n,), [rad] or [m].
         """
-        try:
-            return _gravity(self._model, self._data, self._config(q, "q"))
-        except Stacked as block:
-            zero = np.zeros_like(block.rows)
-            return stacked.rnea(self, block.rows, zero, zero)
+        return _gravity(self._model, self._data, self._config(q, "q"))
 
+    @stacked.rows("qd", batch=stacked.friction)
     def F(self, qd: ArrayLike) -> Vector:
         """Joint friction F(qd) = damping * qd + friction * sign(qd), shape (n,), [N m] or [N].
 
@@ -394,12 +387,10 @@ class Manipulator:
         Args:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
         """
-        try:
-            qd = self._vector(qd, "qd")
-        except Stacked as block:
-            return stacked.friction(self, block.rows)
+        qd = self._vector(qd, "qd")
         return self._damping * qd + self._friction * np.sign(qd)
 
+    @stacked.rows(*_ID_NAMES, batch=stacked.inverse_dynamics)
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Vector:
         """Joint torques tau = M qdd + V + F + G, shape (n,), [N m] or [N].
 
@@ -408,10 +399,7 @@ class Manipulator:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
             qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
         """
-        try:
-            q, qd, qdd = self._vectors(q, qd, qdd, _ID_NAMES)
-        except Stacked:
-            return stacked.inverse_dynamics(self, *self._blocks(q, qd, qdd, names=_ID_NAMES))
+        q, qd, qdd = self._vectors(q, qd, qdd, _ID_NAMES)
         config = q if self._identity_map else self._to_config(q)
         tau = _rnea(self._model, self._data, config, qd, qdd)
         if self._has_damping:
@@ -420,6 +408,7 @@ class Manipulator:
             tau += self._friction * np.sign(qd)
         return tau
 
+    @stacked.rows(*_FD_NAMES, batch=stacked.forward_dynamics)
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> Vector:
         """Joint accelerations qdd = M^-1 (tau - V - F - G), shape (n,), [rad/s^2] or [m/s^2].
 
@@ -431,10 +420,7 @@ class Manipulator:
         Raises:
             SingularInertiaError: M(q) is singular (e.g. the polar arm at r = 0).
         """
-        try:
-            q, qd, tau = self._vectors(q, qd, tau, _FD_NAMES)
-        except Stacked:
-            return stacked.forward_dynamics(self, *self._blocks(q, qd, tau, names=_FD_NAMES))
+        q, qd, tau = self._vectors(q, qd, tau, _FD_NAMES)
         if self._has_damping:
             tau = tau - self._damping * qd
         if self._has_coulomb:
@@ -470,38 +456,32 @@ class Manipulator:
 
         return fd
 
+    @stacked.rows("q", "qd")
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> Any:
         """Kinetic energy T = qd^T M(q) qd / 2 in [J] (a float; (N,) for stacked states)."""
-        try:
-            qd = self._vector(qd, "qd")
-        except Stacked:
-            return self._energies(q, qd)
+        config, qd = self._config(q, "q"), self._vector(qd, "qd")
         # Pinocchio 4's kinetic energy counts the armature's (rotor) energy too
-        return float(pin.computeKineticEnergy(self._model, self._data, self._config(q, "q"), qd))
+        return float(pin.computeKineticEnergy(self._model, self._data, config, qd))
 
-    def _energies(self, q: Any, qd: Any) -> Vector:
-        Q, QD = self._blocks(q, qd)
-        return stacked.each(self.kinetic_energy, Q, QD)
-
+    @stacked.rows("q")
     def potential_energy(self, q: ArrayLike) -> Any:
         """Potential energy P(q) in [J], zero for every mass at height z = 0 of the world (a
         float; (N,) for stacked states)."""
-        try:
-            config = self._config(q, "q")
-        except Stacked as block:
-            return stacked.each(self.potential_energy, block.rows)
+        config = self._config(q, "q")
         return float(pin.computePotentialEnergy(self._model, self._data, config))
 
     # --- state-variable forms (robodyn.statespace) ---------------------------------------
 
+    @stacked.rows("x", width=2)
     def state_space(self, x: ArrayLike) -> tuple[Vector, Matrix]:
         """(f, g) with xdot = f(x) + g(x) u for x = [q; qd], shape (2n,): f shape (2n,),
-        g shape (2n, n); friction is part of f.
+        g shape (2n, n); friction is part of f. Stacked states X (N, 2n) give (N, 2n) and
+        (N, 2n, n).
 
         Raises:
             SingularInertiaError: M(q) is singular.
         """
-        return statespace.state_space(self, x)
+        return statespace.state_space(self, self.joints.state(x, "x"))
 
     def linearize(
         self, q0: ArrayLike, qd0: ArrayLike | None = None, u0: ArrayLike | None = None
@@ -510,23 +490,28 @@ class Manipulator:
         Pinocchio's analytic ABA derivatives. qd0 defaults to 0; u0 to the torque holding the
         state, ID(q0, qd0, 0).
 
+        One state only: a block of states is an InputError.
+
         Raises:
             SingularInertiaError: M(q0) is singular.
         """
-        return statespace.linearize(self, q0, qd0, u0)
+        return statespace.linearize(self, self._vector(q0, "q0"), qd0, u0)
 
+    @stacked.rows("q", "qd")
     def momentum(self, q: ArrayLike, qd: ArrayLike) -> Vector:
         """Generalized momentum p = M(q) qd, shape (n,)."""
-        return statespace.momentum(self, q, qd)
+        return statespace.momentum(self, self._vector(q, "q"), self._vector(qd, "qd"))
 
+    @stacked.rows("q", "p")
     def hamiltonian(self, q: ArrayLike, p: ArrayLike) -> float:
         """H(q, p) = p^T M(q)^-1 p / 2 + P(q), [J].
 
         Raises:
             SingularInertiaError: M(q) is singular.
         """
-        return statespace.hamiltonian(self, q, p)
+        return statespace.hamiltonian(self, self._vector(q, "q"), self._vector(p, "p"))
 
+    @stacked.rows("q", "p", "tau")
     def hamiltonian_dynamics(
         self, q: ArrayLike, p: ArrayLike, tau: ArrayLike
     ) -> tuple[Vector, Vector]:
@@ -536,6 +521,7 @@ class Manipulator:
         Raises:
             SingularInertiaError: M(q) is singular.
         """
+        q, p, tau = self._vector(q, "q"), self._vector(p, "p"), self._vector(tau, "tau")
         return statespace.hamiltonian_dynamics(self, q, p, tau)
 
     # --- kinematics and task space (robodyn.kinematics, robodyn.taskspace) ---------------------
@@ -546,27 +532,24 @@ class Manipulator:
         methods below means the last of them, the tool."""
         return kinematics.frame_names(self)
 
+    @stacked.rows("q")
     def frame_pose(self, q: ArrayLike, frame: str | None = None) -> Matrix:
         """T_wf, shape (4, 4): the pose of ``frame`` (None: the tool) in the world at joint
         positions q (shape (n,)); world <- frame, [m]."""
         fid = self._tool_id if frame is None else self.frame_index(frame)
-        try:
-            _kinematics(self._model, self._data, self._config(q, "q"))
-        except Stacked as block:
-            return stacked.each(lambda row: self.frame_pose(row, frame), block.rows)
+        _kinematics(self._model, self._data, self._config(q, "q"))
         pose: Matrix = _placement(self._model, self._data, fid).homogeneous  # a fresh array
         return pose
 
+    @stacked.rows("q")
     def jacobian(self, q: ArrayLike, frame: str | None = None) -> Matrix:
         """J, shape (6, n), rows [vx vy vz wx wy wz]: the velocity of the frame's origin and its
         angular velocity, both in world axes: ``[v; w] = J(q) qd``."""
         fid = self._tool_id if frame is None else self.frame_index(frame)
-        try:
-            J = _frame_jacobian(self._model, self._data, self._config(q, "q"), fid, _WORLD)
-        except Stacked as block:
-            return stacked.each(lambda row: self.jacobian(row, frame), block.rows)
+        J = _frame_jacobian(self._model, self._data, self._config(q, "q"), fid, _WORLD)
         return J if J.ndim == 2 else J.reshape(6, 1)  # Pinocchio gives one joint's J as (6,)
 
+    @stacked.rows("q", "qd")
     def jacobian_dot_qd(self, q: ArrayLike, qd: ArrayLike, frame: str | None = None) -> Vector:
         """Jdot qd, shape (6,): the frame's classical acceleration at qdd = 0 (origin, then
         angular), world axes, [m/s^2] and [rad/s^2]."""
@@ -590,8 +573,11 @@ class Manipulator:
         self._frame_ids[frame] = fid
         return fid
 
-    def manipulability(self, q: ArrayLike, frame: str | None = None, axes: Any = None) -> float:
-        """sqrt(det(J J^T)) of the rows ``axes`` of J (default: :meth:`task_axes`)."""
+    @stacked.rows("q")
+    def manipulability(self, q: ArrayLike, frame: str | None = None, axes: Any = None) -> Any:
+        """sqrt(det(J J^T)) of the rows ``axes`` of J (default: :meth:`task_axes`): a float;
+        (N,) for stacked states (N, n)."""
+        q = self._vector(q, "q")
         return kinematics.manipulability(self, q, frame, self._axes(frame, axes))
 
     def task_axes(self, frame: str | None = None) -> list[str]:
@@ -639,14 +625,6 @@ class Manipulator:
         """
         return kinematics.inverse_kinematics(self, T, q0, frame, **options)
 
-    def _blocks(
-        self, *values: Any, names: tuple[str, ...] = ("q", "qd", "qdd")
-    ) -> tuple[Matrix, ...]:
-        """Checked blocks (N, n) of stacked arguments, all with the first one's N."""
-        first = self.joints.rows(values[0], names[0])
-        rest = [self.joints.rows(v, name, len(first)) for v, name in zip(values[1:], names[1:])]
-        return (first, *rest)
-
     def _axes(self, frame: str | None, axes: Any) -> Any:
         """axes, or the frame's default axes (names), computed once per frame."""
         if axes is not None:
@@ -659,6 +637,7 @@ class Manipulator:
 
     # --- linearity in the parameters (robodyn.identification) ------------------------------
 
+    @stacked.rows(*_ID_NAMES)
     def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Matrix:
         """W(q, qd, qdd), shape (n, p), with ``W @ arm.parameters() == inverse_dynamics``.
 
@@ -667,10 +646,7 @@ class Manipulator:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
             qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
         """
-        try:
-            return identification.regressor(self, q, qd, qdd)
-        except Stacked:
-            return stacked.each(self.regressor, *self._blocks(q, qd, qdd, names=_ID_NAMES))
+        return identification.regressor(self, q, qd, qdd)
 
     def parameters(self) -> Vector:
         """phi, shape (p,) with p = 13 n: per joint, the 10 inertial parameters of the body it
@@ -683,18 +659,16 @@ class Manipulator:
 
     # --- q (one angle per continuous joint) <-> Pinocchio's configuration -------------------
 
+    @stacked.rows("q", batch=stacked.to_pinocchio)
     def to_pinocchio(self, q: ArrayLike) -> Vector:
         """Pinocchio's configuration, shape (model.nq,), for joint positions q, shape (n,):
-        a continuous joint's angle becomes (cos, sin)."""
+        a continuous joint's angle becomes (cos, sin); (N, nq) for stacked q (N, n)."""
         return np.array(self.joints.to_config(self._vector(q, "q")), dtype=float)
 
     def from_pinocchio(self, config: ArrayLike) -> Vector:
-        """Joint positions q, shape (n,), from Pinocchio's configuration, shape (model.nq,)."""
+        """Joint positions q, shape (n,), from Pinocchio's configuration, shape (model.nq,);
+        (N, n) for stacked configurations (N, nq)."""
         return self.joints.from_config(config)
-
-
-_ID_NAMES = ("q", "qd", "qdd")
-_FD_NAMES = ("q", "qd", "tau")
 
 
 def _build_model(parsed: ParsedURDF, source: str) -> pin.Model:

@@ -2,10 +2,16 @@
 
 Every method of the Manipulator that takes joint vectors also takes blocks of shape (N, n) (a
 leading axis of states) and answers with a leading axis: ``arm.M(Q)`` is (N, n, n),
-``arm.inverse_dynamics(Q, QD, QDD)`` is (N, n). Inputs are checked once per block (one
-``np.isfinite`` over it; a bad row is named by its index). RNEA-based quantities (ID, V, G) and
-ABA (FD) go through Pinocchio's ``ModelPool`` with ``rneaInParallel`` / ``abaInParallel``; the
-rest loop over the rows in Python (Pinocchio batches nothing else).
+``arm.inverse_dynamics(Q, QD, QDD)`` is (N, n); the others (``task_space``, ``linearize``)
+refuse a block with an InputError. Inputs are checked once per block (one ``np.isfinite`` over
+it; a bad row is named by its index). RNEA-based quantities (ID, V, G) and ABA (FD) go through
+Pinocchio's ``ModelPool`` with ``rneaInParallel`` / ``abaInParallel``; the rest loop over the
+rows in Python (Pinocchio batches nothing else).
+
+The dispatch is in one place, :func:`rows`: a method is written for one state, and its
+argument check (``arm.joints.vector``) raises :class:`~robodyn.joints.Stacked` on the slow
+path when it meets a block; the decorator catches it and answers for the block. A single state
+never raises, so its cost is one thin call (a wrapper with the method's own signature).
 
 Threads: :func:`set_threads` (default 1: on this 2-core machine OpenMP's spin-wait made two
 threads 3-10x slower than one for N <= 1000).
@@ -13,8 +19,11 @@ threads 3-10x slower than one for N <= 1000).
 
 from __future__ import annotations
 
+import functools
+import inspect
 import weakref
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import numpy as np
 import pinocchio as pin
@@ -22,11 +31,13 @@ from numpy.typing import NDArray
 
 from robodyn.checks import check_int
 from robodyn.errors import SingularInertiaError
+from robodyn.joints import Stacked
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
 
 Matrix = NDArray[np.float64]
+Method = TypeVar("Method", bound=Callable[..., Any])
 _THREADS = 1
 _POOLS: weakref.WeakKeyDictionary[Any, dict[str, Any]] = weakref.WeakKeyDictionary()
 
@@ -76,6 +87,22 @@ def rnea(arm: Manipulator, Q: Matrix, QD: Matrix, QDD: Matrix, gravity: bool = T
     out = np.empty_like(QD)
     pin.rneaInParallel(_THREADS, pool, configurations(arm, Q).T, QD.T, QDD.T, out.T)
     return out
+
+
+def coriolis_vector(arm: Manipulator, Q: Matrix, QD: Matrix) -> Matrix:
+    """V of every row, shape (N, n): RNEA at qdd = 0 on the zero-gravity twin."""
+    return rnea(arm, Q, QD, np.zeros_like(QD), gravity=False)
+
+
+def gravity(arm: Manipulator, Q: Matrix) -> Matrix:
+    """G of every row, shape (N, n): RNEA at rest."""
+    zero = np.zeros_like(Q)
+    return rnea(arm, Q, zero, zero)
+
+
+def to_pinocchio(arm: Manipulator, Q: Matrix) -> Matrix:
+    """Pinocchio's configurations of the rows of Q, shape (N, nq), a fresh array."""
+    return np.array(configurations(arm, Q), dtype=np.float64)
 
 
 def friction(arm: Manipulator, QD: Matrix) -> Matrix:
@@ -131,6 +158,75 @@ def coriolis(arm: Manipulator, Q: Matrix, QD: Matrix) -> Matrix:
     )
 
 
-def each(function: Any, *blocks: Matrix) -> NDArray[Any]:
-    """``function`` on every row of the blocks, stacked: (N, ...)."""
-    return np.array([function(*row) for row in zip(*blocks)], dtype=np.float64)
+def each(function: Any, *blocks: Matrix) -> Any:
+    """``function`` on every row of the blocks, stacked: (N, ...); a function returning a
+    tuple of arrays gives the tuple of their stacks."""
+    results = [function(*row) for row in zip(*blocks)]
+    if results and isinstance(results[0], tuple):
+        return tuple(np.array(part, dtype=np.float64) for part in zip(*results))
+    return np.array(results, dtype=np.float64)
+
+
+def rows(
+    *names: str, batch: Callable[..., Any] | None = None, width: int = 1
+) -> Callable[[Method], Method]:
+    """Decorator: the Manipulator method it wraps, written for one state, also takes stacked
+    rows of its first arguments ``names`` (shape (N, width * n) each) and answers with a
+    leading axis of N: ``batch(arm, *blocks, *rest)`` where given, else the method row by row.
+
+    The wrapper has the method's own signature (keywords and defaults included): on one state
+    it costs one Python call; only a block reaches the dispatch, through the Stacked that the
+    method's argument check raises.
+    """
+
+    def decorate(single: Method) -> Method:
+        count = len(names)
+
+        def answer(arm: Manipulator, *args: Any) -> Any:
+            blocks = checked_blocks(arm, args[:count], names, width)
+            rest = args[count:]
+            if batch is not None:
+                return batch(arm, *blocks, *rest)
+            return each(lambda *row: single(arm, *row, *rest), *blocks)
+
+        return _thin_wrapper(single, answer)
+
+    return decorate
+
+
+def checked_blocks(
+    arm: Manipulator, values: Any, names: tuple[str, ...], width: int = 1
+) -> tuple[Matrix, ...]:
+    """Checked blocks (N, width * n) of stacked arguments, all with the first one's N.
+
+    Raises:
+        InputError: a value that is not such a block, or a bad row (named by its index).
+    """
+    first = arm.joints.rows(values[0], names[0], width=width)
+    rest = [arm.joints.rows(v, name, len(first), width) for v, name in zip(values[1:], names[1:])]
+    return (first, *rest)
+
+
+def _thin_wrapper(single: Method, answer: Callable[..., Any]) -> Method:
+    """``single`` behind a function of the same signature that sends a Stacked to ``answer``
+    (called with every argument, positionally). Written out as source because a generic
+    ``*args, **kwargs`` wrapper costs ~0.2 us per call on the fast path, and this one ~0.02."""
+    parameters = list(inspect.signature(single).parameters.values())
+    if any(p.kind is not p.POSITIONAL_OR_KEYWORD for p in parameters):
+        raise TypeError(f"{single.__name__}: stacked.rows takes plain parameters only")
+    defaults = {f"_default_{p.name}": p.default for p in parameters if p.default is not p.empty}
+    signature = ", ".join(
+        p.name if p.default is p.empty else f"{p.name}=_default_{p.name}" for p in parameters
+    )
+    arguments = ", ".join(p.name for p in parameters)
+    source = (
+        f"def {single.__name__}({signature}):\n"
+        f"    try:\n"
+        f"        return _single({arguments})\n"
+        f"    except _Stacked:\n"
+        f"        return _answer({arguments})\n"
+    )
+    namespace = {"_single": single, "_answer": answer, "_Stacked": Stacked, **defaults}
+    exec(source, namespace)  # noqa: S102 - source built above from the method's own names
+    wrapper = functools.wraps(single)(namespace[single.__name__])
+    return cast(Method, wrapper)

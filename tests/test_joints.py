@@ -65,3 +65,31 @@ def test_limits_are_read_only():
     lower, _ = rd.arms.polar().position_limits
     lower[0] = 5.0  # the property hands out a copy
     assert rd.arms.polar().position_limits[0][0] != 5.0
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.array([0.3, True], dtype=object),
+        np.array([0.3, np.bool_(False)], dtype=object),
+        [np.float64(0.3), np.bool_(True)],
+    ],
+)
+def test_an_object_array_holding_a_bool_is_refused_not_read_as_a_number(bad):
+    elbow = rd.arms.elbow()
+    with pytest.raises(rd.InputError, match="q must hold real numbers"):
+        elbow.M(bad)
+    with pytest.raises(rd.InputError, match="q must hold real numbers"):
+        elbow.joints.rows(np.array([bad, bad], dtype=object), "q")
+    with pytest.raises(rd.InputError, match="q must hold real numbers"):
+        elbow.inverse_dynamics(
+            np.array([bad] * 3, dtype=object), np.zeros((3, 2)), np.zeros((3, 2))
+        )
+
+
+def test_a_state_vector_is_checked_like_joint_vectors():
+    elbow = rd.arms.elbow()
+    with pytest.raises(rd.InputError, match=r"x holds NaN or infinity at joint theta1"):
+        elbow.state_space([0.0, 0.0, np.nan, 0.0])
+    with pytest.raises(rd.InputError, match=r"x has shape \(3,\), expected \(4,\) = \[q; qd\]"):
+        elbow.state_space([0.0, 0.0, 0.0])

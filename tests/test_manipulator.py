@@ -25,19 +25,33 @@ def test_mass_matrix_is_symmetric_positive_definite(arm, rng):
         assert np.linalg.eigvalsh(M).min() > 0
 
 
-def test_gravity_is_inverse_dynamics_at_rest(arm, rng):
+def _energy_gradient(energy, q, h=1e-6):
+    """dE/dq by central differences."""
+    return np.array([(energy(q + h * e) - energy(q - h * e)) / (2 * h) for e in np.eye(len(q))])
+
+
+def _lagrangian_velocity_terms(arm, q, qd):
+    """V from the kinetic energy alone (Lagrange): d/dt(dT/dqd) - dT/dq at qdd = 0, that is
+    Mdot qd - dT/dq, with Mdot and dT/dq by finite differences of M and T."""
+    return _mdot(arm, q, qd) @ qd - _energy_gradient(lambda x: arm.kinetic_energy(x, qd), q)
+
+
+def test_inverse_dynamics_at_rest_is_the_gradient_of_the_potential_energy(arm, rng):
     zero = np.zeros(arm.n)
     for _ in range(SAMPLES):
         q, _, _ = random_state(arm, rng)
-        np.testing.assert_allclose(arm.G(q), arm.inverse_dynamics(q, zero, zero), atol=1e-10)
+        G = _energy_gradient(arm.potential_energy, q)
+        scale = 1 + np.abs(G).max()
+        np.testing.assert_allclose(arm.inverse_dynamics(q, zero, zero), G, atol=1e-6 * scale)
+        np.testing.assert_allclose(arm.G(q), G, atol=1e-6 * scale)
 
 
-def test_coriolis_vector_is_inverse_dynamics_without_gravity_or_friction(arm, rng):
-    zero = np.zeros(arm.n)
+def test_coriolis_vector_is_lagranges_velocity_terms_of_the_kinetic_energy(arm, rng):
     for _ in range(SAMPLES):
         q, qd, _ = random_state(arm, rng)
-        expected = arm.inverse_dynamics(q, qd, zero) - arm.G(q) - arm.F(qd)
-        np.testing.assert_allclose(arm.V(q, qd), expected, atol=1e-10)
+        expected = _lagrangian_velocity_terms(arm, q, qd)
+        scale = 1 + np.abs(expected).max() + np.abs(arm.M(q)).max() * (qd @ qd)
+        np.testing.assert_allclose(arm.V(q, qd), expected, atol=1e-6 * scale)
 
 
 def test_coriolis_matrix_reproduces_the_coriolis_vector(arm, rng):
@@ -62,10 +76,48 @@ def test_forward_dynamics_inverts_inverse_dynamics(arm, rng):
         np.testing.assert_allclose(arm.forward_dynamics(q, qd, tau), qdd, atol=1e-8)
 
 
-def test_inverse_dynamics_is_the_lagrange_euler_sum(arm, rng):
+def test_inverse_dynamics_is_lagranges_equation_of_the_energies(arm, rng):
+    """RNEA against M qdd + (Mdot qd - dT/dq) + dP/dq + F, every term from the energies (CRBA,
+    kinetic and potential energy) and friction from the URDF's <dynamics> tags."""
+    tags = {j.name: j for j in arm.parsed_urdf.joints}
+    damping = np.array([tags[name].damping for name in arm.joint_names])
+    coulomb = np.array([tags[name].friction for name in arm.joint_names])
+    for _ in range(5):
+        q, qd, qdd = random_state(arm, rng)
+        expected = (
+            arm.M(q) @ qdd
+            + _lagrangian_velocity_terms(arm, q, qd)
+            + _energy_gradient(arm.potential_energy, q)
+            + damping * qd
+            + coulomb * np.sign(qd)
+        )
+        scale = 1 + np.abs(expected).max() + np.abs(arm.M(q)).max() * (1 + qd @ qd)
+        np.testing.assert_allclose(
+            arm.inverse_dynamics(q, qd, qdd), expected, atol=1e-6 * scale, rtol=0
+        )
+
+
+@pytest.mark.parametrize("name", ["polar", "elbow", "cylindrical"])
+def test_textbook_inverse_dynamics_is_the_books_closed_form(name, rng):
+    """RNEA on the textbook arms against M, V, G of robodyn.symbolic.textbook (Lagrange on
+    the book's energies), with friction from the arm's constructor arguments."""
+    from closed_forms import closed_form
+
+    damping, coulomb = [0.3, 0.2, 0.1][: {"cylindrical": 3}.get(name, 2)], 0.25
+    arm = getattr(rd.arms, name)(damping=damping, friction=coulomb)
+    M, _, V, G, _, _ = closed_form(name)
+    params = {"polar": (1.0, 9.81), "elbow": (1.0, 1.0, 1.0, 1.0, 9.81)}.get(
+        name, (1.0, 1.0, 1.0, 9.81)
+    )
     for _ in range(SAMPLES):
         q, qd, qdd = random_state(arm, rng)
-        expected = arm.M(q) @ qdd + arm.V(q, qd) + arm.F(qd) + arm.G(q)
+        expected = (
+            np.array(M(q, qd, params), dtype=float) @ qdd
+            + np.ravel(V(q, qd, params))
+            + np.ravel(G(q, qd, params))
+            + np.array(damping) * qd
+            + coulomb * np.sign(qd)
+        )
         np.testing.assert_allclose(arm.inverse_dynamics(q, qd, qdd), expected, atol=1e-9)
 
 
@@ -138,13 +190,20 @@ def test_friction_at_rest_is_zero():
 
 
 def test_friction_enters_inverse_and_forward_dynamics(rng):
-    rough = rd.arms.polar(damping=[0.4, 0.1], friction=[0.2, 0.7])
+    """The torque a rough arm needs beyond a smooth one is the constructor's damping and
+    Coulomb friction; its forward dynamics gives qdd = M^-1 (tau - the smooth arm's tau) with
+    M from CRBA, not from ID."""
+    damping, coulomb = np.array([0.4, 0.1]), np.array([0.2, 0.7])
+    rough = rd.arms.polar(damping=damping, friction=coulomb)
     smooth = rd.arms.polar()
     for _ in range(10):
         q, qd, qdd = random_state(rough, rng)
         tau = rough.inverse_dynamics(q, qd, qdd)
-        np.testing.assert_allclose(tau - smooth.inverse_dynamics(q, qd, qdd), rough.F(qd))
-        np.testing.assert_allclose(rough.forward_dynamics(q, qd, tau), qdd, atol=1e-10)
+        friction = damping * qd + coulomb * np.sign(qd)
+        np.testing.assert_allclose(tau - smooth.inverse_dynamics(q, qd, qdd), friction)
+        bias = smooth.inverse_dynamics(q, qd, np.zeros(2))
+        expected = np.linalg.solve(smooth.M(q), tau - friction - bias)
+        np.testing.assert_allclose(rough.forward_dynamics(q, qd, tau), expected, atol=1e-9)
 
 
 def test_friction_dissipates(rng):

@@ -69,8 +69,85 @@ def test_a_singular_row_of_forward_dynamics_is_named():
 
 
 def test_methods_without_stacks_say_so():
-    with pytest.raises(rd.InputError, match="stacked states \\(N, n\\) are not taken here"):
-        rd.arms.elbow().hamiltonian(np.zeros((3, 2)), [0.0, 0.0])
+    elbow = rd.arms.elbow()
+    Q = np.zeros((3, 2))
+    with pytest.raises(rd.InputError, match="q0 has shape \\(3, 2\\): stacked states .* not taken"):
+        elbow.linearize(Q)
+    with pytest.raises(rd.InputError, match="q has shape \\(3, 2\\): stacked states .* not taken"):
+        elbow.task_space(Q, Q)
+
+
+def _single_rows(arm, name, args, extra=()):
+    """The method on each row of its stacked arguments, stacked the way rows are."""
+    method = getattr(arm, name)
+    results = [method(*row, *extra) for row in zip(*args)]
+    if isinstance(results[0], tuple):
+        return tuple(np.array(part) for part in zip(*results))
+    return np.array(results)
+
+
+def test_every_state_method_takes_stacked_rows_like_its_single_calls(arm, rng):
+    """State methods beyond the dynamics: the same leading axis, the same rows."""
+    Q, QD, QDD = _blocks(arm, rng)
+    calls = {
+        "momentum": (Q, QD),
+        "hamiltonian": (Q, QD),
+        "hamiltonian_dynamics": (Q, QD, QDD),
+        "state_space": (np.hstack([Q, QD]),),
+        "jacobian_dot_qd": (Q, QD),
+        "to_pinocchio": (Q,),
+        "from_pinocchio": (np.array([arm.to_pinocchio(q) for q in Q]),),
+    }
+    if arm.n:
+        calls["manipulability"] = (Q,)
+    for name, args in calls.items():
+        stacked = getattr(arm, name)(*args)
+        single = _single_rows(arm, name, args)
+        pairs = zip(stacked, single) if isinstance(single, tuple) else [(stacked, single)]
+        for got, expected in pairs:
+            assert got.shape == expected.shape and got.shape[0] == N, name
+            np.testing.assert_allclose(got, expected, atol=1e-12 * (1 + np.abs(expected).max()))
+
+
+def test_stacked_kinematics_pass_the_frame_on(rng):
+    arm = rd.load("ur5")
+    Q, QD, _ = _blocks(arm, rng)
+    frame = arm.frames[-4]
+    for name, args in (("jacobian", (Q,)), ("frame_pose", (Q,)), ("jacobian_dot_qd", (Q, QD))):
+        np.testing.assert_allclose(
+            getattr(arm, name)(*args, frame=frame), _single_rows(arm, name, args, (frame,))
+        )
+    np.testing.assert_allclose(
+        arm.manipulability(Q, axes=["x", "z"]),
+        [arm.manipulability(q, axes=["x", "z"]) for q in Q],
+    )
+
+
+def test_stacked_manipulability_of_the_elbow_is_its_closed_form(rng):
+    """a1 a2 |sin(theta2)| (Lewis, Dawson & Abdallah): from the kinematics, not J itself."""
+    Q = rng.uniform(-np.pi, np.pi, (N, 2))
+    np.testing.assert_allclose(rd.arms.elbow().manipulability(Q), np.abs(np.sin(Q[:, 1])))
+
+
+def test_a_stacked_argument_next_to_a_single_one_is_refused():
+    elbow = rd.arms.elbow()
+    with pytest.raises(rd.InputError, match=r"q has shape \(2,\), expected shape \(N, 2\)"):
+        elbow.momentum([0.1, 0.2], np.zeros((4, 2)))
+    with pytest.raises(rd.InputError, match=r"qd has shape \(2,\), expected shape \(4, 2\)"):
+        elbow.momentum(np.zeros((4, 2)), [0.1, 0.2])
+    with pytest.raises(rd.InputError, match=r"x has shape \(4, 3\), expected \(4,\) = \[q; qd\]"):
+        elbow.state_space(np.zeros((4, 3)))
+    with pytest.raises(rd.InputError, match=r"config has shape \(4, 3\), expected finite"):
+        elbow.from_pinocchio(np.zeros((4, 3)))
+
+
+def test_keywords_and_defaults_reach_the_stacked_methods(rng):
+    elbow = rd.arms.elbow()
+    Q, QD, QDD = _blocks(elbow, rng)
+    np.testing.assert_array_equal(
+        elbow.inverse_dynamics(q=Q, qd=QD, qdd=QDD), elbow.inverse_dynamics(Q, QD, QDD)
+    )
+    np.testing.assert_array_equal(elbow.jacobian(q=Q[0]), elbow.jacobian(Q[0], None))
 
 
 def test_threads_do_not_change_results(rng):
