@@ -149,7 +149,7 @@ def default_axes(arm: Manipulator, frame: str | None) -> list[int]:
     """
     require_joints(arm, "task_axes (the default axes of task_space and manipulability)")
     fid = frame_id(arm, frame)
-    require_moving_frame(arm, fid, "task_axes")
+    require_moving_frame(arm, fid, "a task space (task_space, task_axes, manipulability)")
     if arm.n >= 6:
         return list(range(6))
     rng = np.random.default_rng(0)
