@@ -306,3 +306,28 @@ def test_pid_called_directly_checks_the_state_shape(elbow: rd.Manipulator) -> No
     np.testing.assert_allclose(pid(0.0, Q_REF, [0, 0]), [0, 0])
     with pytest.raises(InputError, match="PID got q of shape"):
         pid(0.0, [1.0, 2.0, 3.0], [0, 0, 0])
+
+
+@pytest.mark.parametrize(
+    ("q", "qd", "match"),
+    [
+        ([np.nan, 0.0], [0.0, 0.0], "got q with NaN or infinity"),
+        ([0.0, 0.0], [np.inf, 0.0], "got qd with NaN or infinity"),
+        ([0.0, 0.0, 0.0], [0.0, 0.0], r"got q of shape \(3,\); it was built for 2 joints"),
+        ([0.0, 0.0], [0.0], r"got qd of shape \(1,\)"),
+        (np.zeros((3, 2)), np.zeros((2, 2)), r"q of shape \(3, 2\) and qd of shape \(2, 2\)"),
+    ],
+)
+def test_joint_controllers_called_directly_refuse_bad_states(
+    elbow: rd.Manipulator, q: object, qd: object, match: str
+) -> None:
+    for controller in (
+        rd.control.PD(1.0, 1.0, Q_REF),
+        rd.control.PDGravity(elbow, 1.0, 1.0, Q_REF),
+        rd.control.ComputedTorque(elbow, Q_REF, 1.0, 1.0),
+        rd.control.PID(elbow, Q_REF, 1.0, 1.0, 1.0),
+    ):
+        if isinstance(controller, rd.control.ComputedTorque) and "NaN" in match:
+            match = "NaN or infinity"  # the arm's own check names the joint
+        with pytest.raises(InputError, match=match):
+            controller(0.0, q, qd)

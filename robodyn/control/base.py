@@ -155,14 +155,50 @@ def as_reference(target: Any, n: int | None) -> Reference:
     return reference
 
 
-def checked_state(x: Any, size: int, name: str) -> Array:
-    """A joint vector given to a controller called directly, or an InputError."""
-    value = as_float_array(x, "q")
+def checked_state(x: Any, size: int, name: str, which: str = "q") -> Array:
+    """A joint vector (``which``: "q" or "qd") given to a controller called directly, or an
+    InputError."""
+    value = as_float_array(x, which)
     if value.shape[-1:] != (size,) or value.ndim > 2:  # one state, or stacked (B, n)
         raise InputError(
-            f"{name} got q of shape {value.shape}; it was built for {size} joints",
-            argument="q",
+            f"{name} got {which} of shape {value.shape}; it was built for {size} joints",
+            argument=which,
             expected=f"shape ({size},)",
             got=f"shape {value.shape}",
         )
     return value
+
+
+def joint_states(controller: Any, q: Any, qd: Any, size: int) -> tuple[Array, Array]:
+    """(q, qd) given to a controller called directly: arrays whose last axis has ``size``
+    entries pass as they are (one state (n,) or stacked (B, n)); anything else is converted
+    and checked.
+
+    Raises:
+        InputError: q or qd of another shape.
+    """
+    shape = getattr(q, "shape", None)
+    if shape is not None and shape[-1:] == (size,) and getattr(qd, "shape", None) == shape:
+        return q, qd
+    name = type(controller).__name__
+    q, qd = checked_state(q, size, name), checked_state(qd, size, name, "qd")
+    if q.shape != qd.shape:
+        raise InputError(
+            f"{name} got q of shape {q.shape} and qd of shape {qd.shape}; they must match",
+            argument="qd",
+            expected=f"shape {q.shape}",
+            got=f"shape {qd.shape}",
+        )
+    return q, qd
+
+
+def finite_states_error(controller: Any, q: Any, qd: Any) -> InputError:
+    """The error for a controller given NaN or infinity in q or qd."""
+    which = "q" if not np.isfinite(q).all() else "qd"
+    return InputError(
+        f"{type(controller).__name__} got {which} with NaN or infinity; expected finite "
+        "joint states",
+        argument=which,
+        expected="finite values",
+        got="NaN or infinity",
+    )

@@ -18,14 +18,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import check_arm
+from robodyn.checks import all_finite, check_arm
 from robodyn.control.base import (
     Array,
     Controller,
     as_reference,
     check_period,
-    checked_state,
+    finite_states_error,
     gain,
+    joint_states,
 )
 from robodyn.errors import InputError
 
@@ -50,15 +51,11 @@ class PD(Controller):
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
         q_d, qd_d, _ = self.reference(t)
-        shape = self.Kp.shape[-1:]
-        if (
-            getattr(q, "shape", (None,))[-1:] != shape
-            or getattr(qd, "shape", (None,))[-1:] != shape
-        ):
-            q, qd = (
-                checked_state(x, len(self.Kp), type(self).__name__) for x in (q, qd)
-            )  # or (B, n)
-        return self.Kp * (q_d - q) + self.Kv * (qd_d - qd)
+        q, qd = joint_states(self, q, qd, self.Kp.shape[-1])
+        tau = self.Kp * (q_d - q) + self.Kv * (qd_d - qd)
+        if not (all_finite(tau) if tau.ndim == 1 else np.isfinite(tau).all()):
+            raise finite_states_error(self, q, qd)
+        return tau
 
 
 class PDGravity(PD):
@@ -100,6 +97,7 @@ class ComputedTorque(Controller):
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
         q_d, qd_d, qdd_d = self.reference(t)
+        q, qd = joint_states(self, q, qd, self.arm.n)
         command = qdd_d + self.Kv * (qd_d - qd) + self.Kp * (q_d - q)
         return self.arm.inverse_dynamics(q, qd, command)
 
@@ -164,9 +162,11 @@ class PID(Controller):
     def error(self, t: float, q: Array, qd: Array) -> tuple[Array, Array]:
         """(e, qd_d - qd) at time t [s]: shape (n,) or (B, n)."""
         q_d, qd_d, _ = self.reference(t)
-        if np.shape(q)[-1:] != self.Kp.shape[-1:]:
-            q = checked_state(q, self.state_size, "PID")
-        return q_d - q, qd_d - qd
+        q, qd = joint_states(self, q, qd, self.state_size)
+        e, ed = q_d - q, qd_d - qd
+        if not (all_finite(e) and all_finite(ed) if e.ndim == 1 else np.isfinite(e + ed).all()):
+            raise finite_states_error(self, q, qd)
+        return e, ed
 
     def output(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """tau = Kp e + Ki z + Kv (qd_d - qd), shape (n,) or (B, n)."""
