@@ -133,7 +133,7 @@ def _calls() -> dict[str, tuple[Callable[..., Any], int]]:
         "actuators.DCMotor": (rd.actuators.DCMotor, 7),
         "actuators.Hydraulic": (rd.actuators.Hydraulic, 7),
         "Plant.dynamics": (_PLANT.dynamics, 2),
-        "Plant.linearize": (_PLANT.linearize, 4),
+        "Plant.linearize": (lambda q, qd, u, z: _PLANT.linearize(q, qd, u, z0=z), 4),
         "Plant.energy": (_PLANT.energy, 1),
         "Plant.power": (_PLANT.power, 2),
         "Plant.holding": (_PLANT.holding, 1),
