@@ -257,6 +257,15 @@ class Plant:
     def urdf(self) -> str:
         return self.arm.urdf
 
+    @property
+    def package_dirs(self) -> list[Any]:
+        return self.arm.package_dirs
+
+    @property
+    def payloads(self) -> Any:
+        """The arm's payloads (see Manipulator.with_payload)."""
+        return self.arm.payloads
+
     def M(self, q: ArrayLike) -> Matrix:
         """M(q) + diag(reflected inertias), shape (n, n) (stacked: (N, n, n))."""
         return self.equivalent.M(q)
@@ -458,12 +467,16 @@ class Plant:
         return zdot
 
     def dynamics(self, x: ArrayLike, u: ArrayLike) -> Vector:
-        """xdot for x = [q; qd; z] (shape (2n + k,)) and inputs u (shape (n,)).
+        """xdot for x = [q; qd; z] (shape (2n + k,)) and inputs u (shape (n,)); stacked rows
+        X (N, 2n + k) and U (N, n) give (N, 2n + k).
 
         Raises:
             InputError: x or u of the wrong shape, or not finite.
             SingularInertiaError: M(q) is singular.
         """
+        rows = self._stacked(x, u)
+        if rows is not None:
+            return np.array([self.dynamics(*row) for row in zip(*rows)]).reshape(rows[0].shape)
         x, u = self._state(x), self._input(u)
         n = self.n
         q, qd, z = x[:n], x[n : 2 * n], x[2 * n :]
@@ -592,8 +605,15 @@ class Plant:
             self._frictionless = self.equivalent.with_joint_dynamics(damping=np.zeros(self.n))
         return self._frictionless
 
-    def energy(self, x: ArrayLike) -> float:
-        """T + P of arm and rotors plus the actuators' stored energy, [J]."""
+    def energy(self, x: ArrayLike) -> Any:
+        """T + P of arm and rotors plus the actuators' stored energy, [J] (a float; (N,) for
+        stacked states X (N, 2n + k))."""
+        rows = self._stacked(x)
+        if rows is not None:
+            X, n = rows[0], self.n
+            mechanical = self.equivalent.kinetic_energy(X[:, :n], X[:, n : 2 * n])
+            mechanical = mechanical + self.equivalent.potential_energy(X[:, :n])
+            return np.asarray(mechanical + self.actuator_energies(X[:, 2 * n :]))
         x = self._state(x)
         n = self.n
         q, qd = x[:n], x[n : 2 * n]
@@ -605,7 +625,12 @@ class Plant:
         """(power delivered into the actuators [W]: v i, p flow_gain x_v, each actuator's
         ``input_power``, tau qd at bare joints; power dissipated [W]: R i^2, rotor friction,
         leakage (``power_loss``), and the joints' friction). Along any motion
-        d(energy)/dt = delivered - dissipated."""
+        d(energy)/dt = delivered - dissipated. Stacked rows X (N, 2n + k), U (N, n) give two
+        arrays (N,)."""
+        rows = self._stacked(x, u)
+        if rows is not None:
+            powers = np.array([self.power(*row) for row in zip(*rows)]).reshape(-1, 2)
+            return powers[:, 0], powers[:, 1]  # type: ignore[return-value]
         x, u = self._state(x), self._input(u)
         n = self.n
         qd, z = x[n : 2 * n], x[2 * n :]
@@ -618,6 +643,33 @@ class Plant:
         return delivered, lost
 
     # --- checks --------------------------------------------------------------------------------
+
+    def _stacked(self, x: ArrayLike, u: ArrayLike | None = None) -> tuple[Matrix, ...] | None:
+        """None for one state x (and input u); for stacked rows the checked blocks X (N, 2n + k)
+        (and U (N, n), the same N).
+
+        Raises:
+            InputError: blocks of other widths or row counts, or not finite.
+        """
+        if np.ndim(x) != 2 and (u is None or np.ndim(u) != 2):
+            return None
+        blocks = []
+        for name, value, width in (("x", x, self.state_size), ("u", u, self.n)):
+            if name == "u" and u is None:
+                break
+            block = as_float_array(value, name)
+            N = len(blocks[0]) if blocks else (len(block) if block.ndim == 2 else -1)
+            if block.shape != (N, width) or not np.isfinite(block).all():
+                raise InputError(
+                    f"stacked {name} must be a finite block of shape (N, {width})"
+                    f"{f' with N = {N} (the rows of x)' if blocks else ''}, or one state of "
+                    f"shape ({width},); got shape {block.shape}",
+                    argument=name,
+                    expected=f"shape ({width},) or (N, {width})",
+                    got=f"shape {block.shape}",
+                )
+            blocks.append(block)
+        return tuple(blocks)
 
     def _state(self, x: ArrayLike) -> Vector:
         return self._vector(x, self.state_size, "x")
