@@ -340,7 +340,8 @@ class Plant:
     def jacobian_dot_qd(self, q: ArrayLike, qd: ArrayLike, frame: str | None = None) -> Vector:
         return self.equivalent.jacobian_dot_qd(q, qd, frame)
 
-    def manipulability(self, q: ArrayLike, frame: str | None = None, axes: Any = None) -> float:
+    def manipulability(self, q: ArrayLike, frame: str | None = None, axes: Any = None) -> Any:
+        """sqrt(det(J J^T)) (a float; (N,) for stacked states)."""
         return self.equivalent.manipulability(q, frame, axes)
 
     def task_axes(self, frame: str | None = None) -> list[str]:
@@ -653,7 +654,7 @@ class Plant:
         """
         if np.ndim(x) != 2 and (u is None or np.ndim(u) != 2):
             return None
-        blocks = []
+        blocks: list[Matrix] = []
         for name, value, width in (("x", x, self.state_size), ("u", u, self.n)):
             if name == "u" and u is None:
                 break
