@@ -133,6 +133,14 @@ def _checked_actuator(joint: str, actuator: Any) -> Actuator | None:
     return actuator
 
 
+def _ndim(value: Any) -> int:
+    """np.ndim, and 1 for ragged nesting (which the vector checks then name)."""
+    try:
+        return int(np.ndim(value))
+    except ValueError:
+        return 1
+
+
 class Plant:
     """An arm with actuators (see the module). Its dynamics and kinematics methods are the
     Manipulator's, with the same signatures, in joint-torque terms of the mechanical part (so
@@ -652,7 +660,7 @@ class Plant:
         Raises:
             InputError: blocks of other widths or row counts, or not finite.
         """
-        if np.ndim(x) != 2 and (u is None or np.ndim(u) != 2):
+        if _ndim(x) != 2 and (u is None or _ndim(u) != 2):
             return None
         blocks: list[Matrix] = []
         for name, value, width in (("x", x, self.state_size), ("u", u, self.n)):
