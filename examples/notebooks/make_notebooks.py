@@ -15,7 +15,8 @@ NOTEBOOKS = {
             "Examples 2.2-1 (polar) and 2.2-2 (elbow) and Exercise 2.2-3 (cylindrical) of Lewis, "
             "Dawson & Abdallah: derived from their energies, compared with their printed forms "
             "(the errata), with the URDF models robodyn simulates, and with the properties of "
-            "Table 2.3-1."
+            "Table 2.3-1.\n\n"
+            'Needs sympy and matplotlib: `pip install "robodyn[symbolic,viz]"`.'
         ),
         new_code_cell(
             "import numpy as np\nimport matplotlib.pyplot as plt\nimport sympy as sp\n"
@@ -42,7 +43,8 @@ NOTEBOOKS = {
     "elbow_computed_torque.ipynb": [
         new_markdown_cell(
             "# The elbow arm under computed torque\n\nA quintic from (0, 0) to (1, -0.75) rad, "
-            "tracked by computed torque (Kp = 100, Kv = 20), plotted and shown in Meshcat inline."
+            "tracked by computed torque (Kp = 100, Kv = 20), plotted and shown in Meshcat inline.\n\n"
+            'Needs matplotlib and meshcat: `pip install "robodyn[viz]"`.'
         ),
         new_code_cell(
             "import numpy as np\nimport matplotlib.pyplot as plt\nimport robodyn as rd\n\n"
@@ -64,7 +66,8 @@ NOTEBOOKS = {
         new_markdown_cell(
             "# The elbow on two DC motors\n\nThe book's section 2.6: the motors' electrics with "
             "inductance, driven by computed torque through a current loop; voltages and currents "
-            "plotted, and the energy balance checked."
+            "plotted, and the energy balance checked.\n\n"
+            'Needs matplotlib: `pip install "robodyn[viz]"`.'
         ),
         new_code_cell(
             "import numpy as np\nimport matplotlib.pyplot as plt\nimport robodyn as rd\n"

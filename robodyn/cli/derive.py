@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from robodyn.cli.common import EXIT_OK, add_arm, load_arm
 
@@ -23,7 +24,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "--simplify",
         action=argparse.BooleanOptionalAction,
         default=True,
-        help="trigsimp each entry (default; use --no-simplify beyond five joints)",
+        help="expand each entry and trigsimp the small ones (default; use --no-simplify "
+        "beyond five joints)",
+    )
+    derive.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="show a progress bar on stderr (default: when stderr is a terminal)",
     )
     derive.set_defaults(run=run)
     errata = commands.add_parser(
@@ -37,10 +45,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def run(args: argparse.Namespace) -> int:
-    from robodyn.symbolic import derive
+    from robodyn.symbolic import derive, lazy
 
+    lazy.load()  # sympy missing: say so before loading the arm
     arm = load_arm(args)
-    d = derive(arm, simplify=args.simplify)
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    d = derive(arm, simplify=args.simplify, progress=progress)
     if args.json:
         document = {
             "robot": arm.name,
@@ -65,8 +75,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_errata(args: argparse.Namespace) -> int:
-    from robodyn.symbolic import errata
+    from robodyn.symbolic import errata, lazy
     from robodyn.symbolic.errata import compared
+
+    lazy.load()
 
     found = errata()
     if args.json:

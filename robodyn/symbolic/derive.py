@@ -13,25 +13,46 @@ joints, where a Lagrangian with Christoffel symbols differentiates M n^3 times):
 
 Each body enters through its ten dynamic parameters in its joint's frame (mass m, first
 moments m c, inertia about the joint origin), Pinocchio's and ``arm.parameters()``'s: numbers
-read from the model (short decimals become exact rationals) or, with ``symbols="inertial"``,
-symbols of those names.
+read from the model (short decimals become exact rationals; a payload is part of its link's
+inertia) or, with ``symbols="inertial"``, symbols of those names. The joints' armature
+(reflected rotor inertia, ``arm.armature``) adds to M's diagonal, so T holds its
+armature qd^2 / 2.
+
+Symbol names are the joints' and links' names made identifiers (ASCII letters, digits, ``_``;
+no Python keyword, builtin or sympy name: ``q_`` in front) and unique (``_2``, ``_3`` appended):
+``j-1`` and ``j_1`` become ``j_1`` and ``j_1_2``. Generated code never sees them: lambdify,
+to_python and to_c rename the joints ``q0, q1, ...`` and ``qd0, qd1, ...`` first.
 """
 
 from __future__ import annotations
 
+import builtins
+import keyword
 import re
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import sympy as sp
 
-from robodyn.checks import as_float_array, check_arm, check_bool, check_int, require_joints
+from robodyn.checks import (
+    MAX_INPUT,
+    as_float_array,
+    check_arm,
+    check_bool,
+    check_int,
+    require_joints,
+)
 from robodyn.errors import InputError, RobodynError
+from robodyn.symbolic import lazy
 
 if TYPE_CHECKING:
+    import sympy as sp
+
     from robodyn.manipulator import Manipulator
+else:
+    sp = lazy.sympy
 
 Vec3 = list[Any]
 _AXES = {"X": (1, 0, 0), "Y": (0, 1, 0), "Z": (0, 0, 1)}
@@ -81,19 +102,57 @@ class Derivation:
     def lambdify(self) -> LambdifiedDynamics:
         """NumPy functions ``M(q)``, ``V(q, qd)``, ``C(q, qd)``, ``G(q)`` of these forms (common
         subexpressions shared); q of shape (n,) or stacked (N, n). With ``symbols="inertial"``
-        the parameters are substituted by :attr:`values` first."""
+        the parameters are substituted by :attr:`values` first.
+
+        Raises:
+            RobodynError: the forms hold parameters without values (e.g. the book's ``m1``):
+                substitute numbers first with :func:`robodyn.symbolic.substitute`.
+        """
+        forms, q, qd = self.numeric_forms()
+        return LambdifiedDynamics(q, qd, forms)
+
+    def numeric_forms(self) -> tuple[dict[str, sp.Matrix], list[sp.Symbol], list[sp.Symbol]]:
+        """(M, V, C, G by name, q, qd) with :attr:`values` substituted and the joints renamed
+        ``q0, q1, ...`` and ``qd0, qd1, ...``: what generated code is made of.
+
+        Raises:
+            RobodynError: the forms hold parameters without values.
+        """
         forms = {k: getattr(self, k) for k in ("M", "V", "C", "G")}
         if self.values:
             forms = {k: v.subs(self.values) for k, v in forms.items()}
-        return LambdifiedDynamics(self.q, self.qd, forms)
+        free = set().union(*(v.free_symbols for v in forms.values())) - set(self.q) - set(self.qd)
+        if free:
+            names = sorted(map(str, free))
+            raise RobodynError(
+                f"the forms of {self.name} still hold symbols {', '.join(names)}: substitute "
+                f"numbers first, e.g. rd.symbolic.substitute(d, {names[0]}=1.0, ...)"
+            )
+        q = [sp.Symbol(f"q{i}", real=True) for i in range(self.n)]
+        qd = [sp.Symbol(f"qd{i}", real=True) for i in range(self.n)]
+        renamed = dict(zip(self.q, q)) | dict(zip(self.qd, qd))
+        return {k: v.xreplace(renamed) for k, v in forms.items()}, q, qd
 
     def check(self, arm: Manipulator, samples: int = 20, seed: int = 0) -> float:
         """The worst relative difference of M, V and G from ``arm``'s Pinocchio dynamics over
-        ``samples`` seeded random states (q within the limits, |qd| <= 2)."""
+        ``samples`` seeded random states (q within the limits and [-pi, pi], |qd| <= 2).
+
+        Raises:
+            InputError: not an arm, an arm of another number of joints, bad samples or seed.
+            RobodynError: the forms hold parameters without values.
+        """
         check_arm(arm, "Derivation.check")
+        if arm.n != self.n:
+            raise InputError(
+                f"Derivation.check: the derivation of {self.name} has {self.n} joints and the "
+                f"arm {arm.name} has {arm.n}: expected an arm of {self.n} joints",
+                argument="arm",
+                expected=f"{self.n} joints",
+                got=f"{arm.n} joints",
+            )
         samples = check_int(samples, "samples", minimum=1, maximum=10**5)
-        f = self.lambdify()
         rng = np.random.default_rng(check_int(seed, "seed"))
+        f = self.lambdify()
         lower, upper = arm.position_limits
         lower, upper = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
         worst = 0.0
@@ -133,18 +192,30 @@ class LambdifiedDynamics:
             k: sp.lambdify((q, qd), list(v), modules="numpy", cse=True) for k, v in forms.items()
         }
 
-    def _part(self, key: str, q: Any, qd: Any) -> np.ndarray:
-        q = as_float_array(q, "q")
-        qd = np.zeros_like(q) if qd is None else as_float_array(qd, "qd")
-        finite = bool(np.isfinite(q).all() and np.isfinite(qd).all())
-        if q.shape[-1:] != (self.n,) or q.ndim > 2 or qd.shape != q.shape or not finite:
+    def _checked(self, x: Any, name: str, shape: tuple[int, ...] | None) -> np.ndarray:
+        """x as float64 of shape (n,) or (N, n) (``shape``: that of q), each value finite and of
+        magnitude <= MAX_INPUT, as the arm's own methods take them."""
+        value = as_float_array(x, name)
+        if value.shape[-1:] != (self.n,) or value.ndim > 2 or shape not in (None, value.shape):
+            expected = f"({self.n},) or (N, {self.n})" if shape is None else f"{shape} (q's)"
             raise InputError(
-                f"q and qd must be finite, of shape ({self.n},) or (N, {self.n}), got "
-                f"{q.shape} and {qd.shape}",
-                argument="q",
-                expected=f"(N, {self.n})",
-                got=str(q.shape),
+                f"{name} has shape {value.shape}, expected {expected}",
+                argument=name,
+                expected=f"shape {expected}",
+                got=f"shape {value.shape}",
             )
+        if not np.abs(value).max(initial=0.0) <= MAX_INPUT:
+            raise InputError(
+                f"{name} holds NaN, infinity or values beyond {MAX_INPUT:g}",
+                argument=name,
+                expected=f"finite, magnitude <= {MAX_INPUT:g}",
+                got=np.array2string(value, precision=4, threshold=20),
+            )
+        return value
+
+    def _part(self, key: str, q: Any, qd: Any) -> np.ndarray:
+        q = self._checked(q, "q", None)
+        qd = np.zeros_like(q) if qd is None else self._checked(qd, "qd", q.shape)
         lead = q.shape[:-1]
         values = self._functions[key](list(np.moveaxis(q, -1, 0)), list(np.moveaxis(qd, -1, 0)))
         if lead:
@@ -176,54 +247,84 @@ class LambdifiedDynamics:
 # --- derive ----------------------------------------------------------------------------------
 
 
-def derive(arm: Manipulator, simplify: bool = True, symbols: str | None = None) -> Derivation:
+#: Entries with more operations than this (sympy.count_ops, after expanding) are left expanded
+#: by ``simplify=True``: trigsimp's cost grows steeply with size (a second at 50 operations,
+#: a minute at 300), so the bound keeps the default to seconds up to three joints.
+SIMPLIFY_OPS = 50
+
+
+def derive(
+    arm: Manipulator,
+    simplify: bool = True,
+    symbols: str | None = None,
+    *,
+    progress: bool = False,
+) -> Derivation:
     """The closed forms of ``arm``'s M, V, C, G, T, P (see the module).
 
     Args:
-        arm: any loaded arm (continuous joints become angles).
-        simplify: trigsimp each entry (seconds for three joints; use False beyond five).
+        arm: any loaded arm (continuous joints become angles), with its payloads and armature.
+        simplify: expand each entry and trigsimp those of at most :data:`SIMPLIFY_OPS`
+            operations (seconds up to three joints; use False beyond five).
         symbols: None (numbers from the model) or ``"inertial"``: each body's mass, first
             moments and inertia about its joint origin as symbols (``m_<link>``,
             ``mcx_<link>``, ..., ``Izz_<link>``), whose values are in :attr:`Derivation.values`.
+        progress: show a progress bar (tqdm) on stderr.
 
     Raises:
-        InputError: not an arm, a non-bool simplify, or an unknown ``symbols``.
+        InputError: not an arm, a non-bool simplify or progress, or an unknown ``symbols``.
         RobodynError: the arm has no moving joints, or a joint type without a closed form.
+        MissingDependencyError: sympy is not installed (the ``symbolic`` extra).
     """
     check_arm(arm, "derive")
     require_joints(arm, "derive")
     simplify = check_bool(simplify, "simplify")
-    if symbols not in (None, "inertial"):
+    progress = check_bool(progress, "progress")
+    if not (symbols is None or (isinstance(symbols, str) and symbols == "inertial")):
         raise InputError(
             f"symbols must be None or 'inertial', got {symbols!r:.40}",
             argument="symbols",
             expected="None | 'inertial'",
             got=repr(symbols)[:40],
         )
+    lazy.load()
+    from tqdm import tqdm
+
     model = arm.model
-    q = [sp.Symbol(_symbol_name(name), real=True) for name in arm.joint_names]
-    qd = [sp.Symbol(_symbol_name(name) + "_dot", real=True) for name in arm.joint_names]
-    bodies, parameters, values = _bodies(arm, symbols == "inertial")
+    taken: set[str] = set()
+    q_names = [_identifier(name, taken) for name in arm.joint_names]
+    q = [sp.Symbol(name, real=True) for name in q_names]
+    qd = [sp.Symbol(_identifier(f"{name}_dot", taken), real=True) for name in q_names]
+    bodies, parameters, values = _bodies(arm, symbols == "inertial", taken)
     axes = [_axis(model, i) for i in range(1, model.njoints)]
     parents = [int(p) - 1 for p in list(model.parents)[1:]]  # -1: the base
     placements = [_placement(model.jointPlacements[i]) for i in range(1, model.njoints)]
     poses = _poses(q, axes, parents, placements)
     g = float(-model.gravity.linear[2])
     zero = [sp.Integer(0)] * arm.n
-    recursion = _Recursion(axes, parents, poses, bodies)
-    G = sp.Matrix(recursion.torques(zero, zero, g))
-    V = sp.Matrix(recursion.torques(qd, zero, 0))
-    columns = []
-    for j in range(arm.n):
-        unit = [sp.Integer(1 if k == j else 0) for k in range(arm.n)]
-        columns.append(recursion.torques(zero, unit, 0))
-    M = sp.Matrix(arm.n, arm.n, lambda r, c: columns[c][r])
-    M = (M + M.T) / 2  # exactly symmetric; the recursion gives both triangles alike
-    if simplify:
-        M, V, G = (x.applyfunc(_tidy) for x in (M, V, G))
-    C = V.jacobian(qd) / 2
-    if simplify:
-        C = C.applyfunc(_tidy)
+    n = arm.n
+    entries = n * (n + 1) // 2 + 2 * n + n * n if simplify else 0  # M's triangle, V, G, C
+    with tqdm(
+        total=n + 2 + entries, desc=f"derive {arm.name}", disable=not progress, file=sys.stderr
+    ) as bar:
+        recursion = _Recursion(axes, parents, poses, bodies)
+        G = sp.Matrix(recursion.torques(zero, zero, g))
+        bar.update()
+        V = sp.Matrix(recursion.torques(qd, zero, 0))
+        bar.update()
+        columns = []
+        for j in range(n):
+            unit = [sp.Integer(1 if k == j else 0) for k in range(n)]
+            columns.append(recursion.torques(zero, unit, 0))
+            bar.update()
+        M = sp.Matrix(n, n, lambda r, c: columns[c][r])
+        M = (M + M.T) / 2  # exactly symmetric; the recursion gives both triangles alike
+        M += sp.diag(*(_number(float(a)) for a in arm.armature))  # reflected rotor inertia
+        if simplify:
+            M, V, G = _tidy_symmetric(M, bar), V.applyfunc(_ticked(bar)), G.applyfunc(_ticked(bar))
+        C = V.jacobian(qd) / 2
+        if simplify:
+            C = C.applyfunc(_ticked(bar))
     qdv = sp.Matrix(qd)
     T = (qdv.T * M * qdv)[0] / 2
     P = recursion.potential(g)
@@ -231,12 +332,49 @@ def derive(arm: Manipulator, simplify: bool = True, symbols: str | None = None) 
 
 
 def _tidy(expr: sp.Expr) -> sp.Expr:
-    return sp.trigsimp(sp.expand(sp.trigsimp(expr)))
+    """expr expanded, and trigsimp'd when that is cheap (at most SIMPLIFY_OPS operations)."""
+    expanded = sp.expand(expr)
+    if sp.count_ops(expanded) > SIMPLIFY_OPS:
+        return expanded
+    return sp.trigsimp(expanded)
 
 
-def _symbol_name(name: str) -> str:
-    clean = re.sub(r"\W", "_", name)
-    return clean if clean and not clean[0].isdigit() else f"q_{clean}"
+def _ticked(bar: Any) -> Any:
+    def tidy(expr: sp.Expr) -> sp.Expr:
+        result = _tidy(expr)
+        bar.update()
+        return result
+
+    return tidy
+
+
+def _tidy_symmetric(M: sp.Matrix, bar: Any) -> sp.Matrix:
+    """The symmetric M with each entry of its upper triangle tidied once, and mirrored."""
+    tidy = _ticked(bar)
+    n = M.rows
+    out = sp.zeros(n, n)
+    for r in range(n):
+        for c in range(r, n):
+            out[r, c] = out[c, r] = tidy(M[r, c])
+    return out
+
+
+def _identifier(name: str, taken: set[str], prefix: str = "q") -> str:
+    """``name`` made a readable, unique symbol name (see the module), added to ``taken``."""
+    clean = re.sub(r"[^0-9A-Za-z_]", "_", name) or prefix
+    if clean[0].isdigit() or keyword.iskeyword(clean) or _reserved(clean):
+        clean = f"{prefix}_{clean}"
+    unique, k = clean, 2
+    while unique in taken:
+        unique, k = f"{clean}_{k}", k + 1
+    taken.add(unique)
+    return unique
+
+
+def _reserved(name: str) -> bool:
+    """A builtin's or a sympy name (``cos``, ``pi``, ``E``, ``lambda``...), which would read as
+    that in sympy's string forms and in generated code."""
+    return hasattr(builtins, name) or hasattr(lazy.load(), name)
 
 
 def _number(x: float) -> sp.Expr:
@@ -302,16 +440,18 @@ def _poses(
 
 
 def _bodies(
-    arm: Manipulator, symbolic: bool
+    arm: Manipulator, symbolic: bool, taken: set[str]
 ) -> tuple[list[Any], list[sp.Symbol], dict[sp.Symbol, float]]:
-    """Per joint (m, h (3,), I_o (3, 3)) in the joint frame, and the symbols kept."""
+    """Per joint (m, h (3,), I_o (3, 3)) in the joint frame, and the symbols kept (their names
+    unique among ``taken``)."""
     model = arm.model
     bodies, parameters, values = [], [], {}
     names = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
     for i, link in zip(range(1, model.njoints), arm.body_names):
         numbers = np.asarray(model.inertias[i].toDynamicParameters(), dtype=float)
         if symbolic:
-            params = [sp.Symbol(f"{n}_{_symbol_name(link)}", real=True) for n in names]
+            link_name = re.sub(r"[^0-9A-Za-z_]", "_", link)
+            params = [sp.Symbol(_identifier(f"{n}_{link_name}", taken), real=True) for n in names]
             parameters += params
             values.update(dict(zip(params, numbers.tolist())))
         else:

@@ -13,17 +13,20 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import sympy as sp
+from robodyn.errors import InputError
+from robodyn.symbolic import lazy
+from robodyn.symbolic.textbook import PARAMETERS, textbook
 
-from robodyn.symbolic.textbook import textbook
+if TYPE_CHECKING:
+    import sympy as sp
+else:
+    sp = lazy.sympy
 
 #: Printed equations: example -> [(equation, form)], form(q, qd, qdd, p) giving either
 #: ("scalar", i, lhs) for equation ``lhs = tau_i`` (i 1-based) or ("matrix", M, V, G).
-Form = Callable[
-    [list[sp.Symbol], list[sp.Symbol], list[sp.Symbol], list[sp.Symbol]], tuple[Any, ...]
-]
+Form = Callable[[list[Any], list[Any], list[Any], list[Any]], tuple[Any, ...]]
 
 
 def _polar_9(q, qd, qdd, p):  # type: ignore[no-untyped-def]
@@ -126,7 +129,15 @@ class Erratum:
 
 def errata(printed: dict[str, tuple[str, list[tuple[str, Form]]]] | None = None) -> list[Erratum]:
     """Every printed entry of :data:`PRINTED` (or of ``printed``, a transcription of the same
-    shape) that differs from the book's own derivation, in book order."""
+    shape) that differs from the book's own derivation, in book order.
+
+    Raises:
+        InputError: ``printed`` is not of :data:`PRINTED`'s shape.
+        MissingDependencyError: sympy is not installed (the ``symbolic`` extra).
+    """
+    if printed is not None:
+        _check_printed(printed)
+    lazy.load()
     found: list[Erratum] = []
     for example, (arm, equations) in (printed or PRINTED).items():
         d = textbook(arm)
@@ -136,6 +147,33 @@ def errata(printed: dict[str, tuple[str, list[tuple[str, Form]]]] | None = None)
                 if sp.simplify(sp.expand_trig(ours - theirs)) != 0:
                     found.append(Erratum(example, equation, entry, ours, sp.factor(theirs)))
     return found
+
+
+def _check_printed(printed: Any) -> None:
+    """Refuse a transcription that is not {example: (textbook arm, [(equation, form)])}."""
+
+    def valid(arm: Any, equations: Any) -> bool:
+        return (
+            arm in PARAMETERS
+            and isinstance(equations, list)
+            and all(
+                isinstance(e, tuple) and len(e) == 2 and isinstance(e[0], str) and callable(e[1])
+                for e in equations
+            )
+        )
+
+    entries = printed.items() if isinstance(printed, dict) else None
+    if entries is None or not all(
+        isinstance(k, str) and isinstance(v, tuple) and len(v) == 2 and valid(*v)
+        for k, v in entries
+    ):
+        raise InputError(
+            "printed must map each example to (textbook arm, [(equation, form), ...]) like "
+            f"errata.PRINTED, with arms {', '.join(PARAMETERS)}; got {printed!r:.60}",
+            argument="printed",
+            expected="dict like robodyn.symbolic.errata.PRINTED",
+            got=repr(printed)[:60],
+        )
 
 
 def compared() -> list[str]:

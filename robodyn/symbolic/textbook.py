@@ -12,12 +12,21 @@ the world's z in robodyn's models).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
-import sympy as sp
+import numpy as np
 
+from robodyn.checks import MAX_INPUT
 from robodyn.errors import InputError
+from robodyn.symbolic import lazy
 from robodyn.symbolic.derive import Derivation
+
+if TYPE_CHECKING:
+    import sympy as sp
+else:
+    sp = lazy.sympy
 
 #: The book's arms and their parameter symbols, in the order of rd.arms' arguments.
 PARAMETERS = {
@@ -61,6 +70,7 @@ def textbook(name: str) -> Derivation:
 
     Raises:
         InputError: another name.
+        MissingDependencyError: sympy is not installed (the ``symbolic`` extra).
     """
     if not isinstance(name, str) or name not in PARAMETERS:
         raise InputError(
@@ -93,28 +103,74 @@ def textbook(name: str) -> Derivation:
     return lagrange(name, q, qd, T, P, p)
 
 
-def substitute(derivation: Derivation, **values: float) -> Derivation:
+def substitute(derivation: Derivation, **values: Any) -> Derivation:
     """The derivation with its parameter symbols replaced by numbers (by name), e.g.
-    ``substitute(textbook("elbow"), m1=1.0, m2=1.0, a1=1.0, a2=1.0, g=9.81)``.
+    ``substitute(textbook("elbow"), m1=1.0, m2=1.0, a1=1.0, a2=1.0, g=9.81)``; the parameters
+    left keep their :attr:`~Derivation.values`.
+
+    Values: real finite numbers of magnitude <= MAX_INPUT (int, float, NumPy or sympy numbers
+    such as ``sympy.pi``), positive for the book's parameters (declared positive). Floats enter
+    as the exact decimal they print as (9.81 -> 981/100).
 
     Raises:
-        InputError: a name that is not one of its parameters.
+        InputError: not a Derivation, a name that is not one of its parameters, or a value that
+            is no such number (a string, None, a bool, NaN, infinity, a symbol, ...).
     """
+    if not isinstance(derivation, Derivation):
+        raise InputError(
+            "substitute needs a Derivation (from rd.symbolic.derive or textbook), got "
+            f"{type(derivation).__name__}",
+            argument="derivation",
+            expected="rd.symbolic.Derivation",
+            got=type(derivation).__name__,
+        )
     by_name = {str(s): s for s in derivation.parameters}
     unknown = [k for k in values if k not in by_name]
     if unknown:
         raise InputError(
             f"{', '.join(unknown)} are not parameters of {derivation.name}; its parameters: "
-            f"{', '.join(by_name)}",
+            f"{', '.join(by_name) or 'none'}",
             argument="values",
             expected=", ".join(by_name),
             got=", ".join(unknown),
         )
-    subs = {by_name[k]: sp.nsimplify(v, rational=True) for k, v in values.items()}
+    subs = {by_name[k]: _exact(v, k, by_name[k]) for k, v in values.items()}
     forms = [getattr(derivation, k).subs(subs) for k in ("M", "V", "C", "G", "T", "P")]
     left = [s for s in derivation.parameters if s not in subs]
+    kept = {s: v for s, v in derivation.values.items() if s not in subs}
     M, V, C, G, T, P = forms
-    return Derivation(derivation.name, derivation.q, derivation.qd, M, V, C, G, T, P, left, {})
+    return Derivation(derivation.name, derivation.q, derivation.qd, M, V, C, G, T, P, left, kept)
+
+
+def _exact(value: Any, name: str, symbol: sp.Symbol) -> sp.Expr:
+    """value as an exact sympy number for parameter ``name`` (see :func:`substitute`)."""
+    if isinstance(value, sp.Basic):
+        finite = bool(value.is_number and value.is_extended_real and value.is_finite)
+        number = value if finite and abs(float(value)) <= MAX_INPUT else None
+    elif isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+        number = sp.Integer(int(value)) if abs(int(value)) <= MAX_INPUT else None
+    elif isinstance(value, (float, np.floating)):
+        x = float(value)
+        number = sp.Rational(repr(x)) if math.isfinite(x) and abs(x) <= MAX_INPUT else None
+    else:
+        number = None
+    if number is None:
+        raise InputError(
+            f"{name} must be a real finite number of magnitude <= {MAX_INPUT:g} (int, float or "
+            f"a sympy number), got {value!r:.40}",
+            argument=name,
+            expected=f"real finite number, magnitude <= {MAX_INPUT:g}",
+            got=repr(value)[:40],
+        )
+    positive = bool(symbol.is_positive)
+    if positive and not bool(number.is_positive):
+        raise InputError(
+            f"{name} must be > 0 (a positive parameter), got {value!r:.40}",
+            argument=name,
+            expected="a number > 0",
+            got=repr(value)[:40],
+        )
+    return number
 
 
 def _joints(names: str) -> tuple[list[sp.Symbol], list[sp.Symbol]]:
