@@ -5,7 +5,9 @@ of name -> values, whose product is taken, or a list of dicts) on a Dask distrib
 returns a pandas DataFrame, one row per point in grid order: the point's parameters, then the
 metrics ``function`` returned (a dict). A point that raises records ``"<Type>: <message>"`` in an
 ``error`` column; the others go on. Points travel in chunks, each sized to run about a second
-(a Dask task costs ~50 ms here), so short simulations do not drown in scheduling.
+(a Dask task costs ~50 ms here), so short simulations do not drown in scheduling. A grid holds
+at most :data:`MAX_POINTS` points (refused before any is built); the function and the grid's
+values must be picklable (they travel to the workers), and are checked before a cluster starts.
 
 Needs the ``distributed`` extra (``pip install robodyn[distributed]``: dask.distributed, pandas),
 imported only here.
@@ -16,29 +18,33 @@ from __future__ import annotations
 import itertools
 import math
 import os
+import pickle
+import re
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from robodyn.checks import check_int
+from robodyn.checks import check_bool, check_int
 from robodyn.errors import InputError, RobodynError
+from robodyn.optional import require
 
 #: The seconds of work one Dask task should carry at least.
 TASK_SECONDS = 1.0
+#: Most points of one sweep (a grid's product is counted before a point is built).
+MAX_POINTS = 1_000_000
+#: A Dask scheduler address: ``[scheme://]host:port``.
+_ADDRESS = re.compile(r"((tcp|tls|ws|wss|ucx)://)?([A-Za-z0-9._\-]+|\[[0-9A-Fa-f:.]+\]):(\d{1,5})")
 
 
-def _extras() -> tuple[Any, Any]:
-    try:
-        import dask.distributed as distributed
-        import pandas
-    except ImportError as err:
-        raise RobodynError(
-            "rd.sweep needs dask.distributed and pandas; you can install them by "
-            "`pip install robodyn[distributed]`"
-        ) from err
-    return distributed, pandas
+def extras() -> tuple[Any, Any]:
+    """dask.distributed and pandas, imported.
+
+    Raises:
+        MissingDependencyError: either is missing (the ``distributed`` extra).
+    """
+    return require("dask.distributed", "rd.sweep"), require("pandas", "rd.sweep")
 
 
 def points(grid: Any) -> list[dict[str, Any]]:
@@ -46,16 +52,17 @@ def points(grid: Any) -> list[dict[str, Any]]:
     key varying fastest), or a list of dicts as given.
 
     Raises:
-        InputError: neither, or empty.
+        InputError: neither, empty, or more than MAX_POINTS points.
     """
     if isinstance(grid, dict) and grid:
         names = list(grid)
         values = [
-            list(v) if isinstance(v, (list, tuple, np.ndarray, range)) else [v]
-            for v in grid.values()
+            v if isinstance(v, (list, tuple, np.ndarray, range)) else [v] for v in grid.values()
         ]
+        _check_count(math.prod(len(v) for v in values))
         found = [dict(zip(names, combo)) for combo in itertools.product(*values)]
     elif isinstance(grid, (list, tuple)) and all(isinstance(p, dict) for p in grid):
+        _check_count(len(grid))
         found = [dict(p) for p in grid]
     else:
         found = []
@@ -68,6 +75,64 @@ def points(grid: Any) -> list[dict[str, Any]]:
             got=repr(grid)[:80],
         )
     return found
+
+
+def _check_count(count: int) -> None:
+    if count > MAX_POINTS:
+        raise InputError(
+            f"grid has {count:,} points; a sweep takes at most {MAX_POINTS:,}: sweep a "
+            "coarser grid, or split it into several sweeps",
+            argument="grid",
+            expected=f"at most {MAX_POINTS} points",
+            got=f"{count} points",
+        )
+
+
+def _check_picklable(value: Any, what: str) -> None:
+    """Refuse what cannot travel to a Dask worker (a lock, an open file, a generator...)."""
+    try:
+        pickle_module = require("cloudpickle", "rd.sweep", extra="distributed")
+        pickle_module.dumps(value)
+    except (TypeError, AttributeError, pickle.PicklingError, RecursionError) as err:
+        raise InputError(
+            f"{what} must be picklable to travel to the Dask workers: {err}",
+            argument=what.split()[0],
+            expected="picklable",
+            got=f"{type(err).__name__}: {err}"[:80],
+        ) from err
+
+
+def _client(distributed: Any, client: Any) -> tuple[Any, bool]:
+    """The Client to run on, and whether this sweep owns it (and closes it after).
+
+    Raises:
+        InputError: neither None, a Client nor an address ``[scheme://]host:port``.
+        RobodynError: no scheduler answers at the address within 10 s.
+    """
+    if isinstance(client, distributed.Client):
+        return client, False
+    match = _ADDRESS.fullmatch(client) if isinstance(client, str) else None
+    if client is not None and (match is None or not 0 < int(match.group(4)) < 65536):
+        got = repr(client)[:80] if isinstance(client, str) else type(client).__name__
+        raise InputError(
+            f"client must be None, a dask.distributed.Client or a scheduler address such as "
+            f"'tcp://127.0.0.1:8786' (port 1..65535), got {got}",
+            argument="client",
+            expected="None | Client | '[tcp|tls|ws|wss|ucx://]host:port'",
+            got=got,
+        )
+    if client is None:
+        cluster = distributed.LocalCluster(
+            n_workers=os.cpu_count() or 2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+        )
+        return distributed.Client(cluster), True
+    try:
+        return distributed.Client(client, timeout="10s"), True
+    except (OSError, TimeoutError) as err:
+        raise RobodynError(f"cannot reach the Dask scheduler at {client!r}: {err}") from err
 
 
 def run_chunk(
@@ -108,10 +173,12 @@ def sweep(
         progress: a progress bar over the chunks (tqdm, on stderr).
 
     Raises:
-        InputError: a bad grid, chunk or function.
-        RobodynError: dask.distributed or pandas missing, or the scheduler cannot be reached.
+        InputError: a bad grid (or over MAX_POINTS points), chunk, progress, client address, or
+            a function or grid values that cannot be pickled.
+        MissingDependencyError: dask.distributed or pandas missing.
+        RobodynError: the scheduler cannot be reached.
     """
-    distributed, pandas = _extras()
+    distributed, pandas = extras()
     if not callable(function):
         raise InputError(
             f"function must be a callable (**point) -> dict, got {type(function).__name__}",
@@ -122,29 +189,10 @@ def sweep(
     todo = points(grid)
     if chunk is not None:
         chunk = check_int(chunk, "chunk", minimum=1, maximum=10**7)
-    owned = client is None
-    if owned:
-        cluster = distributed.LocalCluster(
-            n_workers=os.cpu_count() or 2,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-        )
-        client = distributed.Client(cluster)
-    elif isinstance(client, str):
-        try:
-            client = distributed.Client(client, timeout="10s")
-        except (OSError, TimeoutError) as err:
-            raise RobodynError(f"cannot reach the Dask scheduler at {client!r}: {err}") from err
-        owned = True
-    elif not isinstance(client, distributed.Client):
-        raise InputError(
-            f"client must be None, a dask.distributed.Client or a scheduler address, got "
-            f"{type(client).__name__}",
-            argument="client",
-            expected="None | Client | 'tcp://host:port'",
-            got=type(client).__name__,
-        )
+    progress = check_bool(progress, "progress")
+    _check_picklable(function, "function")
+    _check_picklable(todo, "grid values")
+    client, owned = _client(distributed, client)
     try:
         rows = _run(client, function, todo, chunk, progress)
     finally:

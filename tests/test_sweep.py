@@ -109,3 +109,57 @@ def test_the_cli_sweeps_and_plots(tmp_path, capsys):
     out = capsys.readouterr().out
     assert code == 0 and "rms_error" in out and (tmp_path / "s.png").stat().st_size > 5000
     assert len((tmp_path / "s.csv").read_text().splitlines()) == 5
+
+
+@pytest.mark.parametrize(
+    "address", ["garbage", "", "tcp://", "tcp://127.0.0.1:99999", "foo://x:1", " tcp://h:1"]
+)
+def test_a_bad_scheduler_address_is_an_input_error_before_any_connection(address):
+    with pytest.raises(rd.InputError, match="client must be None, a dask.distributed.Client or"):
+        rd.sweep(_square, {"x": [1.0], "y": [1.0]}, client=address, progress=False)
+
+
+def test_an_unpicklable_function_is_refused_before_the_cluster_starts(monkeypatch):
+    import threading
+
+    lock = threading.Lock()
+
+    def locked(x: float, y: float) -> dict[str, float]:
+        with lock:
+            return {"sum": x + y}
+
+    monkeypatch.setattr(distributed, "LocalCluster", None)  # starting one would fail loudly
+    with pytest.raises(rd.InputError, match="function must be picklable .*cannot pickle"):
+        rd.sweep(locked, {"x": [1.0, 2.0], "y": [1.0]}, progress=False)
+    with pytest.raises(rd.InputError, match="grid values must be picklable"):
+        rd.sweep(_square, {"x": [1.0, 2.0], "y": [lock]}, progress=False)
+
+
+def test_a_grid_of_more_points_than_a_sweep_takes_is_refused_up_front(monkeypatch):
+    from robodyn.sweep import MAX_POINTS
+
+    monkeypatch.setattr(distributed, "LocalCluster", None)
+    huge = {"x": range(10**5), "y": range(10**5)}  # 10^10 points: never built
+    with pytest.raises(
+        rd.InputError, match=r"grid has 10,000,000,000 points; a sweep takes at most 1,000,000"
+    ):
+        points(huge)
+    with pytest.raises(rd.InputError, match=r"grid has 10,000,000,000 points"):
+        rd.sweep(_square, huge, progress=False)
+    assert len(points({"x": range(MAX_POINTS)})) == MAX_POINTS
+    with pytest.raises(rd.InputError, match="grid has 1,000,001 points"):
+        points([{"x": 1.0}] * (MAX_POINTS + 1))
+
+
+@pytest.mark.parametrize("progress", ["no", 1, None])
+def test_progress_must_be_a_bool(progress):
+    with pytest.raises(rd.InputError, match="progress must be True or False"):
+        rd.sweep(_square, {"x": [1.0], "y": [1.0]}, progress=progress)
+
+
+def test_a_sweep_without_dask_names_the_extra(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    with pytest.raises(rd.MissingDependencyError, match=r"robodyn\[distributed\]"):
+        rd.sweep(_square, {"x": [1.0], "y": [1.0]})
