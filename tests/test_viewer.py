@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 import signal
@@ -72,7 +73,24 @@ def test_exported_page_is_self_contained(elbow_motion, tmp_path):
 
 def test_offline_viewer_starts_no_server(elbow_motion):
     viewer = Viewer(elbow_motion[0], live=False)
-    assert viewer.url is None and viewer._server is None
+    assert viewer.url is None and viewer.server_pid is None
+
+
+def _mass_of_polar(theta: float, r: float) -> np.ndarray:
+    """The polar arm's point mass: radius r at theta from the horizontal, in the x-z plane."""
+    return np.array([r * np.cos(theta), 0.0, r * np.sin(theta)])
+
+
+def test_show_sends_the_transforms_of_q(tmp_path):
+    viewer = Viewer(rd.arms.polar(), live=False)
+    viewer.show([0.7, 1.3])
+    scene = viewer.transforms()
+    mass = scene["/meshcat/polar/visuals/slider_1"]  # the sphere at the point mass
+    np.testing.assert_allclose(mass[:3, 3], _mass_of_polar(0.7, 1.3), atol=1e-6)
+    np.testing.assert_allclose(mass[:3, :3] @ mass[:3, :3].T, np.eye(3), atol=1e-6)
+    viewer.show([-0.4, 0.5])
+    moved = viewer.transforms()["/meshcat/polar/visuals/slider_1"]
+    np.testing.assert_allclose(moved[:3, 3], _mass_of_polar(-0.4, 0.5), atol=1e-6)
 
 
 def test_trail_and_frames_are_drawn(elbow_motion, tmp_path):
@@ -137,19 +155,47 @@ def test_viewer_attaches_to_a_running_server(elbow_motion):
     arm = elbow_motion[0]
     with Viewer(arm) as first:
         second = Viewer(rd.arms.polar(), url=first.window.zmq_url)
-        assert second.url == first.url and second._server is None
-        second.show([0.2, 1.0])
+        assert second.url == first.url and second.server_pid is None
+        assert first.server_pid is not None
+        second.show([0.2, 1.0])  # each command waits for the server's answer
+        mass = second.transforms()["/meshcat/polar/visuals/slider_1"]
+        np.testing.assert_allclose(mass[:3, 3], _mass_of_polar(0.2, 1.0), atol=1e-6)
         second.close()
 
 
-def test_play_runs_in_real_time(elbow_motion):
-    arm, traj = elbow_motion
-    import time
+class _FakeClock:
+    """perf_counter and sleep of a clock that only moves when slept on."""
 
-    with Viewer(arm) as viewer:
-        start = time.perf_counter()
-        viewer.play(traj, speed=4.0)
-        assert 0.4 < time.perf_counter() - start < 3.0  # 2 s of motion at 4x
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        assert seconds > 0
+        self.now += seconds
+
+
+def test_play_shows_frames_at_fps_on_the_trajectorys_clock(elbow_motion, monkeypatch):
+    import robodyn.viz.viewer as viewer_module
+
+    arm, traj = elbow_motion
+    clock = _FakeClock()
+    monkeypatch.setattr(viewer_module, "time", clock)
+    viewer = Viewer(arm, live=False)
+    shown = []
+    monkeypatch.setattr(viewer, "show", lambda q: shown.append((clock.now, np.array(q))))
+    speed = 4.0
+    viewer.play(traj, speed=speed)  # 2 s of motion at 4x: 0.5 s at 30 frames per second
+    times = np.array([t for t, _ in shown])
+    assert len(shown) == 16  # frames at 0, 1/30, ..., 15/30 s: the last shows the end
+    np.testing.assert_allclose(times, np.arange(16) / viewer_module.FPS, atol=1e-12)
+    for k, (_, q) in enumerate(shown):
+        t = min(k / viewer_module.FPS * speed, traj.t[-1])
+        expected = [np.interp(t, traj.t, traj.q[:, j]) for j in range(arm.n)]
+        np.testing.assert_allclose(q, expected, atol=1e-12)
+    np.testing.assert_allclose(shown[-1][1], traj.q[-1], atol=1e-12)
 
 
 def test_a_busy_port_is_a_clear_error():
@@ -176,6 +222,58 @@ def test_a_trajectory_of_another_arm_is_refused(elbow_motion, tmp_path):
         viewer.save_html(tmp_path / "x.html", traj)
     with pytest.raises(rd.RobodynError, match="expected 3"):
         viewer.play(traj)
+
+
+def test_a_trajectory_of_another_arm_of_the_same_width_is_refused(elbow_motion, tmp_path):
+    _, traj = elbow_motion
+    viewer = Viewer(rd.arms.polar(), live=False)
+    message = (
+        r"the trajectory is of elbow \(joints theta1, theta2\), not of polar \(joints theta, r\)"
+    )
+    with pytest.raises(rd.RobodynError, match=message):
+        viewer.save_html(tmp_path / "x.html", traj)
+    with pytest.raises(rd.RobodynError, match=message):
+        viewer.animate(traj)
+    with pytest.raises(rd.RobodynError, match=message):
+        viewer.draw_trail(traj)
+    renamed = dataclasses.replace(traj, joint_names=["a", "b"])
+    with pytest.raises(rd.RobodynError, match=r"is of elbow \(joints a, b\), not of elbow"):
+        Viewer(rd.arms.elbow(), live=False).animate(renamed)
+
+
+def test_an_unnamed_trajectory_of_the_right_width_is_shown(elbow_motion):
+    arm, traj = elbow_motion
+    unnamed = dataclasses.replace(traj, robot="", joint_names=[])
+    viewer = Viewer(arm, live=False).animate(unnamed)
+    assert viewer.window.tree.animation is not None
+
+
+def test_a_trajectory_without_samples_is_refused(elbow_motion, tmp_path):
+    arm, traj = elbow_motion
+    empty = dataclasses.replace(
+        traj, **{k: getattr(traj, k)[:0] for k in ("t", "q", "qd", "qdd", "tau", "energy")}
+    )
+    viewer = Viewer(arm, live=False)
+    with pytest.raises(rd.RobodynError, match="the trajectory has no samples"):
+        viewer.save_html(tmp_path / "x.html", empty)
+    with pytest.raises(rd.RobodynError, match="the trajectory has no samples"):
+        viewer.play(empty)
+
+
+def test_a_viewer_of_a_plant_shows_its_arm(tmp_path):
+    arm = rd.arms.elbow()
+    plant = rd.actuated(arm, [rd.actuators.DCMotor(0.05, 0.05, 1.0, gear=50.0), None])
+    traj = rd.simulate(plant, [0.0, 0.0], [0.0, 0.0], 0.1)
+    viewer = Viewer(plant, live=False)
+    assert viewer.arm is plant.arm
+    page = viewer.save_html(tmp_path / "plant.html", traj, trail=True)
+    assert "MeshCat.Viewer" in page.read_text()
+
+
+@pytest.mark.parametrize("arm", ["elbow", None, 3])
+def test_a_viewer_of_something_else_is_an_input_error(arm):
+    with pytest.raises(rd.InputError, match="rd.Viewer needs an arm"):
+        Viewer(arm, live=False)
 
 
 def test_an_unwritable_path_is_refused(elbow_motion, tmp_path):
@@ -237,8 +335,7 @@ def test_a_server_that_stops_answering_is_a_clear_error(monkeypatch):
 
     monkeypatch.setattr(scene_module, "SERVER_TIMEOUT", 1.0)
     viewer = Viewer(rd.arms.elbow())
-    viewer._server.kill()
-    viewer._server.wait()
+    os.kill(viewer.server_pid, signal.SIGKILL)
     with pytest.raises(rd.RobodynError, match="does not answer"):
         viewer.show([0.1, 0.2])
     viewer.close()
@@ -270,7 +367,7 @@ def test_the_live_server_dies_with_its_parent_on_sigterm(tmp_path):
     script = (
         "import sys, time, robodyn as rd\n"
         "viewer = rd.Viewer(rd.arms.elbow())\n"
-        "print(viewer._server.pid, flush=True)\n"
+        "print(viewer.server_pid, flush=True)\n"
         "time.sleep(60)\n"
     )
     parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
@@ -316,3 +413,15 @@ def test_frames_refuse_a_bad_scale(elbow_motion, scale):
     viewer = Viewer(elbow_motion[0], live=False)
     with pytest.raises(rd.InputError, match="scale must be a finite number > 0"):
         viewer.show_frames(scale=scale)
+
+
+def test_a_viewer_without_meshcat_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "meshcat", None)
+    with pytest.raises(rd.MissingDependencyError, match=r"needs meshcat.*robodyn\[viz\]"):
+        Viewer(rd.arms.elbow(), live=False)
+
+
+def test_a_plot_without_matplotlib_names_the_extra(elbow_motion, monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    with pytest.raises(rd.MissingDependencyError, match=r"needs matplotlib.*robodyn\[viz\]"):
+        elbow_motion[1].plot(tmp_path / "run.png")

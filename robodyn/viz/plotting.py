@@ -10,6 +10,7 @@ import numpy as np
 
 from robodyn.checks import check_writable
 from robodyn.errors import RobodynError
+from robodyn.optional import require
 
 if TYPE_CHECKING:
     from robodyn.simulation import Trajectory
@@ -33,6 +34,16 @@ def check_image_path(path: Path) -> Path:
     return path
 
 
+def pyplot(feature: str) -> Any:
+    """matplotlib.pyplot on the Agg backend (files, no window).
+
+    Raises:
+        MissingDependencyError: matplotlib is missing (the ``viz`` extra).
+    """
+    require("matplotlib", feature).use("Agg")
+    return require("matplotlib.pyplot", feature)
+
+
 def plot_trajectory(
     trajectory: Trajectory,
     path: Path,
@@ -44,19 +55,11 @@ def plot_trajectory(
     given. Returns the path written.
 
     Raises:
-        RobodynError: matplotlib is missing, the path's suffix is no image format, or the
-            path cannot be written.
+        MissingDependencyError: matplotlib is missing.
+        RobodynError: the path's suffix is no image format, or the path cannot be written.
     """
     check_image_path(path)
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as err:
-        raise RobodynError(
-            "plotting needs matplotlib; you can install it by `pip install robodyn[viz]`"
-        ) from err
+    plt = pyplot("plotting")
     check_writable(path)
     t = trajectory.t
     names = trajectory.joint_names or [f"joint {i}" for i in range(trajectory.q.shape[1])]

@@ -8,22 +8,23 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from robodyn.errors import RobodynError
+from robodyn.optional import require
 
 #: Seconds to wait for the Meshcat server to answer.
 SERVER_TIMEOUT = 30.0
 
 
 def import_meshcat() -> Any:
-    """The meshcat module, or a RobodynError with the install command."""
-    try:
-        import meshcat
-        import meshcat.geometry  # noqa: F401
-    except ImportError as err:
-        raise RobodynError(
-            "the viewer needs meshcat; you can install it by `pip install robodyn[viz]`"
-        ) from err
-    return meshcat
+    """The meshcat module (with meshcat.geometry).
+
+    Raises:
+        MissingDependencyError: meshcat is missing (the ``viz`` extra).
+    """
+    require("meshcat.geometry", "the Meshcat viewer")
+    return require("meshcat", "the Meshcat viewer")
 
 
 class SceneWindow:
@@ -91,6 +92,21 @@ class SceneWindow:
                 self.tree = SceneTree()
         if self._socket is not None:
             self._request(kind.encode("utf-8"), data.get("path", "").encode("utf-8"), packed)
+
+    def transforms(self) -> dict[str, np.ndarray]:
+        """The transform kept for each node: its path (``"/meshcat/..."``) -> (4, 4) matrix
+        relative to the node's parent."""
+        import umsgpack
+
+        found: dict[str, np.ndarray] = {}
+        pending = [("", self.tree)]
+        while pending:
+            path, node = pending.pop()
+            if node.transform is not None:
+                matrix = umsgpack.unpackb(node.transform)["matrix"]  # column-major
+                found[path] = np.array(matrix, dtype=float).reshape(4, 4).T
+            pending += [(f"{path}/{name}", child) for name, child in node.items()]
+        return found
 
     def close(self) -> None:
         if self._socket is not None:

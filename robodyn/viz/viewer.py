@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from robodyn.checks import as_float_array, check_path, check_scalar
+from robodyn.checks import as_float_array, check_arm, check_path, check_scalar
 from robodyn.errors import RobodynError
 from robodyn.urdf import captured_stderr, parser_reason, without_source_paths
 from robodyn.viz.page import write_page
@@ -33,6 +33,7 @@ from robodyn.viz.scene import SceneWindow, import_meshcat
 from robodyn.viz.server import start_server, stop_server
 
 if TYPE_CHECKING:
+    from robodyn.actuators.plant import Plant
     from robodyn.manipulator import Manipulator
     from robodyn.simulation import Trajectory
 
@@ -48,7 +49,7 @@ class Viewer:
     """The arm in Meshcat.
 
     Args:
-        arm: the arm to show.
+        arm: the arm to show (a plant from ``rd.actuated`` shows its arm, ``plant.arm``).
         open: open the live page in the default browser.
         url: attach to a running Meshcat server at this ZeroMQ URL (``tcp://127.0.0.1:6000``)
             instead of starting one.
@@ -59,23 +60,30 @@ class Viewer:
         url: the page to open in a browser (None without a server).
 
     Raises:
-        RobodynError: meshcat missing, a busy port, a server that does not start or answer,
-            or meshes that cannot be loaded.
+        InputError: ``arm`` is neither an arm nor a plant.
+        MissingDependencyError: meshcat missing.
+        RobodynError: a busy port, a server that does not start or answer, or meshes that
+            cannot be loaded.
     """
 
     def __init__(
         self,
-        arm: Manipulator,
+        arm: Manipulator | Plant,
         open: bool = False,
         url: str | None = None,
         port: int | None = None,
         *,
         live: bool = True,
     ) -> None:
+        from robodyn.actuators.plant import Plant
+
+        check_arm(arm, "rd.Viewer", plants=True)
         meshcat = import_meshcat()
         from pinocchio.visualize import MeshcatVisualizer
 
-        self.arm = arm
+        if isinstance(arm, Plant):
+            arm = arm.arm
+        self.arm: Manipulator = arm
         self._server: subprocess.Popen[bytes] | None = None
         zmq_url = web_url = None
         if live and url is None:
@@ -102,6 +110,19 @@ class Viewer:
             import webbrowser
 
             webbrowser.open(self.url, new=2)
+
+    @property
+    def server_pid(self) -> int | None:
+        """The process id of the Meshcat server this viewer started; None when it started none
+        (``live=False``, or attached to a running server by ``url``)."""
+        return None if self._server is None else self._server.pid
+
+    def transforms(self) -> dict[str, np.ndarray]:
+        """The transform last sent for each node of the scene: its Meshcat path (e.g.
+        ``"/meshcat/elbow/visuals/link2_0"``, ``"/meshcat/elbow/frames/tool"``) -> (4, 4)
+        homogeneous matrix, [m], relative to the node's parent (the arm's nodes hang from the
+        world, so world <- node)."""
+        return self.window.transforms()
 
     # --- drawing -------------------------------------------------------------------------
 
@@ -185,7 +206,8 @@ class Viewer:
         joint frames. Returns the path written.
 
         Raises:
-            RobodynError: a trajectory of another arm, or a path that cannot be written.
+            RobodynError: a trajectory of another arm or without samples, or a path that
+                cannot be written.
         """
         path = check_path(path, "path")
         if frames:
@@ -245,9 +267,9 @@ class Viewer:
                 f"fps; at most {MAX_FRAMES}: pass a larger speed (e.g. speed="
                 f"{math.ceil(t[-1] * FPS / MAX_FRAMES)})"
             )
-        count = max(2, int(math.floor(frames)) + 1) if len(t) > 1 else 1
-        times = np.linspace(0.0, count / FPS * speed, count) if len(t) > 1 else t
-        times = np.minimum(times, t[-1])
+        # frames every 1/FPS s of playback; the last one shows the end
+        count = int(math.ceil(frames - 1e-9)) + 1 if len(t) > 1 else 1
+        times = np.minimum(np.arange(count) / FPS * speed, t[-1])
         q = np.column_stack([np.interp(times, t, traj.q[:, j]) for j in range(self.arm.n)])
         return times, q
 
@@ -361,6 +383,12 @@ def _checked_url(url: object) -> str:
 
 
 def _check_width(arm: Manipulator, traj: Trajectory) -> None:
+    """Refuse anything but a trajectory of ``arm``: its joint columns, and its robot and joint
+    names when it has them (a hand-built trajectory may have none).
+
+    Raises:
+        RobodynError: not an rd.Trajectory, no samples, or another arm's.
+    """
     from robodyn.simulation import Trajectory
 
     if not isinstance(traj, Trajectory):
@@ -368,9 +396,21 @@ def _check_width(arm: Manipulator, traj: Trajectory) -> None:
             f"expected an rd.Trajectory (from rd.simulate or rd.Trajectory.load), got "
             f"{type(traj).__name__}"
         )
+    if len(traj.t) == 0:
+        raise RobodynError(
+            f"the trajectory has no samples; expected at least one (a trajectory of "
+            f"{arm.name} from rd.simulate or rd.Trajectory.load)"
+        )
     width = traj.q.shape[1] if traj.q.ndim == 2 else None
-    if width != arm.n or len(traj.t) == 0:
+    if width != arm.n:
         raise RobodynError(
             f"the trajectory has {width} joint columns ({traj.robot or 'unnamed robot'}), "
             f"expected {arm.n} for {arm.name} (joints: {', '.join(arm.joint_names)})"
+        )
+    names = traj.joint_names or arm.joint_names
+    if (traj.robot or arm.name) != arm.name or list(names) != list(arm.joint_names):
+        raise RobodynError(
+            f"the trajectory is of {traj.robot or 'an unnamed robot'} (joints "
+            f"{', '.join(names)}), not of {arm.name} (joints {', '.join(arm.joint_names)}): "
+            "show it in a viewer of its own arm"
         )
