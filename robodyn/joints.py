@@ -31,8 +31,9 @@ _hypot = math.hypot
 
 class Stacked(InputError):
     """Raised by a joint-vector check given a block of N states, shape (N, n) (already
-    checked: :attr:`rows`): the methods that take stacked states catch it and compute row by
-    row; anywhere else it reaches the user as an InputError saying stacks are not taken there.
+    checked: :attr:`rows`), on its slow path only: the one dispatch of stacked rows
+    (``robodyn.stacked.rows``, the decorator of the methods that take them) catches it;
+    anywhere else it reaches the user as an InputError saying stacks are not taken there.
     """
 
     def __init__(self, rows: NDArray[np.float64], name: str) -> None:
