@@ -38,9 +38,9 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn import identification, kinematics, stacked, statespace, taskspace
-from robodyn.checks import all_finite, as_float_array, check_bool, check_scalar
+from robodyn.checks import all_finite, as_float_array, check_bool, check_path, check_scalar
 from robodyn.description import ArmDescription, Payload
-from robodyn.errors import SingularInertiaError, URDFError
+from robodyn.errors import InputError, SingularInertiaError, URDFError
 from robodyn.joints import JointSpace
 from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
 
@@ -115,7 +115,7 @@ class Manipulator:
             damping=tuple(j.damping for j in specs),
             friction=tuple(j.friction for j in specs),
             source=source,
-            package_dirs=tuple(Path(d) for d in package_dirs),
+            package_dirs=_package_dirs(package_dirs),
         )
         self._build(description, model)
 
@@ -697,3 +697,19 @@ def _geometry_only(complaint: str) -> bool:
     """True when each of urdfdom's complaints ends in a visual or collision element."""
     ends = [part for part in complaint.split("; ") if part.startswith("Could not parse")]
     return bool(ends) and all(" visual element" in e or " collision element" in e for e in ends)
+
+
+def _package_dirs(value: Any) -> tuple[Path, ...]:
+    """The folders ``package://`` URIs resolve against: a sequence of paths (not one str).
+
+    Raises:
+        InputError: anything else.
+    """
+    if isinstance(value, (str, bytes, os.PathLike)) or not isinstance(value, (list, tuple)):
+        raise InputError(
+            f"package_dirs must be a list of folders, got {type(value).__name__}",
+            argument="package_dirs",
+            expected="a list or tuple of str or pathlib.Path",
+            got=type(value).__name__,
+        )
+    return tuple(check_path(d, "package_dirs entry") for d in value)

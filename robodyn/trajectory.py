@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -59,6 +59,21 @@ def _bad_time(t: object) -> InputError:
         expected=f"a number in [-{MAX_TIME:g}, {MAX_TIME:g}]",
         got=repr(t)[:40],
     )
+
+
+def _time(t: Any) -> float:
+    """A reference's time t as a float in [-MAX_TIME, MAX_TIME] [s], or an InputError."""
+    try:
+        ok = (
+            not isinstance(t, (bool, np.bool_, str, bytes))
+            and np.ndim(t) == 0
+            and -MAX_TIME <= t <= MAX_TIME
+        )
+    except (TypeError, ValueError, OverflowError):  # t is no number
+        ok = False
+    if not ok:
+        raise _bad_time(t)
+    return float(t)
 
 
 def _per_joint(value: ArrayLike, name: str, n: int) -> Array:
@@ -132,6 +147,7 @@ class Hold:
         self.duration = 0.0
 
     def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        _time(t)
         zero = np.zeros_like(self.q)
         return self.q.copy(), zero, zero.copy()
 
@@ -152,13 +168,7 @@ class Sinusoid:
         self.duration = math.inf
 
     def __call__(self, t: float) -> tuple[Array, Array, Array]:
-        try:
-            ok = -MAX_TIME <= t <= MAX_TIME
-        except (TypeError, ValueError):  # t is no number
-            ok = False
-        if not ok:
-            raise _bad_time(t)
-        angle = self._omega * t + self.phase
+        angle = self._omega * _time(t) + self.phase
         s, c = np.sin(angle), np.cos(angle)
         w = self._omega
         return (
@@ -223,6 +233,7 @@ class ViaPoints:
 
     def __call__(self, t: float) -> tuple[Array, Array, Array]:
         first, last = self.times[0], self.times[-1]
+        t = _time(t)
         try:
             if first < t < last:
                 return self._spline(t), self._velocity(t), self._acceleration(t)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import MAX_INPUT
+from robodyn.checks import MAX_INPUT, check_scalar
 from robodyn.errors import InputError, RobodynError
 
 Array = NDArray[np.float64]
@@ -139,6 +139,7 @@ class Actuator:
         Raises:
             RobodynError: Newton's method found no such state.
         """
+        tau = check_scalar(tau, "tau")
         k = len(self.state_names)
         x = np.zeros(k + 1)  # [z; u]
 

@@ -186,6 +186,7 @@ class DCMotor(Actuator):
 
     def holding(self, tau: float) -> tuple[Array, float]:
         """(z, v) holding tau at rest: i = tau / (gear Km), v = R i."""
+        tau = check_scalar(tau, "tau")
         current = tau / (self.gear * self.Km)
         return np.array([current] if self.L > 0 else []), self.R * current
 

@@ -131,6 +131,7 @@ class Hydraulic(Actuator):
     def holding(self, tau: float) -> tuple[Array, float]:
         """(z, u) holding tau at rest: p = tau / area with the valve opened just enough to
         make up the leakage, p (pressure_gain + leakage) / flow_gain."""
+        tau = check_scalar(tau, "tau")
         p = tau / self.area
         opening = p * (self.pressure_gain + self.leakage) / self.flow_gain
         z = [p, opening] if self.valve_time_constant > 0 else [p]

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import as_float_array, check_time
+from robodyn.checks import as_float_array, check_scalar, check_time, checked_vector
 from robodyn.errors import InputError
 from robodyn.trajectory import Hold, Reference
 
@@ -48,6 +48,7 @@ class Controller:
 
     def initial_state(self, q0: Array, qd0: Array) -> Array:
         """z0, shape (state_size,), at the start (q0, qd0, shape (n,)); zeros by default."""
+        checked_protocol(self, 0.0, q0, qd0)
         return np.zeros(self.state_size)
 
     def output(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
@@ -59,10 +60,12 @@ class Controller:
 
     def derivative(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """zdot, shape (state_size,), of a continuous state; zeros by default."""
+        checked_protocol(self, t, q, qd, z)
         return np.zeros(self.state_size)
 
     def update(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """z at the next sample, shape (state_size,); by default z + period * derivative."""
+        z = checked_protocol(self, t, q, qd, z)
         period = self.period if self.period is not None else 0.0
         return np.asarray(z + period * self.derivative(t, q, qd, z, **kwargs), dtype=np.float64)
 
@@ -74,6 +77,23 @@ class Controller:
 
 _EMPTY = np.zeros(0)
 _EMPTY.flags.writeable = False
+
+
+def checked_protocol(controller: Any, t: Any, q: Any, qd: Any, z: Any = None) -> Array:
+    """z, shape (state_size,), given with (t, q, qd) to a controller's protocol method: t a
+    finite time [s], q and qd finite numbers, z finite of the controller's size (None: no z).
+
+    Raises:
+        InputError: anything else.
+    """
+    check_scalar(t, "t", what="time", maximum=1e9)
+    q, qd = as_float_array(q, "q"), as_float_array(qd, "qd")
+    if not (np.isfinite(q).all() and np.isfinite(qd).all()):
+        raise finite_states_error(controller, q, qd)
+    if z is None:
+        return _EMPTY
+    name = f"z (the state of {type(controller).__name__})"
+    return checked_vector(z, name, controller.state_size)
 
 
 def check_period(period: Any) -> float | None:
@@ -178,7 +198,12 @@ def joint_states(controller: Any, q: Any, qd: Any, size: int) -> tuple[Array, Ar
         InputError: q or qd of another shape.
     """
     shape = getattr(q, "shape", None)
-    if shape is not None and shape[-1:] == (size,) and getattr(qd, "shape", None) == shape:
+    if (
+        shape is not None
+        and shape[-1:] == (size,)
+        and getattr(qd, "shape", None) == shape
+        and q.dtype.kind == qd.dtype.kind == "f"
+    ):
         return q, qd
     name = type(controller).__name__
     q, qd = checked_state(q, size, name), checked_state(qd, size, name, "qd")

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robodyn.checks import as_float_array, check_arm, check_scalar, rigid_transform
-from robodyn.control.base import Array, gain, probe_reference
+from robodyn.control.base import Array, finite_states_error, gain, joint_states, probe_reference
 from robodyn.errors import InputError
 from robodyn.trajectory import Hold
 
@@ -122,7 +122,8 @@ class TaskSpaceComputedTorque(_TaskController):
         self.null_damping = check_scalar(null_damping, "null_damping", minimum=0.0)
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
-        if np.ndim(q) == 2:  # stacked states of simulate_batch: row by row
+        q, qd = joint_states(self, q, qd, self.arm.n)
+        if q.ndim == 2:  # stacked states of simulate_batch: row by row
             return np.array([self(t, qi, qdi) for qi, qdi in zip(q, qd)])
         arm = self.arm
         ts = arm.task_space(q, qd, self.frame, self.axes)
@@ -148,9 +149,12 @@ class TaskSpacePD(_TaskController):
     """
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
-        if np.ndim(q) == 2:  # stacked states of simulate_batch: row by row
+        q, qd = joint_states(self, q, qd, self.arm.n)
+        if q.ndim == 2:  # stacked states of simulate_batch: row by row
             return np.array([self(t, qi, qdi) for qi, qdi in zip(q, qd)])
         arm = self.arm
+        if not np.isfinite(qd).all():
+            raise finite_states_error(self, q, qd)
         J = arm.jacobian(q, self.frame)[self.target.rows]
         e, yd_d, _ = self.target.error(t, arm.frame_pose(q, self.frame))
         f = self.Kp * e + self.Kv * (yd_d - J @ qd)

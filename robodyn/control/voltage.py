@@ -15,7 +15,7 @@ import numpy as np
 
 from robodyn.actuators.base import Inversion
 from robodyn.checks import check_scalar, checked_vector, vector_check
-from robodyn.control.base import Array, Controller
+from robodyn.control.base import Array, Controller, checked_protocol
 from robodyn.errors import InputError, SimulationError
 
 _BARE = Inversion(per_torque=1.0)  # a joint without actuator takes its torque as input
@@ -103,6 +103,7 @@ class Voltage:
     def current_reference(self, tau: Array) -> Array:
         """The state each actuator's torque follows (i_ref = tau_a / (gear Km) for a motor),
         tau_a itself elsewhere, shape (n,)."""
+        tau = self._check(tau, "tau")
         per = np.array(
             [i.state_per_torque if i.state is not None else 1.0 for i in self.inversions]
         )
@@ -209,8 +210,15 @@ class CurrentLoop(Controller):
         """xi' = i_ref - i per inductive motor, shape (state_size,), held at 0 where the
         voltage is at its limit and the error pushes it further (anti-windup)."""
         s = kwargs.get("s")
-        if s is None or not self.state_size:
-            return np.zeros(self.state_size)
+        if s is None:
+            raise InputError(
+                f"{type(self).__name__}.derivative needs s=, the plant's actuator states",
+                argument="s",
+                expected=f"shape ({self.plant.k},)",
+                got="None",
+            )
+        if not self.state_size:
+            return checked_protocol(self, t, q, qd, z)
         z, s = self._checked(z, s)
         _, error, v_loop = self._loop(t, q, qd, z, s)
         winding = ((v_loop > self._limits) & (error > 0)) | ((v_loop < -self._limits) & (error < 0))
