@@ -206,3 +206,40 @@ def test_batch_load_round_trips_plants_and_controller_states(tmp_path) -> None: 
         np.testing.assert_array_equal(getattr(back, key), getattr(batch, key))
     assert back.controller_state_names == ["theta1.integral", "theta2.integral"]
     assert back[1].actuator_state_names == ["theta1.i"]
+
+
+def _batch_fields() -> dict:
+    arm = rd.load("elbow")
+    batch = rd.simulate_batch(arm, np.zeros((2, 2)), np.zeros((2, 2)), 0.05)
+    keys = ("t", "q", "qd", "qdd", "tau", "energy")
+    return {k: getattr(batch, k) for k in keys} | {"robot": "elbow", "joint_names": ["a", "b"]}
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda a: {"q": np.where(True, np.nan, a["q"])}, "q holds NaN or infinity"),
+        (lambda a: {"q": a["q"][0]}, r"q has shape \(51, 2\), expected \(B, 51, 2\)"),
+        (lambda a: {"t": "t"}, "t must hold real numbers"),
+        (lambda a: {"energy": a["energy"][0]}, r"energy has shape \(51,\), expected \(2, 51\)"),
+        (lambda a: {"failed": {5: (0.01, "x")}}, r"in \[0, 2\)"),
+        (lambda a: {"failed": {0: (9.0, "x")}}, "times within"),
+        (lambda a: {"failed": {True: (0.0, "x")}}, "distinct runs"),
+        (lambda a: {"failed": {0: (np.nan, "x")}}, "distinct runs"),
+        (lambda a: {"failed": {0: 0.01}}, "one reason each"),
+        (lambda a: {"failed": [(0, 0.01)]}, "failed must list"),
+        (lambda a: {"joint_names": "theta1"}, "joint_names must be a list of names"),
+    ],
+)
+def test_a_batch_built_by_hand_is_checked_as_a_loaded_one(change, match) -> None:  # noqa: ANN001
+    fields = _batch_fields()
+    with pytest.raises(rd.RobodynError, match=match) as info:
+        rd.BatchTrajectory(**{**fields, **change(fields)})
+    assert "what rd.BatchTrajectory was given" in str(info.value)
+
+
+def test_a_batch_built_by_hand_keeps_its_failed_runs_and_gives_trajectories() -> None:
+    fields = _batch_fields()
+    batch = rd.BatchTrajectory(**fields, failed={1: (0.02, "diverged")})
+    assert batch.failed == {1: (0.02, "diverged")}
+    assert batch[1].u.shape == (51, 2) and len(batch) == 2

@@ -559,8 +559,6 @@ KNOWN_FAULTS = {
     "Plant.joint_torques": "unchecked fast path",
     "Plant.joint_torques_of": "unchecked fast path",
     # records and descriptions built without validation
-    "Trajectory": "raw TypeError, takes NaN",
-    "BatchTrajectory": "raw AttributeError",
     "description.ArmDescription": "takes NaN and any urdf",
     "description.Payload": "takes NaN",
     "Manipulator.from_description": "raw AttributeError for a non-description",

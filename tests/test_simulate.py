@@ -513,3 +513,46 @@ def test_a_full_disk_is_a_robodyn_error(traj, writer):
 def test_plot_refuses_a_suffix_that_is_no_image_format(traj, tmp_path, path):
     with pytest.raises(rd.RobodynError, match="is not an image format; valid: .png"):
         traj.plot(tmp_path / path)
+
+
+def _fields(traj: rd.Trajectory) -> dict:  # noqa: ANN001
+    return {k: getattr(traj, k) for k in ("t", "q", "qd", "qdd", "tau", "energy")}
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda tr: dict(q=np.where(tr.q > 0.1, np.nan, tr.q)), "q holds NaN or infinity"),
+        (lambda tr: dict(t=tr.t[::-1].copy()), "t must increase"),
+        (lambda tr: dict(t=None), "t must hold real numbers"),
+        (lambda tr: dict(qd=[[0.1, True]] * len(tr.t)), "qd must hold real numbers"),
+        (lambda tr: dict(tau=tr.tau.astype(str)), "tau holds <U32 values, expected numbers"),
+        (lambda tr: dict(energy=tr.energy[:-1]), r"energy has shape \(50,\), expected \(51,\)"),
+        (lambda tr: dict(t=tr.t[:0]), r"t has shape \(0,\), expected \(N,\) with 1 <= N"),
+        (lambda tr: dict(robot=3.0), "robot must be a name"),
+        (lambda tr: dict(joint_names=["theta1", 2]), "joint_names must be a list of names"),
+        (lambda tr: dict(u=tr.u[:, :1]), r"u has shape \(51, 1\), expected \(51, 2\)"),
+    ],
+)
+def test_a_trajectory_built_by_hand_is_checked_as_a_loaded_one(traj, change, match):
+    with pytest.raises(rd.RobodynError, match=match) as info:
+        rd.Trajectory(
+            **{
+                **_fields(traj),
+                "robot": "elbow",
+                "joint_names": ["theta1", "theta2"],
+                **change(traj),
+            }
+        )
+    assert "what rd.Trajectory was given" in str(info.value)
+
+
+def test_a_trajectory_built_by_hand_from_lists_holds_float_arrays(traj):
+    lists = {k: v.tolist() for k, v in _fields(traj).items()}
+    built = rd.Trajectory(**lists, robot="elbow", joint_names=("theta1", "theta2"))
+    for key, value in _fields(traj).items():
+        np.testing.assert_array_equal(getattr(built, key), value)
+        assert getattr(built, key).dtype == np.float64
+    np.testing.assert_array_equal(built.u, traj.tau)  # u defaults to tau
+    assert built.actuator_state.shape == (len(traj), 0)
+    assert built.joint_names == ["theta1", "theta2"]

@@ -25,7 +25,7 @@ from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_path, che
 from robodyn.errors import InputError, RobodynError
 from robodyn.simulation import integrators
 from robodyn.simulation.closed_loop import close_loop, controller_period
-from robodyn.simulation.record import Trajectory, checked_arrays, write_npz
+from robodyn.simulation.record import Trajectory, checked_arrays, is_empty, write_npz
 from robodyn.simulation.simulate import hold_steps, plant_system, step_count
 from robodyn.simulation.system import Disturbance, Rows
 
@@ -68,13 +68,49 @@ class BatchTrajectory:
     controller_state_names: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        B, N = self.q.shape[:2]
-        if self.u.size == 0:
-            self.u = np.array(self.tau, dtype=np.float64)
-        if self.actuator_state.size == 0:
-            self.actuator_state = np.zeros((B, N, len(self.actuator_state_names)))
-        if self.controller_state.size == 0:
-            self.controller_state = np.zeros((B, N, len(self.controller_state_names)))
+        """Check the arrays, names and failed runs by the rules of :meth:`load` (float64 arrays
+        that pass are kept uncopied); fill the defaults as :class:`Trajectory` does."""
+        given = {key: getattr(self, key) for key in _KEYS}
+        where = "what rd.BatchTrajectory was given"
+        out = checked_arrays(
+            {k: v for k, v in given.items() if k in _KEYS[:6] or not is_empty(v)},
+            self.robot,
+            self.joint_names,
+            self.actuator_state_names,
+            self.controller_state_names,
+            where,
+            what="batch",
+        )
+        out["failed"] = _checked_failures(*self._failure_arrays(self.failed), out, where)
+        B, N = out["q"].shape[:2]
+        out.setdefault("u", np.array(out["tau"]))
+        out.setdefault("actuator_state", np.zeros((B, N, len(out["actuator_state_names"]))))
+        out.setdefault("controller_state", np.zeros((B, N, len(out["controller_state_names"]))))
+        for key, value in out.items():
+            setattr(self, key, value)
+
+    @staticmethod
+    def _failure_arrays(failed: Any) -> tuple[Any, Any]:
+        """failed {run: (time, reason)} as a file holds it: (K, 2) [run, time] and (K,)
+        reasons; (None, None) for anything else (which the check refuses)."""
+        entries = list(failed.items()) if isinstance(failed, dict) else None
+        real = (int, float, np.integer, np.floating)
+        if entries is None or not all(
+            isinstance(b, (int, np.integer))
+            and not isinstance(b, bool)
+            and isinstance(entry, tuple)
+            and len(entry) == 2
+            and isinstance(entry[0], real)
+            and not isinstance(entry[0], bool)
+            and isinstance(entry[1], str)
+            for b, entry in entries
+        ):
+            return None, None
+        try:
+            rows = np.array([(b, time) for b, (time, _) in entries], dtype=float).reshape(-1, 2)
+        except OverflowError:  # a run index beyond a float
+            return None, None
+        return rows, np.array([reason for _, (_, reason) in entries], dtype=str)
 
     def __len__(self) -> int:
         return int(self.q.shape[0])

@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import check_path, check_writable
-from robodyn.errors import RobodynError
+from robodyn.checks import as_float_array, check_path, check_writable
+from robodyn.errors import InputError, RobodynError
 
 Array = NDArray[np.float64]
 #: Most samples a loaded trajectory may hold (a 10^4 s run at 1 kHz).
@@ -59,12 +59,24 @@ class Trajectory:
     _OPTIONAL = ("u", "actuator_state", "controller_state")
 
     def __post_init__(self) -> None:
-        if self.u.size == 0 and len(self.tau):
-            self.u = np.array(self.tau, dtype=np.float64)
-        if self.actuator_state.size == 0:
-            self.actuator_state = np.zeros((len(self.t), len(self.actuator_state_names)))
-        if self.controller_state.size == 0:
-            self.controller_state = np.zeros((len(self.t), len(self.controller_state_names)))
+        """Check the arrays and names by the rules of :meth:`load` (float64 arrays that pass
+        are kept uncopied, so the simulator's records cost one finiteness pass); fill the
+        defaults: u = tau, zero actuator and controller states."""
+        given = {key: getattr(self, key) for key in (*self._FIELDS, *self._OPTIONAL)}
+        out = checked_arrays(
+            {k: v for k, v in given.items() if k in self._FIELDS or not is_empty(v)},
+            self.robot,
+            self.joint_names,
+            self.actuator_state_names,
+            self.controller_state_names,
+            "what rd.Trajectory was given",
+        )
+        N = len(out["t"])
+        out.setdefault("u", np.array(out["tau"]))
+        out.setdefault("actuator_state", np.zeros((N, len(out["actuator_state_names"]))))
+        out.setdefault("controller_state", np.zeros((N, len(out["controller_state_names"]))))
+        for key, value in out.items():
+            setattr(self, key, value)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -173,6 +185,11 @@ class Trajectory:
         return plot_trajectory(self, check_path(path, "path"), reference, currents)
 
 
+def is_empty(value: Any) -> bool:
+    """True for an array without values: an optional array left at its default."""
+    return isinstance(value, np.ndarray) and value.size == 0
+
+
 def write_npz(path: str | Path, **arrays: Any) -> Path:
     """Write ``arrays`` to a .npz file at ``path``; returns the path.
 
@@ -198,38 +215,58 @@ def checked_arrays(
     where: str,
     what: str = "trajectory",
 ) -> dict[str, Any]:
-    """The arrays of a loaded trajectory (or batch: with ``what="batch"`` every array but t has
-    a leading run axis (B, ...)) as float64, or a RobodynError naming what is wrong."""
+    """The arrays of a trajectory (or batch: with ``what="batch"`` every array but t has a
+    leading run axis (B, ...)) as float64, and its names as str and lists of str, or a
+    RobodynError naming what is wrong: the one set of rules for files and constructors.
+
+    Args:
+        arrays: t and q, qd, qdd, tau, energy, and any of u, actuator_state, controller_state
+            (arrays as a file holds them, or anything array-like).
+        robot, names, state_names, controller_names: a str (or 0-d str array) and lists (or
+            1-D str arrays) of str.
+        where: what the arrays come from, for the message (a path, a constructor).
+    """
 
     kind = what
 
     def bad(what: str) -> RobodynError:
         return RobodynError(f"{where} is not a valid robodyn {kind}: {what}")
 
-    if robot is None or robot.shape != () or robot.dtype.kind != "U":
+    if isinstance(robot, np.ndarray) and robot.shape == () and robot.dtype.kind == "U":
+        robot = str(robot)
+    if not isinstance(robot, str):
         raise bad("robot must be a name")
-    if names is None or names.ndim != 1 or (names.size and names.dtype.kind != "U"):
-        raise bad("joint_names must be a list of names")
+    out: dict[str, Any] = {"robot": robot}
     for key, value in (
+        ("joint_names", names),
         ("actuator_state_names", state_names),
         ("controller_state_names", controller_names),
     ):
-        if value is None or value.ndim != 1 or (value.size and value.dtype.kind != "U"):
+        if isinstance(value, np.ndarray) and value.ndim == 1:
+            value = value.tolist() if value.size and value.dtype.kind == "U" else value
+            value = [] if isinstance(value, np.ndarray) and not value.size else value
+        if not isinstance(value, (list, tuple)) or not all(isinstance(x, str) for x in value):
             raise bad(f"{key} must be a list of names")
-    out: dict[str, Any] = {
-        "robot": str(robot),
-        "joint_names": [str(x) for x in names],
-        "actuator_state_names": [str(x) for x in state_names],
-        "controller_state_names": [str(x) for x in controller_names],
-    }
+        out[key] = list(value)
     for key, value in arrays.items():
+        if not isinstance(value, (np.ndarray, list, tuple)):
+            raise bad(
+                f"{key} must hold real numbers (an array or a list), got {type(value).__name__}"
+            )
+        if not isinstance(value, np.ndarray):
+            try:
+                value = as_float_array(value, key)  # lists: real numbers only (no bools)
+            except InputError as err:
+                raise bad(str(err)) from err
         if value.dtype.kind not in "iuf":
             raise bad(f"{key} holds {value.dtype} values, expected numbers")
-        value = value.astype(float)
+        value = np.asarray(value, dtype=np.float64)  # float64 stays uncopied
         if not np.isfinite(value).all():
             raise bad(f"{key} holds NaN or infinity")
         out[key] = value
-    t, n = out["t"], len(out["joint_names"])
+    t, q, axes = out["t"], out["q"], 3 if kind == "batch" else 2
+    # joints without names (a trajectory built by hand): as many as q's columns
+    n = len(out["joint_names"]) or (q.shape[-1] if q.ndim == axes else 0)
     if t.ndim != 1 or not 1 <= len(t) <= MAX_SAMPLES:
         raise bad(f"t has shape {t.shape}, expected (N,) with 1 <= N <= {MAX_SAMPLES}")
     if (np.diff(t) <= 0).any():
@@ -237,9 +274,9 @@ def checked_arrays(
     count = len(t)
     runs: tuple[int, ...] = ()
     if kind == "batch":
-        first = out["q"].shape[:1] if out["q"].ndim == 3 else None
+        first = q.shape[:1] if q.ndim == 3 else None
         if not first or first[0] < 1:
-            raise bad(f"q has shape {out['q'].shape}, expected (B, {count}, {n}) with B >= 1")
+            raise bad(f"q has shape {q.shape}, expected (B, {count}, {n or 'n'}) with B >= 1")
         runs = first
     k = len(out["actuator_state_names"])
     c = len(out["controller_state_names"])
