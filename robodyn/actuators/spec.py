@@ -25,14 +25,28 @@ default) or ``"hydraulic"``; the other keys are the actuator's parameters, SI un
 from __future__ import annotations
 
 import os
+from types import ModuleType
 from typing import Any
 
 from robodyn.actuators.dc_motor import DCMotor
 from robodyn.actuators.hydraulic import Hydraulic
 from robodyn.checks import check_path
-from robodyn.errors import RobodynError
+from robodyn.errors import MissingDependencyError, RobodynError
+from robodyn.optional import require
 
 _KINDS: dict[str, Any] = {"dc": DCMotor, "hydraulic": Hydraulic}
+
+
+def toml_reader() -> ModuleType:
+    """tomllib (Python 3.11+), or its backport tomli (the ``toml`` extra, Python 3.10).
+
+    Raises:
+        MissingDependencyError: neither is installed.
+    """
+    try:
+        return require("tomllib", "reading actuator spec files")
+    except MissingDependencyError:
+        return require("tomli", "reading actuator spec files", extra="toml")
 
 
 def load_spec(
@@ -42,17 +56,21 @@ def load_spec(
 
     Raises:
         FileNotFoundError: no file there.
-        RobodynError: not TOML, a table naming no joint, an unknown type or parameter, or bad
-            values (the actuator's own message).
+        MissingDependencyError: no TOML reader (Python 3.10 without the ``toml`` extra).
+        RobodynError: not TOML (or not UTF-8), a table naming no joint, an unknown type or
+            parameter, or bad values (the actuator's own message).
     """
-    import tomllib
-
+    tomllib = toml_reader()
     path = check_path(path, "path")
     try:
         with path.open("rb") as stream:
             document = tomllib.load(stream)
     except tomllib.TOMLDecodeError as err:
         raise RobodynError(f"{str(path)!r} is not a TOML file: {err}") from err
+    except UnicodeDecodeError as err:
+        raise RobodynError(
+            f"{str(path)!r} is not a TOML file: not UTF-8 text (byte {err.start})"
+        ) from err
     except IsADirectoryError as err:
         raise RobodynError(f"{str(path)!r} is a folder; expected a TOML file") from err
     unknown = [name for name in document if name != "default" and name not in joint_names]
@@ -71,7 +89,7 @@ def _actuator(table: Any, joint: str, path: os.PathLike[str]) -> DCMotor | Hydra
         raise RobodynError(f"{str(path)!r}: [{joint}] must be a table of parameters")
     parameters = dict(table)
     kind = parameters.pop("type", "dc")
-    if kind not in _KINDS:
+    if not isinstance(kind, str) or kind not in _KINDS:
         raise RobodynError(
             f"{str(path)!r}: [{joint}] type {kind!r} is unknown; valid: {', '.join(_KINDS)}"
         )
