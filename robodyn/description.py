@@ -10,10 +10,19 @@ number of times: payloads add, and the last joint dynamics given win.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from robodyn.urdf import ParsedURDF
+import numpy as np
+
+from robodyn.checks import MAX_INPUT, as_float_array, check_path, check_scalar
+from robodyn.errors import InputError
+from robodyn.urdf import SUPPORTED_JOINT_TYPES, ParsedURDF
+
+#: Largest payload mass [kg] and payload offset [m] a description takes (URDF numbers' bound).
+MAX_PAYLOAD = 1e9
 
 
 @dataclass(frozen=True)
@@ -29,6 +38,22 @@ class Payload:
     mass: float
     com: tuple[float, float, float] = (0.0, 0.0, 0.0)
     frame: str | None = None
+
+    def __post_init__(self) -> None:
+        """Check the fields; keep mass as a float and com as a tuple of three floats.
+
+        Raises:
+            InputError: a mass that is no finite number in [0, 1e9], a com that is no finite
+                position of shape (3,) within 1e9 m, a frame that is no str or None.
+        """
+        _set(self, "mass", check_scalar(self.mass, "mass", minimum=0.0, maximum=MAX_PAYLOAD))
+        _set(
+            self,
+            "com",
+            _floats(self.com, "com", 3, "a finite position of shape (3,)", None, MAX_PAYLOAD),
+        )
+        if self.frame is not None and not isinstance(self.frame, str):
+            raise _refused("frame", "a frame's name or None (the tool)", self.frame)
 
 
 @dataclass(frozen=True)
@@ -56,3 +81,75 @@ class ArmDescription:
     payloads: tuple[Payload, ...] = ()
     source: str = "URDF text"
     package_dirs: tuple[Path, ...] = ()
+
+    def __post_init__(self) -> None:
+        """Check the fields; keep the joint values as tuples of n floats and package_dirs as a
+        tuple of Paths. Payload frames are checked against the model by
+        ``Manipulator.from_description``.
+
+        Raises:
+            InputError: a field of the wrong type, gravity that is no finite number >= 0, joint
+                values that are not n finite numbers >= 0.
+        """
+        if not isinstance(self.urdf, ParsedURDF):
+            raise _refused("urdf", "a validated URDF (robodyn.urdf.parse_urdf)", self.urdf)
+        for key in ("name", "source"):
+            if not isinstance(getattr(self, key), str):
+                raise _refused(key, "a str", getattr(self, key))
+        _set(self, "gravity", check_scalar(self.gravity, "gravity", minimum=0.0))
+        n = sum(SUPPORTED_JOINT_TYPES[joint.type] for joint in self.urdf.joints)
+        for key in ("armature", "damping", "friction"):
+            _set(
+                self,
+                key,
+                _floats(getattr(self, key), key, n, f"{n} finite values >= 0", 0.0, MAX_INPUT),
+            )
+        payloads = self.payloads
+        if not isinstance(payloads, (tuple, list)) or not all(
+            isinstance(p, Payload) for p in payloads
+        ):
+            raise _refused("payloads", "a tuple of description.Payload", payloads)
+        _set(self, "payloads", tuple(payloads))
+        dirs = self.package_dirs
+        if not isinstance(dirs, (tuple, list)):
+            raise _refused("package_dirs", "a tuple of folders (str or pathlib.Path)", dirs)
+        _set(self, "package_dirs", tuple(check_path(d, "package_dirs entry") for d in dirs))
+
+
+def _set(description: Any, key: str, value: Any) -> None:
+    """Set a field of a frozen dataclass from its __post_init__."""
+    object.__setattr__(description, key, value)
+
+
+def _refused(key: str, expected: str, value: Any) -> InputError:
+    return InputError(
+        f"{key} must be {expected}, got {value!r:.60}",
+        argument=key,
+        expected=expected,
+        got=repr(value)[:60],
+    )
+
+
+def _floats(
+    value: Any, key: str, size: int, expected: str, minimum: float | None, maximum: float
+) -> Any:
+    """``value`` as a tuple of ``size`` finite floats of magnitude <= maximum, each >= minimum
+    (None: no minimum).
+
+    Raises:
+        InputError: anything else, saying what was expected.
+    """
+    if isinstance(value, (str, bytes, os.PathLike)):
+        raise _refused(key, expected, value)
+    try:
+        array = as_float_array(value, key)
+    except InputError:
+        raise _refused(key, expected, value) from None
+    if (
+        array.shape != (size,)
+        or not np.isfinite(array).all()
+        or (array.size and np.abs(array).max() > maximum)
+        or (minimum is not None and (array < minimum).any())
+    ):
+        raise _refused(key, expected, value)
+    return tuple(float(x) for x in array)

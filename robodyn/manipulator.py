@@ -124,10 +124,40 @@ class Manipulator:
         """The arm that ``description`` describes (``arm.description`` rebuilds ``arm``).
 
         Raises:
+            InputError: description is no ArmDescription, or a payload's frame is not a frame
+                of the model that moves.
             URDFError: Pinocchio cannot build the description's URDF.
         """
+        if not isinstance(description, ArmDescription):
+            raise InputError(
+                "Manipulator.from_description needs an ArmDescription (arm.description, or "
+                f"dataclasses.replace of one), got {type(description).__name__}",
+                argument="description",
+                expected="robodyn.description.ArmDescription",
+                got=type(description).__name__,
+            )
+        model = _build_model(description.urdf, description.source)
+        for payload in description.payloads:  # the fields are the description's own check
+            frame = payload.frame
+            if frame is not None and not model.existFrame(frame):
+                raise InputError(
+                    f"a payload's frame: {description.name} has no frame {frame!r}; valid: "
+                    f"{', '.join(f.name for f in model.frames)}",
+                    argument="payloads",
+                    expected="frames of the model",
+                    got=repr(frame),
+                )
+            fid = model.nframes - 1 if frame is None else model.getFrameId(frame)
+            if model.frames[fid].parentJoint == 0:
+                raise InputError(
+                    f"a payload's frame {frame!r} is welded to the world: it adds nothing to "
+                    "the dynamics; expected a frame that moves",
+                    argument="payloads",
+                    expected="a frame that moves",
+                    got=f"{frame!r} (welded to the world)",
+                )
         arm = cls.__new__(cls)
-        arm._build(description, _build_model(description.urdf, description.source))
+        arm._build(description, model)
         return arm
 
     def _build(self, description: ArmDescription, model: pin.Model) -> None:

@@ -546,7 +546,6 @@ KNOWN_FAULTS = {
     "DCMotor.current": "actuator protocol unchecked",
     "DCMotor.voltage": "returns NaN for a NaN voltage",
     "Hydraulic.opening": "returns NaN for a NaN opening",
-    "actuators.Inversion": "a dataclass that takes NaN",
     # integrator fast paths documented as taking float64 arrays of shape (n,)
     "Manipulator.acceleration_function": "takes any data",
     "Manipulator.acceleration_function(ur5)": "takes any data",
@@ -559,10 +558,6 @@ KNOWN_FAULTS = {
     "Plant.joint_torques": "unchecked fast path",
     "Plant.joint_torques_of": "unchecked fast path",
     # records and descriptions built without validation
-    "description.ArmDescription": "takes NaN and any urdf",
-    "description.Payload": "takes NaN",
-    "Manipulator.from_description": "raw AttributeError for a non-description",
-    "Manipulator.from_description(fields)": "raw Boost.Python ArgumentError",
     "Trajectory.plot(reference, currents)": "raw TypeError for bad currents",
     "arms.default_urdf": "raw KeyError",
     "arms.write_models": "raw TypeError for a non-path",

@@ -11,6 +11,7 @@ import pytest
 from conftest import random_state
 
 import robodyn as rd
+from robodyn.description import Payload
 
 SAMPLES = 10
 DYNAMICS = {"armature": [0.3, 0.1], "damping": [0.5, 0.2], "friction": [0.4, 0.1]}
@@ -158,3 +159,60 @@ def test_bad_joint_dynamics_are_refused():
         arm.with_joint_dynamics(armature=[-1.0, 0.0])
     with pytest.raises(rd.InputError, match="damping has shape \\(3,\\)"):
         arm.with_joint_dynamics(damping=[1.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("fields", "match"),
+    [
+        ({"gravity": float("nan")}, "gravity must be a finite number >= 0"),
+        ({"gravity": -1.0}, "gravity must be a finite number >= 0"),
+        ({"armature": (0.1, float("nan"))}, "armature must be 2 finite values >= 0"),
+        ({"damping": (0.1,)}, "damping must be 2 finite values >= 0"),
+        ({"friction": (-1.0, 0.0)}, "friction must be 2 finite values >= 0"),
+        ({"friction": "ab"}, "friction must be 2 finite values >= 0"),
+        ({"urdf": "<robot/>"}, "urdf must be a validated URDF"),
+        ({"name": None}, "name must be a str"),
+        ({"source": 3}, "source must be a str"),
+        ({"payloads": (3.0,)}, r"payloads must be a tuple of description.Payload"),
+        ({"package_dirs": "models"}, "package_dirs must be a tuple of folders"),
+    ],
+)
+def test_a_description_with_bad_fields_is_refused(fields, match):
+    with pytest.raises(rd.InputError, match=match):
+        dataclasses.replace(rd.arms.elbow().description, **fields)
+
+
+@pytest.mark.parametrize(
+    ("fields", "match"),
+    [
+        ({"mass": float("nan")}, "mass must be a finite number >= 0"),
+        ({"mass": -0.5}, "mass must be a finite number >= 0"),
+        ({"com": (0.0, float("inf"), 0.0)}, r"com must be a finite position of shape \(3,\)"),
+        ({"com": (0.0, 0.0)}, r"com must be a finite position of shape \(3,\)"),
+        ({"frame": 3}, "frame must be a frame's name or None"),
+    ],
+)
+def test_a_payload_with_bad_fields_is_refused(fields, match):
+    with pytest.raises(rd.InputError, match=match):
+        Payload(**{"mass": 1.0, **fields})
+
+
+def test_description_fields_are_kept_as_tuples_of_floats():
+    description = dataclasses.replace(rd.arms.elbow().description, armature=np.array([1, 2]))
+    assert description.armature == (1.0, 2.0) and type(description.armature[0]) is float
+    assert Payload(1, [0, 0, 1]).com == (0.0, 0.0, 1.0)
+
+
+def test_from_description_refuses_what_is_no_description():
+    with pytest.raises(rd.InputError, match="needs an ArmDescription .* got str"):
+        rd.Manipulator.from_description("elbow")
+
+
+@pytest.mark.parametrize(
+    ("frame", "match"), [("nowhere", "has no frame 'nowhere'"), ("universe", "welded to the world")]
+)
+def test_from_description_refuses_a_payload_on_a_missing_or_fixed_frame(frame, match):
+    arm = rd.arms.elbow()
+    description = dataclasses.replace(arm.description, payloads=(Payload(1.0, frame=frame),))
+    with pytest.raises(rd.InputError, match=match):
+        rd.Manipulator.from_description(description)

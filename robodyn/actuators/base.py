@@ -39,6 +39,49 @@ class Inversion:
     state_per_torque: float = 0.0
     limit: float | None = None
 
+    def __post_init__(self) -> None:
+        """Check the fields; keep them as floats (state as an int).
+
+        Raises:
+            InputError: per_torque not finite or of magnitude outside [1e-50, 1e50] (the
+                plant's input matrix takes 1 / per_torque), per_rate or state_per_torque not
+                finite, state neither None nor an integer >= 0, limit neither None nor a
+                finite number > 0.
+        """
+        per_torque = check_scalar(self.per_torque, "per_torque")
+        if not abs(per_torque) >= 1 / MAX_INPUT:
+            bounds = f"[{1 / MAX_INPUT:g}, {MAX_INPUT:g}]"
+            raise InputError(
+                f"per_torque must be nonzero, of magnitude in {bounds} (the input matrix takes "
+                f"1 / per_torque), got {per_torque!r}",
+                argument="per_torque",
+                expected=f"magnitude in {bounds}",
+                got=repr(per_torque),
+            )
+        state = self.state
+        if state is not None and (
+            isinstance(state, (bool, np.bool_))
+            or not isinstance(state, (int, np.integer))
+            or state < 0
+        ):
+            raise InputError(
+                "state must be an integer in [0, k) (the index of one of the actuator's k "
+                f"states) or None, got {state!r:.40}",
+                argument="state",
+                expected="None or an integer >= 0",
+                got=repr(state)[:40],
+            )
+        limit = self.limit
+        fields = {
+            "per_torque": per_torque,
+            "per_rate": check_scalar(self.per_rate, "per_rate"),
+            "state": None if state is None else int(state),
+            "state_per_torque": check_scalar(self.state_per_torque, "state_per_torque"),
+            "limit": None if limit is None else check_scalar(limit, "limit", 0.0, strict=True),
+        }
+        for key, value in fields.items():
+            object.__setattr__(self, key, value)  # a frozen dataclass sets them so
+
 
 class Actuator:
     """Base of actuators (see the module). A subclass sets ``state_names``, ``input_name``,
