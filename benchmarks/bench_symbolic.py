@@ -1,8 +1,10 @@
-"""Cost of the symbolic derivation: derive + lambdify for elbow, cylindrical, a 4-joint chain and
-ur5, and the per-call time of the lambdified M against arm.M.
+"""Cost of the symbolic derivation: derive + lambdify for elbow, cylindrical, 2- and 3-joint
+chains with unaligned axes and full inertias under the default simplify=True, a 4-joint chain
+and ur5, and the per-call time of the lambdified M against arm.M.
 
 Run: python benchmarks/bench_symbolic.py [--calls 2000]
-Targets: a 3-joint chain in seconds; ur5 with simplify=False (derive + lambdify) under a minute.
+Targets: any arm of up to 3 joints in seconds with the default simplification (minutes before it
+was bounded); ur5 with simplify=False (derive + lambdify) under a minute.
 """
 
 import argparse
@@ -31,6 +33,25 @@ JOINTS = "".join(
 FOUR = f'<robot name="four"><link name="base"/>{LINKS}{JOINTS}</robot>'
 
 
+def unaligned(n: int) -> str:
+    """A chain of n revolute joints about unaligned axes, each link with a full inertia and an
+    offset, rotated center of mass: the worst case for simplification."""
+    links = "".join(
+        f'<link name="u{i}"><inertial><origin xyz="0.1 0.02 {0.2 + 0.05 * i}" rpy="0.2 -0.1 0.4"/>'
+        f'<mass value="{1.5 + 0.2 * i}"/><inertia ixx="0.03" ixy="0.004" ixz="-0.002" '
+        'iyy="0.05" iyz="0.001" izz="0.04"/></inertial></link>'
+        for i in range(1, n + 1)
+    )
+    joints = "".join(
+        f'<joint name="k{i}" type="revolute"><parent link="{"base" if i == 1 else f"u{i - 1}"}"/>'
+        f'<child link="u{i}"/><origin xyz="0.2 0.1 0.3" rpy="0.7 {0.1 * i} -0.2"/>'
+        f'<axis xyz="{["0 0 1", "0 0.6 0.8", "1 1 0"][(i - 1) % 3]}"/>'
+        '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+        for i in range(1, n + 1)
+    )
+    return f'<robot name="unaligned{n}"><link name="base"/>{links}{joints}</robot>'
+
+
 def per_call(call, calls: int) -> float:
     """Best of five: microseconds per call."""
     return min(timeit.repeat(call, number=calls, repeat=5)) / calls * 1e6
@@ -47,6 +68,8 @@ def main() -> None:
     cases = [
         ("elbow", rd.load("elbow"), True),
         ("cylindrical", rd.load("cylindrical"), True),
+        ("2-joint unaligned", rd.from_urdf_string(unaligned(2)), True),
+        ("3-joint unaligned", rd.from_urdf_string(unaligned(3)), True),
         ("4-joint chain", rd.from_urdf_string(FOUR), False),
         ("ur5", rd.load("ur5"), False),
     ]

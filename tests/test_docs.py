@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_the_api_reference_covers_every_public_name():
     page = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
     documented = set(re.findall(r"^::: robodyn\.(\w+)$", page, re.M))
-    assert documented == set(rd.__all__) - {"__version__"}
+    assert documented == set(rd.__all__)  # __version__ too
 
 
 def test_every_page_is_in_the_navigation():

@@ -247,10 +247,11 @@ class LambdifiedDynamics:
 # --- derive ----------------------------------------------------------------------------------
 
 
-#: Entries with more operations than this (sympy.count_ops, after expanding) are left expanded
-#: by ``simplify=True``: trigsimp's cost grows steeply with size (a second at 50 operations,
-#: a minute at 300), so the bound keeps the default to seconds up to three joints.
-SIMPLIFY_OPS = 50
+#: ``simplify=True`` expands an entry of at most EXPAND_OPS operations (sympy.count_ops; larger
+#: ones stay as the recursion wrote them: expanding them takes seconds each) and trigsimps it
+#: when then at most SIMPLIFY_OPS: trigsimp's cost grows steeply with size (a second at 50
+#: operations, a minute at 300). The bounds keep the default to seconds up to three joints.
+EXPAND_OPS, SIMPLIFY_OPS = 600, 50
 
 
 def derive(
@@ -264,8 +265,8 @@ def derive(
 
     Args:
         arm: any loaded arm (continuous joints become angles), with its payloads and armature.
-        simplify: expand each entry and trigsimp those of at most :data:`SIMPLIFY_OPS`
-            operations (seconds up to three joints; use False beyond five).
+        simplify: expand and trigsimp the entries small enough for that to be cheap
+            (:data:`EXPAND_OPS`, :data:`SIMPLIFY_OPS`): seconds up to three joints.
         symbols: None (numbers from the model) or ``"inertial"``: each body's mass, first
             moments and inertia about its joint origin as symbols (``m_<link>``,
             ``mcx_<link>``, ..., ``Izz_<link>``), whose values are in :attr:`Derivation.values`.
@@ -332,11 +333,22 @@ def derive(
 
 
 def _tidy(expr: sp.Expr) -> sp.Expr:
-    """expr expanded, and trigsimp'd when that is cheap (at most SIMPLIFY_OPS operations)."""
+    """expr expanded and trigsimp'd where that is cheap (see EXPAND_OPS, SIMPLIFY_OPS)."""
+    if not _at_most(expr, EXPAND_OPS):
+        return expr
     expanded = sp.expand(expr)
-    if sp.count_ops(expanded) > SIMPLIFY_OPS:
+    if not _at_most(expanded, SIMPLIFY_OPS):
         return expanded
     return sp.trigsimp(expanded)
+
+
+def _at_most(expr: sp.Expr, size: int) -> bool:
+    """True when expr's tree has at most 3 * size nodes (about ``size`` operations), counted
+    with an early stop: sympy.count_ops walks a large tree whole, for minutes."""
+    for k, _ in enumerate(sp.preorder_traversal(expr)):
+        if k > 3 * size:
+            return False
+    return True
 
 
 def _ticked(bar: Any) -> Any:
