@@ -280,7 +280,7 @@ def test_show_refuses_a_trajectory_of_another_arm(capsys, tmp_path):
 
 def test_bench_rejects_zero_rounds(capsys):
     code, _, err = run(capsys, "bench", "--rounds", "0")
-    assert code == 2 and "--rounds and --number must be >= 1" in err
+    assert code == 2 and "--rounds must be an integer in [1, 1000], got 0" in err
 
 
 def test_bench_prints_the_table(capsys):

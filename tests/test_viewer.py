@@ -250,9 +250,9 @@ def test_an_unnamed_trajectory_of_the_right_width_is_shown(elbow_motion):
 
 def test_a_trajectory_without_samples_is_refused(elbow_motion, tmp_path):
     arm, traj = elbow_motion
-    empty = dataclasses.replace(
-        traj, **{k: getattr(traj, k)[:0] for k in ("t", "q", "qd", "qdd", "tau", "energy")}
-    )
+    empty = dataclasses.replace(traj)  # rd.Trajectory refuses to be made empty: empty it after
+    for key in ("t", "q", "qd", "qdd", "tau", "energy"):
+        setattr(empty, key, getattr(traj, key)[:0])
     viewer = Viewer(arm, live=False)
     with pytest.raises(rd.RobodynError, match="the trajectory has no samples"):
         viewer.save_html(tmp_path / "x.html", empty)

@@ -1,14 +1,21 @@
 """The ``robodyn`` command: one module per subcommand.
 
 Exit codes: 0 on success, 1 when a check fails, 2 on bad usage or bad input (the error's message
-on stderr, no traceback).
+on stderr, one line, no traceback), 141 when the reader of its output closed the pipe
+(``robodyn ... | head``: it stops quietly), 130 on Ctrl-C. Warnings print as one line each,
+without source lines; numerical RuntimeWarnings only when the command succeeds (when it fails,
+its error says what went wrong).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
 
 from robodyn.cli import (
     bench,
@@ -21,7 +28,7 @@ from robodyn.cli import (
     sweep,
     taskspace,
 )
-from robodyn.cli.common import EXIT_BAD_INPUT
+from robodyn.cli.common import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_INTERRUPTED
 from robodyn.errors import InertiaError, RobodynError
 
 _COMMANDS = (dynamics, check, simulate, show, taskspace, derive, sweep, bench, listing)
@@ -29,16 +36,55 @@ _COMMANDS = (dynamics, check, simulate, show, taskspace, derive, sweep, bench, l
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
-    parser = _parser()
-    args = parser.parse_args(argv)
     try:
-        return int(args.run(args))
-    except (RobodynError, FileNotFoundError) as err:
-        message = str(err)
-        if isinstance(err, InertiaError) and err.escapable:
-            message = message.replace("pass validate_inertia=False", "pass --no-validate-inertia")
-        print(f"robodyn {args.command}: error: {message}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        try:
+            return _run(argv)
+        finally:
+            sys.stdout.flush()  # a closed pipe shows here when the output was buffered
+    except BrokenPipeError:
+        # the reader (head, a pager) is gone: send what is left of the output nowhere (Python
+        # would flush it again at exit and complain) and stop quietly, as a shell tool does
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    args = _parser().parse_args(argv)
+    held: list[str] = []
+    with _one_line_warnings(args.command, held):
+        try:
+            code = int(args.run(args))
+        except (RobodynError, FileNotFoundError) as err:
+            message = " ".join(str(err).split())  # one line
+            if isinstance(err, InertiaError) and err.escapable:
+                message = message.replace(
+                    "pass validate_inertia=False", "pass --no-validate-inertia"
+                )
+            print(f"robodyn {args.command}: error: {message}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except KeyboardInterrupt:
+            return EXIT_INTERRUPTED
+    for line in held:
+        print(line, file=sys.stderr)
+    return code
+
+
+@contextmanager
+def _one_line_warnings(command: str, held: list[str]) -> Iterator[None]:
+    """Warnings as ``robodyn <command>: warning: <message>`` on stderr, no source lines;
+    RuntimeWarnings (numerical: an overflow, a 0/0) go to ``held``, to print on success."""
+
+    def show(message: Any, category: type[Warning], *args: Any, **kwargs: Any) -> None:
+        line = f"robodyn {command}: warning: {' '.join(str(message).split())}"
+        if issubclass(category, RuntimeWarning):
+            held.append(line)
+        else:
+            print(line, file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -46,6 +92,7 @@ def _parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(
         prog="robodyn",
+        epilog="Exit codes: 0 success, 1 a check failed, 2 bad usage or bad input.",
         description="Robot manipulator dynamics: tau = M(q) qdd + V(q, qd) + F(qd) + G(q).",
     )
     parser.add_argument("--version", action="version", version=f"robodyn {__version__}")

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from robodyn.checks import check_int
 from robodyn.cli.common import EXIT_OK
-from robodyn.errors import RobodynError
+
+#: Most interleaved rounds and calls per round ``robodyn bench`` takes.
+MAX_ROUNDS, MAX_NUMBER = 1000, 10_000_000
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -17,17 +20,28 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "model, interleaved, and print Markdown tables with the ratios.",
     )
     bench.add_argument("--robots", nargs="+", default=["ur5", "panda"], metavar="ARM")
-    bench.add_argument("--rounds", type=int, default=15, help="interleaved rounds (default 15)")
-    bench.add_argument("--number", type=int, default=20000, help="calls per round")
+    bench.add_argument(
+        "--rounds",
+        type=int,
+        default=15,
+        help=f"interleaved rounds (default 15, at most {MAX_ROUNDS})",
+    )
+    bench.add_argument(
+        "--number",
+        type=int,
+        default=20000,
+        help=f"calls per round (default 20000, at most {MAX_NUMBER})",
+    )
     bench.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from robodyn.bench import report
+    from robodyn.loading import load
 
-    if args.rounds < 1 or args.number < 1:
-        raise RobodynError(
-            f"--rounds and --number must be >= 1, got {args.rounds} and {args.number}"
-        )
-    print(report(args.robots, args.rounds, args.number, progress=True))
+    rounds = check_int(args.rounds, "--rounds", minimum=1, maximum=MAX_ROUNDS)
+    number = check_int(args.number, "--number", minimum=1, maximum=MAX_NUMBER)
+    for robot in args.robots:
+        load(robot)  # a bad name fails before any timing
+    print(report(args.robots, rounds, number, progress=True))
     return EXIT_OK

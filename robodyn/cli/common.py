@@ -1,17 +1,26 @@
-"""What the commands share: the ARM argument, loading it, printing arrays, writing pages."""
+"""What the commands share: the ARM argument, loading it, checking output paths and the
+optional modules a command needs (before its work), printing arrays, writing pages."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from robodyn.checks import check_path, check_writable
+from robodyn.optional import require
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
     from robodyn.simulation import Trajectory
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: A reader closed the pipe (``robodyn ... | head``): 128 + SIGPIPE, as the shell reports.
+EXIT_BROKEN_PIPE = 141
+#: Ctrl-C: 128 + SIGINT.
+EXIT_INTERRUPTED = 130
 UNITS = {"prismatic": "m"}  # every other joint type is an angle in [rad]
 
 
@@ -43,6 +52,42 @@ def load_arm(args: argparse.Namespace) -> Manipulator:
     from robodyn.loading import load
 
     return load(args.arm, gravity=args.gravity, validate_inertia=args.validate_inertia)
+
+
+def require_modules(args: argparse.Namespace, *modules: str, **by_flag: str) -> None:
+    """Import, before any work, the optional modules a command needs: ``modules`` always, and
+    ``by_flag[flag]`` (e.g. ``html="meshcat"``) when ``args.<flag>`` was given.
+
+    Raises:
+        MissingDependencyError: one is missing (its message names the extra).
+    """
+    for module in modules:
+        require(module, f"robodyn {args.command}")
+    for flag, module in by_flag.items():
+        if getattr(args, flag) is not None:
+            require(module, f"robodyn {args.command} --{flag}")
+
+
+def output_paths(args: argparse.Namespace, *flags: str) -> None:
+    """Refuse, before any work, an output path (``args.<flag>``) that is empty or cannot be
+    written; a flag not given is skipped.
+
+    Raises:
+        RobodynError: a bad path (named by its flag).
+    """
+    for flag in flags:
+        value = getattr(args, flag)
+        if value is not None:
+            check_writable(check_path(value, f"--{flag}"))
+
+
+def input_path(value: str | None, flag: str) -> Path | None:
+    """The path of an input flag (None when not given).
+
+    Raises:
+        InputError: empty or holding a NUL byte.
+    """
+    return None if value is None else check_path(value, flag)
 
 
 def format_array(label: str, value: np.ndarray) -> str:

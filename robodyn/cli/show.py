@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 import time
 
-from robodyn.cli.common import EXIT_OK, add_arm, load_arm, write_page
+from robodyn.cli.common import (
+    EXIT_OK,
+    add_arm,
+    input_path,
+    load_arm,
+    output_paths,
+    require_modules,
+    write_page,
+)
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -26,19 +34,25 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 def run(args: argparse.Namespace) -> int:
     from robodyn.simulation import Trajectory
-    from robodyn.viz.viewer import Viewer
+    from robodyn.viz import viewer as viewers
 
+    require_modules(args, "meshcat")
+    saved = input_path(args.traj, "--traj")
+    output_paths(args, "html")
     arm = load_arm(args)
-    traj = Trajectory.load(args.traj) if args.traj else None
-    if args.html:
-        viewer = Viewer(arm, live=False)
-        if args.q is not None:
-            viewer.show(args.q)
+    q = None if args.q is None else arm.joints.vector(args.q, "--q")
+    traj = None if saved is None else Trajectory.load(saved)
+    if traj is not None:
+        viewers.check_trajectory(arm, traj)
+    if args.html is not None:
+        viewer = viewers.Viewer(arm, live=False)
+        if q is not None:
+            viewer.show(q)
         write_page(viewer, args.html, traj)
         return EXIT_OK
-    with Viewer(arm, open=args.open) as viewer:
-        if args.q is not None:
-            viewer.show(args.q)
+    with viewers.Viewer(arm, open=args.open) as viewer:
+        if q is not None:
+            viewer.show(q)
         print(f"{arm.name} in Meshcat at {viewer.url} (127.0.0.1 only); Ctrl-C to stop")
         try:
             while True:

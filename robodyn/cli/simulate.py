@@ -9,9 +9,18 @@ import time
 import numpy as np
 
 from robodyn.actuators import Plant, actuated
-from robodyn.actuators.spec import load_spec
-from robodyn.checks import check_path, check_time, check_writable
-from robodyn.cli.common import EXIT_OK, add_arm, format_array, load_arm, write_arm_page
+from robodyn.actuators.spec import load_spec, toml_reader
+from robodyn.checks import check_path, check_time
+from robodyn.cli.common import (
+    EXIT_OK,
+    add_arm,
+    format_array,
+    input_path,
+    load_arm,
+    output_paths,
+    require_modules,
+    write_arm_page,
+)
 from robodyn.control import CONTROLLERS, TaskSpaceComputedTorque, Voltage, demo_controller
 from robodyn.manipulator import Manipulator
 from robodyn.simulation import Trajectory, simulate
@@ -85,12 +94,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def run(args: argparse.Namespace) -> int:
+    require_modules(args, html="meshcat", plot="matplotlib")
+    motors = input_path(args.motors, "--motors")
+    if motors is not None:
+        toml_reader()
     arm = load_arm(args)
     check_time(args.duration, "--duration")
-    for path in (args.out, args.csv, args.plot, args.html):
-        if path:  # refuse an unwritable path before the run, not after
-            check_writable(check_path(path, "path"))
-    if args.plot:
+    output_paths(args, "out", "csv", "plot", "html")  # before the run, not after
+    if args.plot is not None:
         check_image_path(check_path(args.plot, "--plot"))
     q0, q1 = default_goal(arm)
     if args.controller == "task-space" and args.q0 is None:
@@ -98,8 +109,8 @@ def run(args: argparse.Namespace) -> int:
     q0 = arm.joints.vector(args.q0 if args.q0 is not None else q0, "--q0")
     q1 = arm.joints.vector(args.q1 if args.q1 is not None else q1, "--q1")
     system: Manipulator | Plant = arm
-    if args.motors:
-        system = actuated(arm, load_spec(args.motors, arm.joint_names))
+    if motors is not None:
+        system = actuated(arm, load_spec(motors, arm.joint_names))
     controller, reference, what = demo_controller(system, args.controller, q0, q1, args.duration)
     if isinstance(system, Plant) and controller is not None:
         controller, what = Voltage(system, controller), f"{what}, in volts ({system!r})"
@@ -133,11 +144,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"{'peak ' + name:<16}= {np.abs(column).max():.4g} A")
         print(f"{'peak |u|':<16}= {np.abs(traj.u).max():.4g} ({', '.join(system.input_names)})")
     for path, write in ((args.out, traj.save), (args.csv, traj.to_csv)):
-        if path:
+        if path is not None:
             print(f"wrote {write(path)}")
-    if args.plot:
+    if args.plot is not None:
         print(f"wrote {traj.plot(args.plot, reference, currents)}")
-    if args.html:
+    if args.html is not None:
         write_arm_page(arm, args.html, traj, target_path(controller, traj))
     return EXIT_OK
 

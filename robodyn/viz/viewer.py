@@ -169,7 +169,7 @@ class Viewer:
     def draw_trail(self, traj: Trajectory) -> None:
         """Draw the end effector's path over the trajectory as a line."""
 
-        _check_width(self.arm, traj)
+        check_trajectory(self.arm, traj)
         self.draw_path(np.array([self._tool_position(q) for q in traj.q]), "trail", TRAIL_COLOR)
 
     def draw_path(self, points: ArrayLike, name: str = "target", color: int = TARGET_COLOR) -> None:
@@ -257,7 +257,7 @@ class Viewer:
 
     def _frames(self, traj: Trajectory, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """Times (from 0) and joint positions at FPS frames per second of playback."""
-        _check_width(self.arm, traj)
+        check_trajectory(self.arm, traj)
         speed = check_scalar(speed, "speed", minimum=1e-3, maximum=1e3)
         t = np.asarray(traj.t, dtype=float) - traj.t[0]
         frames = t[-1] / speed * FPS
@@ -382,7 +382,7 @@ def _checked_url(url: object) -> str:
     return url
 
 
-def _check_width(arm: Manipulator, traj: Trajectory) -> None:
+def check_trajectory(arm: Manipulator, traj: Trajectory) -> None:
     """Refuse anything but a trajectory of ``arm``: its joint columns, and its robot and joint
     names when it has them (a hand-built trajectory may have none).
 
