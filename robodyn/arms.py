@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from robodyn.checks import check_scalar
-from robodyn.errors import InputError
+from robodyn.checks import check_path, check_scalar
+from robodyn.errors import InputError, RobodynError
 from robodyn.manipulator import Manipulator
 from robodyn.urdf import MAX_MAGNITUDE, ROBODYN_NAMESPACE
 
@@ -262,19 +262,42 @@ _WRITERS: dict[str, Callable[[], str]] = {
 
 
 def default_urdf(name: str) -> str:
-    """URDF text of textbook arm ``name`` with default parameters (what models/ holds)."""
+    """URDF text of textbook arm ``name`` with default parameters (what models/ holds).
+
+    Raises:
+        InputError: name is not one of ARM_NAMES.
+    """
+    if not isinstance(name, str) or name not in _WRITERS:
+        raise InputError(
+            f"default_urdf needs the name of a textbook arm: {', '.join(ARM_NAMES[:-1])} or "
+            f"{ARM_NAMES[-1]}, got {name!r:.40}",
+            argument="name",
+            expected=" | ".join(ARM_NAMES),
+            got=repr(name)[:40],
+        )
     return _WRITERS[name]()
 
 
 def write_models(directory: str | Path) -> list[Path]:
-    """Write ``<name>.urdf`` for every textbook arm with default parameters into ``directory``."""
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
+    """Write ``<name>.urdf`` for every textbook arm with default parameters into ``directory``
+    (made if missing); returns the paths written.
+
+    Raises:
+        InputError: directory is no path (str or pathlib.Path).
+        RobodynError: the folder cannot be made or written.
+    """
+    directory = check_path(directory, "directory")
     paths = []
-    for name in ARM_NAMES:
-        path = directory / f"{name}.urdf"
-        path.write_text(default_urdf(name), encoding="utf-8")
-        paths.append(path)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        for name in ARM_NAMES:
+            path = directory / f"{name}.urdf"
+            path.write_text(default_urdf(name), encoding="utf-8")
+            paths.append(path)
+    except OSError as err:
+        raise RobodynError(
+            f"cannot write the textbook arms into {str(directory)!r}: {err.strerror or err}"
+        ) from err
     return paths
 
 

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robodyn.checks import check_arm, check_int, require_joints
+from robodyn.checks import check_arm, check_bool, check_int, require_joints
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -183,10 +183,12 @@ def check_properties(
         progress: show a progress bar (tqdm) on stderr.
 
     Raises:
-        InputError: samples is not an integer >= 1, or seed not an integer >= 0.
+        InputError: samples is not an integer >= 1, seed not an integer >= 0, or progress
+            not a bool.
         RobodynError: the arm has no moving joints.
     """
     check_arm(arm, "check_properties", plants=True)
+    progress = check_bool(progress, "progress")
     arm = getattr(arm, "equivalent", arm)  # a plant: its mechanical part, in joint torques
     samples = check_int(samples, "samples", minimum=1, maximum=10**7)
     seed = check_int(seed, "seed", minimum=0)

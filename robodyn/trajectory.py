@@ -22,6 +22,7 @@ from robodyn.checks import (
     MAX_INPUT,
     MIN_TIME,
     as_float_array,
+    check_arm,
     check_time,
     checked_vector,
     rigid_transform,
@@ -94,7 +95,12 @@ def default_goal(arm: Manipulator) -> tuple[Array, Array]:
     """(q0, q1), each shape (n,), of a demonstration motion (``robodyn simulate``): q0 in the
     middle of the limits (0 for unlimited angles); q1 moves joint i by a fraction
     (1, -0.75, 0.5, -0.6, 0.8, -0.4, 0.3, -0.9, repeating) of a quarter of its range (at most
-    1 rad or 1 m), inside the limits, so that no two joints draw the same curve."""
+    1 rad or 1 m), inside the limits, so that no two joints draw the same curve.
+
+    Raises:
+        InputError: arm is no arm (rd.Manipulator) or plant (rd.actuated).
+    """
+    check_arm(arm, "default_goal", plants=True)
     lower, upper = arm.position_limits
     finite = np.isfinite(lower) & np.isfinite(upper)
     q0 = np.where(finite, (lower + upper) / 2, 0.0)

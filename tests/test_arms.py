@@ -160,3 +160,29 @@ def test_arm_friction_parameters_reach_the_model():
     arm = rd.arms.cylindrical(damping=[0.1, 0.2, 0.3], friction=0.5)
     np.testing.assert_array_equal(arm.damping, [0.1, 0.2, 0.3])
     np.testing.assert_array_equal(arm.friction, [0.5, 0.5, 0.5])
+
+
+@pytest.mark.parametrize("name", ["scara", ["elbow"], None, 3])
+def test_default_urdf_refuses_a_name_that_is_no_textbook_arm(name):
+    with pytest.raises(rd.InputError, match="textbook arm: cylindrical, elbow or polar"):
+        arms.default_urdf(name)
+
+
+@pytest.mark.parametrize("directory", [3, None, b"models", ""])
+def test_write_models_refuses_what_is_no_folder_path(directory):
+    with pytest.raises(rd.InputError, match="directory"):
+        arms.write_models(directory)
+
+
+def test_write_models_refuses_a_folder_it_cannot_make_or_write(tmp_path):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(rd.RobodynError, match="cannot write the textbook arms into .*file"):
+        arms.write_models(tmp_path / "file")
+    with pytest.raises(rd.RobodynError, match="cannot write the textbook arms into .*file"):
+        arms.write_models(tmp_path / "file" / "below")
+
+
+def test_write_models_writes_what_default_urdf_gives(tmp_path):
+    paths = arms.write_models(tmp_path / "new")
+    assert [p.name for p in paths] == ["cylindrical.urdf", "elbow.urdf", "polar.urdf"]
+    assert paths[1].read_text() == arms.default_urdf("elbow")

@@ -558,13 +558,6 @@ KNOWN_FAULTS = {
     "Plant.joint_torques": "unchecked fast path",
     "Plant.joint_torques_of": "unchecked fast path",
     # records and descriptions built without validation
-    "Trajectory.plot(reference, currents)": "raw TypeError for bad currents",
-    "arms.default_urdf": "raw KeyError",
-    "arms.write_models": "raw TypeError for a non-path",
-    "trajectory.default_goal": "raw AttributeError for a non-arm",
-    "control.demo_controller": "raw ValueError",
-    "control.demo_controller(arm)": "raw AttributeError for a non-arm",
-    "check_properties(progress)": "takes NaN as progress",
     "Viewer.save_html(options)": "takes NaN as trail/frames (robodyn/viz: another owner)",
     "Viewer.show": "raw errors (robodyn/viz: another owner)",
 }

@@ -150,3 +150,9 @@ def test_an_arm_without_moving_joints_is_refused_by_what_needs_them():
         arm.regressor([], [], [])
     with pytest.raises(rd.RobodynError, match="identify needs moving joints"):
         rd.identify(arm, np.zeros((3, 0)), np.zeros((3, 0)), np.zeros((3, 0)), np.zeros((3, 0)))
+
+
+@pytest.mark.parametrize("progress", [float("nan"), 1, "yes", None])
+def test_check_properties_takes_only_a_bool_as_progress(progress):
+    with pytest.raises(rd.InputError, match="progress must be True or False"):
+        rd.check_properties(rd.arms.elbow(), 2, 0, progress=progress)

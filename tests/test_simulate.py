@@ -556,3 +556,28 @@ def test_a_trajectory_built_by_hand_from_lists_holds_float_arrays(traj):
     np.testing.assert_array_equal(built.u, traj.tau)  # u defaults to tau
     assert built.actuator_state.shape == (len(traj), 0)
     assert built.joint_names == ["theta1", "theta2"]
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"reference": 3.0}, r"reference must be a callable t -> \(q_d, qd_d, qdd_d\)"),
+        ({"reference": lambda t: None}, r"reference\(t\) must return \(q_d, qd_d, qdd_d\)"),
+        ({"reference": lambda t: ([0.0, np.nan],)}, r"reference\(0\)\[0\] holds NaN"),
+        ({"reference": lambda t: ([0.0],)}, r"reference\(0\)\[0\] has shape \(1,\)"),
+        ({"currents": 3}, r"currents must be \(names, values\)"),
+        ({"currents": (["i"], np.zeros((51, 2)))}, r"currents' values have shape \(51, 2\)"),
+        ({"currents": ([1], np.zeros((51, 1)))}, "currents' names must be a list of str"),
+        ({"currents": (["i"], np.full((51, 1), np.inf))}, "currents' values hold NaN"),
+        ({"currents": (["i"], "x")}, "currents' values must hold real numbers"),
+    ],
+)
+def test_plot_refuses_a_bad_reference_or_bad_currents(traj, tmp_path, options, match):
+    with pytest.raises(rd.InputError, match=match):
+        traj.plot(tmp_path / "run.png", **options)
+    assert not (tmp_path / "run.png").exists()
+
+
+def test_plot_draws_motor_currents_given_as_lists(traj, tmp_path):
+    currents = (["theta1.i"], np.linspace(0, 1, len(traj)).reshape(-1, 1).tolist())
+    assert traj.plot(tmp_path / "run.png", currents=currents).stat().st_size > 0

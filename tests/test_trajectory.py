@@ -74,3 +74,16 @@ def test_via_points_refuse_huge_points_and_times_too_close():
         trajectory.via_points([0.0, 1e-300], [[0.0], [1.0]])
     with pytest.raises(rd.InputError, match="times must be finite times within"):
         trajectory.via_points([0.0, np.nan], [[0.0], [1.0]])
+
+
+@pytest.mark.parametrize("arm", ["elbow", None, 3.0])
+def test_default_goal_refuses_what_is_no_arm(arm):
+    with pytest.raises(rd.InputError, match="default_goal needs an arm .* or a plant"):
+        rd.trajectory.default_goal(arm)
+
+
+def test_default_goal_of_a_plant_is_its_arms():
+    arm = rd.arms.elbow()
+    plant = rd.actuated(arm, [rd.actuators.DCMotor(0.05, 0.05, 1.0, gear=50), None])
+    for a, b in zip(rd.trajectory.default_goal(plant), rd.trajectory.default_goal(arm)):
+        np.testing.assert_array_equal(a, b)

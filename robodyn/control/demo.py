@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from robodyn.checks import check_arm, check_time
 from robodyn.control.base import Array
 from robodyn.control.joint import PD, ComputedTorque, PDGravity
 from robodyn.control.task import TaskSpaceComputedTorque
@@ -24,7 +25,22 @@ def demo_controller(
     at 10 rad/s) tracking a quintic that arrives at 3/4 of the duration; PD or PD plus gravity
     with gains 100 and 20 scaled by M(q1)'s diagonal (each joint's inertia), regulating to q1;
     task-space computed torque (the same gains) moving the tool along a straight-line quintic
-    (a pose quintic with six axes) from its pose at q0 to its pose at q1; or no control."""
+    (a pose quintic with six axes) from its pose at q0 to its pose at q1; or no control.
+
+    Raises:
+        InputError: arm is no arm or plant, kind none of CONTROLLERS, q0 or q1 no finite
+            vector of shape (n,), duration no time >= 1 ns; each checked whatever the kind.
+    """
+    check_arm(arm, "demo_controller", plants=True)
+    if not isinstance(kind, str) or kind not in CONTROLLERS:
+        raise InputError(
+            f"controller {kind!r:.40} is unknown; valid: {', '.join(CONTROLLERS)}",
+            argument="controller",
+            expected=" | ".join(CONTROLLERS),
+            got=repr(kind)[:40],
+        )
+    q0, q1 = arm.joints.vector(q0, "q0"), arm.joints.vector(q1, "q1")
+    duration = check_time(duration, "duration")
     if kind == "computed-torque":
         reference = quintic(q0, q1, 0.75 * duration)
         controller = ComputedTorque(arm, reference, Kp=100.0, Kv=20.0)
@@ -53,11 +69,4 @@ def demo_controller(
         tracker = TaskSpaceComputedTorque(getattr(arm, "equivalent", arm), task, Kp=100.0, Kv=20.0)
         what = f"task-space computed torque moving the tool ({', '.join(axes)}) along a quintic"
         return tracker, None, f"{what} in {0.75 * duration:g} s"
-    if kind == "none":
-        return None, None, "free motion"
-    raise InputError(
-        f"controller {kind!r} is unknown; valid: {', '.join(CONTROLLERS)}",
-        argument="controller",
-        expected=" | ".join(CONTROLLERS),
-        got=repr(kind),
-    )
+    return None, None, "free motion"

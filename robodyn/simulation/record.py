@@ -12,7 +12,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import as_float_array, check_path, check_writable
+from robodyn.checks import (
+    as_float_array,
+    check_callable,
+    check_path,
+    check_writable,
+    checked_vector,
+)
 from robodyn.errors import InputError, RobodynError
 
 Array = NDArray[np.float64]
@@ -173,16 +179,77 @@ class Trajectory:
         reference: Callable[[float], Any] | None = None,
         currents: tuple[list[str], Array] | None = None,
     ) -> Path:
-        """Write a PNG (or PDF, SVG) of joint positions (and the reference, if given), torques
-        and energy, and of motor currents if given (names and values of shape (N, m), as
-        ``Plant.motor_currents`` returns them).
+        """Write a PNG (or PDF, SVG) of joint positions (and the reference's q_d, if given),
+        torques and energy, and of motor currents if given (names and values of shape (N, m),
+        as ``Plant.motor_currents`` returns them).
 
         Raises:
+            InputError: a reference that is no callable t -> (q_d, qd_d, qdd_d) with finite q_d
+                of shape (n,) at every sample, or currents that are not (names, finite values
+                of shape (N, len(names))).
             RobodynError: matplotlib is missing, or the path's format is not an image format.
         """
-        from robodyn.viz.plotting import plot_trajectory
+        from robodyn.viz.plotting import check_image_path, plot_trajectory
 
-        return plot_trajectory(self, check_path(path, "path"), reference, currents)
+        path = check_image_path(check_path(path, "path"))
+        desired = None if reference is None else self._desired(reference)
+        return plot_trajectory(self, path, desired, _checked_currents(currents, len(self.t)))
+
+    def _desired(self, reference: Callable[[float], Any]) -> Array:
+        """The reference's q_d at every sample, (N, n).
+
+        Raises:
+            InputError: reference is no callable, or returns anything but (q_d, ...) with q_d
+                finite of shape (n,).
+        """
+        check_callable(reference, "reference", "t -> (q_d, qd_d, qdd_d)")
+        n = self.q.shape[1]
+        rows = []
+        for tk in self.t.tolist():
+            out = reference(tk)
+            if not isinstance(out, (tuple, list)) or not out:
+                raise InputError(
+                    f"reference(t) must return (q_d, qd_d, qdd_d), got {out!r:.60} at t = {tk:g}",
+                    argument="reference",
+                    expected="t -> (q_d, qd_d, qdd_d)",
+                    got=repr(out)[:60],
+                )
+            rows.append(checked_vector(out[0], f"reference({tk:g})[0]", n))
+        return np.array(rows).reshape(len(self.t), n)
+
+
+def _checked_currents(currents: Any, N: int) -> tuple[list[str], Array] | None:
+    """Motor currents to plot, (names, values (N, m)), as a list of str and a float64 array.
+
+    Raises:
+        InputError: anything else, saying what came.
+    """
+    if currents is None:
+        return None
+    expected = f"(names, values): a list of m str and finite values of shape ({N}, m)"
+
+    def refuse(message: str, got: str) -> InputError:
+        return InputError(f"currents{message}", argument="currents", expected=expected, got=got)
+
+    if not isinstance(currents, (tuple, list)) or len(currents) != 2:
+        raise refuse(f" must be {expected}, got {currents!r:.60}", repr(currents)[:60])
+    names, values = currents
+    if not isinstance(names, (tuple, list)) or not all(isinstance(x, str) for x in names):
+        raise refuse(f"' names must be a list of str, got {names!r:.60}", repr(names)[:60])
+    try:
+        values = as_float_array(values, "currents")
+    except InputError as err:
+        got = repr(values)[:60]
+        raise refuse(f"' values must hold real numbers, got {got}", got) from err
+    if values.shape != (N, len(names)):
+        raise refuse(
+            f"' values have shape {values.shape}, expected {(N, len(names))}: one column per "
+            "name, one row per sample",
+            f"shape {values.shape}",
+        )
+    if not np.isfinite(values).all():
+        raise refuse("' values hold NaN or infinity", "non-finite values")
+    return list(names), values
 
 
 def is_empty(value: Any) -> bool:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -47,12 +46,12 @@ def pyplot(feature: str) -> Any:
 def plot_trajectory(
     trajectory: Trajectory,
     path: Path,
-    reference: Callable[[float], Any] | None = None,
+    desired: np.ndarray | None = None,
     currents: tuple[list[str], np.ndarray] | None = None,
 ) -> Path:
-    """Write a PNG with three panels: joint positions (dashed: the reference, if given),
-    joint torques, and energy; a fourth with motor currents (names, (N, m) values [A]) when
-    given. Returns the path written.
+    """Write a PNG with three panels: joint positions (dashed: the desired ones (N, n), if
+    given), joint torques, and energy; a fourth with motor currents (names, (N, m) values [A])
+    when given. Returns the path written.
 
     Raises:
         MissingDependencyError: matplotlib is missing.
@@ -71,8 +70,7 @@ def plot_trajectory(
         axes[3].set_ylabel("motor current [A]")
         axes[3].legend(currents[0], loc="best", fontsize="small")  # type: ignore[index]
     lines = ax_q.plot(t, trajectory.q)
-    if reference is not None:
-        desired = np.array([reference(tk)[0] for tk in t])
+    if desired is not None:
         for line, column in zip(lines, desired.T):
             ax_q.plot(t, column, "--", color=line.get_color(), linewidth=1)
     ax_q.set_ylabel("q [rad] or [m]")
@@ -83,7 +81,7 @@ def plot_trajectory(
     ax_e.set_ylabel("energy [J]")
     axes[-1].set_xlabel("t [s]")
     title = f"{trajectory.robot}: {len(t) - 1} steps over {trajectory.duration:g} s"
-    ax_q.set_title(title + (" (dashed: reference)" if reference is not None else ""))
+    ax_q.set_title(title + (" (dashed: reference)" if desired is not None else ""))
     for ax in axes:
         ax.grid(True, alpha=0.3)
     figure.tight_layout()
