@@ -84,6 +84,13 @@ def test_motors_without_a_toml_reader_exit_2_before_the_run(capsys, tmp_path, mo
     assert_one_line_error(code, err, r"needs tomli.*robodyn\[toml\]")
 
 
+def test_a_missing_input_file_is_named_in_words(capsys, tmp_path):
+    missing = tmp_path / "motors.toml"
+    code, _, err = run(capsys, "simulate", "elbow", "--motors", str(missing))
+    assert_one_line_error(code, err, f"no file at '{missing}'")
+    assert "Errno" not in err
+
+
 @pytest.mark.parametrize(
     ("command", "flag"),
     [

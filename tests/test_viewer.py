@@ -425,3 +425,23 @@ def test_a_plot_without_matplotlib_names_the_extra(elbow_motion, monkeypatch, tm
     monkeypatch.setitem(sys.modules, "matplotlib", None)
     with pytest.raises(rd.MissingDependencyError, match=r"needs matplotlib.*robodyn\[viz\]"):
         elbow_motion[1].plot(tmp_path / "run.png")
+
+
+@pytest.mark.parametrize("q", [np.array([[1.0, 2.0]]), np.zeros((2, 2)), [[0.1, 0.2], [0.3, 0.4]]])
+def test_show_refuses_stacked_rows(elbow_motion, q):
+    viewer = Viewer(elbow_motion[0], live=False)
+    with pytest.raises(
+        rd.InputError,
+        match=r"q has shape \(\d, 2\): stacked states .* pass one state of shape \(2,\)",
+    ):
+        viewer.show(q)
+
+
+@pytest.mark.parametrize("option", ["trail", "frames"])
+@pytest.mark.parametrize("value", [float("nan"), 1, "yes", None])
+def test_save_html_takes_only_bools_as_trail_and_frames(elbow_motion, tmp_path, option, value):
+    arm, traj = elbow_motion
+    viewer = Viewer(arm, live=False)
+    with pytest.raises(rd.InputError, match=f"{option} must be True or False"):
+        viewer.save_html(tmp_path / "page.html", traj, **{option: value})
+    assert not (tmp_path / "page.html").exists()

@@ -57,6 +57,8 @@ def _run(argv: Sequence[str] | None) -> int:
             code = int(args.run(args))
         except (RobodynError, FileNotFoundError) as err:
             message = " ".join(str(err).split())  # one line
+            if isinstance(err, FileNotFoundError) and err.filename is not None:
+                message = f"no file at {err.filename!r}"  # not "[Errno 2] No such file..."
             if isinstance(err, InertiaError) and err.escapable:
                 message = message.replace(
                     "pass validate_inertia=False", "pass --no-validate-inertia"
