@@ -558,8 +558,6 @@ KNOWN_FAULTS = {
     "Plant.joint_torques": "unchecked fast path",
     "Plant.joint_torques_of": "unchecked fast path",
     # records and descriptions built without validation
-    "Viewer.save_html(options)": "takes NaN as trail/frames (robodyn/viz: another owner)",
-    "Viewer.show": "raw errors (robodyn/viz: another owner)",
 }
 
 

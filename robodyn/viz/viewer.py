@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from robodyn.checks import as_float_array, check_arm, check_path, check_scalar
+from robodyn.checks import as_float_array, check_arm, check_bool, check_path, check_scalar
 from robodyn.errors import RobodynError
 from robodyn.urdf import captured_stderr, parser_reason, without_source_paths
 from robodyn.viz.page import write_page
@@ -127,8 +127,12 @@ class Viewer:
     # --- drawing -------------------------------------------------------------------------
 
     def show(self, q: ArrayLike) -> None:
-        """Draw the arm at joint positions q, shape (n,)."""
-        config = self.arm.to_pinocchio(q)
+        """Draw the arm at joint positions q, shape (n,) (one state: no stacked rows).
+
+        Raises:
+            InputError: q is no finite vector of shape (n,).
+        """
+        config = self.arm.to_pinocchio(self.arm.joints.vector(q, "q"))
         self._viz.display(config)
         self._config = config
         self._update_frames(config)
@@ -206,10 +210,12 @@ class Viewer:
         joint frames. Returns the path written.
 
         Raises:
+            InputError: trail or frames not a bool.
             RobodynError: a trajectory of another arm or without samples, or a path that
                 cannot be written.
         """
         path = check_path(path, "path")
+        trail, frames = check_bool(trail, "trail"), check_bool(frames, "frames")
         if frames:
             self.show_frames()
         if traj is not None:
