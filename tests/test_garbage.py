@@ -557,7 +557,6 @@ KNOWN_FAULTS = {
     "Plant.actuator_energies": "unchecked fast path",
     "Plant.joint_torques": "unchecked fast path",
     "Plant.joint_torques_of": "unchecked fast path",
-    # records and descriptions built without validation
 }
 
 
