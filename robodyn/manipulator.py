@@ -463,26 +463,37 @@ class Manipulator:
 
     def acceleration_function(
         self, data: pin.Data | None = None
-    ) -> Callable[[Vector, Vector, Vector], Vector]:
-        """``qdd = fd(q, qd, tau)``: forward dynamics without argument checks, for integrators
-        that make their own float64 arrays of shape (n,). It computes in ``data`` (a new Data
-        by default), so each thread can have its own. Its result is non-finite where M(q) is
-        singular; it is Pinocchio's ABA itself when no friction or continuous joint needs
-        adding (then it returns a view into ``data``: copy what you keep)."""
-        model, data = self._model, data if data is not None else self.create_data()
-        if self._identity_map and not (self._has_damping or self._has_coulomb):
-            return functools.partial(_aba, model, data)
-        aba, to_config = _aba, self.joints.to_config
-        damping, coulomb = self._damping, self._friction
-        has_damping, has_coulomb = self._has_damping, self._has_coulomb
-        identity = self.joints.identity_map
+    ) -> Callable[[ArrayLike, ArrayLike, ArrayLike], Vector]:
+        """``qdd = fd(q, qd, tau)``, shape (n,): :meth:`forward_dynamics` computed in ``data``
+        (a new Data by default), so each thread can have its own; fd checks its arguments as
+        forward_dynamics does (one state, not stacked rows) and returns a fresh array.
+        Integrators step through :func:`acceleration_kernel`, the same without checks.
 
-        def fd(q: Vector, qd: Vector, tau: Vector) -> Vector:
-            if has_damping:
-                tau = tau - damping * qd
-            if has_coulomb:
-                tau = tau - coulomb * np.sign(qd)
-            return aba(model, data, q if identity else to_config(q), qd, tau)
+        Raises:
+            InputError: data is neither None nor a pinocchio.Data of this arm's model (and fd:
+                q, qd, tau not finite of shape (n,)); SingularInertiaError (fd): M(q) singular.
+        """
+        model = self._model
+        if data is not None and not (
+            isinstance(data, pin.Data)
+            and data.M.shape == (model.nv, model.nv)
+            and len(data.oMi) == model.njoints
+        ):
+            raise InputError(
+                f"data must be None or a pinocchio.Data of {self.name}'s model "
+                f"(arm.create_data()), got {type(data).__name__}",
+                argument="data",
+                expected=f"None or {self.name}'s pinocchio.Data",
+                got=type(data).__name__,
+            )
+        kernel, vectors, name = acceleration_kernel(self, data), self.joints.vectors, self.name
+
+        def fd(q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> Vector:
+            q, qd, tau = vectors(q, qd, tau, _FD_NAMES)
+            qdd = np.array(kernel(q, qd, tau), dtype=np.float64)
+            if not all_finite(qdd):
+                raise SingularInertiaError.at(name, q)
+            return qdd
 
         return fd
 
@@ -721,6 +732,33 @@ def _build_model(parsed: ParsedURDF, source: str) -> pin.Model:
     raise URDFError(
         f"{source}: Pinocchio cannot build robot {parsed.name!r}: {reason}"
     ) from failure
+
+
+def acceleration_kernel(
+    arm: Manipulator, data: pin.Data | None = None
+) -> Callable[[Vector, Vector, Vector], Vector]:
+    """``qdd = fd(q, qd, tau)``: the arm's forward dynamics without argument checks, robodyn's
+    internal interface for its integrators (robodyn.simulation), which make their own float64
+    arrays of shape (n,); users call ``arm.acceleration_function``. It computes in ``data`` (a
+    new Data by default), so each thread can have its own. Its result is non-finite where M(q)
+    is singular; it is Pinocchio's ABA itself when no friction or continuous joint needs
+    adding (then it returns a view into ``data``: copy what you keep)."""
+    model, data = arm._model, data if data is not None else arm.create_data()
+    if arm._identity_map and not (arm._has_damping or arm._has_coulomb):
+        return functools.partial(_aba, model, data)
+    aba, to_config = _aba, arm.joints.to_config
+    damping, coulomb = arm._damping, arm._friction
+    has_damping, has_coulomb = arm._has_damping, arm._has_coulomb
+    identity = arm.joints.identity_map
+
+    def fd(q: Vector, qd: Vector, tau: Vector) -> Vector:
+        if has_damping:
+            tau = tau - damping * qd
+        if has_coulomb:
+            tau = tau - coulomb * np.sign(qd)
+        return aba(model, data, q if identity else to_config(q), qd, tau)
+
+    return fd
 
 
 def _geometry_only(complaint: str) -> bool:

@@ -4,6 +4,7 @@ faults of the actuator surface (bad parameters, bad user actuators, bad samples)
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -349,3 +350,139 @@ def test_a_torque_law_inside_voltage_returning_garbage_stops_simulate_clearly(re
         rd.SimulationError, match=rf"at t = 0 s the torque law returned .*{got}.*shape \(2,\)"
     ):
         rd.simulate(plant, [0.1, 0.2], [0, 0], 0.01, controller=law)
+
+
+# --- the protocol's checks: what a user calling an actuator gets -----------------------------
+
+_PROTOCOL_ACTUATORS = {
+    "DCMotor": lambda: DCMotor(**MOTOR, L=1e-3),
+    "Hydraulic": lambda: Hydraulic(**CYLINDER, valve_time_constant=0.01),
+    "user's TorqueLag": lambda: TorqueLag(0.1),
+    "the base's defaults": lambda: _Stateless(),
+}
+
+
+class _Stateless(Actuator):
+    """A torque source without states that keeps every default but torque."""
+
+    def torque(self, qd, z, u):
+        return float(u)
+
+
+def _rest(actuator: Actuator) -> np.ndarray:
+    return np.full(len(actuator.state_names), 0.5)
+
+
+@pytest.mark.parametrize("kind", _PROTOCOL_ACTUATORS)
+@pytest.mark.parametrize("method", ["torque", "derivative", "current", "power_loss", "input_power"])
+@pytest.mark.parametrize(
+    ("bad", "match"),
+    [
+        ({"qd": math.nan}, "qd must be a finite number"),
+        ({"u": "1"}, "u must be a finite number"),
+        ({"u": True}, "u must be a finite number"),
+        ({"z": "z"}, r"z \(the states .*\) must hold real numbers"),
+        ({"z": [0.5] * 3}, r"z \(the states .*\) has shape \(3,\)"),
+    ],
+)
+def test_the_protocol_methods_refuse_garbage_saying_what_came(kind, method, bad, match):
+    actuator = _PROTOCOL_ACTUATORS[kind]()
+    arguments = {"qd": 0.1, "z": _rest(actuator), "u": 0.2, **bad}
+    with pytest.raises(rd.InputError, match=match):
+        getattr(actuator, method)(arguments["qd"], arguments["z"], arguments["u"])
+
+
+@pytest.mark.parametrize("kind", ["DCMotor", "Hydraulic", "user's TorqueLag"])
+@pytest.mark.parametrize("method", ["torque", "derivative", "current", "power_loss", "input_power"])
+@pytest.mark.parametrize("bad", [math.nan, math.inf, 1e300])
+def test_the_protocol_methods_refuse_states_that_are_not_finite(kind, method, bad):
+    actuator = _PROTOCOL_ACTUATORS[kind]()
+    z = _rest(actuator)
+    z[-1] = bad
+    with pytest.raises(rd.InputError, match=r"z \(the states .*\) holds NaN, infinity"):
+        getattr(actuator, method)(0.1, z, 0.2)
+
+
+@pytest.mark.parametrize("kind", _PROTOCOL_ACTUATORS)
+def test_stored_energy_refuses_states_of_the_wrong_shape_or_not_finite(kind):
+    actuator = _PROTOCOL_ACTUATORS[kind]()
+    k = len(actuator.state_names)
+    with pytest.raises(rd.InputError, match=rf"has shape \({k + 1},\), expected \({k},\)"):
+        actuator.stored_energy(np.zeros(k + 1))
+    with pytest.raises(rd.InputError, match="must hold real numbers"):
+        actuator.stored_energy("z")
+    if k:
+        with pytest.raises(rd.InputError, match="holds NaN"):
+            actuator.stored_energy([math.nan] * k)
+
+
+def test_the_motors_voltage_and_the_valves_opening_refuse_what_is_not_a_finite_number():
+    with pytest.raises(rd.InputError, match="v must be a finite number"):
+        DCMotor(**MOTOR).voltage(math.nan)
+    cylinder = Hydraulic(**CYLINDER, valve_time_constant=0.01)
+    with pytest.raises(rd.InputError, match="u must be a finite number"):
+        cylinder.opening(math.inf, [0.0, 0.1])
+    with pytest.raises(rd.InputError, match=r"has shape \(1,\), expected \(2,\)"):
+        cylinder.opening(0.1, [0.0])
+    assert cylinder.opening(0.3, [0.0, 0.1]) == 0.1  # the valve's state, not the input
+    assert Hydraulic(**CYLINDER, opening_limit=0.2).opening(0.3, [0.0]) == 0.2
+
+
+def test_a_user_subclass_keeps_its_own_signatures_and_values_under_the_checks():
+    """The checks wrap what the subclass defines, without a super() call: same signature,
+    same values (from lists too), the closed form of the lag: T tau' = u - tau."""
+    lag = TorqueLag(0.1)
+    for name in ("torque", "derivative", "stored_energy"):
+        raw = vars(TorqueLag)[name].__wrapped__
+        assert inspect.signature(getattr(TorqueLag, name)) == inspect.signature(raw)
+    assert lag.torque(0.0, [0.7], 1.0) == 0.7
+    np.testing.assert_allclose(lag.derivative(0.0, [0.7], 1.0), [(1.0 - 0.7) / 0.1])
+    assert lag.stored_energy([0.7]) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("returns", "got"),
+    [(None, "None"), (math.nan, "nan"), ("ab", "'ab'"), (math.inf, "inf")],
+)
+def test_a_user_actuator_returning_garbage_when_called_is_an_input_error(returns, got):
+    class Broken(TorqueLag):
+        def torque(self, qd, z, u):
+            return returns
+
+        def derivative(self, qd, z, u):
+            return [returns]
+
+    with pytest.raises(rd.InputError, match=rf"Broken.torque returned {got} at qd = 0.1"):
+        Broken(0.1).torque(0.1, [0.0], 0.0)
+    with pytest.raises(rd.InputError, match="Broken.derivative returned .* expected 1 finite"):
+        Broken(0.1).derivative(0.1, [0.0], 0.0)
+
+
+def test_the_kernels_are_the_protocol_as_written_without_checks():
+    from robodyn.actuators.base import actuator_kernels
+
+    motor = DCMotor(**MOTOR, L=1e-3)
+    unchecked = actuator_kernels(motor)
+    z = np.array([0.4])
+    assert unchecked.torque(0.1, z, 0.2) == motor.torque(0.1, z, 0.2)
+    np.testing.assert_array_equal(unchecked.derivative(0.1, z, 0.2), motor.derivative(0.1, z, 0.2))
+    assert math.isnan(unchecked.torque(math.nan, z, 0.2))  # nothing checked: NaN in, NaN out
+    lag = TorqueLag(0.1)
+    lag.torque = lambda qd, z, u: 2.0  # an instance's own method is its kernel as it is
+    assert actuator_kernels(lag).torque(0.0, z, 0.0) == 2.0
+
+
+def test_the_plant_steps_through_the_kernels_without_the_protocols_checks(monkeypatch):
+    """Simulating plants whose actuators go through the per-actuator path (a voltage-limited
+    motor, a user's nonlinear drive) calls no protocol check once rd.actuated has built it."""
+    import robodyn.actuators.base as base
+
+    limited = DCMotor(**MOTOR, L=1e-3, voltage_limit=5.0)
+    plant = rd.actuated(rd.arms.elbow(), [limited, SeriesElastic(k=4.0, Jm=0.01, k3=30.0)])
+    assert plant.linear_actuators() is None
+    calls = []
+    monkeypatch.setattr(base, "check_states", lambda *a: calls.append(a))
+    traj = rd.simulate(plant, [0.1, 0.2], [0, 0], 0.01, dt=1e-4, controller=lambda t, q, qd: [1, 0])
+    assert len(traj.t) == 101 and calls == []
+    rd.simulate_batch(plant, [[0.1, 0.2]] * 2, [[0, 0]] * 2, 0.005, dt=1e-4)
+    assert calls == []

@@ -525,39 +525,11 @@ def _calls() -> dict[str, Call]:
 CALLS = _calls()
 
 # Calls that may succeed although an argument holds NaN or infinity, each with its reason.
-IGNORES_NON_FINITE = {
-    # the defaults of actuators without that part: no current, no losses, whatever the state
-    "Hydraulic.current": "a cylinder has no current",
-    "Actuator.current": "the base has no current",
-    "Actuator.power_loss": "the base loses nothing",
-}
+IGNORES_NON_FINITE: dict[str, str] = {}
 
 # Faults this test finds that are not fixed yet (see the report of issue 16): each must fail,
 # not strict: garbage is drawn at random, and a rare fault may not show in one run.
-KNOWN_FAULTS = {
-    # the per-step actuator protocol, called by the plant with checked floats, checks nothing
-    # when called directly: raw TypeErrors, NaN passed through
-    **{
-        f"{kind}.{method}": "actuator protocol unchecked"
-        for kind in ("DCMotor", "Hydraulic", "Actuator")
-        for method in ("torque", "derivative", "input_power", "stored_energy", "power_loss")
-        if (kind, method) != ("Actuator", "power_loss")
-    },
-    "DCMotor.current": "actuator protocol unchecked",
-    "DCMotor.voltage": "returns NaN for a NaN voltage",
-    "Hydraulic.opening": "returns NaN for a NaN opening",
-    # integrator fast paths documented as taking float64 arrays of shape (n,)
-    "Manipulator.acceleration_function": "takes any data",
-    "Manipulator.acceleration_function(ur5)": "takes any data",
-    "Manipulator.acceleration_function()": "unchecked fast path",
-    "Plant.acceleration_function": "takes any data",
-    "Plant.acceleration_function()": "unchecked fast path",
-    "Plant.actuator_torques": "unchecked fast path",
-    "Plant.actuator_derivative": "unchecked fast path",
-    "Plant.actuator_energies": "unchecked fast path",
-    "Plant.joint_torques": "unchecked fast path",
-    "Plant.joint_torques_of": "unchecked fast path",
-}
+KNOWN_FAULTS: dict[str, str] = {}
 
 
 def _non_finite(value: Any, depth: int = 0) -> bool:

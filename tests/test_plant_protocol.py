@@ -4,6 +4,7 @@ forwards every argument, and takes stacked rows alike."""
 from __future__ import annotations
 
 import inspect
+import math
 
 import numpy as np
 import pytest
@@ -129,3 +130,98 @@ def test_dynamics_energy_and_power_take_stacked_rows_as_the_rows_one_by_one(rng)
 def test_plant_methods_say_which_stacked_rows_they_take(call, match):
     with pytest.raises(rd.InputError, match=match):
         call(_plant())
+
+
+# --- the plant's actuator members: checked for users, unchecked kernels for the integrators ----
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda p: p.actuator_torques([0, np.nan], [0.0], [0, 0]), "qd holds NaN"),
+        (lambda p: p.actuator_torques([0, 0], [0.0, 1.0], [0, 0]), r"z has shape \(2,\)"),
+        (lambda p: p.actuator_derivative([0, 0], [0.0], "uu"), "u must hold real numbers"),
+        (lambda p: p.actuator_derivative(np.zeros((3, 2)), [0.0], [0, 0]), r"qd has shape \(3, 2"),
+        (lambda p: p.joint_torques([0, 0], [np.inf], [0, 0]), "z holds NaN, infinity"),
+        (lambda p: p.joint_torques(None, [0.0], [0, 0]), r"qd has shape \(\)"),
+        (
+            lambda p: p.joint_torques_of(np.zeros((3, 2)), np.zeros((2, 1)), np.zeros((3, 2))),
+            r"joint_torques_of: Z must be a finite block of shape \(N, 1\) .*N = 3",
+        ),
+        (
+            lambda p: p.joint_torques_of(np.zeros((3, 2)), np.zeros((3, 1)), [[np.nan] * 2] * 3),
+            "joint_torques_of: U must be a finite block",
+        ),
+        (lambda p: p.actuator_energies([[1.0, 2.0]]), r"actuator_energies: Z must .*\(1, 2\)"),
+        (lambda p: p.actuator_energies([[np.nan]]), "actuator_energies: Z must be a finite"),
+    ],
+)
+def test_the_plants_actuator_members_refuse_garbage_saying_what_came(call, match):
+    with pytest.raises(rd.InputError, match=match):
+        call(_plant())
+
+
+def test_the_plants_actuator_members_follow_the_motors_closed_forms(rng):
+    """theta1's motor has inductance (i a state), theta2's none (i = (v - Kb gear qd) / R):
+    the joints receive gear Km i - gear^2 Bm qd, tau_a adds the damping the plant puts in F,
+    the inductance stores L i^2 / 2."""
+    plant, g, Km, Kb, R, Bm = (
+        _plant(),
+        MOTOR["gear"],
+        MOTOR["Km"],
+        MOTOR["Kb"],
+        MOTOR["R"],
+        MOTOR["Bm"],
+    )
+    QD, Z, U = rng.uniform(-2, 2, (5, 2)), rng.uniform(-2, 2, (5, 1)), rng.uniform(-9, 9, (5, 2))
+    i = np.column_stack([Z[:, 0], (U[:, 1] - Kb * g * QD[:, 1]) / R])
+    expected = g * Km * i - g**2 * Bm * QD
+    np.testing.assert_allclose(plant.joint_torques_of(QD, Z, U), expected, rtol=1e-12)
+    for qd, z, u, tau in zip(QD, Z, U, expected):
+        np.testing.assert_allclose(plant.joint_torques(qd.tolist(), z, u), tau, rtol=1e-12)
+        tau_a = plant.actuator_torques(qd, z, u)
+        np.testing.assert_allclose(tau_a, tau + (plant.damping - plant.arm.damping) * qd)
+        di = (u[0] - R * z[0] - Kb * g * qd[0]) / 1e-3
+        np.testing.assert_allclose(plant.actuator_derivative(qd, z, u), [di], rtol=1e-12)
+    np.testing.assert_allclose(plant.actuator_energies(Z), 0.5 * 1e-3 * Z[:, 0] ** 2)
+    assert plant.actuator_energies(Z[0]).shape == (1,)  # one sample as a vector
+
+
+def test_a_plant_member_says_so_when_a_user_actuator_breaks_down_at_the_sample():
+    from robodyn.actuators import Actuator
+
+    class Fuse(Actuator):  # a torque source that gives NaN beyond 10 (a model that ends there)
+        def torque(self, qd, z, u):
+            return float(u) if abs(u) <= 10 else math.nan
+
+    plant = rd.actuated(rd.arms.elbow(), [Fuse(), None])
+    np.testing.assert_allclose(plant.joint_torques([0, 0], [], [3.0, 1.0]), [3.0, 1.0])
+    with pytest.raises(rd.RobodynError, match="actuator_torques of elbow is not finite there"):
+        plant.actuator_torques([0, 0], [], [30.0, 1.0])
+    with pytest.raises(rd.RobodynError, match="joint_torques_of of elbow is not finite"):
+        plant.joint_torques_of([[0, 0]], np.zeros((1, 0)), [[30.0, 1.0]])
+
+
+def test_the_simulation_steps_through_the_plants_unchecked_kernels(monkeypatch):
+    """The integrators' path calls none of the checked members (robodyn.simulation uses
+    plant_kernels), and the kernels give the checked members' values."""
+    from robodyn.actuators.plant import plant_kernels
+
+    plant = _plant()
+    unchecked = plant_kernels(plant)
+    qd, z, u = np.array([0.3, -0.2]), np.array([0.5]), np.array([1.0, 2.0])
+    np.testing.assert_array_equal(unchecked.torques(qd, z, u), plant.actuator_torques(qd, z, u))
+    np.testing.assert_array_equal(
+        unchecked.derivative(qd, z, u), plant.actuator_derivative(qd, z, u)
+    )
+    for name in (
+        "actuator_torques",
+        "actuator_derivative",
+        "joint_torques_of",
+        "actuator_energies",
+    ):
+        monkeypatch.setattr(Plant, name, lambda *a, name=name: pytest.fail(f"{name} called"))
+    monkeypatch.setattr(rd.Manipulator, "acceleration_function", lambda *a: pytest.fail("fd"))
+    traj = rd.simulate(plant, [0.1, 0.2], [0, 0], 0.01, controller=lambda t, q, qd: [1.0, 0.5])
+    batch = rd.simulate_batch(plant, [[0.1, 0.2]] * 2, [[0, 0]] * 2, 0.01)
+    assert np.isfinite(traj.tau).all() and np.isfinite(batch.tau).all()

@@ -11,19 +11,33 @@ to the diagonal of M at its joint and ``damping`` [N m s/rad] to the joint's vis
 The plant asks nothing else of an actuator, and never its type: the optional methods below
 have defaults that hold for any actuator, and DCMotor and Hydraulic override them with their
 closed forms.
+
+The protocol methods (:data:`PROTOCOL`) are checked where a user calls them: every subclass's
+own ``torque``, ``derivative``, ``current``, ``power_loss``, ``input_power`` and
+``stored_energy`` are wrapped when the class is made (no ``super()`` call needed), so qd and u
+must be finite numbers and z finite of shape (k,), and what the method returns must be finite
+too (else an InputError saying what came). The plant steps through :func:`actuator_kernels`,
+the same methods without the checks.
 """
 
 from __future__ import annotations
 
+import functools
+import types
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import MAX_INPUT, check_scalar
+from robodyn.checks import MAX_INPUT, as_float_array, check_scalar, checked_vector
 from robodyn.errors import InputError, RobodynError
 
 Array = NDArray[np.float64]
+
+#: The protocol methods of the state (qd, z, u) that the base checks, and stored_energy(z).
+PROTOCOL = ("torque", "derivative", "current", "power_loss", "input_power", "stored_energy")
 
 
 @dataclass(frozen=True)
@@ -185,11 +199,12 @@ class Actuator:
         tau = check_scalar(tau, "tau")
         k = len(self.state_names)
         x = np.zeros(k + 1)  # [z; u]
+        unchecked = actuator_kernels(self)  # Newton's iterates may leave the model: NaN stops
 
         def residual(x: Array) -> Array:
             z, u = x[:k], float(x[k])
-            zdot = np.asarray(self.derivative(0.0, z, u), dtype=np.float64)
-            return np.append(zdot, self.torque(0.0, z, u) - tau)
+            zdot = np.asarray(unchecked.derivative(0.0, z, u), dtype=np.float64)
+            return np.append(zdot, unchecked.torque(0.0, z, u) - tau)
 
         for _ in range(50):
             r = residual(x)
@@ -216,6 +231,133 @@ class Actuator:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        _check_protocol(cls)
+
+
+class Kernels(NamedTuple):
+    """An actuator's protocol methods without argument checks (see :func:`actuator_kernels`):
+    qd and u floats, z a float64 array of shape (k,) that the method may keep."""
+
+    torque: Callable[[float, Array, float], float]
+    derivative: Callable[[float, Array, float], Array]
+    current: Callable[[float, Array, float], float | None]
+    power_loss: Callable[[float, Array, float], float]
+    input_power: Callable[[float, Array, float], float]
+    stored_energy: Callable[[Array], float]
+
+
+_LARGEST = float(np.finfo(np.float64).max)  # a result may exceed MAX_INPUT, not be infinite
+
+#: checked method -> the method as its class wrote it
+_UNCHECKED: dict[Callable[..., Any], Callable[..., Any]] = {}
+
+
+def actuator_kernels(actuator: Actuator) -> Kernels:
+    """The protocol methods of ``actuator`` bound to it as its class wrote them, without the
+    checks the base wraps around them: robodyn's internal interface for the plant, which
+    calls them once per step with floats qd, u and a fresh z of shape (k,) it has checked.
+    They raise whatever the actuator's code raises and return what it returns (NaN
+    included); users call the checked methods."""
+
+    def unchecked(name: str) -> Any:
+        method = getattr(actuator, name)
+        raw = _UNCHECKED.get(getattr(method, "__func__", method))
+        return method if raw is None else types.MethodType(raw, actuator)
+
+    return Kernels(*(unchecked(name) for name in Kernels._fields))
+
+
+def _check_protocol(cls: type) -> None:
+    """Wrap the protocol methods that ``cls`` itself defines (plain functions) in their checks."""
+    for name in PROTOCOL:
+        method = vars(cls).get(name)
+        if isinstance(method, types.FunctionType) and method not in _UNCHECKED:
+            checked = (
+                _checked_energy(method) if name == "stored_energy" else _checked_rates(name, method)
+            )
+            _UNCHECKED[checked] = method
+            setattr(cls, name, checked)
+
+
+def _checked_rates(name: str, method: Callable[..., Any]) -> Callable[..., Any]:
+    """``method(self, qd, z, u)`` with qd, u finite numbers and z finite of shape (k,), and its
+    result checked: a finite number (None too for ``current``), or for ``derivative`` finite
+    values of shape (k,)."""
+
+    @functools.wraps(method)
+    def checked(self: Actuator, qd: Any, z: Any, u: Any) -> Any:
+        qd, u = check_scalar(qd, "qd"), check_scalar(u, "u")
+        z = check_states(self, z)
+        value = method(self, qd, z, u)
+        if name == "derivative":
+            return _rates(self, value, {"qd": qd, "z": z, "u": u})
+        if name == "current" and value is None:
+            return None
+        return _finite(self, name, value, {"qd": qd, "z": z, "u": u})
+
+    return checked
+
+
+def _checked_energy(method: Callable[..., Any]) -> Callable[..., Any]:
+    """``stored_energy(self, z)`` with z finite of shape (k,), returning a finite number."""
+
+    @functools.wraps(method)
+    def checked(self: Actuator, z: Any) -> float:
+        z = check_states(self, z)
+        return _finite(self, "stored_energy", method(self, z), {"z": z})
+
+    return checked
+
+
+def check_states(actuator: Actuator, z: Any) -> Array:
+    """z as a float64 array (a copy): finite, one entry per state of ``actuator``.
+
+    Raises:
+        InputError: anything else, naming the states.
+    """
+    names = tuple(actuator.state_names)
+    return checked_vector(z, f"z (the states {names} of {type(actuator).__name__})", len(names))
+
+
+def _finite(actuator: Actuator, name: str, value: Any, at: dict[str, Any]) -> float:
+    """``value`` (what method ``name`` returned at the arguments ``at``) as a float, when it
+    is a finite number."""
+    try:
+        return check_scalar(value, name, maximum=_LARGEST)
+    except InputError as err:
+        raise _bad_result(actuator, name, repr(value)[:60], at) from err
+
+
+def _rates(actuator: Actuator, value: Any, at: dict[str, Any]) -> Array:
+    """zdot (what derivative returned at the arguments ``at``) as a float64 array, when it
+    holds k finite values."""
+    k = len(actuator.state_names)
+    try:
+        zdot = as_float_array(value, "derivative")
+    except InputError as err:
+        raise _bad_result(actuator, "derivative", repr(value)[:60], at) from err
+    if zdot.shape != (k,) or not np.isfinite(zdot).all():
+        raise _bad_result(actuator, "derivative", np.array2string(zdot, precision=4), at)
+    return zdot
+
+
+def _bad_result(actuator: Actuator, name: str, got: str, at: dict[str, Any]) -> InputError:
+    k = len(actuator.state_names)
+    expected = f"{k} finite values" if name == "derivative" else "a finite number"
+    where = ", ".join(f"{key} = {np.asarray(v).tolist()}" for key, v in at.items())
+    return InputError(
+        f"{type(actuator).__name__}.{name} returned {got} at {where}, expected {expected} "
+        "(its model breaks down there, or it is written wrong)",
+        argument=name,
+        expected=expected,
+        got=got,
+    )
+
+
+_check_protocol(Actuator)
 
 
 def check_derived(owner: object, values: dict[str, tuple[float, bool]]) -> None:

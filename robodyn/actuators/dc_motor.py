@@ -131,21 +131,31 @@ class DCMotor(Actuator):
         return self.gear * self.Km / self.R
 
     def voltage(self, v: float) -> float:
-        """The applied voltage after saturation, [V]."""
+        """The applied voltage after saturation, [V].
+
+        Raises:
+            InputError: v not a finite number.
+        """
+        return self._voltage(check_scalar(v, "v"))
+
+    def _voltage(self, v: float) -> float:
         limit = self.voltage_limit
         return v if limit is None else min(max(v, -limit), limit)
 
     def current(self, qd: float, z: Array, u: float) -> float:
         """The armature current [A]: the state for L > 0, else (v - Kb gear qd) / R (limited)."""
+        return self._current(qd, z, u)
+
+    def _current(self, qd: float, z: Array, u: float) -> float:
         if self.L > 0:
             return float(z[0])
-        i = (self.voltage(u) - self.Kb * self.gear * qd) / self.R
+        i = (self._voltage(u) - self.Kb * self.gear * qd) / self.R
         limit = self.current_limit
         return i if limit is None else min(max(i, -limit), limit)
 
     def torque(self, qd: float, z: Array, u: float) -> float:
         """Joint torque gear Km i - gear^2 Bm qd, [N m]."""
-        return self.gear * self.Km * self.current(qd, z, u) - self.gear**2 * self.Bm * qd
+        return self.gear * self.Km * self._current(qd, z, u) - self.gear**2 * self.Bm * qd
 
     def derivative(self, qd: float, z: Array, u: float) -> Array:
         """di/dt = (v - R i - Kb gear qd) / L for L > 0 (zero where the driver's current limit
@@ -153,7 +163,7 @@ class DCMotor(Actuator):
         if self.L == 0:
             return np.zeros(0)
         i = float(z[0])
-        di = (self.voltage(u) - self.R * i - self.Kb * self.gear * qd) / self.L
+        di = (self._voltage(u) - self.R * i - self.Kb * self.gear * qd) / self.L
         limit = self.current_limit
         if limit is not None and abs(i) >= limit and di * i > 0:
             di = 0.0
@@ -165,12 +175,12 @@ class DCMotor(Actuator):
 
     def power_loss(self, qd: float, z: Array, u: float) -> float:
         """R i^2 + Bm (gear qd)^2 [W]: heat in the winding and the rotor's friction."""
-        i = self.current(qd, z, u)
+        i = self._current(qd, z, u)
         return self.R * i * i + self.Bm * (self.gear * qd) ** 2
 
     def input_power(self, qd: float, z: Array, u: float) -> float:
         """v i [W]: the electrical power the supply delivers."""
-        return self.voltage(u) * self.current(qd, z, u)
+        return self._voltage(u) * self._current(qd, z, u)
 
     def inversion(self) -> Inversion:
         """v = R tau / (gear Km), plus the back-EMF Kb gear qd when the current is a state

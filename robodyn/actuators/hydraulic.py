@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robodyn.actuators.base import Actuator, Array, Inversion, check_derived
+from robodyn.actuators.base import Actuator, Array, Inversion, check_derived, check_states
 from robodyn.checks import check_scalar
 
 
@@ -96,7 +96,14 @@ class Hydraulic(Actuator):
         return u if limit is None else min(max(u, -limit), limit)
 
     def opening(self, u: float, z: Array) -> float:
-        """The valve opening x_v: the (saturated) input, or the valve's state."""
+        """The valve opening x_v: the (saturated) input u, or the valve's state in z (k,).
+
+        Raises:
+            InputError: u not a finite number, z not finite of shape (k,).
+        """
+        return self._opening(check_scalar(u, "u"), check_states(self, z))
+
+    def _opening(self, u: float, z: Array) -> float:
         return float(z[1]) if self.valve_time_constant > 0 else self._saturated(u)
 
     def torque(self, qd: float, z: Array, u: float) -> float:
@@ -106,7 +113,7 @@ class Hydraulic(Actuator):
     def derivative(self, qd: float, z: Array, u: float) -> Array:
         """(dp/dt, and dx_v/dt with a valve time constant), shape (1,) or (2,)."""
         p = float(z[0])
-        flow = self.flow_gain * self.opening(u, z) - (self.pressure_gain + self.leakage) * p
+        flow = self.flow_gain * self._opening(u, z) - (self.pressure_gain + self.leakage) * p
         dp = (flow - self.area * qd) / self.capacitance
         if self.valve_time_constant == 0:
             return np.array([dp])
@@ -122,7 +129,7 @@ class Hydraulic(Actuator):
 
     def input_power(self, qd: float, z: Array, u: float) -> float:
         """p flow_gain x_v [W]: the hydraulic power the valve lets in."""
-        return float(z[0]) * self.flow_gain * self.opening(u, z)
+        return float(z[0]) * self.flow_gain * self._opening(u, z)
 
     def inversion(self) -> Inversion | None:
         """None: a valve commands a flow, not a force (command it with a controller of yours)."""

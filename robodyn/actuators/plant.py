@@ -23,14 +23,15 @@ The state is x = [q; qd; z] with z the actuator states in joint order
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.actuators.base import Actuator
-from robodyn.checks import as_float_array, check_arm, check_scalar, checked_vector
+from robodyn.actuators.base import Actuator, actuator_kernels
+from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_scalar, checked_vector
 from robodyn.errors import InputError, RobodynError
 
 if TYPE_CHECKING:
@@ -106,11 +107,11 @@ def _checked_actuator(joint: str, actuator: Any) -> Actuator | None:
                 expected=f"None or shape ({k},), >= 0",
                 got=repr(weights)[:60],
             )
-    z = np.zeros(k)
+    z, unchecked = np.zeros(k), actuator_kernels(actuator)  # its own messages, not the base's
     try:
-        torque = actuator.torque(0.0, z.copy(), 0.0)
-        rate = as_float_array(actuator.derivative(0.0, z.copy(), 0.0), f"{what}: derivative")
-        energy = actuator.stored_energy(z.copy())
+        torque = unchecked.torque(0.0, z.copy(), 0.0)
+        rate = as_float_array(unchecked.derivative(0.0, z.copy(), 0.0), f"{what}: derivative")
+        energy = unchecked.stored_energy(z.copy())
     except (TypeError, ValueError, ArithmeticError, IndexError, NotImplementedError) as err:
         if isinstance(err, RobodynError):
             raise
@@ -191,13 +192,16 @@ class Plant:
         self.state_size = 2 * self.n + self.k
         self.input_size = self.n
         self._driven = [(j, a, s) for j, (a, s) in enumerate(zip(entries, self._slices)) if a]
+        #: per driven joint: its index, its actuator's protocol without the checks (the
+        #: plant checks qd, z, u once per call; the simulation steps through these), its slice
+        self._kernels = [(j, actuator_kernels(a), s) for j, a, s in self._driven]
         # Linear actuators: tau_a and zdot are matrices times (qd, z, u), taken once from the
         # actuators' own equations (the simulation's fast path).
         self._linear: tuple[Matrix, ...] | None = None
         if all(a is None or a.is_linear for a in entries):
             zeros = (np.zeros(self.n), np.zeros(self.k), np.zeros(self.n))
-            torque = self._actuator_jacobians(self._actuator_torques, *zeros)
-            rate = self._actuator_jacobians(self._actuator_derivative, *zeros)
+            torque = self._actuator_jacobians(self._each_torque, *zeros)
+            rate = self._actuator_jacobians(self._each_derivative, *zeros)
             self._linear = (*torque, *rate)
         self.energy_weights: Vector | None = np.zeros(self.k)
         for a, sl in zip(entries, self._slices):
@@ -433,46 +437,82 @@ class Plant:
         T_qd, T_z, T_u, D_qd, D_z, D_u = self._linear
         return np.block([[T_qd, T_z, T_u], [D_qd, D_z, D_u]])
 
-    def actuator_torques(self, qd: Vector, z: Vector, u: Vector) -> Vector:
-        """tau_a, shape (n,): what the actuators add to the mechanical part (their damping is in
-        plant.F)."""
+    def actuator_torques(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> Vector:
+        """tau_a, shape (n,), [N m] or [N]: what the actuators add to the mechanical part at
+        joint velocities qd (n,), actuator states z (k,) and inputs u (n,) (their damping is
+        in plant.F).
+
+        Raises:
+            InputError: qd, z, u not finite of those shapes.
+            RobodynError: an actuator's torque is not finite there.
+        """
+        return self._finite("actuator_torques", self._torques(*self._sample(qd, z, u)))
+
+    def joint_torques(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> Vector:
+        """The torques the actuators apply at the joints, shape (n,), [N m] or [N]: tau_a
+        less their damping (for a motor gear Km i - gear^2 Bm qd), at qd (n,), z (k,), u (n,).
+
+        Raises:
+            InputError: qd, z, u not finite of those shapes.
+            RobodynError: an actuator's torque is not finite there.
+        """
+        qd, z, u = self._sample(qd, z, u)
+        return self._finite("joint_torques", self._torques(qd, z, u) - self._actuator_damping * qd)
+
+    def joint_torques_of(self, QD: ArrayLike, Z: ArrayLike, U: ArrayLike) -> Matrix:
+        """:meth:`joint_torques` at every sample: QD (N, n), Z (N, k), U (N, n) -> (N, n).
+
+        Raises:
+            InputError: QD, Z, U not finite blocks of those shapes with the same N.
+            RobodynError: an actuator's torque is not finite there.
+        """
+        QD, Z, U = self._samples("joint_torques_of", QD=QD, Z=Z, U=U)
+        return self._finite("joint_torques_of", self._joint_torques_of(QD, Z, U))
+
+    def actuator_derivative(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> Vector:
+        """zdot, shape (k,), at joint velocities qd (n,), states z (k,), inputs u (n,).
+
+        Raises:
+            InputError: qd, z, u not finite of those shapes.
+            RobodynError: an actuator's derivative is not finite there.
+        """
+        return self._finite("actuator_derivative", self._derivative(*self._sample(qd, z, u)))
+
+    # the unchecked per-step forms (see plant_kernels)
+
+    def _torques(self, qd: Vector, z: Vector, u: Vector) -> Vector:
         if self._linear is not None:
             T_qd, T_z, T_u = self._linear[:3]
             return np.asarray(T_qd @ qd + T_z @ z + T_u @ u, dtype=np.float64)
-        return self._actuator_torques(qd, z, u)
+        return self._each_torque(qd, z, u)
 
-    def _actuator_torques(self, qd: Vector, z: Vector, u: Vector) -> Vector:
+    def _each_torque(self, qd: Vector, z: Vector, u: Vector) -> Vector:
         tau = np.array(u, dtype=np.float64)
-        for j, a, s in self._driven:
+        damping = self._actuator_damping
+        for j, unchecked, s in self._kernels:
             rate = float(qd[j])
-            tau[j] = a.torque(rate, z[s].copy(), float(u[j])) + a.damping * rate
+            tau[j] = unchecked.torque(rate, z[s].copy(), float(u[j])) + damping[j] * rate
         return tau
 
-    def joint_torques(self, qd: Vector, z: Vector, u: Vector) -> Vector:
-        """The torques the actuators apply at the joints, shape (n,): tau_a less their damping
-        (for a motor gear Km i - gear^2 Bm qd)."""
-        return self.actuator_torques(qd, z, u) - self._actuator_damping * qd
-
-    def joint_torques_of(self, QD: Matrix, Z: Matrix, U: Matrix) -> Matrix:
-        """:meth:`joint_torques` at every sample: QD (N, n), Z (N, k), U (N, n) -> (N, n)."""
+    def _joint_torques_of(self, QD: Matrix, Z: Matrix, U: Matrix) -> Matrix:
         K = self.linear_actuators()
         if K is None:
-            return np.array([self.joint_torques(*s) for s in zip(QD, Z, U)]).reshape(QD.shape)
+            tau = [self._torques(*sample) for sample in zip(QD, Z, U)]
+            return np.array(tau).reshape(QD.shape) - self._actuator_damping * QD
         tau = np.hstack([QD, Z, U]) @ K[: self.n].T
         return np.asarray(tau - self._actuator_damping * QD, dtype=np.float64)
 
-    def actuator_derivative(self, qd: Vector, z: Vector, u: Vector) -> Vector:
-        """zdot, shape (k,)."""
+    def _derivative(self, qd: Vector, z: Vector, u: Vector) -> Vector:
         if self._linear is not None:
             D_qd, D_z, D_u = self._linear[3:]
             return np.asarray(D_qd @ qd + D_z @ z + D_u @ u, dtype=np.float64)
-        return self._actuator_derivative(qd, z, u)
+        return self._each_derivative(qd, z, u)
 
-    def _actuator_derivative(self, qd: Vector, z: Vector, u: Vector) -> Vector:
+    def _each_derivative(self, qd: Vector, z: Vector, u: Vector) -> Vector:
         zdot = np.empty(self.k)
-        for j, a, s in self._driven:
+        for j, unchecked, s in self._kernels:
             if s.stop > s.start:
-                zdot[s] = a.derivative(float(qd[j]), z[s].copy(), float(u[j]))
+                zdot[s] = unchecked.derivative(float(qd[j]), z[s].copy(), float(u[j]))
         return zdot
 
     def dynamics(self, x: ArrayLike, u: ArrayLike) -> Vector:
@@ -489,8 +529,8 @@ class Plant:
         x, u = self._state(x), self._input(u)
         n = self.n
         q, qd, z = x[:n], x[n : 2 * n], x[2 * n :]
-        qdd = self.equivalent.forward_dynamics(q, qd, self.actuator_torques(qd, z, u))
-        return np.concatenate([qd, qdd, self.actuator_derivative(qd, z, u)])
+        qdd = self.equivalent.forward_dynamics(q, qd, self._torques(qd, z, u))
+        return np.concatenate([qd, qdd, self._derivative(qd, z, u)])
 
     def linearize(
         self,
@@ -512,11 +552,11 @@ class Plant:
             z_hold, u_hold = self.holding(q0)
         z0 = z_hold if z0 is None else self._vector(z0, k, "z0")
         u0 = u_hold if u0 is None else self._input(u0)
-        tau0 = self.actuator_torques(qd0, z0, u0)
+        tau0 = self._torques(qd0, z0, u0)
         A_arm, B_arm = self.equivalent.linearize(q0, qd0, tau0)  # B_arm = [0; M^-1]
         Minv = B_arm[n:]
-        dtau_dqd, dtau_dz, dtau_du = self._actuator_jacobians(self.actuator_torques, qd0, z0, u0)
-        dz_dqd, dz_dz, dz_du = self._actuator_jacobians(self.actuator_derivative, qd0, z0, u0)
+        dtau_dqd, dtau_dz, dtau_du = self._actuator_jacobians(self._torques, qd0, z0, u0)
+        dz_dqd, dz_dz, dz_du = self._actuator_jacobians(self._derivative, qd0, z0, u0)
         A = np.zeros((2 * n + k, 2 * n + k))
         A[: 2 * n, : 2 * n] = A_arm
         A[n : 2 * n, n : 2 * n] += Minv @ dtau_dqd
@@ -557,35 +597,20 @@ class Plant:
         Raises:
             InputError: QD, Z, U not finite blocks of those shapes with the same N.
         """
-        blocks: list[Matrix] = []
-        for name, value, width in (("QD", QD, self.n), ("Z", Z, self.k), ("U", U, self.n)):
-            block = as_float_array(value, name)
-            if block.ndim == 1 and block.shape == (width,):
-                block = block[None, :]
-            rows = len(blocks[0]) if blocks else (len(block) if block.ndim == 2 else -1)
-            if block.ndim != 2 or block.shape != (rows, width) or not np.isfinite(block).all():
-                raise InputError(
-                    f"motor_currents: {name} must be a finite block of shape (N, {width}) "
-                    f"(N samples{f', N = {rows}' if blocks else ''}); got shape {block.shape}",
-                    argument=name,
-                    expected=f"finite, shape (N, {width})",
-                    got=f"shape {block.shape}",
-                )
-            blocks.append(block)
-        QD, Z, U = blocks
+        QD, Z, U = self._samples("motor_currents", QD=QD, Z=Z, U=U)
         zeros = np.zeros(self.k)
         names, columns = [], []
-        for j, a, s in self._driven:
-            if a.current(0.0, zeros[s].copy(), 0.0) is None:
+        for j, unchecked, s in self._kernels:
+            if unchecked.current(0.0, zeros[s].copy(), 0.0) is None:
                 continue
             names.append(f"{self.joint_names[j]}.i")
-            columns.append(
-                [
-                    float(a.current(float(qd[j]), z[s].copy(), float(u[j])))
-                    for qd, z, u in zip(QD, Z, U)
-                ]
-            )
-        return names, np.array(columns, dtype=np.float64).T.reshape(len(QD), len(names))
+            current = [
+                unchecked.current(float(qd[j]), z[s].copy(), float(u[j]))
+                for qd, z, u in zip(QD, Z, U)
+            ]
+            columns.append([math.nan if i is None else float(i) for i in current])
+        currents = np.array(columns, dtype=np.float64).T.reshape(len(QD), len(names))
+        return names, self._finite("motor_currents", currents)
 
     # --- energy --------------------------------------------------------------------------------
 
@@ -593,17 +618,26 @@ class Plant:
         """Energy stored in the actuators, [J]: the sum of their ``stored_energy`` (L i^2 / 2
         per inductance, C p^2 / 2 per cylinder)."""
         z = self._vector(z, self.k, "z")
-        return float(self.actuator_energies(z[None, :])[0])
+        return float(self._finite("actuator_energy", self._energies(z[None, :]))[0])
 
-    def actuator_energies(self, Z: Matrix) -> Vector:
+    def actuator_energies(self, Z: ArrayLike) -> Vector:
         """:meth:`actuator_energy` of every row of Z, shape (N, k) -> (N,), [J] (one product
-        when every actuator declares ``energy_weights``)."""
+        when every actuator declares ``energy_weights``).
+
+        Raises:
+            InputError: Z not a finite block of shape (N, k).
+            RobodynError: an actuator's stored energy is not finite there.
+        """
+        (Z,) = self._samples("actuator_energies", Z=Z)
+        return self._finite("actuator_energies", self._energies(Z))
+
+    def _energies(self, Z: Matrix) -> Vector:
         if self.energy_weights is not None:
             return np.asarray(0.5 * (Z * Z) @ self.energy_weights, dtype=np.float64)
         stored = np.zeros(len(Z))
-        for _, a, s in self._driven:
+        for _, unchecked, s in self._kernels:
             if s.stop > s.start:
-                stored += [float(a.stored_energy(z[s].copy())) for z in Z]
+                stored += [float(unchecked.stored_energy(z[s].copy())) for z in Z]
         return stored
 
     @property
@@ -622,7 +656,7 @@ class Plant:
             X, n = rows[0], self.n
             mechanical = self.equivalent.kinetic_energy(X[:, :n], X[:, n : 2 * n])
             mechanical = mechanical + self.equivalent.potential_energy(X[:, :n])
-            return np.asarray(mechanical + self.actuator_energies(X[:, 2 * n :]))
+            return np.asarray(mechanical + self._energies(X[:, 2 * n :]))
         x = self._state(x)
         n = self.n
         q, qd = x[:n], x[n : 2 * n]
@@ -645,10 +679,15 @@ class Plant:
         qd, z = x[n : 2 * n], x[2 * n :]
         bare = [j for j, a in enumerate(self.actuators) if a is None]
         delivered, lost = float(u[bare] @ qd[bare]), float(qd @ self.arm.F(qd))
-        for j, a, s in self._driven:
+        for j, unchecked, s in self._kernels:
             rate, state, v = float(qd[j]), z[s].copy(), float(u[j])
-            delivered += float(a.input_power(rate, state, v))
-            lost += float(a.power_loss(rate, state, v))
+            delivered += float(unchecked.input_power(rate, state, v))
+            lost += float(unchecked.power_loss(rate, state, v))
+        if not np.isfinite([delivered, lost]).all():
+            raise RobodynError(
+                f"power: the actuators' powers are not finite at x = {x.tolist()}, u = "
+                f"{u.tolist()} (an actuator's model breaks down there)"
+            )
         return delivered, lost
 
     # --- checks --------------------------------------------------------------------------------
@@ -679,6 +718,51 @@ class Plant:
                 )
             blocks.append(block)
         return tuple(blocks)
+
+    def _samples(self, method: str, **blocks: ArrayLike) -> list[Matrix]:
+        """The blocks of samples QD (N, n), Z (N, k), U (N, n) given to ``method`` (by name,
+        in that order), as float64 arrays; one sample may come as a vector.
+
+        Raises:
+            InputError: a block not finite (or beyond MAX_INPUT), of another width or N.
+        """
+        widths = {"QD": self.n, "Z": self.k, "U": self.n}
+        checked: list[Matrix] = []
+        for name, value in blocks.items():
+            width = widths[name]
+            block = as_float_array(value, name)
+            if block.ndim == 1 and block.shape == (width,):
+                block = block[None, :]
+            rows = len(checked[0]) if checked else (len(block) if block.ndim == 2 else -1)
+            shaped = block.ndim == 2 and block.shape == (rows, width)
+            if not (shaped and (np.abs(block) <= MAX_INPUT).all()):
+                raise InputError(
+                    f"{method}: {name} must be a finite block of shape (N, {width}) "
+                    f"(N samples{f', N = {rows}' if checked else ''}), values of magnitude "
+                    f"<= {MAX_INPUT:g}; got shape {block.shape}",
+                    argument=name,
+                    expected=f"finite, shape (N, {width})",
+                    got=f"shape {block.shape}",
+                )
+            checked.append(block)
+        return checked
+
+    def _sample(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> tuple[Vector, Vector, Vector]:
+        """One sample (qd (n,), z (k,), u (n,)), checked."""
+        return self._vector(qd, self.n, "qd"), self._vector(z, self.k, "z"), self._input(u)
+
+    def _finite(self, method: str, value: Vector) -> Vector:
+        """``value``, when it is finite.
+
+        Raises:
+            RobodynError: it is not: an actuator's model breaks down at the sample.
+        """
+        if not np.isfinite(value).all():
+            raise RobodynError(
+                f"{method} of {self.name} is not finite there: an actuator's model breaks "
+                f"down at that sample (got {np.asarray(value).tolist()!r:.80})"
+            )
+        return value
 
     def _state(self, x: ArrayLike) -> Vector:
         return self._vector(x, self.state_size, "x")
@@ -719,3 +803,24 @@ class Plant:
     def state_units(self) -> list[str]:
         """The unit of each actuator state (its actuator's ``state_units``: "A", "Pa", ...)."""
         return [unit for a in self.actuators if a for unit in a.state_units]
+
+
+class PlantKernels(NamedTuple):
+    """A plant's per-step functions without argument checks (see :func:`plant_kernels`)."""
+
+    #: tau_a(qd (n,), z (k,), u (n,)) -> (n,): what the actuators add (their damping is in F)
+    torques: Callable[[Vector, Vector, Vector], Vector]
+    #: zdot(qd (n,), z (k,), u (n,)) -> (k,)
+    derivative: Callable[[Vector, Vector, Vector], Vector]
+    #: joint torques at samples QD (N, n), Z (N, k), U (N, n) -> (N, n)
+    joint_torques_of: Callable[[Matrix, Matrix, Matrix], Matrix]
+    #: stored energy at samples Z (N, k) -> (N,), [J]
+    energies: Callable[[Matrix], Vector]
+
+
+def plant_kernels(plant: Plant) -> PlantKernels:
+    """The unchecked forms of :meth:`Plant.actuator_torques`, :meth:`Plant.actuator_derivative`,
+    :meth:`Plant.joint_torques_of` and :meth:`Plant.actuator_energies`: robodyn's internal
+    interface for the simulation (robodyn.simulation), which hands them float64 arrays of the
+    right shapes and checks the state itself. They return NaN where the model breaks down."""
+    return PlantKernels(plant._torques, plant._derivative, plant._joint_torques_of, plant._energies)

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.actuators.plant import Plant
+from robodyn.actuators.plant import Plant, plant_kernels
 from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_path, check_time
 from robodyn.errors import InputError, RobodynError
 from robodyn.simulation import integrators
@@ -473,11 +473,11 @@ def _record(
     Q, QD = states[:, :, :n].copy(), states[:, :, n : 2 * n].copy()
     Z = states[:, :, 2 * n : S].copy()
     plant = arm if isinstance(arm, Plant) else None
-    tau = (
-        inputs
-        if plant is None
-        else np.array([plant.joint_torques_of(qd, z, u) for qd, z, u in zip(QD, Z, inputs)])
-    )
+    if plant is None:
+        tau = inputs
+    else:  # the integrator's samples (a failed run may hold NaN): the unchecked form
+        joint_torques_of = plant_kernels(plant).joint_torques_of
+        tau = np.array([joint_torques_of(qd, z, u) for qd, z, u in zip(QD, Z, inputs)])
     return BatchTrajectory(
         t,
         Q,

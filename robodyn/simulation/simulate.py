@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.actuators.plant import Plant
+from robodyn.actuators.plant import Plant, plant_kernels
 from robodyn.checks import as_float_array, check_arm, check_time
 from robodyn.errors import InputError
 from robodyn.simulation import integrators
@@ -143,7 +143,7 @@ def record(
     Q, QD, Z = X[:, :n].copy(), X[:, n : 2 * n].copy(), X[:, 2 * n : S].copy()
     inputs = U[:, :m].copy() if U.shape[1] != m else U
     plant = arm if isinstance(arm, Plant) else None
-    tau = inputs if plant is None else plant.joint_torques_of(QD, Z, inputs)
+    tau = inputs if plant is None else plant_kernels(plant).joint_torques_of(QD, Z, inputs)
     return Trajectory(
         t,
         Q,

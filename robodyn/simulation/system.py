@@ -16,7 +16,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from robodyn.actuators.plant import plant_kernels
 from robodyn.checks import all_finite
+from robodyn.manipulator import acceleration_kernel
 
 if TYPE_CHECKING:
     from robodyn.actuators.plant import Plant
@@ -75,7 +77,7 @@ class ArmSystem:
         self.state_size = 2 * arm.n
         self.input_size = arm.n
         self.disturbance = disturbance
-        self.acceleration = arm.acceleration_function()
+        self.acceleration = acceleration_kernel(arm)  # unchecked: x is the integrator's
         self._radius = [arm.joint_names.index(j) for j in arm.radius_joints]
         #: indices in q of the radius joints (which must stay > 0)
         self.radius_indices = tuple(self._radius)
@@ -154,8 +156,9 @@ class PlantSystem:
 
     def _general(self, push: Disturbance | None) -> Callable[[float, Array, Array], Array]:
         plant, n = self.plant, self.n
-        fd = plant.equivalent.acceleration_function()
-        torques, rates = plant.actuator_torques, plant.actuator_derivative
+        fd = acceleration_kernel(plant.equivalent)
+        unchecked = plant_kernels(plant)  # x and u are the integrator's
+        torques, rates = unchecked.torques, unchecked.derivative
 
         def derivative(t: float, x: Array, u: Array) -> Array:
             qd, z = x[n : 2 * n], x[2 * n :]
@@ -176,7 +179,7 @@ class PlantSystem:
             return None
         K = K.copy()
         K[:n, :n] -= np.diag(mechanics.damping)  # the viscous friction, folded in
-        fd = plant.inviscid.acceleration_function()
+        fd = acceleration_kernel(plant.inviscid)
         matmul = np.matmul
 
         def derivative(t: float, x: Array, u: Array) -> Array:
@@ -209,7 +212,7 @@ class PlantSystem:
         """The plant's energy at every row of X, shape (N, 2n + k) -> (N,), [J]."""
         n, plant = self.n, self.plant
         Z = X[:, 2 * n :]
-        stored = plant.actuator_energies(Z)
+        stored = plant_kernels(plant).energies(Z)
         return np.asarray(self._mechanics.energy(X[:, : 2 * n]) + stored, dtype=np.float64)
 
 
@@ -247,7 +250,8 @@ class Rows:
             self.derivative = derivative
             return
         K = plant.linear_actuators()
-        torques, rates = plant.actuator_torques, plant.actuator_derivative
+        unchecked = plant_kernels(plant)  # x and u are the integrator's
+        torques, rates = unchecked.torques, unchecked.derivative
 
         def actuators(X: Array, U: Array) -> tuple[Array, Array]:
             if K is not None:
