@@ -40,7 +40,8 @@ _KEYS = ("t", "q", "qd", "qdd", "tau", "energy", "u", "actuator_state", "control
 
 @dataclass
 class BatchTrajectory:
-    """B simulated runs sampled at common times ``t``.
+    """B simulated runs sampled at common times ``t``. Made by hand, it is checked as
+    :meth:`load` checks a file (a RobodynError for what is wrong).
 
     Attributes:
         t: times, shape (N,), [s].

@@ -28,7 +28,8 @@ MAX_SAMPLES = 10_000_001
 
 @dataclass
 class Trajectory:
-    """A simulated motion, sampled at times ``t``.
+    """A simulated motion, sampled at times ``t``. Made by hand, it is checked as
+    :meth:`load` checks a file (:func:`checked_arrays`: a RobodynError for what is wrong).
 
     Attributes:
         t: times, shape (N,), [s], increasing.
