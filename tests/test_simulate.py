@@ -581,3 +581,13 @@ def test_plot_refuses_a_bad_reference_or_bad_currents(traj, tmp_path, options, m
 def test_plot_draws_motor_currents_given_as_lists(traj, tmp_path):
     currents = (["theta1.i"], np.linspace(0, 1, len(traj)).reshape(-1, 1).tolist())
     assert traj.plot(tmp_path / "run.png", currents=currents).stat().st_size > 0
+
+
+@pytest.mark.parametrize("run", ["simulate", "simulate_batch"])
+def test_a_step_longer_than_the_duration_is_refused(run):
+    arm = rd.load("elbow")
+    with pytest.raises(rd.InputError, match=r"dt = 5 s is longer than the duration 2 s"):
+        if run == "simulate":
+            rd.simulate(arm, [0, 0], [0, 0], 2.0, dt=5.0)
+        else:
+            rd.simulate_batch(arm, [[0, 0]], [[0, 0]], 2.0, dt=5.0)

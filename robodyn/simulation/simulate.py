@@ -178,8 +178,16 @@ def step_count(duration: float, dt: float) -> int:
     """Steps of at most dt [s] covering duration [s].
 
     Raises:
-        InputError: more than MAX_STEPS steps.
+        InputError: more than MAX_STEPS steps, or a step longer than the duration.
     """
+    if dt > duration:
+        raise InputError(
+            f"dt = {dt:g} s is longer than the duration {duration:g} s: a run takes at least one "
+            "full step; give dt <= duration",
+            argument="dt",
+            expected=f"dt <= {duration:g} s",
+            got=f"{dt:g} s",
+        )
     ratio = duration / dt
     if not ratio <= MAX_STEPS:
         raise InputError(
