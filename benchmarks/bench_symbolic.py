@@ -1,13 +1,16 @@
-"""Cost of the symbolic derivation: derive + lambdify for elbow, cylindrical, 2- and 3-joint
-chains with unaligned axes and full inertias under the default simplify=True, a 4-joint chain
-and ur5, and the per-call time of the lambdified M against arm.M.
+"""Cost of the symbolic derivation: derive, lambdify and check (5 samples against Pinocchio) for
+elbow, cylindrical, 2- and 3-joint chains with unaligned axes, offsets and full inertias (one
+with a prismatic joint, one with exact axes like (0, 0.6, 0.8), whose entries trigsimp works on)
+under the default simplify=True, a 4-joint chain and ur5, and the per-call time of the
+lambdified M against arm.M.
 
 Run: python benchmarks/bench_symbolic.py [--calls 2000]
-Targets: any arm of up to 3 joints in seconds with the default simplification (minutes before it
-was bounded); ur5 with simplify=False (derive + lambdify) under a minute.
+Targets: any arm of up to 3 joints under the default: derive < 5 s, derive + lambdify + check
+< 15 s (a minute and more before the polynomial recursion, on a loaded 2-core machine).
 """
 
 import argparse
+import re
 import time
 import timeit
 
@@ -52,6 +55,19 @@ def unaligned(n: int) -> str:
     return f'<robot name="unaligned{n}"><link name="base"/>{links}{joints}</robot>'
 
 
+def exact(n: int) -> str:
+    """unaligned(n) without the rotated placements and with axes of short decimals: exact
+    coefficients, so the default trigsimps its small entries (the most simplify does)."""
+    urdf = re.sub(r' rpy="[^"]*"', "", unaligned(n)).replace('name="unaligned', 'name="exact')
+    return urdf.replace('axis xyz="1 1 0"', 'axis xyz="0.8 0 0.6"')
+
+
+def prismatic(n: int) -> str:
+    """unaligned(n) with its second joint prismatic."""
+    urdf = unaligned(n).replace('name="unaligned', 'name="prismatic')
+    return urdf.replace('<joint name="k2" type="revolute">', '<joint name="k2" type="prismatic">')
+
+
 def per_call(call, calls: int) -> float:
     """Best of five: microseconds per call."""
     return min(timeit.repeat(call, number=calls, repeat=5)) / calls * 1e6
@@ -63,15 +79,20 @@ def main() -> None:
     args = parser.parse_args()
     print(environment())
     print()
-    print("| arm | n | simplify | derive [s] | lambdify [s] | lambdified M [us] | arm.M [us] |")
-    print("|---|---:|---|---:|---:|---:|---:|")
+    print(
+        "| arm | n | simplify | derive [s] | lambdify [s] | check [s] | total [s] "
+        "| lambdified M [us] | arm.M [us] |"
+    )
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|")
     cases = [
         ("elbow", rd.load("elbow"), True),
         ("cylindrical", rd.load("cylindrical"), True),
         ("2-joint unaligned", rd.from_urdf_string(unaligned(2)), True),
         ("3-joint unaligned", rd.from_urdf_string(unaligned(3)), True),
-        ("4-joint chain", rd.from_urdf_string(FOUR), False),
-        ("ur5", rd.load("ur5"), False),
+        ("3-joint unaligned RPR", rd.from_urdf_string(prismatic(3)), True),
+        ("3-joint exact axes", rd.from_urdf_string(exact(3)), True),
+        ("4-joint chain", rd.from_urdf_string(FOUR), True),
+        ("ur5", rd.load("ur5"), True),
     ]
     for label, arm, simplify in cases:
         start = time.perf_counter()
@@ -79,12 +100,14 @@ def main() -> None:
         derived = time.perf_counter() - start
         f = d.lambdify()
         lambdified = time.perf_counter() - start - derived
+        d.check(arm, samples=5)
+        checked = time.perf_counter() - start - derived - lambdified
         q = np.random.default_rng(0).uniform(-1, 1, arm.n)
         ours = per_call(lambda f=f, q=q: f.M(q), args.calls)
         theirs = per_call(lambda arm=arm, q=q: arm.M(q), args.calls)
         print(
-            f"| {label} | {arm.n} | {simplify} | {derived:.2f} | {lambdified:.2f} | {ours:.1f} "
-            f"| {theirs:.2f} |"
+            f"| {label} | {arm.n} | {simplify} | {derived:.2f} | {lambdified:.2f} | {checked:.2f} "
+            f"| {derived + lambdified + checked:.2f} | {ours:.1f} | {theirs:.2f} |"
         )
 
 

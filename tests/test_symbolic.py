@@ -554,10 +554,22 @@ CHAIN_RRR = (
 )
 
 
-@pytest.mark.parametrize("urdf", [CHAIN_RPR, CHAIN_RRR], ids=["rpr", "rrr"])
+# exact numbers (no rotated placement, axes of short decimals): the default trigsimps the small
+# entries of this one, the most work simplify does
+CHAIN_EXACT = (
+    re.sub(r' rpy="[^"]*"', "", CHAIN_RRR)
+    .replace('name="rrr"', 'name="exact"')
+    .replace('axis xyz="1 1 0"', 'axis xyz="0.8 0 0.6"')
+)
+
+
+@pytest.mark.parametrize(
+    "urdf", [CHAIN_RPR, CHAIN_RRR, CHAIN_EXACT], ids=["rpr", "rrr", "exact_axes"]
+)
 def test_derive_with_its_default_simplification_finishes_on_three_unaligned_joints(urdf, tmp_path):
-    """Minutes before the simplification was bounded; a generous 60 s here (seconds in
-    benchmarks/bench_symbolic.py)."""
+    """A fresh interpreter: import, derive, lambdify and check in about 2-5 s on a loaded 2-core
+    machine (benchmarks/bench_symbolic.py; a minute and more before the polynomial recursion);
+    30 s leaves room for the load and still catches a return of the expression-tree cost."""
     path = tmp_path / "arm.urdf"
     path.write_text(urdf, encoding="utf-8")
     code = (
@@ -567,10 +579,44 @@ def test_derive_with_its_default_simplification_finishes_on_three_unaligned_join
         "print(d.check(arm, samples=5))\n"
     )
     result = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=30
     )
     assert result.returncode == 0, result.stderr
     assert float(result.stdout) < 1e-9
+
+
+def _reduced_to_zero(expr, d):
+    """True when expr, a polynomial in the sines and cosines of d.q (and of their sums),
+    vanishes on the circle s_i^2 + c_i^2 = 1: sympy's own reduction by that Groebner basis."""
+    s = [sp.Symbol(f"s{i}") for i in range(d.n)]
+    c = [sp.Symbol(f"c{i}") for i in range(d.n)]
+    trig = {sp.sin(q): si for q, si in zip(d.q, s)} | {sp.cos(q): ci for q, ci in zip(d.q, c)}
+    polynomial = sp.expand(sp.expand_trig(expr).xreplace(trig))  # sin(q1 + q2) too
+    if polynomial == 0:
+        return True
+    circle = [si**2 + ci**2 - 1 for si, ci in zip(s, c)]
+    _, remainder = sp.reduced(polynomial, circle, *s, *c, *d.qd)
+    return remainder == 0
+
+
+@pytest.mark.parametrize(
+    "urdf",
+    [CHAIN_EXACT, re.sub(r' rpy="[^"]*"', "", _two_link("rr", ["j1", "j2"]))],
+    ids=["rrr", "rr"],
+)
+def test_mdot_minus_2c_of_a_derived_arm_is_skew_symmetric_exactly(urdf):
+    """Exact numbers (unaligned axes, offsets, full inertias), so the identity holds exactly,
+    checked on the circle by sympy's reduction, not by the reduction derive does; C qd = V and
+    C agrees with Pinocchio's Christoffel C."""
+    arm = rd.from_urdf_string(urdf)
+    d = derive(arm)
+    Mdot = sum((sp.diff(d.M, qi) * qdi for qi, qdi in zip(d.q, d.qd)), sp.zeros(d.n, d.n))
+    S = Mdot - 2 * d.C
+    assert all(_reduced_to_zero(x, d) for x in S + S.T)
+    assert all(_reduced_to_zero(x, d) for x in d.C * sp.Matrix(d.qd) - d.V)
+    f = d.lambdify()
+    q, qd = np.array([0.3, -1.2, 2.1])[: arm.n], np.array([0.7, 1.5, -0.4])[: arm.n]
+    np.testing.assert_allclose(f.C(q, qd), arm.C(q, qd), atol=1e-12)
 
 
 def test_derive_shows_progress_on_stderr_when_asked(capsys):

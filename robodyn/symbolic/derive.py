@@ -1,14 +1,14 @@
 """Closed-form M, V, C, G of any loaded arm: :func:`derive` and the :class:`Derivation`.
 
-The forms are built by a recursive Newton-Euler pass written in sympy (the book's general
-derivation gives the same M, V, G; the recursion keeps the expressions linear in the number of
-joints, where a Lagrangian with Christoffel symbols differentiates M n^3 times):
+The forms are built by a recursive Newton-Euler pass over polynomials in sin q_i, cos q_i
+(:mod:`robodyn.symbolic.newton_euler`; the book's general derivation gives the same M, V, G),
+each entry expanded and reduced by sin^2 + cos^2 = 1, then made a sympy expression:
 
 - G(q) is the recursion with qd = qdd = 0 under gravity;
-- V(q, qd) the recursion with qdd = 0 and no gravity (Coriolis and centripetal only);
-- column j of M(q) the recursion with qd = 0, qdd = e_j and no gravity;
-- C(q, qd) = (1/2) dV/dqd, which is the Christoffel-symbol C (V is quadratic in qd and its
-  Christoffel symbols are symmetric), so C qd = V and Mdot - 2C is skew-symmetric;
+- M(q) the recursion with qd = 0 and no gravity, M_kj the coefficient of qdd_j in tau_k;
+- C(q, qd) by M's Christoffel symbols, C_kj = sum_i (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k)
+  qd_i / 2, so Mdot - 2C is skew-symmetric; V(q, qd) = C qd (Coriolis and centripetal, no
+  gravity);
 - T = qd^T M qd / 2, P the bodies' m g z of their centers of mass.
 
 Each body enters through its ten dynamic parameters in its joint's frame (mass m, first
@@ -46,6 +46,7 @@ from robodyn.checks import (
 )
 from robodyn.errors import InputError, RobodynError
 from robodyn.symbolic import lazy
+from robodyn.symbolic.newton_euler import Recursion, TrigPolynomials, forms
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -247,11 +248,12 @@ class LambdifiedDynamics:
 # --- derive ----------------------------------------------------------------------------------
 
 
-#: ``simplify=True`` expands an entry of at most EXPAND_OPS operations (sympy.count_ops; larger
-#: ones stay as the recursion wrote them: expanding them takes seconds each) and trigsimps it
-#: when then at most SIMPLIFY_OPS: trigsimp's cost grows steeply with size (a second at 50
-#: operations, a minute at 300). The bounds keep the default to seconds up to three joints.
-EXPAND_OPS, SIMPLIFY_OPS = 600, 50
+#: ``simplify=True`` trigsimps an entry of at most SIMPLIFY_OPS operations (sympy.count_ops):
+#: trigsimp's cost grows steeply with size (a second at 100 operations, a minute at 300), and
+#: the entries leave the recursion expanded and reduced already (see the module). Entries with
+#: float coefficients (a rotated placement, an axis like (1, 1, 0) / sqrt 2) are left alone:
+#: trigsimp spends seconds on each factoring floats and finds no equal coefficients to combine.
+SIMPLIFY_OPS = 50
 
 
 def derive(
@@ -265,8 +267,10 @@ def derive(
 
     Args:
         arm: any loaded arm (continuous joints become angles), with its payloads and armature.
-        simplify: expand and trigsimp the entries small enough for that to be cheap
-            (:data:`EXPAND_OPS`, :data:`SIMPLIFY_OPS`): seconds up to three joints.
+        simplify: trigsimp the entries small enough for that to be cheap (:data:`SIMPLIFY_OPS`,
+            e.g. sin q1 cos q2 + cos q1 sin q2 into sin(q1 + q2)) when the arm's numbers are
+            exact (short decimals); every entry is expanded and reduced by
+            sin^2 + cos^2 = 1 either way. Seconds up to three joints.
         symbols: None (numbers from the model) or ``"inertial"``: each body's mass, first
             moments and inertia about its joint origin as symbols (``m_<link>``,
             ``mcx_<link>``, ..., ``Izz_<link>``), whose values are in :attr:`Derivation.values`.
@@ -292,83 +296,63 @@ def derive(
     from tqdm import tqdm
 
     model = arm.model
+    n = arm.n
     taken: set[str] = set()
     q_names = [_identifier(name, taken) for name in arm.joint_names]
     q = [sp.Symbol(name, real=True) for name in q_names]
     qd = [sp.Symbol(_identifier(f"{name}_dot", taken), real=True) for name in q_names]
     bodies, parameters, values = _bodies(arm, symbols == "inertial", taken)
     axes = [_axis(model, i) for i in range(1, model.njoints)]
-    parents = [int(p) - 1 for p in list(model.parents)[1:]]  # -1: the base
-    placements = [_placement(model.jointPlacements[i]) for i in range(1, model.njoints)]
-    poses = _poses(q, axes, parents, placements)
-    g = float(-model.gravity.linear[2])
-    zero = [sp.Integer(0)] * arm.n
-    n = arm.n
-    entries = n * (n + 1) // 2 + 2 * n + n * n if simplify else 0  # M's triangle, V, G, C
+    ring = TrigPolynomials([kind for kind, _ in axes], parameters)
+    recursion = Recursion(
+        ring,
+        [(kind, [ring.number(v) for v in axis]) for kind, axis in axes],
+        [int(p) - 1 for p in list(model.parents)[1:]],  # -1: the base
+        [_placement(ring, model.jointPlacements[i]) for i in range(1, model.njoints)],
+        [_ring_body(ring, body, parameters) for body in bodies],
+    )
+    g = ring.number(_number(float(-model.gravity.linear[2])))
+    # the expressions the generators stand for: sin q, cos q (revolute) or q; qd; qdd; parameters
+    gens: list[sp.Expr] = []
+    for qi, (kind, _) in zip(q, axes):
+        gens += [sp.sin(qi), sp.cos(qi)] if kind == "R" else [qi]
+    gens += qd + [sp.Dummy(f"qdd{i}") for i in range(n)] + parameters  # no qdd in the forms
+    entries = n * (n + 1) // 2 + n * n + 2 * n + 2  # M's triangle, C, V, G, T, P
     with tqdm(
-        total=n + 2 + entries, desc=f"derive {arm.name}", disable=not progress, file=sys.stderr
+        total=3 + entries, desc=f"derive {arm.name}", disable=not progress, file=sys.stderr
     ) as bar:
-        recursion = _Recursion(axes, parents, poses, bodies)
-        G = sp.Matrix(recursion.torques(zero, zero, g))
-        bar.update()
-        V = sp.Matrix(recursion.torques(qd, zero, 0))
-        bar.update()
-        columns = []
-        for j in range(n):
-            unit = [sp.Integer(1 if k == j else 0) for k in range(n)]
-            columns.append(recursion.torques(zero, unit, 0))
+
+        def form(p: Any) -> sp.Expr:
+            expr = ring.to_expr(p, gens)
+            if simplify and ring.exact:
+                expr = _tidy(expr)
             bar.update()
-        M = sp.Matrix(n, n, lambda r, c: columns[c][r])
-        M = (M + M.T) / 2  # exactly symmetric; the recursion gives both triangles alike
-        M += sp.diag(*(_number(float(a)) for a in arm.armature))  # reflected rotor inertia
-        if simplify:
-            M, V, G = _tidy_symmetric(M, bar), V.applyfunc(_ticked(bar)), G.applyfunc(_ticked(bar))
-        C = V.jacobian(qd) / 2
-        if simplify:
-            C = C.applyfunc(_ticked(bar))
-    qdv = sp.Matrix(qd)
-    T = (qdv.T * M * qdv)[0] / 2
-    P = recursion.potential(g)
+            return expr
+
+        polys = forms(recursion, g, [ring.number(_number(float(a))) for a in arm.armature], bar)
+        M = sp.zeros(n, n)
+        for r in range(n):
+            for c in range(r, n):
+                M[r, c] = M[c, r] = form(polys.M[r][c])
+        C = sp.Matrix(n, n, lambda r, c: form(polys.C[r][c]))
+        V = sp.Matrix([form(v) for v in polys.V])
+        G = sp.Matrix([form(v) for v in polys.G])
+        T, P = form(polys.T), form(polys.P)
     return Derivation(arm.name, q, qd, M, V, C, G, T, P, parameters, values)
 
 
 def _tidy(expr: sp.Expr) -> sp.Expr:
-    """expr expanded and trigsimp'd where that is cheap (see EXPAND_OPS, SIMPLIFY_OPS)."""
-    if not _at_most(expr, EXPAND_OPS):
-        return expr
-    expanded = sp.expand(expr)
-    if not _at_most(expanded, SIMPLIFY_OPS):
-        return expanded
-    return sp.trigsimp(expanded)
+    """expr trigsimp'd when that is cheap (see SIMPLIFY_OPS)."""
+    return sp.trigsimp(expr) if _at_most(expr, SIMPLIFY_OPS) else expr
 
 
 def _at_most(expr: sp.Expr, size: int) -> bool:
     """True when expr's tree has at most 3 * size nodes (about ``size`` operations), counted
-    with an early stop: sympy.count_ops walks a large tree whole, for minutes."""
+    with an early stop: sympy.count_ops walks a large tree whole."""
     for k, _ in enumerate(sp.preorder_traversal(expr)):
         if k > 3 * size:
             return False
     return True
-
-
-def _ticked(bar: Any) -> Any:
-    def tidy(expr: sp.Expr) -> sp.Expr:
-        result = _tidy(expr)
-        bar.update()
-        return result
-
-    return tidy
-
-
-def _tidy_symmetric(M: sp.Matrix, bar: Any) -> sp.Matrix:
-    """The symmetric M with each entry of its upper triangle tidied once, and mirrored."""
-    tidy = _ticked(bar)
-    n = M.rows
-    out = sp.zeros(n, n)
-    for r in range(n):
-        for c in range(r, n):
-            out[r, c] = out[c, r] = tidy(M[r, c])
-    return out
 
 
 def _identifier(name: str, taken: set[str], prefix: str = "q") -> str:
@@ -419,43 +403,18 @@ def _axis(model: Any, i: int) -> tuple[str, Vec3]:
     raise RobodynError(f"joint {model.names[i]!r} ({name}) has no closed form in robodyn.symbolic")
 
 
-def _placement(placement: Any) -> tuple[sp.Matrix, sp.Matrix]:
-    R = sp.Matrix(3, 3, [_number(float(v)) for v in np.asarray(placement.rotation).ravel()])
-    return R, sp.Matrix(_vec(placement.translation))
-
-
-def _rotation(axis: Vec3, angle: sp.Expr) -> sp.Matrix:
-    """Rodrigues' rotation about the unit axis by angle."""
-    k = sp.Matrix(axis)
-    K = sp.Matrix([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return sp.eye(3) + sp.sin(angle) * K + (1 - sp.cos(angle)) * (K * K)
-
-
-def _poses(
-    q: list[sp.Symbol],
-    axes: list[tuple[str, Vec3]],
-    parents: list[int],
-    placements: list[tuple[sp.Matrix, sp.Matrix]],
-) -> list[tuple[sp.Matrix, sp.Matrix]]:
-    """World (R, o) of every joint frame after its motion."""
-    poses: list[tuple[sp.Matrix, sp.Matrix]] = []
-    for i, ((kind, axis), parent, (R_pl, p_pl)) in enumerate(zip(axes, parents, placements)):
-        R_p, o_p = poses[parent] if parent >= 0 else (sp.eye(3), sp.zeros(3, 1))
-        R_j = R_p * R_pl
-        o_j = o_p + R_p * p_pl
-        if kind == "R":
-            R_i, o_i = R_j * _rotation(axis, q[i]), o_j
-        else:
-            R_i, o_i = R_j, o_j + R_j * sp.Matrix(axis) * q[i]
-        poses.append((R_i, o_i))
-    return poses
+def _placement(ring: TrigPolynomials, placement: Any) -> tuple[list[list[Any]], list[Any]]:
+    """(R, p) of a joint placement as ring constants."""
+    R = np.asarray(placement.rotation, dtype=float)
+    rotation = [[ring.number(_number(float(R[r, c]))) for c in range(3)] for r in range(3)]
+    return rotation, [ring.number(v) for v in _vec(placement.translation)]
 
 
 def _bodies(
     arm: Manipulator, symbolic: bool, taken: set[str]
-) -> tuple[list[Any], list[sp.Symbol], dict[sp.Symbol, float]]:
-    """Per joint (m, h (3,), I_o (3, 3)) in the joint frame, and the symbols kept (their names
-    unique among ``taken``)."""
+) -> tuple[list[list[sp.Expr]], list[sp.Symbol], dict[sp.Symbol, float]]:
+    """Per joint its ten dynamic parameters in the joint frame (m, m c, I_o's ixx, ixy, iyy,
+    ixz, iyz, izz: numbers or symbols), and the symbols kept (unique among ``taken``)."""
     model = arm.model
     bodies, parameters, values = [], [], {}
     names = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -468,73 +427,16 @@ def _bodies(
             values.update(dict(zip(params, numbers.tolist())))
         else:
             params = [_number(float(v)) for v in numbers]
-        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = params
-        I_o = sp.Matrix([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-        bodies.append((m, sp.Matrix([hx, hy, hz]), I_o))
+        bodies.append(params)
     return bodies, parameters, values
 
 
-def _cross(a: sp.Matrix, b: sp.Matrix) -> sp.Matrix:
-    return sp.Matrix(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+def _ring_body(
+    ring: TrigPolynomials, body: list[sp.Expr], parameters: list[sp.Symbol]
+) -> tuple[Any, list[Any], list[list[Any]]]:
+    """(m, h, I_o) of one body's ten parameters (numbers or symbols) as ring elements."""
+    index = {p: k for k, p in enumerate(parameters)}
+    m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = (
+        ring.parameters[index[v]] if v in index else ring.number(v) for v in body
     )
-
-
-class _Recursion:
-    """The recursive Newton-Euler pass in world coordinates, each body's wrench about its joint
-    origin (f = m a_o + alpha x h + w x (w x h), n = I_o alpha + w x (I_o w) + h x a_o)."""
-
-    def __init__(
-        self,
-        axes: list[tuple[str, Vec3]],
-        parents: list[int],
-        poses: list[tuple[sp.Matrix, sp.Matrix]],
-        bodies: list[Any],
-    ) -> None:
-        self.parents = parents
-        self.kinds = [kind for kind, _ in axes]
-        self.origins = [o for _, o in poses]
-        self.axes = [R * sp.Matrix(axis) for (_, axis), (R, _) in zip(axes, poses)]
-        self.world = [(m, R * h, R * J * R.T) for (m, h, J), (R, _) in zip(bodies, poses)]
-        self.children: list[list[int]] = [[] for _ in parents]
-        for i, p in enumerate(parents):
-            if p >= 0:
-                self.children[p].append(i)
-
-    def torques(self, qd: Sequence[sp.Expr], qdd: Sequence[sp.Expr], g: float) -> list[sp.Expr]:
-        n = len(self.parents)
-        zero = sp.zeros(3, 1)
-        w, alpha, a = [zero] * n, [zero] * n, [zero] * n
-        base_a = sp.Matrix([0, 0, _number(g)])  # the base accelerates up: gravity
-        for i, p in enumerate(self.parents):
-            w_p, alpha_p, a_p = (w[p], alpha[p], a[p]) if p >= 0 else (zero, zero, base_a)
-            o_p = self.origins[p] if p >= 0 else zero
-            s, r = self.axes[i], self.origins[i] - o_p
-            a_i = a_p + _cross(alpha_p, r) + _cross(w_p, _cross(w_p, r))
-            if self.kinds[i] == "R":
-                w[i] = w_p + s * qd[i]
-                alpha[i] = alpha_p + s * qdd[i] + _cross(w_p, s * qd[i])
-            else:
-                w[i], alpha[i] = w_p, alpha_p
-                a_i = a_i + s * qdd[i] + 2 * _cross(w_p, s * qd[i])
-            a[i] = a_i
-        forces: list[sp.Matrix] = [zero] * n
-        moments: list[sp.Matrix] = [zero] * n
-        tau: list[sp.Expr] = [sp.Integer(0)] * n
-        for i in reversed(range(n)):
-            m, h, inertia = self.world[i]
-            f = m * a[i] + _cross(alpha[i], h) + _cross(w[i], _cross(w[i], h))
-            moment = inertia * alpha[i] + _cross(w[i], inertia * w[i]) + _cross(h, a[i])
-            for c in self.children[i]:
-                f = f + forces[c]
-                moment = moment + moments[c] + _cross(self.origins[c] - self.origins[i], forces[c])
-            forces[i], moments[i] = f, moment
-            tau[i] = (self.axes[i].T * (moment if self.kinds[i] == "R" else f))[0]
-        return tau
-
-    def potential(self, g: float) -> sp.Expr:
-        """P = sum g (m z_o + h_z), the bodies' centers of mass at height (m z_o + h_z) / m."""
-        return sum(
-            (_number(g) * (m * o[2] + h[2]) for (m, h, _), o in zip(self.world, self.origins)),
-            sp.Integer(0),
-        )
+    return m, [hx, hy, hz], [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
