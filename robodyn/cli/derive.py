@@ -24,8 +24,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "--simplify",
         action=argparse.BooleanOptionalAction,
         default=True,
-        help="expand each entry and trigsimp the small ones (default; use --no-simplify "
-        "beyond five joints)",
+        help="trigsimp the small entries of arms with exact numbers (default; every entry "
+        "is expanded and reduced by sin^2 + cos^2 = 1 either way)",
     )
     derive.add_argument(
         "--progress",
