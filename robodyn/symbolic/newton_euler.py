@@ -45,8 +45,7 @@ class TrigPolynomials:
         n = len(kinds)
         names += [f"qd{i}" for i in range(n)] + [f"qdd{i}" for i in range(n)]
         names += [f"p{k}" for k in range(len(parameters))]
-        self.ring, *gens = ring(names, QQ)
-        self.kinds = list(kinds)
+        self.ring = ring(names, QQ)[0]
         self.parameters = [self.ring.gens[names.index(f"p{k}")] for k in range(len(parameters))]
         self.qd = [self.ring.gens[names.index(f"qd{i}")] for i in range(n)]
         self.qdd = [self.ring.gens[names.index(f"qdd{i}")] for i in range(n)]
@@ -63,7 +62,7 @@ class TrigPolynomials:
 
     def number(self, value: Any) -> Poly:
         """A sympy number or float as a constant polynomial, exactly (a float's binary value)."""
-        if isinstance(value, sp.Float) or isinstance(value, float):
+        if isinstance(value, (sp.Float, float)):
             self.exact = False
             fraction = Fraction(float(value))
         else:
