@@ -8,6 +8,7 @@ are polynomials of degree at most four in the joint positions, velocities and ac
 
 from __future__ import annotations
 
+import inspect
 import math
 import os
 from collections.abc import Callable
@@ -339,12 +340,14 @@ def rigid_transform(T: Any, name: str) -> NDArray[np.float64]:
     return value
 
 
-def check_callable(value: Any, name: str, signature: str) -> Any:
+def check_callable(value: Any, name: str, signature: str, arguments: int | None = None) -> Any:
     """``value`` if it is callable; ``signature`` says how it is called in the message, e.g.
-    ``"(t, q, qd) -> tau"``.
+    ``"(t, q, qd) -> tau"``. With ``arguments``, it must also take that many positional
+    arguments (checked on its signature, without calling it; a callable without a readable
+    signature passes).
 
     Raises:
-        InputError: not callable.
+        InputError: not callable, or not callable with ``arguments`` positional arguments.
     """
     if not callable(value):
         raise InputError(
@@ -353,4 +356,34 @@ def check_callable(value: Any, name: str, signature: str) -> Any:
             expected=f"callable {signature}",
             got=type(value).__name__,
         )
+    if arguments is not None and not takes_arguments(value, arguments):
+        raise InputError(
+            f"{name} must be a callable {signature}, taking {arguments} positional "
+            f"argument{'s' if arguments != 1 else ''}; {_signature_of(value)} does not",
+            argument=name,
+            expected=f"callable {signature}",
+            got=_signature_of(value),
+        )
     return value
+
+
+def takes_arguments(function: Any, arguments: int, **keywords: Any) -> bool:
+    """Whether ``function`` can be called with ``arguments`` positional arguments (and the
+    ``keywords``), by its signature; True when it has none Python can read."""
+    try:
+        signature = inspect.signature(function)
+    except (TypeError, ValueError):
+        return True
+    try:
+        signature.bind(*range(arguments), **keywords)
+    except TypeError:
+        return False
+    return True
+
+
+def _signature_of(function: Any) -> str:
+    name = getattr(function, "__qualname__", type(function).__name__)
+    try:
+        return f"{name}{inspect.signature(function)}"
+    except (TypeError, ValueError):
+        return str(name)

@@ -12,12 +12,21 @@ z_(k+1), the state-space difference equation u_k = h(y_k, z_k), z_(k+1) = g(y_k,
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import as_float_array, check_scalar, check_time, checked_vector
+from robodyn.checks import (
+    as_float_array,
+    check_bool,
+    check_callable,
+    check_scalar,
+    check_time,
+    checked_vector,
+    takes_arguments,
+)
 from robodyn.errors import InputError
 from robodyn.trajectory import Hold, Reference
 
@@ -77,6 +86,90 @@ class Controller:
 
 _EMPTY = np.zeros(0)
 _EMPTY.flags.writeable = False
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What a run needs to know of a controller, checked (see :func:`controller_layout`).
+
+    Attributes:
+        size: entries of its state z; names: one name per entry; period: None (continuous)
+            or its sample period [s]; uses_actuator_state: whether it receives ``s=``.
+    """
+
+    size: int
+    names: list[str]
+    period: float | None
+    uses_actuator_state: bool
+
+
+def controller_layout(controller: Any) -> Layout:
+    """The checked layout of a controller: a plain callable ``(t, q, qd) -> tau`` has no state;
+    a :class:`Controller` has ``state_size`` (an integer >= 0), ``state_names`` (a list or
+    tuple of as many distinct non-empty str; empty: "z0", "z1", ...), ``period`` (None or a
+    time > 0) and ``uses_actuator_state`` (a bool), and its methods take the protocol's
+    arguments.
+
+    Raises:
+        InputError: anything else, naming the controller's class and the attribute.
+    """
+    if not isinstance(controller, Controller):
+        check_callable(controller, "controller", "(t, q, qd) -> u or an rd.control.Controller", 3)
+        return Layout(0, [], None, False)
+    kind = type(controller).__name__
+    size = controller.state_size
+    integer = isinstance(size, (int, np.integer)) and not isinstance(size, (bool, np.bool_))
+    if not (integer and 0 <= size <= 10**6):  # a float (even 2.0) is no size: np.zeros needs int
+        raise InputError(
+            f"{kind}.state_size must be an integer in [0, 1000000], got {size!r:.40}",
+            argument="state_size",
+            expected="int in [0, 1000000]",
+            got=repr(size)[:40],
+        )
+    uses_s = check_bool(controller.uses_actuator_state, f"{kind}.uses_actuator_state")
+    period = controller.period
+    period = None if period is None else check_time(period, f"{kind}.period")
+    names = controller.state_names
+    if not isinstance(names, (list, tuple)) or not all(isinstance(x, str) and x for x in names):
+        raise InputError(
+            f"{kind}.state_names must be a list of {size} non-empty str, got {names!r:.60}",
+            argument="state_names",
+            expected=f"list of {size} str",
+            got=repr(names)[:60],
+        )
+    names = list(names) or [f"z{i}" for i in range(size)]
+    if len(names) != size or len(set(names)) != size:
+        raise InputError(
+            f"{kind}.state_names has {len(names)} names for state_size = {size}; expected "
+            f"{size} distinct names, one per entry of its state, got {names!r:.80}",
+            argument="state_names",
+            expected=f"{size} distinct names",
+            got=repr(names)[:80],
+        )
+    cls = type(controller)
+    if cls.output is Controller.output and cls.__call__ is Controller.__call__:
+        raise InputError(
+            f"{kind} defines no output(self, t, q, qd, z, **kwargs): a Controller needs one "
+            "(or, without state, __call__(self, t, q, qd))",
+            argument="controller",
+            expected="output() defined",
+            got=f"{kind} without output()",
+        )
+    keywords = {"s": None} if uses_s else {}
+    methods = [("initial_state", 2, {}), ("output", 4, keywords)]
+    methods += [("derivative", 4, keywords)] if period is None else [("update", 4, keywords)]
+    for method, count, extra in methods:
+        arguments = ("q0, qd0" if count == 2 else "t, q, qd, z") + (", s=" if extra else "")
+        if (size or method == "output") and not takes_arguments(
+            getattr(controller, method), count, **extra
+        ):
+            raise InputError(
+                f"{kind}.{method} must take ({arguments}); its signature does not",
+                argument="controller",
+                expected=f"{method}({arguments})",
+                got=f"{kind}.{method} of another signature",
+            )
+    return Layout(size, names, period, uses_s)
 
 
 def checked_protocol(controller: Any, t: Any, q: Any, qd: Any, z: Any = None) -> Array:

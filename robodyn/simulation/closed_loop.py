@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import checked_vector, vector_check
+from robodyn.checks import as_float_array, checked_vector, vector_check
+from robodyn.control.base import controller_layout
 from robodyn.errors import InputError, SimulationError
 from robodyn.simulation.integrators import Law, Update
 from robodyn.simulation.system import System
@@ -94,7 +95,7 @@ def controller_period(controller: Any, control_dt: float | None, dt: float) -> f
     Raises:
         InputError: both are set and differ, or a continuous controller state is sampled.
     """
-    own = getattr(controller, "period", None) if _is_controller(controller) else None
+    own = controller_layout(controller).period if controller is not None else None
     if own is not None and control_dt is not None and abs(own - control_dt) > 1e-12 * own:
         raise InputError(
             f"control_dt = {control_dt:g} s differs from the controller's period = {own:g} s; "
@@ -104,16 +105,6 @@ def controller_period(controller: Any, control_dt: float | None, dt: float) -> f
             got=f"{control_dt:g}",
         )
     return own if own is not None else control_dt
-
-
-def _is_controller(controller: Any) -> bool:
-    from robodyn.control.base import Controller
-
-    return isinstance(controller, Controller)
-
-
-def _state_size(controller: Any) -> int:
-    return int(controller.state_size) if _is_controller(controller) else 0
 
 
 def close_loop(
@@ -132,16 +123,9 @@ def close_loop(
             actuator states on a system without them.
     """
     n, S, m, name = system.n, system.state_size, system.input_size, system.name
-    if controller is not None and not callable(controller) and not _is_controller(controller):
-        raise InputError(
-            f"controller must be a callable (t, q, qd) -> u or an rd.control.Controller, got "
-            f"{type(controller).__name__}",
-            argument="controller",
-            expected="callable or Controller",
-            got=type(controller).__name__,
-        )
-    k = _state_size(controller)
-    uses_s = _is_controller(controller) and bool(controller.uses_actuator_state)
+    layout = controller_layout(controller) if controller is not None else None
+    k = layout.size if layout else 0
+    uses_s = bool(layout and layout.uses_actuator_state)
     if uses_s and S == 2 * n:
         raise InputError(
             f"{type(controller).__name__} reads the actuator states (uses_actuator_state), but "
@@ -153,14 +137,7 @@ def close_loop(
     if k == 0 and not uses_s:  # no memory: the plain law (a Controller's __call__)
         law = batch.law(controller, m) if batch is not None else controller_law(controller, m, name)
         return Loop(system, law, None, hold, x0, m, [])
-    names = list(getattr(controller, "state_names", [])) or [f"z{i}" for i in range(k)]
-    if len(names) != k:
-        raise InputError(
-            f"{type(controller).__name__}.state_names has {len(names)} names for state_size = {k}",
-            argument="controller",
-            expected=f"{k} names",
-            got=str(len(names)),
-        )
+    names = layout.names if layout else []
     z0 = _initial_states(controller, x0, n, k)
     loop_system = ClosedLoop(system, k) if k else system
     evaluate = _evaluator(controller, n, S, uses_s, sampled=hold is not None)
@@ -179,7 +156,8 @@ def _initial_states(controller: Any, x0: Array, n: int, k: int) -> Array:
     rows = x0 if x0.ndim == 2 else x0[None, :]
     Z = []
     for x in rows:
-        z = np.asarray(controller.initial_state(x[:n].copy(), x[n : 2 * n].copy()), dtype=float)
+        z0 = controller.initial_state(x[:n].copy(), x[n : 2 * n].copy())
+        z = as_float_array(z0, f"{type(controller).__name__}.initial_state's z0")
         if z.shape != (k,) or not np.isfinite(z).all():
             raise InputError(
                 f"{type(controller).__name__}.initial_state gave shape {z.shape}; expected a "

@@ -1,0 +1,93 @@
+"""A new user attacking issue 16's surface: controllers with memory written badly, actuators
+written badly, records with controller states, the CLI's spec files. Every bad input is a clear
+rd.RobodynError saying what was expected and what came."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+import robodyn as rd
+from robodyn.errors import InputError
+
+ELBOW = rd.arms.elbow()
+
+
+def _controller(**attributes: Any) -> rd.control.Controller:
+    """A user's controller with one state (zdot = q1) and a PD output, with ``attributes``
+    overriding the class's."""
+
+    def output(self, t, q, qd, z, **kwargs):  # noqa: ANN001, ANN202
+        return -10.0 * np.asarray(q) - 2.0 * np.asarray(qd)
+
+    def derivative(self, t, q, qd, z, **kwargs):  # noqa: ANN001, ANN202
+        return np.asarray(q)[..., :1]
+
+    body = {"state_size": 1, "state_names": ["e"], "output": output, "derivative": derivative}
+    body.update(attributes)
+    return type("User", (rd.control.Controller,), body)()
+
+
+def _run(controller: Any) -> rd.Trajectory:
+    return rd.simulate(ELBOW, [0.1, 0.2], [0.0, 0.0], 0.01, controller=controller)
+
+
+@pytest.mark.parametrize(
+    ("attributes", "message"),
+    [
+        ({"state_size": "1"}, r"User.state_size must be an integer .*got '1'"),
+        ({"state_size": 1.0}, r"User.state_size must be an integer .*got 1.0"),
+        ({"state_size": True}, r"User.state_size must be an integer .*got True"),
+        ({"state_size": None}, r"User.state_size must be an integer .*got None"),
+        ({"state_size": -1}, r"User.state_size must be an integer .*got -1"),
+        ({"state_names": "e"}, r"User.state_names must be a list of 1 non-empty str, got 'e'"),
+        ({"state_names": None}, r"User.state_names must be a list .*got None"),
+        ({"state_names": [1]}, r"User.state_names must be a list .*got \[1\]"),
+        ({"state_names": [""]}, r"User.state_names must be a list of 1 non-empty str"),
+        (
+            {"state_size": 2, "state_names": ["e", "e"]},
+            r"state_names has 2 names for state_size = 2; expected 2 distinct names",
+        ),
+        ({"uses_actuator_state": "no"}, r"User.uses_actuator_state must be True or False"),
+        ({"period": "0.002"}, r"User.period must be a finite time .*got '0.002'"),
+        ({"period": 0.0}, r"User.period must be a finite time >= 1e-09"),
+        ({"output": rd.control.Controller.output}, r"User defines no output\(self, t, q, qd"),
+        (
+            {"output": lambda self, t, q, qd: q},
+            r"User.output must take \(t, q, qd, z\); its signature does not",
+        ),
+        (
+            {"derivative": lambda self, t, q: q},
+            r"User.derivative must take \(t, q, qd, z\); its signature does not",
+        ),
+        (
+            {"initial_state": lambda self, q0: np.zeros(1)},
+            r"User.initial_state must take \(q0, qd0\); its signature does not",
+        ),
+    ],
+)
+def test_a_controller_declared_wrong_is_refused_before_the_run_naming_the_attribute(
+    attributes: dict[str, Any], message: str
+) -> None:
+    with pytest.raises(InputError, match=message):
+        _run(_controller(**attributes))
+
+
+@pytest.mark.parametrize(
+    ("z0", "message"),
+    [
+        ("e", r"User.initial_state's z0 must hold real numbers, got 'e'"),
+        ([True], r"User.initial_state's z0 must hold real numbers, got \[True\]"),
+        ([1j], r"User.initial_state's z0 must hold real numbers, got \[1j\]"),
+    ],
+)
+def test_an_initial_state_of_strings_bools_or_complex_is_refused(z0: Any, message: str) -> None:
+    with pytest.raises(InputError, match=message):
+        _run(_controller(initial_state=lambda self, q0, qd0: z0))
+
+
+def test_a_plain_controller_of_the_wrong_signature_is_refused_before_the_run() -> None:
+    with pytest.raises(InputError, match=r"taking 3 positional arguments; .*\(t, q\) does not"):
+        _run(lambda t, q: -q)
