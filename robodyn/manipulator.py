@@ -41,7 +41,7 @@ from robodyn import identification, kinematics, stacked, statespace, taskspace
 from robodyn.checks import all_finite, as_float_array, check_bool, check_path, check_scalar
 from robodyn.description import ArmDescription, Payload
 from robodyn.errors import InputError, SingularInertiaError, URDFError
-from robodyn.joints import JointSpace
+from robodyn.joints import JointSpace, Stacked
 from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
 
 Vector = NDArray[np.float64]
@@ -366,16 +366,19 @@ class Manipulator:
 
     # --- dynamics --------------------------------------------------------------------------
 
-    @stacked.rows("q", batch=stacked.inertia)
+    @stacked.rows("q", batch=stacked.inertia, inline=True)
     def M(self, q: ArrayLike) -> Matrix:
         """Inertia matrix M(q), shape (n, n), symmetric positive definite for a physical arm.
 
         Args:
             q: joint positions, shape (n,), [rad] or [m] per joint.
         """
-        return _crba(self._model, self._data, self._config(q, "q"))
+        try:
+            return _crba(self._model, self._data, self._config(q, "q"))
+        except Stacked:
+            return stacked.dispatch(Manipulator.M, self, q)
 
-    @stacked.rows("q", "qd", batch=stacked.coriolis_vector)
+    @stacked.rows("q", "qd", batch=stacked.coriolis_vector, inline=True)
     def V(self, q: ArrayLike, qd: ArrayLike) -> Vector:
         """Coriolis and centripetal vector V(q, qd) = C(q, qd) qd, shape (n,), no gravity.
 
@@ -384,11 +387,14 @@ class Manipulator:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
         """
         # Pinocchio's nonLinearEffects is C qd + G; on the zero-gravity twin it is V alone.
-        return _nle(
-            self._model_no_gravity, self._data, self._config(q, "q"), self._vector(qd, "qd")
-        )
+        try:
+            return _nle(
+                self._model_no_gravity, self._data, self._config(q, "q"), self._vector(qd, "qd")
+            )
+        except Stacked:
+            return stacked.dispatch(Manipulator.V, self, q, qd)
 
-    @stacked.rows("q", "qd", batch=stacked.coriolis)
+    @stacked.rows("q", "qd", batch=stacked.coriolis, inline=True)
     def C(self, q: ArrayLike, qd: ArrayLike) -> Matrix:
         """Coriolis matrix C(q, qd), shape (n, n): ``C @ qd == V`` and Mdot - 2C is
         skew-symmetric.
@@ -397,16 +403,22 @@ class Manipulator:
             q: joint positions, shape (n,), [rad] or [m].
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
         """
-        return _coriolis(self._model, self._data, self._config(q, "q"), self._vector(qd, "qd"))
+        try:
+            return _coriolis(self._model, self._data, self._config(q, "q"), self._vector(qd, "qd"))
+        except Stacked:
+            return stacked.dispatch(Manipulator.C, self, q, qd)
 
-    @stacked.rows("q", batch=stacked.gravity)
+    @stacked.rows("q", batch=stacked.gravity, inline=True)
     def G(self, q: ArrayLike) -> Vector:
         """Gravity vector G(q) = dP/dq, shape (n,), [N m] or [N].
 
         Args:
             q: joint positions, shape (n,), [rad] or [m].
         """
-        return _gravity(self._model, self._data, self._config(q, "q"))
+        try:
+            return _gravity(self._model, self._data, self._config(q, "q"))
+        except Stacked:
+            return stacked.dispatch(Manipulator.G, self, q)
 
     @stacked.rows("qd", batch=stacked.friction)
     def F(self, qd: ArrayLike) -> Vector:
@@ -420,7 +432,7 @@ class Manipulator:
         qd = self._vector(qd, "qd")
         return self._damping * qd + self._friction * np.sign(qd)
 
-    @stacked.rows(*_ID_NAMES, batch=stacked.inverse_dynamics)
+    @stacked.rows(*_ID_NAMES, batch=stacked.inverse_dynamics, inline=True)
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Vector:
         """Joint torques tau = M qdd + V + F + G, shape (n,), [N m] or [N].
 
@@ -429,7 +441,10 @@ class Manipulator:
             qd: joint velocities, shape (n,), [rad/s] or [m/s].
             qdd: joint accelerations, shape (n,), [rad/s^2] or [m/s^2].
         """
-        q, qd, qdd = self._vectors(q, qd, qdd, _ID_NAMES)
+        try:
+            q, qd, qdd = self._vectors(q, qd, qdd, _ID_NAMES)
+        except Stacked:
+            return stacked.dispatch(Manipulator.inverse_dynamics, self, q, qd, qdd)
         config = q if self._identity_map else self._to_config(q)
         tau = _rnea(self._model, self._data, config, qd, qdd)
         if self._has_damping:
@@ -438,7 +453,7 @@ class Manipulator:
             tau += self._friction * np.sign(qd)
         return tau
 
-    @stacked.rows(*_FD_NAMES, batch=stacked.forward_dynamics)
+    @stacked.rows(*_FD_NAMES, batch=stacked.forward_dynamics, inline=True)
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> Vector:
         """Joint accelerations qdd = M^-1 (tau - V - F - G), shape (n,), [rad/s^2] or [m/s^2].
 
@@ -450,7 +465,10 @@ class Manipulator:
         Raises:
             SingularInertiaError: M(q) is singular (e.g. the polar arm at r = 0).
         """
-        q, qd, tau = self._vectors(q, qd, tau, _FD_NAMES)
+        try:
+            q, qd, tau = self._vectors(q, qd, tau, _FD_NAMES)
+        except Stacked:
+            return stacked.dispatch(Manipulator.forward_dynamics, self, q, qd, tau)
         if self._has_damping:
             tau = tau - self._damping * qd
         if self._has_coulomb:

@@ -168,7 +168,7 @@ def each(function: Any, *blocks: Matrix) -> Any:
 
 
 def rows(
-    *names: str, batch: Callable[..., Any] | None = None, width: int = 1
+    *names: str, batch: Callable[..., Any] | None = None, width: int = 1, inline: bool = False
 ) -> Callable[[Method], Method]:
     """Decorator: the Manipulator method it wraps, written for one state, also takes stacked
     rows of its first arguments ``names`` (shape (N, width * n) each) and answers with a
@@ -176,7 +176,10 @@ def rows(
 
     The wrapper has the method's own signature (keywords and defaults included): on one state
     it costs one Python call; only a block reaches the dispatch, through the Stacked that the
-    method's argument check raises.
+    method's argument check raises. With ``inline=True`` (the hot paths M, V, C, G, ID, FD,
+    where even that call shows) there is no wrapper: the method is returned as it is, with the
+    dispatch as its attribute ``stacked``, and catches the Stacked itself:
+    ``except Stacked: return stacked.dispatch(Manipulator.M, self, q)``.
     """
 
     def decorate(single: Method) -> Method:
@@ -189,9 +192,17 @@ def rows(
                 return batch(arm, *blocks, *rest)
             return each(lambda *row: single(arm, *row, *rest), *blocks)
 
+        if inline:
+            single.stacked = answer  # type: ignore[attr-defined]
+            return single
         return _thin_wrapper(single, answer)
 
     return decorate
+
+
+def dispatch(method: Any, arm: Any, *args: Any) -> NDArray[np.float64]:
+    """The stacked answer of an ``inline`` method (see :func:`rows`) for these arguments."""
+    return cast(NDArray[np.float64], method.stacked(arm, *args))
 
 
 def checked_blocks(
