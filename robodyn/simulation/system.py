@@ -250,6 +250,22 @@ class Rows:
             self.derivative = derivative
             return
         K = plant.linear_actuators()
+        if K is not None and not plant.equivalent.friction.any():
+            # as PlantSystem's fast path: the viscous friction folded into K, the inviscid ABA
+            folded = K.copy()
+            folded[:n, :n] -= np.diag(plant.equivalent.damping)
+            Kt = np.ascontiguousarray(folded.T)
+            inviscid = plant.inviscid
+
+            def linear_plant(t: float, X: Array, U: Array) -> Array:
+                out = hstack((X[:, n:], U)) @ Kt  # [tau_a - damping qd, zdot] per row
+                QD = contiguous(X[:, n : 2 * n])
+                tau = out[:, :n] if push is None else out[:, :n] + push(t)
+                QDD = accelerations(inviscid, contiguous(X[:, :n]), QD, contiguous(tau))
+                return hstack((QD, QDD, out[:, n:]))
+
+            self.derivative = linear_plant
+            return
         unchecked = plant_kernels(plant)  # x and u are the integrator's
         torques, rates = unchecked.torques, unchecked.derivative
 
