@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import numbers
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -131,6 +132,8 @@ def as_float_array(value: Any, name: str, ndmin: int = 0) -> np.ndarray:
         raw = np.array(value, ndmin=ndmin)
         if raw.dtype.kind not in "iufO" or _holds_bool(value):  # bools, strings, complex, ...
             raise TypeError(raw.dtype)
+        if raw.dtype.kind == "O" and not all(isinstance(v, numbers.Real) for v in raw.flat):
+            raise TypeError(raw.dtype)  # None (NumPy reads NaN), strings ("2" reads 2.0), ...
         return raw.astype(np.float64)
     except OverflowError as err:
         raise InputError(

@@ -143,7 +143,7 @@ def test_plant_methods_say_which_stacked_rows_they_take(call, match):
         (lambda p: p.actuator_derivative([0, 0], [0.0], "uu"), "u must hold real numbers"),
         (lambda p: p.actuator_derivative(np.zeros((3, 2)), [0.0], [0, 0]), r"qd has shape \(3, 2"),
         (lambda p: p.joint_torques([0, 0], [np.inf], [0, 0]), "z holds NaN, infinity"),
-        (lambda p: p.joint_torques(None, [0.0], [0, 0]), r"qd has shape \(\)"),
+        (lambda p: p.joint_torques(None, [0.0], [0, 0]), "qd must hold real numbers, got None"),
         (
             lambda p: p.joint_torques_of(np.zeros((3, 2)), np.zeros((2, 1)), np.zeros((3, 2))),
             r"joint_torques_of: Z must be a finite block of shape \(N, 1\) .*N = 3",

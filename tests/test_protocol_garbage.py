@@ -54,8 +54,8 @@ def test_voltage_current_reference_refuses_nan_torques():
     ("q", "qd", "message"),
     [
         ([[0.1], [0.2, 0.3]], [0.0, 0.0], "real numbers"),
-        ([0.1, 0.2], None, r"qd of shape \(\)"),
-        ([0.1, 0.2], np.array([0.0, None]), "NaN or infinity"),
+        ([0.1, 0.2], None, "qd must hold real numbers, got None"),
+        ([0.1, 0.2], np.array([0.0, None]), "qd must hold real numbers"),
         ([0.1, 0.2], [NAN, 0.0], "NaN or infinity"),
     ],
 )

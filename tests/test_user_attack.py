@@ -91,3 +91,31 @@ def test_an_initial_state_of_strings_bools_or_complex_is_refused(z0: Any, messag
 def test_a_plain_controller_of_the_wrong_signature_is_refused_before_the_run() -> None:
     with pytest.raises(InputError, match=r"taking 3 positional arguments; .*\(t, q\) does not"):
         _run(lambda t, q: -q)
+
+
+@pytest.mark.parametrize("value", [None, [None, 1.0], np.array([1, "2"], dtype=object)])
+def test_none_and_strings_in_an_object_array_are_no_numbers(value: Any) -> None:
+    """NumPy reads None as NaN and the object "2" as 2.0."""
+    with pytest.raises(InputError, match="x must hold real numbers"):
+        rd.checks.as_float_array(value, "x")
+
+
+@pytest.mark.parametrize("runs", [None, 3])
+@pytest.mark.parametrize(
+    ("disturbance", "message"),
+    [
+        (lambda: np.zeros(2), r"taking 1 positional argument; .*\(\) does not"),
+        (lambda t: None, "disturbance must hold real numbers, got None"),
+        (lambda t: [np.nan, 0.0], r"returned NaN or infinity \(\[nan  0\.\]\)"),
+        (lambda t: np.zeros((1, 2)), r"returned shape \(1, 2\)"),
+    ],
+)
+def test_a_disturbance_of_the_wrong_signature_or_output_is_refused_saying_what_came(
+    disturbance: Any, message: str, runs: int | None
+) -> None:
+    with pytest.raises(InputError, match=message):
+        if runs is None:
+            rd.simulate(ELBOW, [0.1, 0.2], [0, 0], 0.01, disturbance=disturbance)
+        else:
+            Z = np.zeros((3, 2))
+            rd.simulate_batch(ELBOW, Z, Z, 0.01, disturbance=disturbance)

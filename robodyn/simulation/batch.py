@@ -26,7 +26,7 @@ from robodyn.errors import InputError, RobodynError
 from robodyn.simulation import integrators
 from robodyn.simulation.closed_loop import close_loop, controller_period
 from robodyn.simulation.record import Trajectory, checked_arrays, is_empty, write_npz
-from robodyn.simulation.simulate import hold_steps, plant_system, step_count
+from robodyn.simulation.simulate import checked_disturbance, hold_steps, plant_system, step_count
 from robodyn.simulation.system import Disturbance, Rows
 
 if TYPE_CHECKING:
@@ -279,7 +279,7 @@ def simulate_batch(
     steps = step_count(duration, dt)
     dt = duration / steps
     hold = hold_steps(controller_period(controller, control_dt, dt), dt)
-    push = _batch_disturbance(arm.n, B, disturbance)
+    push = checked_disturbance(arm.n, disturbance, runs=B)
     one, _ = plant_system(arm, None, None)
     system = Rows(one, push)
     Z0 = _actuator_states(arm, actuator_state0, B)
@@ -324,35 +324,6 @@ def _actuator_states(arm: Any, value: ArrayLike | None, B: int) -> Array:
             got=f"shape {Z.shape}",
         )
     return Z
-
-
-def _batch_disturbance(n: int, B: int, disturbance: Any) -> Disturbance | None:
-    """tau_d(t) as (n,) or (B, n), checked at every call."""
-    if disturbance is None:
-        return None
-    if not callable(disturbance):
-        raise InputError(
-            f"disturbance must be a callable t -> tau_d of shape ({n},) or ({B}, {n}), got "
-            f"{type(disturbance).__name__}",
-            argument="disturbance",
-            expected="callable",
-            got=type(disturbance).__name__,
-        )
-
-    def push(t: float) -> Array:
-        tau_d = as_float_array(disturbance(t), "disturbance")
-        if tau_d.shape not in ((n,), (B, n)) or not np.isfinite(tau_d).all():
-            raise InputError(
-                f"disturbance({t:g}) returned shape {tau_d.shape}; expected finite torques of "
-                f"shape ({n},) or ({B}, {n})",
-                argument="disturbance",
-                expected=f"({n},) or ({B}, {n})",
-                got=f"shape {tau_d.shape}",
-            )
-        return tau_d
-
-    push(0.0)
-    return push
 
 
 class _Runs:

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.actuators.plant import Plant, plant_kernels
-from robodyn.checks import as_float_array, check_arm, check_time
+from robodyn.checks import as_float_array, check_arm, check_callable, check_time
 from robodyn.errors import InputError
 from robodyn.simulation import integrators
 from robodyn.simulation.closed_loop import Loop, close_loop, controller_period
@@ -221,32 +221,34 @@ def hold_steps(control_dt: float | None, dt: float) -> int | None:
     return steps
 
 
-def checked_disturbance(n: int, disturbance: Disturbance | None) -> Disturbance | None:
-    """``disturbance`` with its output made float64 and checked at every call.
+def checked_disturbance(
+    n: int, disturbance: Disturbance | None, runs: int | None = None
+) -> Disturbance | None:
+    """``disturbance`` with its output made float64 and checked at every call: finite torques
+    of shape (n,), or with ``runs`` = B (a batch) also (B, n), one row per run.
 
     Raises:
-        InputError: not a callable, or tau_d(0) is not a finite vector of shape (n,).
+        InputError: not a callable of one argument t, or tau_d(0) is not finite torques of
+            those shapes (the message shows what came).
     """
     if disturbance is None:
         return None
-    if not callable(disturbance):
-        raise InputError(
-            f"disturbance must be a callable t -> tau_d of shape ({n},), got "
-            f"{type(disturbance).__name__}",
-            argument="disturbance",
-            expected=f"t -> shape ({n},)",
-            got=type(disturbance).__name__,
-        )
+    shapes = [(n,)] if runs is None else [(n,), (runs, n)]
+    valid = " or ".join(
+        f"({', '.join(map(str, shape))},)" if len(shape) == 1 else str(shape) for shape in shapes
+    )
+    check_callable(disturbance, "disturbance", f"t -> tau_d of shape {valid}", 1)
 
     def push(t: float) -> Array:
         tau_d = as_float_array(disturbance(t), "disturbance")
-        if tau_d.shape != (n,) or not np.isfinite(tau_d).all():
+        if tau_d.shape not in shapes or not np.isfinite(tau_d).all():
+            got = f"shape {tau_d.shape}" if tau_d.shape not in shapes else "NaN or infinity"
             raise InputError(
-                f"disturbance({t:g}) returned shape {tau_d.shape}; expected finite torques "
-                f"of shape ({n},)",
+                f"disturbance({t:g}) returned {got} ({np.array2string(tau_d, precision=4)!s:.60});"
+                f" expected finite torques of shape {valid}",
                 argument="disturbance",
-                expected=f"t -> finite, shape ({n},)",
-                got=f"shape {tau_d.shape}",
+                expected=f"t -> finite, shape {valid}",
+                got=got,
             )
         return tau_d
 
