@@ -119,3 +119,25 @@ def test_a_disturbance_of_the_wrong_signature_or_output_is_refused_saying_what_c
         else:
             Z = np.zeros((3, 2))
             rd.simulate_batch(ELBOW, Z, Z, 0.01, disturbance=disturbance)
+
+
+_PID = rd.control.PID(ELBOW, [0.4, -0.3], Kp=100.0, Ki=10.0, Kv=20.0)
+
+
+@pytest.mark.parametrize("method", ["output", "derivative", "update"])
+@pytest.mark.parametrize(
+    ("q", "z", "message"),
+    [
+        (np.zeros(2), np.zeros(3), r"PID got z of shape \(3,\) with q of shape \(2,\)"),
+        (np.zeros((3, 2)), np.zeros((4, 2)), r"PID got z of shape \(4, 2\) .*expected \(3, 2\)"),
+        (np.zeros(2), [np.nan, 0.0], "PID got z with NaN or infinity"),
+        (np.zeros(2), "ab", "z must hold real numbers"),
+        (np.zeros((2, 3, 2)), np.zeros((2, 3, 2)), r"PID got q of shape \(2, 3, 2\)"),
+    ],
+)
+def test_pid_called_directly_checks_its_state_against_q(
+    method: str, q: Any, z: Any, message: str
+) -> None:
+    """A z of another shape broadcast into numpy's error, or went in unchecked."""
+    with pytest.raises(InputError, match=message):
+        getattr(_PID, method)(0.0, q, np.zeros_like(q), z)

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.checks import (
+    all_finite,
     as_float_array,
     check_bool,
     check_callable,
@@ -294,6 +295,7 @@ def joint_states(controller: Any, q: Any, qd: Any, size: int) -> tuple[Array, Ar
     if (
         shape is not None
         and shape[-1:] == (size,)
+        and len(shape) <= 2
         and getattr(qd, "shape", None) == shape
         and q.dtype.kind == qd.dtype.kind == "f"
     ):
@@ -308,6 +310,35 @@ def joint_states(controller: Any, q: Any, qd: Any, size: int) -> tuple[Array, Ar
             got=f"shape {qd.shape}",
         )
     return q, qd
+
+
+def checked_memory(controller: Any, z: Any, q: Array) -> Array:
+    """The state z given to a controller's output, derivative or update with q (or anything
+    of q's shape), (n,) or stacked (B, n): finite, shape (state_size,) or (B, state_size).
+
+    Raises:
+        InputError: anything else.
+    """
+    shape = (*q.shape[:-1], controller.state_size)
+    if not (isinstance(z, np.ndarray) and z.dtype == np.float64 and z.shape == shape):
+        z = as_float_array(z, "z")
+        if z.shape != shape:
+            raise InputError(
+                f"{type(controller).__name__} got z of shape {z.shape} with q of shape "
+                f"{q.shape}; expected {shape} (its state_size = {controller.state_size} per "
+                "state)",
+                argument="z",
+                expected=f"shape {shape}",
+                got=f"shape {z.shape}",
+            )
+    if not (all_finite(z) if z.ndim == 1 else np.isfinite(z).all()):
+        raise InputError(
+            f"{type(controller).__name__} got z with NaN or infinity; expected finite values",
+            argument="z",
+            expected="finite values",
+            got="NaN or infinity",
+        )
+    return z  # type: ignore[no-any-return]
 
 
 def finite_states_error(controller: Any, q: Any, qd: Any) -> InputError:

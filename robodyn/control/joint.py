@@ -24,6 +24,7 @@ from robodyn.control.base import (
     Controller,
     as_reference,
     check_period,
+    checked_memory,
     finite_states_error,
     gain,
     joint_states,
@@ -171,6 +172,7 @@ class PID(Controller):
     def output(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """tau = Kp e + Ki z + Kv (qd_d - qd), shape (n,) or (B, n)."""
         e, ed = self.error(t, q, qd)
+        z = checked_memory(self, z, e)
         if self.limit is not None:
             z = np.clip(z, -self.limit, self.limit)
         return np.asarray(self.Kp * e + self.Ki * z + self.Kv * ed, dtype=np.float64)
@@ -178,6 +180,7 @@ class PID(Controller):
     def derivative(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """zdot = e, zero on a joint whose integral sits at its limit and e pushes it on."""
         e, _ = self.error(t, q, qd)
+        z = checked_memory(self, z, e)
         if self.limit is not None:
             held = (np.abs(z) >= self.limit) & (np.sign(e) == np.sign(z))
             e = np.where(held, 0.0, e)
@@ -186,6 +189,7 @@ class PID(Controller):
     def update(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """z_(k+1) = z_k + period e_k, clamped to the integral limit."""
         e, _ = self.error(t, q, qd)
+        z = checked_memory(self, z, e)
         z_next = z + (self.period or 0.0) * e
         if self.limit is not None:
             z_next = np.clip(z_next, -self.limit, self.limit)
