@@ -141,3 +141,60 @@ def test_pid_called_directly_checks_its_state_against_q(
     """A z of another shape broadcast into numpy's error, or went in unchecked."""
     with pytest.raises(InputError, match=message):
         getattr(_PID, method)(0.0, q, np.zeros_like(q), z)
+
+
+def _pid_run() -> rd.Trajectory:
+    return rd.simulate(ELBOW, [0.0, 0.0], [0.0, 0.0], 0.02, controller=_PID)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"controller_state": None}, r"controller_state is missing for its 2 names"),
+        (
+            {"controller_state_names": np.array(["a", "a"])},
+            "controller_state_names must be distinct, got 'a' twice",
+        ),
+    ],
+)
+def test_a_trajectory_file_without_its_controller_state_or_with_repeated_names_is_refused(
+    tmp_path: Any, change: dict[str, Any], message: str
+) -> None:
+    """Loaded, the missing state came back as zeros; repeated names made CSV columns collide."""
+    path = _pid_run().save(tmp_path / "run.npz")
+    with np.load(path) as data:
+        arrays = dict(data)
+    for key, value in change.items():
+        if value is None:
+            del arrays[key]
+        else:
+            arrays[key] = value
+    np.savez(path, **arrays)
+    with pytest.raises(rd.RobodynError, match=message):
+        rd.Trajectory.load(path)
+
+
+def test_a_batch_file_without_its_controller_state_is_refused(tmp_path: Any) -> None:
+    batch = rd.simulate_batch(ELBOW, np.zeros((2, 2)), np.zeros((2, 2)), 0.02, controller=_PID)
+    path = batch.save(tmp_path / "batch.npz")
+    with np.load(path) as data:
+        arrays = {key: value for key, value in data.items() if key != "controller_state"}
+    np.savez(path, **arrays)
+    with pytest.raises(rd.RobodynError, match="controller_state is missing for its 2 names"):
+        rd.BatchTrajectory.load(path)
+
+
+def test_a_trajectory_built_with_state_names_but_no_states_is_refused() -> None:
+    run = _pid_run()
+    with pytest.raises(rd.RobodynError, match="controller_state is missing for its 2 names"):
+        rd.Trajectory(
+            run.t,
+            run.q,
+            run.qd,
+            run.qdd,
+            run.tau,
+            run.energy,
+            run.robot,
+            run.joint_names,
+            controller_state_names=run.controller_state_names,
+        )

@@ -315,6 +315,9 @@ def checked_arrays(
             value = [] if isinstance(value, np.ndarray) and not value.size else value
         if not isinstance(value, (list, tuple)) or not all(isinstance(x, str) for x in value):
             raise bad(f"{key} must be a list of names")
+        if len(set(value)) != len(value):  # the CSV's columns would collide
+            repeated = sorted({x for x in value if list(value).count(x) > 1})
+            raise bad(f"{key} must be distinct, got {', '.join(map(repr, repeated))} twice")
         out[key] = list(value)
     for key, value in arrays.items():
         if not isinstance(value, (np.ndarray, list, tuple)):
@@ -354,6 +357,9 @@ def checked_arrays(
         "actuator_state": (*runs, count, k),
         "controller_state": (*runs, count, c),
     }
+    for key, names in (("actuator_state", k), ("controller_state", c)):
+        if names and key not in out:  # zeros in its place would be a silent wrong record
+            raise bad(f"{key} is missing for its {names} names ({key}_names)")
     for key, shape in expected.items():
         if key in out and out[key].shape != shape:
             raise bad(f"{key} has shape {out[key].shape}, expected {shape}")
