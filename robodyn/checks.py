@@ -103,7 +103,8 @@ def check_scalar(
         InputError: not a real number, not finite, or out of range.
     """
     bound = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
-    bound += f" and <= {maximum:g}" if minimum is not None else f" of magnitude <= {maximum:g}"
+    if maximum < _INF:  # "finite" says the rest
+        bound += f" and <= {maximum:g}" if minimum is not None else f" of magnitude <= {maximum:g}"
     try:
         x = math.nan if isinstance(value, (str, bytes)) else float(value)
     except (TypeError, ValueError, OverflowError):

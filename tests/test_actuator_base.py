@@ -260,6 +260,8 @@ def test_holding_is_finite_for_every_motor_the_constructor_accepts():
 
 def test_holding_says_so_when_an_actuator_cannot_hold_its_torque():
     class Clutch(TorqueLag):  # the torque saturates: no state holds more than 0.1
+        is_linear = False  # tanh: TorqueLag's linear fast path would be wrong
+
         def torque(self, qd, z, u):
             return float(0.1 * np.tanh(z[0]))
 

@@ -198,3 +198,68 @@ def test_a_trajectory_built_with_state_names_but_no_states_is_refused() -> None:
             run.joint_names,
             controller_state_names=run.controller_state_names,
         )
+
+
+class _Lag(rd.actuators.Actuator):
+    """A torque source with a lag: z' = (u - z) / 0.01, the joint receives z."""
+
+    state_names = ("tau",)
+
+    def torque(self, qd, z, u):  # noqa: ANN001, ANN201
+        return float(z[0])
+
+    def derivative(self, qd, z, u):  # noqa: ANN001, ANN201
+        return np.array([(u - z[0]) / 0.01])
+
+    def stored_energy(self, z):  # noqa: ANN001, ANN201
+        return 0.0
+
+
+def _lag(**attributes: Any) -> rd.actuators.Actuator:
+    return type("Lag", (_Lag,), attributes)()
+
+
+@pytest.mark.parametrize(
+    ("attributes", "message"),
+    [
+        ({"is_linear": "no"}, r"\(Lag\): is_linear must be True or False, got 'no'"),
+        (
+            {"is_linear": True, "torque": lambda self, qd, z, u: float(np.tanh(z[0]))},
+            r"says is_linear = True, but its torque and derivative are not linear",
+        ),
+        (
+            {"is_linear": True, "torque": lambda self, qd, z, u: float(z[0]) + 1.0},
+            r"says is_linear = True, but .*not linear",
+        ),
+        (
+            {"stored_energy": lambda self, z: -1.0},
+            r"stored_energy\(\.\.\.\) at rest must be a finite number >= 0, got -1.0",
+        ),
+    ],
+)
+def test_an_actuator_that_misdeclares_itself_is_refused_by_actuated(
+    attributes: dict[str, Any], message: str
+) -> None:
+    """is_linear = "no" was read as True, and a nonlinear or affine actuator said linear was
+    simulated by its slopes at rest: a silent wrong run."""
+    with pytest.raises(InputError, match=message):
+        rd.actuated(ELBOW, [_lag(**attributes), None])
+
+
+def test_an_actuators_result_at_rest_is_no_longer_said_to_be_bounded_by_inf() -> None:
+    with pytest.raises(InputError, match=r"torque\(\.\.\.\) at rest must be a finite number, got"):
+        rd.actuated(ELBOW, [_lag(torque=lambda self, qd, z, u: None), None])
+
+
+@pytest.mark.parametrize("inversion", [3, "v", rd.actuators.Inversion(1.0, state=1)])
+def test_an_inversion_that_is_no_inversion_of_the_actuator_is_refused(inversion: Any) -> None:
+    plant = rd.actuated(ELBOW, [_lag(inversion=lambda self: inversion), None])
+    with pytest.raises(InputError, match=r"Lag.inversion\(\) must return None or an"):
+        rd.control.Voltage(plant, rd.control.PD(1.0, 1.0, [0, 0]))
+
+
+@pytest.mark.parametrize("held", [None, 3.0, (np.zeros(2), 0.0), (np.zeros(1), "u")])
+def test_a_holding_state_that_is_no_pair_of_state_and_input_is_refused(held: Any) -> None:
+    plant = rd.actuated(ELBOW, [_lag(holding=lambda self, tau: held), None])
+    with pytest.raises(InputError, match=r"Lag.holding\(.*\) must return \(z, u\)"):
+        plant.holding([0.3, 0.5])

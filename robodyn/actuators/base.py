@@ -237,6 +237,55 @@ class Actuator:
         _check_protocol(cls)
 
 
+def checked_inversion(actuator: Actuator) -> Inversion | None:
+    """``actuator.inversion()``, checked: None or an :class:`Inversion` whose ``state`` (if
+    any) indexes one of the actuator's states.
+
+    Raises:
+        InputError: anything else, naming the actuator.
+    """
+    inversion = actuator.inversion()
+    k = len(actuator.state_names)
+    if inversion is not None and (
+        not isinstance(inversion, Inversion)
+        or (inversion.state is not None and not inversion.state < k)
+    ):
+        raise InputError(
+            f"{type(actuator).__name__}.inversion() must return None or an "
+            f"rd.actuators.Inversion whose state indexes one of its {k} states, got "
+            f"{inversion!r:.80}",
+            argument="inversion",
+            expected=f"None or Inversion(state in [0, {k}))",
+            got=repr(inversion)[:80],
+        )
+    return inversion
+
+
+def checked_holding(actuator: Actuator, tau: float) -> tuple[Array, float]:
+    """``actuator.holding(tau)``, checked: a pair (z, u) of real numbers, z of shape (k,) and u
+    a scalar (whether they are finite is the caller's message: it names the arm's state).
+
+    Raises:
+        InputError: anything else, naming the actuator.
+    """
+    held = actuator.holding(tau)
+    k = len(actuator.state_names)
+    try:
+        z_held, u_held = held
+        z, u = as_float_array(z_held, "z"), as_float_array(u_held, "u")
+        if z.shape != (k,) or u.shape != ():
+            raise TypeError("shapes")
+    except (TypeError, ValueError) as err:  # not a pair; an InputError is a ValueError too
+        raise InputError(
+            f"{type(actuator).__name__}.holding({tau:.6g}) must return (z, u): its {k} states "
+            f"(shape ({k},)) and its input (a number), got {held!r:.80}",
+            argument="holding",
+            expected=f"(z of shape ({k},), u)",
+            got=repr(held)[:80],
+        ) from err
+    return z, float(u)
+
+
 class Kernels(NamedTuple):
     """An actuator's protocol methods without argument checks (see :func:`actuator_kernels`):
     qd and u floats, z a float64 array of shape (k,) that the method may keep."""

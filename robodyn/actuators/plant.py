@@ -30,8 +30,20 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.actuators.base import Actuator, actuator_kernels
-from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_scalar, checked_vector
+from robodyn.actuators.base import (
+    Actuator,
+    actuator_kernels,
+    checked_holding,
+    checked_inversion,
+)
+from robodyn.checks import (
+    MAX_INPUT,
+    as_float_array,
+    check_arm,
+    check_bool,
+    check_scalar,
+    checked_vector,
+)
 from robodyn.errors import InputError, RobodynError
 
 if TYPE_CHECKING:
@@ -121,8 +133,9 @@ def _checked_actuator(joint: str, actuator: Any) -> Actuator | None:
             expected="torque, derivative and stored_energy defined",
             got=type(err).__name__,
         ) from err
-    for name, value in (("torque", torque), ("stored_energy", energy)):
-        check_scalar(value, f"{what}: {name}(...) at rest", maximum=np.inf)
+    check_scalar(torque, f"{what}: torque(...) at rest", maximum=np.inf)
+    # the energy its states hold: >= 0 (a spring, an inductor, oil under pressure)
+    check_scalar(energy, f"{what}: stored_energy(...) at rest", minimum=0.0, maximum=np.inf)
     if rate.shape != (k,) or not np.isfinite(rate).all():
         raise InputError(
             f"{what}: derivative(qd, z, u) must return {k} finite values (one per state "
@@ -131,7 +144,42 @@ def _checked_actuator(joint: str, actuator: Any) -> Actuator | None:
             expected=f"shape ({k},)",
             got=f"shape {rate.shape}",
         )
+    if check_bool(actuator.is_linear, f"{what}: is_linear"):
+        _check_linear(what, unchecked, k, np.append(torque, rate))
     return actuator
+
+
+def _check_linear(what: str, unchecked: Any, k: int, at_rest: Vector) -> None:
+    """Refuse an actuator that says it is linear (``is_linear``) but whose torque and derivative
+    are not: the plant would simulate it by its slopes at rest, a silent wrong result. Linear
+    means zero at rest and additive: f(a + b) = f(a) + f(b) at two points (qd, z, u)."""
+    a = (0.3, np.linspace(0.2, 0.9, k), -0.4)
+    b = (-0.7, np.linspace(0.6, -0.5, k), 1.1)
+    both = (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+    def f(qd: float, z: Vector, u: float) -> Vector:
+        torque = unchecked.torque(qd, z.copy(), u)
+        return np.append(torque, np.asarray(unchecked.derivative(qd, z.copy(), u), dtype=float))
+
+    try:
+        fa, fb, fab = f(*a), f(*b), f(*both)
+    except (TypeError, ValueError, ArithmeticError, IndexError):
+        fa = fb = fab = np.full(k + 1, np.nan)
+    scale = float(np.abs(np.concatenate([fa, fb])).max()) if np.isfinite(fa + fb).all() else 0.0
+    tolerance = 1e-9 * scale
+    if not (
+        np.isfinite(fab).all()
+        and np.abs(at_rest).max() <= tolerance
+        and np.abs(fab - fa - fb).max() <= tolerance
+    ):
+        raise InputError(
+            f"{what} says is_linear = True, but its torque and derivative are not linear in "
+            f"(qd, z, u) (zero at rest and additive, checked at two points): the plant would "
+            "simulate it by its slopes at rest. Return False from is_linear (the default)",
+            argument="is_linear",
+            expected="torque and derivative linear in (qd, z, u)",
+            got="a nonlinear or affine actuator",
+        )
 
 
 def _ndim(value: Any) -> int:
@@ -413,7 +461,7 @@ class Plant:
         gains = np.ones(self.n)
         stateful = []
         for j, a, s in self._driven:
-            inversion = a.inversion()
+            inversion = checked_inversion(a)
             if s.stop > s.start or inversion is None or inversion.per_rate != 0:
                 stateful.append(self.joint_names[j])
             else:
@@ -579,7 +627,7 @@ class Plant:
         G = self.equivalent.G(self.equivalent.joints.vector(q, "q"))  # one state
         z, u = np.zeros(self.k), G.copy()
         for j, a, s in self._driven:
-            state, u[j] = a.holding(float(G[j]))
+            state, u[j] = checked_holding(a, float(G[j]))
             z[s] = state
         if not (np.isfinite(z).all() and np.isfinite(u).all()):
             raise RobodynError(

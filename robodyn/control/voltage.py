@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from robodyn.actuators.base import Inversion
+from robodyn.actuators.base import Inversion, checked_inversion
 from robodyn.checks import check_scalar, checked_vector, vector_check
 from robodyn.control.base import Array, Controller, checked_protocol
 from robodyn.errors import InputError, SimulationError
@@ -58,7 +58,7 @@ class Voltage:
                 expected="callable",
                 got=type(torque_controller).__name__,
             )
-        inversions = [a.inversion() if a else _BARE for a in plant.actuators]
+        inversions = [checked_inversion(a) if a else _BARE for a in plant.actuators]
         bad = [
             f"{joint} ({type(a).__name__})"
             for joint, a, inversion in zip(plant.joint_names, plant.actuators, inversions)
