@@ -4,6 +4,7 @@ rd.RobodynError saying what was expected and what came."""
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
@@ -263,3 +264,25 @@ def test_a_holding_state_that_is_no_pair_of_state_and_input_is_refused(held: Any
     plant = rd.actuated(ELBOW, [_lag(holding=lambda self, tau: held), None])
     with pytest.raises(InputError, match=r"Lag.holding\(.*\) must return \(z, u\)"):
         plant.holding([0.3, 0.5])
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", r"holds no actuator tables; expected \[default\] or one table per joint"),
+        ("# only a comment\n", "holds no actuator tables"),
+        ("[default]\nKm = 0.05\n", r"\[theta1\] dc actuator: DCMotor missing 2 required"),
+    ],
+)
+def test_a_motors_file_without_tables_exits_2_instead_of_running_without_motors(
+    capsys: Any, tmp_path: Any, text: str, message: str
+) -> None:
+    from robodyn.cli import main
+
+    spec = tmp_path / "motors.toml"
+    spec.write_text(text)
+    code = main(["simulate", "elbow", "--duration", "0.01", "--no-progress", "--motors", str(spec)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1, err
+    assert re.search(message, err), err

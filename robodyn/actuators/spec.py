@@ -73,6 +73,11 @@ def load_spec(
         ) from err
     except IsADirectoryError as err:
         raise RobodynError(f"{str(path)!r} is a folder; expected a TOML file") from err
+    if not document:  # a run without motors, silently, is not what --motors asked for
+        raise RobodynError(
+            f"{str(path)!r} holds no actuator tables; expected [default] or one table per "
+            f"joint ({', '.join(joint_names)})"
+        )
     unknown = [name for name in document if name != "default" and name not in joint_names]
     if unknown:
         raise RobodynError(
@@ -97,7 +102,7 @@ def _actuator(table: Any, joint: str, path: os.PathLike[str]) -> DCMotor | Hydra
         actuator: DCMotor | Hydraulic = _KINDS[kind](**parameters)
     except TypeError as err:
         raise RobodynError(
-            f"{str(path)!r}: [{joint}] {kind} actuator: {err}".replace("__init__() ", "")
+            f"{str(path)!r}: [{joint}] {kind} actuator: {err}".replace(".__init__()", "")
         ) from err
     except RobodynError as err:
         raise RobodynError(f"{str(path)!r}: [{joint}]: {err}") from err
