@@ -286,3 +286,27 @@ def test_a_motors_file_without_tables_exits_2_instead_of_running_without_motors(
     assert code == 2, err
     assert len(err.strip().splitlines()) == 1, err
     assert re.search(message, err), err
+
+
+def test_actuator_states_beyond_1e50_are_refused_up_front_not_reported_as_stiff_electrics() -> None:
+    motor = rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, L=1e-3, gear=50)
+    plant = rd.actuated(ELBOW, [motor, None])
+    with pytest.raises(InputError, match=r"actuator_state0 must be finite \(magnitude <= 1e\+50"):
+        rd.simulate(plant, [0, 0], [0, 0], 0.01, dt=1e-4, actuator_state0=[1e300])
+    with pytest.raises(InputError, match=r"of shape \(1,\) or \(2, 1\) .*got NaN, infinity"):
+        Z = np.zeros((2, 2))
+        rd.simulate_batch(plant, Z, Z, 0.01, dt=1e-4, actuator_state0=[[1e300], [0.0]])
+
+
+@pytest.mark.parametrize(
+    "run",
+    [
+        lambda: rd.simulate(ELBOW, [0, 0], [0, 0], 0.05, control_dt=0.1),
+        lambda: rd.simulate(ELBOW, [0, 0], [0, 0], 0.05, controller=_controller(period=1e9)),
+        lambda: rd.simulate_batch(ELBOW, np.zeros((2, 2)), np.zeros((2, 2)), 0.05, control_dt=1.0),
+    ],
+)
+def test_a_control_period_longer_than_the_run_is_refused(run: Any) -> None:
+    """It sampled the control once, at t = 0, and held it: an open-loop run, silently."""
+    with pytest.raises(InputError, match=r"control period .* is longer than the run \(0.05 s\)"):
+        run()

@@ -21,12 +21,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.actuators.plant import Plant, plant_kernels
-from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_path, check_time
+from robodyn.checks import MAX_INPUT, check_arm, check_path, check_time
 from robodyn.errors import InputError, RobodynError
 from robodyn.simulation import integrators
 from robodyn.simulation.closed_loop import close_loop, controller_period
 from robodyn.simulation.record import Trajectory, checked_arrays, is_empty, write_npz
-from robodyn.simulation.simulate import checked_disturbance, hold_steps, plant_system, step_count
+from robodyn.simulation.simulate import (
+    checked_actuator_state0,
+    checked_disturbance,
+    hold_steps,
+    plant_system,
+    step_count,
+)
 from robodyn.simulation.system import Disturbance, Rows
 
 if TYPE_CHECKING:
@@ -278,7 +284,7 @@ def simulate_batch(
     duration, dt = check_time(duration, "duration"), check_time(dt, "dt")
     steps = step_count(duration, dt)
     dt = duration / steps
-    hold = hold_steps(controller_period(controller, control_dt, dt), dt)
+    hold = hold_steps(controller_period(controller, control_dt, dt), dt, steps)
     push = checked_disturbance(arm.n, disturbance, runs=B)
     one, _ = plant_system(arm, None, None)
     system = Rows(one, push)
@@ -311,19 +317,7 @@ def _actuator_states(arm: Any, value: ArrayLike | None, B: int) -> Array:
             expected="None",
             got=type(value).__name__,
         )
-    Z = as_float_array(value, "actuator_state0")
-    if Z.shape == (k,):
-        Z = np.tile(Z, (B, 1))
-    if Z.shape != (B, k) or not np.isfinite(Z).all():
-        raise InputError(
-            f"actuator_state0 must be finite, of shape ({k},) or ({B}, {k}) "
-            f"({', '.join(arm.actuator_state_names) or 'the plant has no actuator states'}); "
-            f"got shape {Z.shape}",
-            argument="actuator_state0",
-            expected=f"({k},) or ({B}, {k})",
-            got=f"shape {Z.shape}",
-        )
-    return Z
+    return checked_actuator_state0(arm, value, runs=B)
 
 
 class _Runs:

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.actuators.plant import Plant, plant_kernels
-from robodyn.checks import as_float_array, check_arm, check_callable, check_time
+from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_callable, check_time
 from robodyn.errors import InputError
 from robodyn.simulation import integrators
 from robodyn.simulation.closed_loop import Loop, close_loop, controller_period
@@ -93,7 +93,7 @@ def simulate(
     rtol, atol = integrators.check_tolerances(rtol, atol)
     steps = step_count(duration, dt)
     dt = duration / steps
-    hold = hold_steps(controller_period(controller, control_dt, dt), dt)
+    hold = hold_steps(controller_period(controller, control_dt, dt), dt, steps)
     system, z0 = plant_system(arm, checked_disturbance(arm.n, disturbance), actuator_state0)
     loop = close_loop(system, controller, np.concatenate([q0, qd0, z0]), hold)
     if method == "rk4":
@@ -124,7 +124,9 @@ def plant_system(
                 got=type(actuator_state0).__name__,
             )
         return ArmSystem(arm, push), np.zeros(0)
-    z0 = np.zeros(arm.k) if actuator_state0 is None else _state0(arm, actuator_state0)
+    if actuator_state0 is None:
+        return PlantSystem(arm, push), np.zeros(arm.k)
+    z0 = checked_actuator_state0(arm, actuator_state0)
     return PlantSystem(arm, push), z0
 
 
@@ -161,17 +163,28 @@ def record(
     )
 
 
-def _state0(plant: Plant, value: ArrayLike) -> Array:
+def checked_actuator_state0(plant: Plant, value: ArrayLike, runs: int | None = None) -> Array:
+    """A plant's initial actuator states: (k,), or with ``runs`` = B (k,) for every run or
+    (B, k); finite, of magnitude <= MAX_INPUT.
+
+    Raises:
+        InputError: anything else, saying what came.
+    """
+    k = plant.k
     z = as_float_array(value, "actuator_state0")
-    if z.shape != (plant.k,) or not np.isfinite(z).all():
+    shapes = [(k,)] if runs is None else [(k,), (runs, k)]
+    valid = " or ".join(map(str, shapes))
+    names = ", ".join(plant.actuator_state_names) or "the plant has no actuator states"
+    if z.shape not in shapes or not (np.abs(z) <= MAX_INPUT).all():
+        got = f"shape {z.shape}" if z.shape not in shapes else "NaN, infinity or |z| > 1e50"
         raise InputError(
-            f"actuator_state0 must be a finite vector of shape ({plant.k},): "
-            f"{', '.join(plant.actuator_state_names) or 'the plant has no actuator states'}",
+            f"actuator_state0 must be finite (magnitude <= {MAX_INPUT:g}), of shape {valid} "
+            f"({names}); got {got}",
             argument="actuator_state0",
-            expected=f"shape ({plant.k},)",
-            got=f"shape {z.shape}",
+            expected=f"shape {valid}",
+            got=got,
         )
-    return z
+    return z if runs is None or z.ndim == 2 else np.tile(z, (runs, 1))
 
 
 def step_count(duration: float, dt: float) -> int:
@@ -200,15 +213,25 @@ def step_count(duration: float, dt: float) -> int:
     return max(1, math.ceil(ratio - 1e-9))
 
 
-def hold_steps(control_dt: float | None, dt: float) -> int | None:
-    """Integrator steps per control sample, None for continuous control.
+def hold_steps(control_dt: float | None, dt: float, steps: int) -> int | None:
+    """Integrator steps per control sample, None for continuous control (the run has
+    ``steps`` steps of dt [s]).
 
     Raises:
-        InputError: control_dt is not a whole multiple of dt.
+        InputError: control_dt is not a whole multiple of dt, or longer than the run (the
+            control would be sampled once, at t = 0, and held: open loop).
     """
     if control_dt is None:
         return None
     period = check_time(control_dt, "control_dt")
+    if period > steps * dt * (1 + 1e-9):
+        raise InputError(
+            f"the control period {period:g} s is longer than the run ({steps * dt:g} s): the "
+            "control would be sampled once and held; give a period <= the duration",
+            argument="control_dt",
+            expected=f"<= {steps * dt:g} s",
+            got=f"{period:g} s",
+        )
     ratio = period / dt
     steps = round(ratio)
     if steps < 1 or abs(ratio - steps) > 1e-6 * ratio:
