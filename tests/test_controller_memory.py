@@ -331,3 +331,43 @@ def test_joint_controllers_called_directly_refuse_bad_states(
             match = "NaN or infinity"  # the arm's own check names the joint
         with pytest.raises(InputError, match=match):
             controller(0.0, q, qd)
+
+
+class OneState(rd.control.Controller):
+    """Written for one state only: z[0] and q[1] would broadcast wrongly on (B, n) blocks."""
+
+    state_size = 1
+    state_names = ["lag"]
+
+    def output(self, t, q, qd, z, **kwargs):  # noqa: ANN001, ANN201
+        return np.array([50.0 * (0.3 - q[0]) - 10.0 * qd[0] - z[0], -20.0 * q[1] - 5.0 * qd[1]])
+
+    def derivative(self, t, q, qd, z, **kwargs):  # noqa: ANN001, ANN201
+        return np.array([q[0] - z[0]])
+
+
+def test_a_controller_written_for_one_state_runs_row_by_row_in_a_batch(
+    elbow: rd.Manipulator,
+) -> None:
+    rng = np.random.default_rng(3)
+    Q0 = rng.uniform(-0.3, 0.3, (3, 2))
+    batch = rd.simulate_batch(elbow, Q0, np.zeros((3, 2)), 0.3, controller=OneState())
+    for b in range(3):
+        one = rd.simulate(elbow, Q0[b], [0, 0], 0.3, controller=OneState())
+        np.testing.assert_allclose(batch.q[b], one.q, atol=1e-12)
+        np.testing.assert_allclose(batch.controller_state[b], one.controller_state, atol=1e-12)
+
+
+def test_the_pi_current_loop_runs_in_a_batch_as_in_single_runs(elbow: rd.Manipulator) -> None:
+    motor = rd.actuators.DCMotor(Km=0.5, Kb=0.5, R=1.0, L=0.01, Jm=1e-3, Bm=1e-3, gear=10.0)
+    plant = rd.actuated(elbow, [motor, motor])
+    law = rd.control.CurrentLoop(
+        plant, rd.control.PDGravity(plant, 50.0, 10.0, Q_REF), gain=5.0, integral_gain=50.0
+    )
+    Q0 = np.array([[0.0, 0.0], [0.2, -0.1]])
+    batch = rd.simulate_batch(plant, Q0, np.zeros((2, 2)), 0.2, dt=1e-4, controller=law)
+    for b in range(2):
+        one = rd.simulate(plant, Q0[b], [0, 0], 0.2, dt=1e-4, controller=law)
+        np.testing.assert_allclose(batch.q[b], one.q, atol=1e-12)
+        np.testing.assert_allclose(batch.controller_state[b], one.controller_state, atol=1e-12)
+    assert np.abs(batch.controller_state).max() > 0  # the integral moved

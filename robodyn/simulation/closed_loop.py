@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from robodyn.checks import as_float_array, checked_vector, vector_check
 from robodyn.control.base import controller_layout
-from robodyn.errors import InputError, SimulationError
+from robodyn.errors import InputError, RobodynError, SimulationError
 from robodyn.simulation.integrators import Law, Update
 from robodyn.simulation.system import System
 
@@ -141,12 +141,13 @@ def close_loop(
     z0 = _initial_states(controller, x0, n, k)
     loop_system = ClosedLoop(system, k) if k else system
     evaluate = _evaluator(controller, n, S, uses_s, sampled=hold is not None)
-    checked = _checked(evaluate, m, k, name, stacked=batch is not None, n=n)
+    stacking = Stacking() if batch is not None else None
+    checked = _checked(evaluate, m, k, name, stacking, n=n)
     law = batch.rows(checked, m + k) if batch is not None else checked
     update = None
     if hold is not None and k:
         step = _updater(controller, n, S, uses_s)
-        step = _checked_update(step, k, name, stacked=batch is not None, n=n)
+        step = _checked_update(step, k, name, stacking, n=n)
         update = batch.rows_update(step, S, k) if batch is not None else step
     return Loop(loop_system, law, update, hold, np.concatenate([x0, z0], axis=-1), m, names)
 
@@ -224,24 +225,43 @@ def _as_rows(value: Any, width: int, what: str) -> Array:
     return out
 
 
+class Stacking:
+    """Whether a controller with memory answers stacked states (B, ...) as it answers each row
+    alone: decided once, at the first call of a batch, by comparing both; a controller written
+    for one state (or one that stacks differently) then runs row by row, one that answers only
+    stacked (per-run gains (B, n)) stacked."""
+
+    def __init__(self) -> None:
+        self.stacks: bool | None = None
+
+    def decide(
+        self, together: Callable[[Array], Array], alone: Callable[[Array], Array], X: Array
+    ) -> None:
+        try:
+            stacked = np.asarray(together(X), dtype=np.float64)
+        except (RobodynError, TypeError, ValueError, IndexError):
+            self.stacks = False
+            return
+        try:
+            rows = np.array([alone(x) for x in X])
+        except RobodynError:  # built for this batch (per-run gains): its rows are the stack's
+            self.stacks = True
+            return
+        self.stacks = stacked.shape == rows.shape and bool(
+            np.allclose(stacked, rows, rtol=1e-9, atol=1e-12, equal_nan=True)
+        )
+
+
 def _checked(
     evaluate: Callable[[float, Array], tuple[Any, Any]],
     m: int,
     k: int,
     name: str,
-    stacked: bool,
+    stacking: Stacking | None,
     n: int,
 ) -> Law:
-    """law(t, x) -> [u; zdot], each part checked (zeros for zdot of a sampled state)."""
-    if stacked:
-
-        def rows_law(t: float, X: Array) -> Array:
-            u, zdot = evaluate(t, X)
-            U = _as_rows(u, m, "output")
-            Zd = np.zeros((len(X), k)) if zdot is _SAMPLED else _as_rows(zdot, k, "derivative")
-            return np.concatenate((U, Zd), axis=1)
-
-        return rows_law
+    """law(t, x) -> [u; zdot], each part checked (zeros for zdot of a sampled state); with
+    ``stacking`` (a batch) on blocks X (B, ...), stacked or row by row as it decides."""
     u_check = vector_check(m, lambda u, what: checked_vector(u, what, m))
     zeros = np.zeros(k)
 
@@ -260,26 +280,49 @@ def _checked(
                 raise _bad_output(name, n, t, x, "derivative", _got(zdot, err), f"({k},)") from err
         return np.concatenate((u, zdot))
 
-    return law
+    if stacking is None:
+        return law
+
+    def together(t: float, X: Array) -> Array:
+        u, zdot = evaluate(t, X)
+        U = _as_rows(u, m, "output")
+        Zd = np.zeros((len(X), k)) if zdot is _SAMPLED else _as_rows(zdot, k, "derivative")
+        return np.concatenate((U, Zd), axis=1)
+
+    def rows_law(t: float, X: Array) -> Array:
+        if stacking.stacks is None:
+            stacking.decide(lambda X: together(t, X), lambda x: law(t, x), X)
+        if stacking.stacks:
+            return together(t, X)
+        return np.array([law(t, x) for x in X]).reshape(len(X), m + k)
+
+    return rows_law
 
 
 def _checked_update(
-    step: Callable[[float, Array], Any], k: int, name: str, stacked: bool, n: int
+    step: Callable[[float, Array], Any], k: int, name: str, stacking: Stacking | None, n: int
 ) -> Any:
-    """update(t, x) -> x with z replaced by the controller's update, checked."""
+    """update(t, x) -> x with z replaced by the controller's update, checked; with
+    ``stacking`` on blocks, stacked or row by row as the law decided."""
 
     def update(t: float, x: Array) -> Array:
         z = step(t, x)
-        if stacked:
-            Z = _as_rows(z, k, "update")
-            return np.concatenate((x[:, :-k], Z), axis=1)
         try:
             z = checked_vector(z, "controller update", k)
         except InputError as err:
             raise _bad_output(name, n, t, x, "update", _got(z, err), f"({k},)") from err
         return _frozen(np.concatenate((x[:-k], z)))
 
-    return update
+    if stacking is None:
+        return update
+
+    def rows_update(t: float, X: Array) -> Array:
+        if stacking.stacks is not False:
+            Z = _as_rows(step(t, X), k, "update")
+            return np.concatenate((X[:, :-k], Z), axis=1)
+        return np.array([update(t, x) for x in X])
+
+    return rows_update
 
 
 def _got(value: Any, err: InputError) -> str:
