@@ -64,6 +64,8 @@ def _bad_time(t: object) -> InputError:
 
 def _time(t: Any) -> float:
     """A reference's time t as a float in [-MAX_TIME, MAX_TIME] [s], or an InputError."""
+    if t.__class__ is float and -MAX_TIME <= t <= MAX_TIME:  # the integrators' times
+        return t
     try:
         ok = (
             not isinstance(t, (bool, np.bool_, str, bytes))

@@ -327,9 +327,12 @@ def test_joint_controllers_called_directly_refuse_bad_states(
         rd.control.ComputedTorque(elbow, Q_REF, 1.0, 1.0),
         rd.control.PID(elbow, Q_REF, 1.0, 1.0, 1.0),
     ):
+        expected = match
         if isinstance(controller, rd.control.ComputedTorque) and "NaN" in match:
-            match = "NaN or infinity"  # the arm's own check names the joint
-        with pytest.raises(InputError, match=match):
+            expected = "NaN or infinity"  # the arm's own check names the joint
+        if isinstance(controller, rd.control.ComputedTorque) and "got qd of shape" in match:
+            expected = r"qd has shape \(1,\)"  # it broadcasts: the arm's ID refuses it
+        with pytest.raises(InputError, match=expected):
             controller(0.0, q, qd)
 
 

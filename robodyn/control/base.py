@@ -283,6 +283,9 @@ def checked_state(x: Any, size: int, name: str, which: str = "q") -> Array:
     return value
 
 
+_NDARRAY = np.ndarray
+
+
 def joint_states(controller: Any, q: Any, qd: Any, size: int) -> tuple[Array, Array]:
     """(q, qd) given to a controller called directly: arrays whose last axis has ``size``
     entries pass as they are (one state (n,) or stacked (B, n)); anything else is converted
@@ -291,15 +294,11 @@ def joint_states(controller: Any, q: Any, qd: Any, size: int) -> tuple[Array, Ar
     Raises:
         InputError: q or qd of another shape.
     """
-    shape = getattr(q, "shape", None)
-    if (
-        shape is not None
-        and shape[-1:] == (size,)
-        and len(shape) <= 2
-        and getattr(qd, "shape", None) == shape
-        and q.dtype.kind == qd.dtype.kind == "f"
-    ):
-        return q, qd
+    if q.__class__ is _NDARRAY and qd.__class__ is _NDARRAY:  # the integrators' states
+        shape = q.shape
+        if shape == qd.shape and shape[-1:] == (size,) and len(shape) <= 2:
+            if q.dtype.kind == qd.dtype.kind == "f":
+                return q, qd
     name = type(controller).__name__
     q, qd = checked_state(q, size, name), checked_state(qd, size, name, "qd")
     if q.shape != qd.shape:

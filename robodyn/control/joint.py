@@ -98,8 +98,11 @@ class ComputedTorque(Controller):
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
         q_d, qd_d, qdd_d = self.reference(t)
-        q, qd = joint_states(self, q, qd, self.arm.n)
-        command = qdd_d + self.Kv * (qd_d - qd) + self.Kp * (q_d - q)
+        try:  # a q or qd that does not broadcast is named; one that does, the arm's ID refuses
+            command = qdd_d + self.Kv * (qd_d - qd) + self.Kp * (q_d - q)
+        except (TypeError, ValueError):
+            joint_states(self, q, qd, self.arm.n)
+            raise
         return self.arm.inverse_dynamics(q, qd, command)
 
 
