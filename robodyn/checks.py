@@ -106,7 +106,8 @@ def check_scalar(
     if maximum < _INF:  # "finite" says the rest
         bound += f" and <= {maximum:g}" if minimum is not None else f" of magnitude <= {maximum:g}"
     try:
-        x = math.nan if isinstance(value, (str, bytes)) else float(value)
+        complex_ = isinstance(value, (complex, np.complexfloating))
+        x = math.nan if complex_ or isinstance(value, (str, bytes)) else float(value)
     except (TypeError, ValueError, OverflowError):
         x = math.nan
     if (

@@ -38,3 +38,11 @@ def test_check_callable_refuses_what_cannot_be_called(value):
     with pytest.raises(rd.InputError, match="controller must be a callable \\(t, q, qd\\) -> tau"):
         check_callable(value, "controller", "(t, q, qd) -> tau")
     assert check_callable(print, "controller", "(t, q, qd) -> tau") is print
+
+
+@pytest.mark.parametrize("value", [1 + 0j, np.complex128(2.0), np.complex64(1 + 1j)])
+def test_check_scalar_refuses_complex_numbers_even_without_an_imaginary_part(value):
+    from robodyn.checks import check_scalar
+
+    with pytest.raises(rd.InputError, match="must be a finite number"):
+        check_scalar(value, "damping")
