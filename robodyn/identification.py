@@ -73,6 +73,43 @@ def regressor(arm: Manipulator, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> 
     return np.hstack([inertial, joint.reshape(n, -1)])
 
 
+def reference_regressor(
+    arm: Manipulator, q: ArrayLike, qd: ArrayLike, qd_r: ArrayLike, qdd_r: ArrayLike
+) -> NDArray[np.float64]:
+    """Y(q, qd, qd_r, qdd_r), shape (n, 13 n), the Slotine-Li regressor:
+    ``Y @ parameters(arm) == M(q) qdd_r + C(q, qd) qd_r + G(q) + F(qd)``, C the Christoffel
+    Coriolis matrix (``arm.C``); ``Y == regressor(q, qd, qdd_r)`` when qd_r = qd.
+
+    Three of Pinocchio's torque regressors: C(q, a) b is symmetric in a and b for the
+    Christoffel C, so polarizing the quadratic velocity term c(v) = C(q, v) v gives
+    C(q, qd) e = (c(qd + e) - c(qd - e)) / 4 with e = qd_r - qd (gravity cancels in the
+    difference). The friction columns are taken at qd, the armature's at qdd_r.
+
+    Args:
+        q: joint positions, shape (n,), [rad] or [m].
+        qd: joint velocities, shape (n,), [rad/s] or [m/s].
+        qd_r, qdd_r: reference velocity and acceleration, shape (n,) each.
+    """
+    require_joints(arm, "reference_regressor")
+    config = arm.joints.config(q, "q")
+    qd, qd_r, qdd_r = (
+        arm.joints.vector(v, name) for v, name in ((qd, "qd"), (qd_r, "qd_r"), (qdd_r, "qdd_r"))
+    )
+    n, model, data = arm.n, arm.model, arm.data
+    torque_regressor = pin.computeJointTorqueRegressor
+    e, zero = qd_r - qd, np.zeros(n)
+    inertial = torque_regressor(model, data, config, qd, qdd_r).reshape(n, -1)
+    plus = torque_regressor(model, data, config, qd + e, zero).reshape(n, -1)
+    minus = torque_regressor(model, data, config, qd - e, zero).reshape(n, -1)
+    inertial = inertial + 0.25 * (plus - minus)
+    joint = np.zeros((n, n, len(JOINT_PARAMETER_NAMES)))
+    rows = np.arange(n)
+    joint[rows, rows, 0] = qd
+    joint[rows, rows, 1] = np.sign(qd)
+    joint[rows, rows, 2] = qdd_r
+    return np.hstack([inertial, joint.reshape(n, -1)])
+
+
 @dataclass(frozen=True)
 class Identification:
     """The result of :func:`identify`.

@@ -707,6 +707,23 @@ class Manipulator:
         """
         return identification.regressor(self, q, qd, qdd)
 
+    @stacked.rows("q", "qd", "qd_r", "qdd_r")
+    def reference_regressor(
+        self, q: ArrayLike, qd: ArrayLike, qd_r: ArrayLike, qdd_r: ArrayLike
+    ) -> Matrix:
+        """Y(q, qd, qd_r, qdd_r), shape (n, p) ((N, n, p) for stacked rows), with
+        ``Y @ arm.parameters() == M(q) qdd_r + C(q, qd) qd_r + G(q) + F(qd)``, C the Christoffel
+        Coriolis matrix :meth:`C`; equal to :meth:`regressor` (q, qd, qdd_r) when qd_r = qd.
+        The regressor of passivity-based and adaptive (Slotine-Li) control.
+
+        Args:
+            q: joint positions, shape (n,), [rad] or [m].
+            qd: joint velocities, shape (n,), [rad/s] or [m/s].
+            qd_r: reference velocities, shape (n,), [rad/s] or [m/s].
+            qdd_r: reference accelerations, shape (n,), [rad/s^2] or [m/s^2].
+        """
+        return identification.reference_regressor(self, q, qd, qd_r, qdd_r)
+
     def parameters(self) -> Vector:
         """phi, shape (p,) with p = 13 n: per joint, the 10 inertial parameters of the body it
         moves, then per joint damping, friction and armature (see robodyn.identification)."""

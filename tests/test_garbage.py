@@ -179,6 +179,7 @@ _ROW_METHODS = (
     ("hamiltonian", 2),
     ("hamiltonian_dynamics", 3),
     ("regressor", 3),
+    ("reference_regressor", 4),
     ("to_pinocchio", 1),
     ("from_pinocchio", 1),
 )

@@ -388,6 +388,13 @@ class Plant:
     def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Matrix:
         return self.equivalent.regressor(q, qd, qdd)
 
+    def reference_regressor(
+        self, q: ArrayLike, qd: ArrayLike, qd_r: ArrayLike, qdd_r: ArrayLike
+    ) -> Matrix:
+        """The mechanical part's Y (see Manipulator.reference_regressor): the reflected
+        inertias are armature parameters, the actuators' damping viscous friction."""
+        return self.equivalent.reference_regressor(q, qd, qd_r, qdd_r)
+
     def frame_index(self, frame: str | None) -> int:
         return self.equivalent.frame_index(frame)
 
