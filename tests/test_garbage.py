@@ -147,11 +147,14 @@ _CYLINDER = rd.actuators.Hydraulic(area=1e-3, volume=1e-4, bulk_modulus=1e9, flo
 _PLANT = rd.actuated(_ELBOW, [_MOTOR, None])
 _PID = rd.control.PID(_ELBOW, [0.2, 0.1], 5.0, 1.0, 1.0)
 _TARGET = _ELBOW.frame_pose([0.3, 0.5])
+_ROBUST = rd.control.Robust(_ELBOW, rd.trajectory.sinusoid([0, 0], [1, 1], 0.5), 2.0, 3.0, 1.0)
+_ROBUST_OF_STATE = rd.control.Robust(_ELBOW, [0.1, 0.2], 2.0, 3.0, lambda t, q, qd: 1.0)
 _CONTROLLERS: dict[str, Any] = {
     "PD": rd.control.PD(1.0, 1.0, [0.0, 0.0]),
     "PDGravity": rd.control.PDGravity(_ELBOW, 1.0, 1.0, [0.0, 0.0]),
     "ComputedTorque": rd.control.ComputedTorque(_ELBOW, [0.0, 0.0], 1.0, 1.0),
     "PID": _PID,
+    "Robust": _ROBUST,
     "CurrentLoop": rd.control.CurrentLoop(_PLANT, rd.control.PD(1.0, 1.0, [0.0, 0.0]), 20.0, 5.0),
     "Controller": _Memory(),
 }
@@ -300,6 +303,26 @@ def _controller_calls() -> dict[str, Call]:
         for method in ("output", "derivative", "update"):
             calls[f"{name}.{method}"] = Call(getattr(controller, method), 4)
     calls["PID.error"] = Call(_PID.error, 3)
+    calls["control.Robust"] = Call(
+        lambda *a: rd.control.Robust(_ELBOW, *a[:4], boundary_layer=a[4]), 5
+    )
+    calls["control.Robust(arm)"] = Call(lambda a: rd.control.Robust(a, [0, 0], 1.0, 1.0, 1.0), 1)
+    calls["Robust.references"] = Call(_ROBUST.references, 3)
+    calls["Robust.lyapunov"] = Call(_ROBUST.lyapunov, 5)
+    calls["Robust.ultimate_bound"] = Call(
+        lambda p, r: _ROBUST_OF_STATE.ultimate_bound(p, rho=r, samples=5), 2
+    )
+    calls["Robust.check"] = Call(_ROBUST.check, 2)
+    calls["Robust.check(run)"] = Call(lambda tr: _ROBUST.check(tr, _ELBOW), 1)
+    calls["Robust.bound_from"] = Call(
+        lambda s, x: rd.control.Robust.bound_from(
+            _ELBOW, _ELBOW, speed=s, acceleration=x, samples=5
+        ),
+        2,
+    )
+    calls["Robust.bound_from(arms)"] = Call(
+        lambda a, b: rd.control.Robust.bound_from(a, b, speed=1.0, acceleration=1.0, samples=5), 2
+    )
     voltage = rd.control.Voltage(_PLANT, _CONTROLLERS["PD"])
     calls["Voltage.__call__"] = Call(voltage, 3)
     calls["Voltage.torques"] = Call(voltage.torques, 3)

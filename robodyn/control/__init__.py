@@ -5,6 +5,7 @@ and actuator inputs on plants (:mod:`~robodyn.control.voltage`)."""
 from robodyn.control.base import Controller
 from robodyn.control.demo import CONTROLLERS, demo_controller
 from robodyn.control.joint import PD, PID, ComputedTorque, PDGravity
+from robodyn.control.robust import Robust
 from robodyn.control.task import TaskSpaceComputedTorque, TaskSpacePD
 from robodyn.control.voltage import CurrentLoop, Voltage
 
@@ -16,6 +17,7 @@ __all__ = [
     "PD",
     "PDGravity",
     "PID",
+    "Robust",
     "TaskSpaceComputedTorque",
     "TaskSpacePD",
     "Voltage",
