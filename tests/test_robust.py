@@ -67,6 +67,7 @@ def test_robust_keeps_the_elbow_error_inside_its_ultimate_bound_under_its_design
     assert np.linalg.norm(s[steady], axis=1).max() <= bound["s"]
     assert np.linalg.norm(e[steady], axis=1).max() <= bound["e"]
     assert bound["delta"] <= controller.epsilon
+    assert bound["rate"] * 1e-3 < 2.78  # the step resolves the layer (see robodyn.control.robust)
 
 
 def test_robust_ultimate_bound_shrinks_with_the_boundary_layer(rho):

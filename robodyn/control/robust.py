@@ -26,6 +26,12 @@ bound on ||s||. And s = -(e_dot + Lambda e): with W = 1/2 e^T e, W' <= -Lambda_m
 + ||e|| ||s||, so ||e|| ends within sqrt(m2 / m1) delta / Lambda_min (approached, at the rate
 Lambda_min). :meth:`Robust.ultimate_bound` gives both; :meth:`Robust.check` says where a run
 left the assumption ||Y (theta - theta_0)|| <= rho.
+
+Inside the layer the switching term is a gain rho / epsilon on s: s moves at rates up to
+rho / (epsilon m1) [1/s] (``ultimate_bound()["rate"]``), which a fixed-step integrator must
+resolve (RK4: dt rate below 2.78, its stability limit on the real axis); a coarser step
+chatters in a numerical limit cycle that the bound does not describe (on the elbow, rho = 256
+and epsilon = 0.01 at dt = 1 ms ends with ||s|| near 0.27 instead of below 0.08).
 """
 
 from __future__ import annotations
@@ -212,10 +218,12 @@ class Robust(Controller):
         self, plant: Manipulator | None = None, *, rho: float | None = None, samples: int = 200
     ) -> dict[str, float]:
         """The ultimate bounds of the module: ``{"s": sqrt(m2 / m1) delta, "e": that over
-        Lambda_min, "delta": delta, "m1": m1, "m2": m2, "rho": rho}``, delta = epsilon rho /
-        (rho + epsilon Kd_min), m1 and m2 from ``rd.check_properties(plant)`` (the true arm;
-        None: the nominal model), sampled extremes of M's eigenvalues. They hold while
-        ||Y (theta - theta_0)|| <= rho (see :meth:`check`).
+        Lambda_min, "delta": delta, "m1": m1, "m2": m2, "rho": rho, "rate": rho / (epsilon
+        m1)}`` (rate [1/s]: the fastest the layer moves s, for the integrator step),
+        delta = epsilon rho / (rho + epsilon Kd_min), m1 and m2 from
+        ``rd.check_properties(plant)`` (the true arm; None: the nominal model), sampled
+        extremes of M's eigenvalues. They hold while ||Y (theta - theta_0)|| <= rho (see
+        :meth:`check`).
 
         Args:
             plant: the arm the controller runs on (its M bounds), or None.
@@ -261,6 +269,7 @@ class Robust(Controller):
             "m1": m1,
             "m2": m2,
             "rho": rho,
+            "rate": rho / (epsilon * m1),
         }
 
     def check(self, trajectory: Trajectory, plant: Manipulator) -> BoundCheck:
