@@ -203,3 +203,17 @@ def test_robust_bound_from_covers_the_measured_mismatch_on_sampled_states():
         qd, qd_r, qdd_r = (v / np.linalg.norm(v) for v in rng.standard_normal((3, 2)))
         Y = NOMINAL.reference_regressor(q, SPEED * qd, SPEED * qd_r, ACCELERATION * qdd_r)
         assert np.linalg.norm(Y @ delta) <= rho
+
+
+def test_robust_keeps_its_bound_on_a_plant_of_a_dc_motor_with_the_unknown_mass():
+    motor = rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, gear=50, Jm=1e-5)
+    nominal, true = (rd.actuated(arm, [motor, None]) for arm in (NOMINAL, TRUE))
+    rho = Robust.bound_from(nominal, true, speed=SPEED, acceleration=ACCELERATION)
+    controller = Robust(nominal, REFERENCE, 5.0, 20.0, rho, boundary_layer=0.5)
+    traj = _run(controller, true, [0.1, -0.05])
+    assert controller.check(traj, true).ok
+    e, s, _, _ = _signals(controller, traj)
+    bound = controller.ultimate_bound(true)
+    steady = traj.t >= 3.0
+    assert np.linalg.norm(s[steady], axis=1).max() <= bound["s"]
+    assert np.linalg.norm(e[steady], axis=1).max() <= bound["e"]
