@@ -217,3 +217,19 @@ def test_robust_keeps_its_bound_on_a_plant_of_a_dc_motor_with_the_unknown_mass()
     steady = traj.t >= 3.0
     assert np.linalg.norm(s[steady], axis=1).max() <= bound["s"]
     assert np.linalg.norm(e[steady], axis=1).max() <= bound["e"]
+
+
+def test_robust_check_measures_the_model_error_from_the_two_arms_dynamics():
+    """||Y (theta - theta_0)|| = ||(M_t - M_0) qdd_r + (C_t - C_0) qd_r + G_t - G_0|| (F = 0)."""
+    controller = Robust(NOMINAL, REFERENCE, 5.0, 20.0, 50.0, boundary_layer=0.5)
+    traj = _run(controller, TRUE, [0.1, -0.05], duration=0.2)
+    report = controller.check(traj, TRUE)
+    _, _, qd_r, qdd_r = _signals(controller, traj)
+    for k in range(0, len(traj.t), 20):
+        q, qd = traj.q[k], traj.qd[k]
+        error = sum(
+            sign * (arm.M(q) @ qdd_r[k] + arm.C(q, qd) @ qd_r[k] + arm.G(q))
+            for sign, arm in ((1.0, TRUE), (-1.0, NOMINAL))
+        )
+        assert np.isclose(report.mismatch[k], np.linalg.norm(error), rtol=1e-9, atol=1e-9)
+    assert (report.rho == 50.0).all() and report.samples == len(traj.t)
