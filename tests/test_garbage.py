@@ -148,6 +148,7 @@ _PLANT = rd.actuated(_ELBOW, [_MOTOR, None])
 _PID = rd.control.PID(_ELBOW, [0.2, 0.1], 5.0, 1.0, 1.0)
 _TARGET = _ELBOW.frame_pose([0.3, 0.5])
 _ROBUST = rd.control.Robust(_ELBOW, rd.trajectory.sinusoid([0, 0], [1, 1], 0.5), 2.0, 3.0, 1.0)
+_SLOTINE = rd.control.SlotineLi(_ELBOW, [0.1, 0.2], 2.0, 3.0, 1.0, projection=True)
 _ROBUST_OF_STATE = rd.control.Robust(_ELBOW, [0.1, 0.2], 2.0, 3.0, lambda t, q, qd: 1.0)
 _CONTROLLERS: dict[str, Any] = {
     "PD": rd.control.PD(1.0, 1.0, [0.0, 0.0]),
@@ -155,6 +156,8 @@ _CONTROLLERS: dict[str, Any] = {
     "ComputedTorque": rd.control.ComputedTorque(_ELBOW, [0.0, 0.0], 1.0, 1.0),
     "PID": _PID,
     "Robust": _ROBUST,
+    "PassivityBased": rd.control.PassivityBased(_ELBOW, [0.1, 0.2], 2.0, 3.0),
+    "SlotineLi": _SLOTINE,
     "CurrentLoop": rd.control.CurrentLoop(_PLANT, rd.control.PD(1.0, 1.0, [0.0, 0.0]), 20.0, 5.0),
     "Controller": _Memory(),
 }
@@ -303,6 +306,20 @@ def _controller_calls() -> dict[str, Call]:
         for method in ("output", "derivative", "update"):
             calls[f"{name}.{method}"] = Call(getattr(controller, method), 4)
     calls["PID.error"] = Call(_PID.error, 3)
+    calls["control.PassivityBased"] = Call(lambda *a: rd.control.PassivityBased(_ELBOW, *a), 3)
+    calls["control.PassivityBased(arm)"] = Call(
+        lambda a: rd.control.PassivityBased(a, [0, 0], 1.0, 1.0), 1
+    )
+    calls["PassivityBased.lyapunov"] = Call(_CONTROLLERS["PassivityBased"].lyapunov, 5)
+    calls["control.SlotineLi"] = Call(
+        lambda *a: rd.control.SlotineLi(_ELBOW, *a[:5], projection=a[5]), 6
+    )
+    calls["control.SlotineLi(arm)"] = Call(
+        lambda a: rd.control.SlotineLi(a, [0, 0], 1.0, 1.0, 1.0), 1
+    )
+    calls["SlotineLi.evaluate"] = Call(_SLOTINE.evaluate, 4)
+    calls["SlotineLi.lyapunov"] = Call(_SLOTINE.lyapunov, 5)
+    calls["SlotineLi.consistent"] = Call(_SLOTINE.consistent, 1)
     calls["control.Robust"] = Call(
         lambda *a: rd.control.Robust(_ELBOW, *a[:4], boundary_layer=a[4]), 5
     )

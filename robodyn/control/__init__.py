@@ -2,9 +2,11 @@
 memory. Joint space (:mod:`~robodyn.control.joint`), task space (:mod:`~robodyn.control.task`)
 and actuator inputs on plants (:mod:`~robodyn.control.voltage`)."""
 
+from robodyn.control.adaptive import SlotineLi
 from robodyn.control.base import Controller
 from robodyn.control.demo import CONTROLLERS, demo_controller
 from robodyn.control.joint import PD, PID, ComputedTorque, PDGravity
+from robodyn.control.passivity import PassivityBased
 from robodyn.control.robust import Robust
 from robodyn.control.task import TaskSpaceComputedTorque, TaskSpacePD
 from robodyn.control.voltage import CurrentLoop, Voltage
@@ -17,7 +19,9 @@ __all__ = [
     "PD",
     "PDGravity",
     "PID",
+    "PassivityBased",
     "Robust",
+    "SlotineLi",
     "TaskSpaceComputedTorque",
     "TaskSpacePD",
     "Voltage",

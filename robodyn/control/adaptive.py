@@ -1,0 +1,232 @@
+"""Adaptive control (Slotine-Li): the passivity-based law on an estimate theta_hat that the
+controller learns while it tracks.
+
+    tau = Y(q, qd, qd_r, qdd_r) theta_hat - Kd s,        theta_hat' = -Gamma Y^T s,
+
+with e, qd_r, qdd_r and s as in :mod:`robodyn.control.passivity`. On a plant whose true
+parameters are theta, M s_dot + C s + Kd s = Y theta_tilde (theta_tilde = theta_hat - theta),
+and V = 1/2 s^T M s + 1/2 theta_tilde^T Gamma^-1 theta_tilde has V_dot = -s^T Kd s <= 0: s
+goes to zero (Barbalat), and with it e and e_dot; theta_hat stays bounded but need not reach
+theta.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from robodyn.checks import as_float_array, check_arm, check_bool, checked_vector
+from robodyn.control.base import (
+    Array,
+    Controller,
+    as_reference,
+    checked_memory,
+    checked_protocol,
+    gain,
+)
+from robodyn.control.passivity import inertia_matrix, quadratic, sliding, true_parameters
+from robodyn.errors import InputError
+
+if TYPE_CHECKING:
+    from robodyn.actuators.plant import Plant
+    from robodyn.manipulator import Manipulator
+
+#: Entries per body in ``arm.parameters()`` (m, m c, the inertia at the joint frame), and per
+#: joint after them (damping, friction, armature).
+_BODY, _JOINT = 10, 3
+
+
+class SlotineLi(Controller):
+    """Slotine-Li adaptive control (see the module). Its state is theta_hat, shape (p,), named
+    by ``arm.parameter_names()``, starting at ``arm.parameters()`` of the arm it was built on
+    (the nominal model) or at ``estimate``.
+
+    With ``projection=True`` the law uses the estimate made physically consistent, P(theta_hat)
+    (:meth:`consistent`): each body's 4 x 4 pseudo-inertia with its negative eigenvalues set to
+    0 (so its mass is >= 0 and its inertia about the COM positive semi-definite and within the
+    triangle inequality), damping, friction and armature clamped to >= 0; and the state's
+    masses, damping, friction and armature stop at zero (the update is held there while it
+    pushes on, like PID's anti-windup; a continuous state may pass zero by the last integrator
+    step's increment). The Lyapunov argument above is the one without
+    projection; with it, only the physics of the estimate the law uses is guaranteed.
+
+    Args:
+        arm: the nominal model (an arm, or a plant: then tau is what its actuators add).
+        reference: ``reference(t) -> (q_d, qd_d, qdd_d)``, or a set point of shape (n,).
+        Lambda: the sliding surface's slope, scalar or shape (n,), [1/s].
+        Kd: the damping on s, scalar or shape (n,), [N m s/rad] or [N s/m].
+        Gamma: the adaptation gain, a scalar > 0, shape (p,) > 0 or (p, p) symmetric positive
+            definite, in the units of theta^2 / (N m s rad) per entry.
+        estimate: the initial theta_hat, shape (p,); None: ``arm.parameters()``.
+        projection: keep the estimate physically consistent (see above).
+    """
+
+    def __init__(
+        self,
+        arm: Manipulator | Plant,
+        reference: Any,
+        Lambda: ArrayLike,
+        Kd: ArrayLike,
+        Gamma: ArrayLike,
+        estimate: ArrayLike | None = None,
+        *,
+        projection: bool = False,
+    ) -> None:
+        check_arm(arm, "SlotineLi", plants=True)
+        self.arm = arm
+        self.reference = as_reference(reference, arm.n)
+        self.Lambda = gain(Lambda, "Lambda", arm.n)
+        self.Kd = gain(Kd, "Kd", arm.n)
+        self.state_names = arm.parameter_names()
+        self.state_size = p = len(self.state_names)
+        self.Gamma = _adaptation_gain(Gamma, p)
+        theta0 = arm.parameters() if estimate is None else estimate
+        self.estimate = checked_vector(theta0, "estimate", p)
+        self.projection = check_bool(projection, "projection")
+        self._floor = _nonnegative_entries(arm.n)
+
+    def initial_state(self, q0: Array, qd0: Array) -> Array:
+        """theta_hat at the start, shape (p,), whatever the start (q0, qd0, shape (n,)).
+
+        Raises:
+            InputError: q0 or qd0 not finite.
+        """
+        checked_protocol(self, 0.0, q0, qd0)
+        return np.array(self.estimate, dtype=np.float64)
+
+    def evaluate(self, t: float, q: Any, qd: Any, z: Any, **kwargs: Any) -> tuple[Array, Array]:
+        """(tau, theta_hat'), shapes (n,) and (p,) (or (B, n) and (B, p)), from one Y."""
+        q, qd, _, qd_r, qdd_r, s = sliding(self, t, q, qd)
+        z = checked_memory(self, z, q)
+        Y = self.arm.reference_regressor(q, qd, qd_r, qdd_r)
+        theta = self.consistent(z) if self.projection else z
+        tau = np.einsum("...ij,...j->...i", Y, theta) - self.Kd * s
+        Yts = np.einsum("...ij,...i->...j", Y, s)
+        zdot = -(Yts * self.Gamma if self.Gamma.ndim == 1 else Yts @ self.Gamma.T)
+        if self.projection:
+            held = self._floor & (z <= 0.0) & (zdot < 0.0)
+            zdot = np.where(held, 0.0, zdot)
+        return np.asarray(tau, dtype=np.float64), np.asarray(zdot, dtype=np.float64)
+
+    def output(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
+        """tau = Y theta_hat - Kd s, shape (n,) or (B, n)."""
+        return self.evaluate(t, q, qd, z)[0]
+
+    def derivative(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
+        """theta_hat' = -Gamma Y^T s, shape (p,) or (B, p)."""
+        return self.evaluate(t, q, qd, z)[1]
+
+    def consistent(self, theta: Any) -> Array:
+        """P(theta), the physically consistent parameters nearest in the sense of the class
+        docstring (shape (p,) or (B, p))."""
+        theta = as_float_array(theta, "theta")
+        if theta.ndim == 2:
+            return np.array([self.consistent(row) for row in theta])
+        theta = checked_vector(theta, "theta", self.state_size)
+        n = self.arm.n
+        bodies = [_consistent_body(theta[_BODY * i : _BODY * (i + 1)]) for i in range(n)]
+        joint = np.maximum(theta[_BODY * n :], 0.0)
+        return np.concatenate([*bodies, joint])
+
+    def lyapunov(self, t: float, q: Any, qd: Any, z: Any, parameters: Any = None) -> Array:
+        """V = 1/2 s^T M s + 1/2 theta_tilde^T Gamma^-1 theta_tilde, theta_tilde = z - theta,
+        M that of the true parameters theta (float, or shape (B,) for stacked states).
+
+        Args:
+            z: theta_hat, shape (p,) or (B, p).
+            parameters: the true parameters theta, shape (p,) (the plant's ``.parameters()``).
+
+        Raises:
+            InputError: parameters missing or not of shape (p,).
+        """
+        if parameters is None:
+            raise InputError(
+                "SlotineLi.lyapunov needs the true parameters (parameters=plant.parameters(), "
+                f"shape ({self.state_size},)): its V measures the estimate's error",
+                argument="parameters",
+                expected=f"shape ({self.state_size},)",
+                got="None",
+            )
+        theta = true_parameters(self.arm, parameters)
+        q, qd, _, _, _, s = sliding(self, t, q, qd)
+        z = checked_memory(self, z, q)
+        M = inertia_matrix(self.arm, q, theta)
+        tilde = z - theta
+        scaled = (
+            tilde / self.Gamma if self.Gamma.ndim == 1 else np.linalg.solve(self.Gamma, tilde.T).T
+        )
+        return np.asarray(quadratic(s, M) + 0.5 * np.sum(tilde * scaled, axis=-1), dtype=np.float64)
+
+
+def _adaptation_gain(Gamma: ArrayLike, p: int) -> Array:
+    """Gamma as shape (p,) (diagonal) or (p, p) (symmetric positive definite).
+
+    Raises:
+        InputError: another shape, not finite, not positive (definite) or not symmetric.
+    """
+    value = as_float_array(Gamma, "Gamma")
+    if value.ndim == 0:
+        value = np.full(p, float(value))
+    if value.shape not in ((p,), (p, p)) or not np.isfinite(value).all():
+        raise InputError(
+            f"Gamma must be a finite scalar, shape ({p},) or ({p}, {p}); got shape {value.shape}"
+            f"{'' if np.isfinite(value).all() else ' with NaN or infinity'}",
+            argument="Gamma",
+            expected=f"scalar, ({p},) or ({p}, {p})",
+            got=f"shape {value.shape}",
+        )
+    if value.ndim == 1:
+        definite = bool((value > 0).all())
+    else:
+        symmetric = np.allclose(value, value.T, rtol=1e-12, atol=1e-12 * np.abs(value).max())
+        definite = symmetric and bool((np.linalg.eigvalsh(value) > 0).all())
+    if not definite:
+        raise InputError(
+            "Gamma must be positive definite (a scalar > 0, entries > 0, or a symmetric "
+            "matrix with eigenvalues > 0): the adaptation would diverge otherwise",
+            argument="Gamma",
+            expected="positive definite",
+            got="not positive definite",
+        )
+    return value
+
+
+def _nonnegative_entries(n: int) -> Array:
+    """Which entries of theta must stay >= 0: each body's mass, and every joint parameter."""
+    floor = np.zeros(_BODY * n + _JOINT * n, dtype=bool)
+    floor[: _BODY * n : _BODY] = True
+    floor[_BODY * n :] = True
+    return floor
+
+
+def _consistent_body(pi: Array) -> Array:
+    """One body's (m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz at its frame) made physically
+    consistent: its pseudo-inertia J = [[S, m c], [m c^T, m]] (S = tr(I)/2 1 - I, the second
+    moment of its mass at its frame) with negative eigenvalues set to 0. J >= 0 holds exactly
+    for the parameters of a real body (m >= 0, inertia about the COM positive semi-definite
+    and satisfying the triangle inequality; Wensing, Kim and Slotine 2017), and the clamp is
+    the nearest such J in the Frobenius norm, continuous in pi (no division by m)."""
+    xx, xy, yy, xz, yz, zz = pi[4:]
+    inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    J = np.zeros((4, 4))
+    J[:3, :3] = 0.5 * np.trace(inertia) * np.eye(3) - inertia
+    J[:3, 3] = J[3, :3] = pi[1:4]
+    J[3, 3] = pi[0]
+    w, V = np.linalg.eigh(J)
+    J = (V * np.maximum(w, 0.0)) @ V.T
+    S = J[:3, :3]
+    inertia = np.trace(S) * np.eye(3) - S
+    return np.array(
+        [
+            J[3, 3],
+            *J[:3, 3],
+            inertia[0, 0],
+            inertia[0, 1],
+            inertia[1, 1],
+            inertia[0, 2],
+            inertia[1, 2],
+            inertia[2, 2],
+        ]
+    )

@@ -1,0 +1,126 @@
+"""Passivity-based control with known parameters (Slotine-Li's law without adaptation).
+
+With e = q_d - q, the reference velocity qd_r = qd_d + Lambda e, its derivative
+qdd_r = qdd_d + Lambda e_dot and the sliding variable s = qd - qd_r (= -(e_dot + Lambda e)):
+
+    tau = Y(q, qd, qd_r, qdd_r) theta - Kd s = M qdd_r + C(q, qd) qd_r + G + F(qd) - Kd s,
+
+Y the reference regressor (``arm.reference_regressor``) and theta = ``arm.parameters()``. On the
+exact model the closed loop is M s_dot + C s + Kd s = 0: it uses the linearity in the
+parameters and the skew symmetry of Mdot - 2C (Table 2.3-1), C the Christoffel Coriolis matrix.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from robodyn.checks import check_arm, checked_vector
+from robodyn.control.base import (
+    Array,
+    Controller,
+    as_reference,
+    finite_states_error,
+    gain,
+    joint_states,
+)
+
+if TYPE_CHECKING:
+    from robodyn.actuators.plant import Plant
+    from robodyn.manipulator import Manipulator
+
+
+def sliding(
+    controller: Any, t: float, q: Any, qd: Any
+) -> tuple[Array, Array, Array, Array, Array, Array]:
+    """(q, qd, e, qd_r, qdd_r, s) of a Slotine-Li type law at time t [s] (``controller`` has
+    ``reference``, ``Lambda`` and ``arm``); each shape (n,) or stacked (B, n).
+
+    Raises:
+        InputError: q or qd of the wrong shape, or not finite.
+    """
+    q, qd = joint_states(controller, q, qd, controller.arm.n)
+    q_d, qd_d, qdd_d = controller.reference(t)
+    e, e_dot = q_d - q, qd_d - qd
+    if not np.isfinite(e + e_dot).all():
+        raise finite_states_error(controller, q, qd)
+    qd_r = qd_d + controller.Lambda * e
+    qdd_r = qdd_d + controller.Lambda * e_dot
+    return q, qd, e, qd_r, qdd_r, qd - qd_r
+
+
+def inertia_matrix(arm: Manipulator | Plant, q: Array, parameters: Array | None) -> Array:
+    """M(q), shape (n, n) (stacked q (B, n): (B, n, n)), of the arm with inertial parameters
+    ``parameters`` (shape (p,); None: the arm's own): column j is
+    Y(q, 0, 0, e_j) theta - Y(q, 0, 0, 0) theta, linear in theta (Table 2.3-1)."""
+    if q.ndim == 2:
+        return np.array([inertia_matrix(arm, row, parameters) for row in q])
+    if parameters is None:
+        return np.asarray(arm.M(q), dtype=np.float64)
+    n, zero = arm.n, np.zeros(arm.n)
+    Q = np.broadcast_to(q, (n + 1, n))
+    A = np.vstack([np.eye(n), zero])
+    Y = arm.reference_regressor(Q, np.zeros((n + 1, n)), np.zeros((n + 1, n)), A)
+    torques = Y @ parameters
+    return np.asarray((torques[:n] - torques[n]).T, dtype=np.float64)
+
+
+def true_parameters(arm: Manipulator | Plant, parameters: Any) -> Array:
+    """``parameters`` as a finite vector of the arm's p entries (the true plant's
+    ``.parameters()``).
+
+    Raises:
+        InputError: anything else.
+    """
+    return checked_vector(parameters, "parameters", len(arm.parameter_names()))
+
+
+def quadratic(s: Array, M: Array) -> Array:
+    """1/2 s^T M s of each row: a float array of shape () or (B,)."""
+    return np.asarray(0.5 * np.einsum("...i,...ij,...j->...", s, M, s), dtype=np.float64)
+
+
+class PassivityBased(Controller):
+    """Passivity-based control with known parameters (see the module):
+    tau = Y(q, qd, qd_r, qdd_r) theta - Kd s, theta = ``arm.parameters()`` of the arm it was
+    built on. On that model e and e_dot converge to zero exponentially.
+
+    Args:
+        arm: the model (an arm, or a plant: then tau is what its actuators add).
+        reference: ``reference(t) -> (q_d, qd_d, qdd_d)``, or a set point of shape (n,).
+        Lambda: the sliding surface's slope, scalar or shape (n,), [1/s].
+        Kd: the damping on s, scalar or shape (n,), [N m s/rad] or [N s/m].
+
+    Stacked states (B, n) and per-run gains (B, n) work as for the other controllers.
+    """
+
+    def __init__(self, arm: Manipulator | Plant, reference: Any, Lambda: ArrayLike, Kd: ArrayLike):
+        check_arm(arm, type(self).__name__, plants=True)
+        self.arm = arm
+        self.reference = as_reference(reference, arm.n)
+        self.Lambda = gain(Lambda, "Lambda", arm.n)
+        self.Kd = gain(Kd, "Kd", arm.n)
+        self.theta = arm.parameters()
+
+    def __call__(self, t: float, q: Array, qd: Array) -> Array:
+        """tau, shape (n,) or (B, n)."""
+        q, qd, _, qd_r, qdd_r, s = sliding(self, t, q, qd)
+        Y = self.arm.reference_regressor(q, qd, qd_r, qdd_r)
+        return np.asarray(Y @ self.theta - self.Kd * s, dtype=np.float64)
+
+    def lyapunov(self, t: float, q: Any, qd: Any, z: Any = None, parameters: Any = None) -> Array:
+        """V = 1/2 s^T M s + e^T Lambda Kd e (float, or shape (B,) for stacked states).
+
+        On the model (M of ``parameters``, shape (p,), or None: the controller's own) with
+        diagonal gains, V_dot = -(e_dot^T Kd e_dot + e^T Lambda Kd Lambda e) <= 0, from
+        M s_dot + C s + Kd s = 0, the skew symmetry of Mdot - 2C and e_dot = -s - Lambda e.
+        z is unused (no state).
+        """
+        q, qd, e, _, _, s = sliding(self, t, q, qd)
+        theta = None if parameters is None else true_parameters(self.arm, parameters)
+        M = inertia_matrix(self.arm, q, theta)
+        return np.asarray(
+            quadratic(s, M) + np.sum(e * self.Lambda * self.Kd * e, axis=-1), dtype=np.float64
+        )
