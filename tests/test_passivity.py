@@ -136,3 +136,12 @@ def test_passivity_based_lyapunov_rejects_parameters_of_wrong_size_and_bad_state
         controller(0.0, [np.nan, 0.0], [0.0, 0.0])
     with pytest.raises(InputError, match="q of shape"):
         controller(0.0, [0.0, 0.0, 0.0], [0.0, 0.0])
+
+
+def test_passivity_based_on_a_plant_of_dc_motors_tracks_through_their_voltages(reference):
+    motor = rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, L=0.0, gear=50)
+    plant = rd.actuated(rd.load("elbow"), [motor, motor])
+    law = rd.control.Voltage(plant, rd.control.PassivityBased(plant, reference, LAMBDA, KD))
+    traj = rd.simulate(plant, [0.6, 0.1], [0.0, 0.0], 6.0, dt=1e-3, controller=law)
+    e, _ = _errors(reference, traj)
+    assert np.abs(e[-1]).max() < 1e-6
