@@ -49,8 +49,8 @@ class SlotineLi(Controller):
     triangle inequality), damping, friction and armature clamped to >= 0; and the state's
     masses, damping, friction and armature stop at zero (the update is held there while it
     pushes on, like PID's anti-windup; a continuous state may pass zero by the last integrator
-    step's increment). The Lyapunov argument above is the one without
-    projection; with it, only the physics of the estimate the law uses is guaranteed.
+    step's increment). The Lyapunov argument of the module is the one without projection; with
+    it, what is guaranteed is that the estimate the law uses is physical.
 
     Args:
         arm: the nominal model (an arm, or a plant: then tau is what its actuators add).
@@ -58,7 +58,7 @@ class SlotineLi(Controller):
         Lambda: the sliding surface's slope, scalar or shape (n,), [1/s].
         Kd: the damping on s, scalar or shape (n,), [N m s/rad] or [N s/m].
         Gamma: the adaptation gain, a scalar > 0, shape (p,) > 0 or (p, p) symmetric positive
-            definite, in the units of theta^2 / (N m s rad) per entry.
+            definite, [theta^2 / (N m rad)] per entry (each theta in its own units).
         estimate: the initial theta_hat, shape (p,); None: ``arm.parameters()``.
         projection: keep the estimate physically consistent (see above).
     """
