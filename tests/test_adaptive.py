@@ -295,3 +295,18 @@ def test_slotine_li_initial_state_refuses_a_start_with_nan(elbow, reference):
     controller = rd.control.SlotineLi(elbow, reference, 1.0, 1.0, 1.0)
     with pytest.raises(InputError, match="NaN"):
         controller.initial_state([np.nan, 0.0], [0.0, 0.0])
+
+
+def test_slotine_li_computes_its_regressor_once_per_integrator_stage(heavy, reference):
+    model = rd.load("elbow")
+    calls = []
+    regressor = model.reference_regressor
+
+    def counted(*arguments):
+        calls.append(1)
+        return regressor(*arguments)
+
+    model.reference_regressor = counted
+    controller = rd.control.SlotineLi(model, reference, 1.0, 1.0, 1.0)
+    rd.simulate(heavy, [0.1, 0.1], [0.0, 0.0], 0.01, dt=1e-3, controller=controller)
+    assert len(calls) == 4 * 10 + 1  # RK4: four stages a step, and the last sample's output
