@@ -15,15 +15,20 @@ import numpy as np
 
 from robodyn.actuators.base import Inversion, checked_inversion
 from robodyn.checks import check_scalar, checked_vector, vector_check
-from robodyn.control.base import Array, Controller, checked_protocol
+from robodyn.control.base import Array, Controller, checked_protocol, controller_layout
 from robodyn.errors import InputError, SimulationError
 
 _BARE = Inversion(per_torque=1.0)  # a joint without actuator takes its torque as input
 
 
-class Voltage:
+class Voltage(Controller):
     """Actuator inputs that produce the joint torques of a torque law on a plant:
     u = per_torque tau_a + per_rate qd per actuator, tau_a = torque_controller(t, q, qd).
+
+    A torque law with memory (a :class:`Controller` with ``state_size > 0``, e.g.
+    ``SlotineLi``) keeps it: the Voltage then has its state_size, state_names, period and
+    uses_actuator_state, delegates initial_state, derivative, update (and evaluate) to it, and
+    its output is the inversion of the law's output (called as ``(t, q, qd)``: at z0).
 
     The torque law works in the plant's mechanical terms (``ComputedTorque(plant, ...)``: M with
     the reflected inertias, F with the actuators' damping). For a motor with L = 0 this inverts
@@ -34,11 +39,12 @@ class Voltage:
 
     Args:
         plant: the plant (``rd.actuated``).
-        torque_controller: ``(t, q, qd) -> tau_a``, shape (n,).
+        torque_controller: ``(t, q, qd) -> tau_a``, shape (n,), or a Controller.
 
     Raises:
-        InputError: not a plant, a torque law that is not callable, or actuators that have no
-            inversion (the message names their joints).
+        InputError: not a plant, a torque law that is not callable (or a Controller whose
+            layout is wrong), or actuators that have no inversion (the message names their
+            joints).
     """
 
     def __init__(self, plant: Any, torque_controller: Any) -> None:
@@ -80,6 +86,11 @@ class Voltage:
         self.per_rate = np.array([i.per_rate for i in self.inversions])
         n = plant.n
         self._check = vector_check(n, lambda tau, name: checked_vector(tau, name, n))
+        if isinstance(torque_controller, Controller):
+            layout = controller_layout(torque_controller)
+            if layout.size:  # its memory becomes this controller's
+                self.state_size, self.state_names = layout.size, layout.names
+                self.period, self.uses_actuator_state = layout.period, layout.uses_actuator_state
 
     def torques(self, t: float, q: Array, qd: Array) -> Array:
         """tau_a = torque_controller(t, q, qd), checked: float64, shape (n,), finite.
@@ -91,14 +102,17 @@ class Voltage:
         try:
             return self._check(tau, "torque law output")
         except InputError as err:
-            got = "None" if tau is None else err.got
-            raise SimulationError(
-                f"{type(self).__name__} on {self.plant.name}: at t = {t:.6g} s the torque law "
-                f"returned {got}; expected finite torques of shape ({self.plant.n},)",
-                t=t,
-                q=np.array(q),
-                qd=np.array(qd),
-            ) from err
+            raise self._bad_torques(t, q, qd, tau, err) from err
+
+    def _bad_torques(self, t: float, q: Any, qd: Any, tau: Any, err: InputError) -> Exception:
+        got = "None" if tau is None else err.got
+        return SimulationError(
+            f"{type(self).__name__} on {self.plant.name}: at t = {t:.6g} s the torque law "
+            f"returned {got}; expected finite torques of shape ({self.plant.n},)",
+            t=t,
+            q=np.array(q),
+            qd=np.array(qd),
+        )
 
     def current_reference(self, tau: Array) -> Array:
         """The state each actuator's torque follows (i_ref = tau_a / (gear Km) for a motor),
@@ -113,6 +127,53 @@ class Voltage:
         # L = 0: v = R tau_a / (gear Km); with L: R i_ref + Kb gear qd; bare joints: tau_a
         tau = self.torques(t, q, qd)
         return np.asarray(self.per_torque * tau + self.per_rate * qd, dtype=np.float64)
+
+    def _inputs(self, t: float, q: Array, qd: Array, tau: Any) -> Array:
+        """u of the torque law's output tau, shape (n,) or stacked (B, n)."""
+        if not (isinstance(tau, np.ndarray) and tau.dtype == np.float64 and tau.shape == qd.shape):
+            try:
+                tau = self._check(tau, "torque law output")
+            except InputError as err:
+                raise self._bad_torques(t, q, qd, tau, err) from err
+        return np.asarray(self.per_torque * tau + self.per_rate * qd, dtype=np.float64)
+
+    def initial_state(self, q0: Array, qd0: Array) -> Array:
+        """The torque law's z0, shape (state_size,)."""
+        if not self.state_size:
+            return super().initial_state(q0, qd0)
+        return self.torque_controller.initial_state(q0, qd0)  # type: ignore[no-any-return]
+
+    def output(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
+        """u of the torque law's output at state z, shape (n,) or (B, n)."""
+        if not self.state_size:
+            return self(t, q, qd)
+        q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
+        return self._inputs(t, q, qd, self.torque_controller.output(t, q, qd, z, **kwargs))
+
+    def derivative(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
+        """The torque law's zdot, shape (state_size,) or (B, state_size)."""
+        if not self.state_size:
+            return super().derivative(t, q, qd, z, **kwargs)
+        return self.torque_controller.derivative(t, q, qd, z, **kwargs)  # type: ignore[no-any-return]
+
+    def update(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
+        """The torque law's next sampled state, shape (state_size,) or (B, state_size)."""
+        if not self.state_size:
+            return super().update(t, q, qd, z, **kwargs)
+        return self.torque_controller.update(t, q, qd, z, **kwargs)  # type: ignore[no-any-return]
+
+    def evaluate(
+        self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any
+    ) -> tuple[Array, Array]:
+        """(u, zdot) of one evaluation of the torque law (its own ``evaluate`` when it has
+        one: one regressor per stage for SlotineLi)."""
+        law = self.torque_controller
+        both = getattr(law, "evaluate", None)
+        if both is None:
+            return self.output(t, q, qd, z, **kwargs), self.derivative(t, q, qd, z, **kwargs)
+        tau, zdot = both(t, q, qd, z, **kwargs)
+        q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
+        return self._inputs(t, q, qd, tau), zdot
 
 
 class CurrentLoop(Controller):

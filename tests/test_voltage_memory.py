@@ -1,0 +1,132 @@
+"""rd.control.Voltage forwards the memory of a torque law: SlotineLi built on the nominal
+elbow's DC-motor plant, run in volts on a plant carrying an unknown payload, tracks ten times
+better than computed torque on the same wrong model; its recorded state is the estimate, and a
+batch row is the single run. A memoryless law's voltages are the L = 0 inversion."""
+
+import numpy as np
+import pytest
+
+import robodyn as rd
+
+LAMBDA, KD, GAMMA = 5.0, 50.0, 10.0
+MOTOR = dict(Km=0.5, Kb=0.5, R=1.0, Jm=1e-3, Bm=1e-3, gear=10.0)
+
+
+@pytest.fixture(scope="module")
+def motor():
+    return rd.actuators.DCMotor(**MOTOR)
+
+
+@pytest.fixture(scope="module")
+def nominal(motor):
+    return rd.actuated(rd.load("elbow"), [motor, motor])
+
+
+@pytest.fixture(scope="module")
+def loaded(motor):
+    return rd.actuated(rd.load("elbow").with_payload(1.0), [motor, motor])
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return rd.trajectory.sinusoid([0.3, -0.2], [0.8, 0.8], [0.5, 0.8])
+
+
+def _tracking_error(reference, traj):
+    return np.abs(np.array([reference(t)[0] for t in traj.t]) - traj.q).max(axis=1)
+
+
+@pytest.fixture(scope="module")
+def adaptive_run(nominal, loaded, reference):
+    law = rd.control.Voltage(nominal, rd.control.SlotineLi(nominal, reference, LAMBDA, KD, GAMMA))
+    q0, qd0, _ = reference(0.0)
+    return law, rd.simulate(loaded, q0, qd0, 12.0, dt=2e-3, controller=law)
+
+
+def test_voltage_of_slotine_li_tracks_a_loaded_plant_ten_times_better_than_computed_torque(
+    nominal, loaded, reference, adaptive_run
+):
+    _, traj = adaptive_run
+    computed = rd.control.Voltage(
+        nominal, rd.control.ComputedTorque(nominal, reference, LAMBDA**2, 2 * LAMBDA)
+    )
+    q0, qd0, _ = reference(0.0)
+    wrong = rd.simulate(loaded, q0, qd0, 12.0, dt=2e-3, controller=computed)
+    last = slice(-1000, None)  # the last 2 s
+    adaptive = _tracking_error(reference, traj)[last].max()
+    fixed = _tracking_error(reference, wrong)[last].max()
+    assert adaptive < 2e-3
+    assert adaptive < fixed / 10
+
+
+def test_voltage_of_slotine_li_has_its_memory_and_records_the_estimate(nominal, adaptive_run):
+    law, traj = adaptive_run
+    inner = law.torque_controller
+    assert isinstance(law, rd.control.Controller)
+    assert law.state_size == inner.state_size == len(nominal.parameter_names())
+    assert law.period is None and not law.uses_actuator_state
+    assert list(traj.controller_state_names) == list(nominal.parameter_names())
+    np.testing.assert_array_equal(traj.controller_state[0], nominal.parameters())
+    assert not np.allclose(traj.controller_state[-1], nominal.parameters())  # it learned
+
+
+def test_voltage_output_is_the_inversion_of_the_laws_output_and_its_derivative_the_laws(
+    nominal, adaptive_run
+):
+    law, traj = adaptive_run
+    inner = law.torque_controller
+    rng = np.random.default_rng(3)
+    per_torque = MOTOR["R"] / (MOTOR["gear"] * MOTOR["Km"])
+    for _ in range(3):
+        q, qd = rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2)
+        z = nominal.parameters() * rng.uniform(0.5, 1.5, len(nominal.parameters()))
+        t = float(rng.uniform(0, 5))
+        tau = inner.output(t, q, qd, z)
+        np.testing.assert_allclose(law.output(t, q, qd, z), per_torque * tau, rtol=1e-12)
+        np.testing.assert_array_equal(law.derivative(t, q, qd, z), inner.derivative(t, q, qd, z))
+        u, zdot = law.evaluate(t, q, qd, z)
+        np.testing.assert_allclose(u, per_torque * tau, rtol=1e-12)
+        np.testing.assert_array_equal(zdot, inner.derivative(t, q, qd, z))
+    np.testing.assert_array_equal(law.initial_state(q, qd), inner.initial_state(q, qd))
+
+
+def test_a_batch_row_of_voltage_of_slotine_li_equals_the_single_run(nominal, loaded, reference):
+    law = rd.control.Voltage(nominal, rd.control.SlotineLi(nominal, reference, LAMBDA, KD, GAMMA))
+    Q0 = np.array([[0.3, -0.2], [0.5, 0.1]])
+    QD0 = np.zeros((2, 2))
+    batch = rd.simulate_batch(loaded, Q0, QD0, 0.2, dt=2e-3, controller=law)
+    for b in range(2):
+        alone = rd.simulate(loaded, Q0[b], QD0[b], 0.2, dt=2e-3, controller=law)
+        np.testing.assert_allclose(batch.q[b], alone.q, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(
+            batch.controller_state[b], alone.controller_state, rtol=1e-10, atol=1e-12
+        )
+
+
+def test_voltage_of_a_memoryless_law_is_the_l0_inversion_of_its_torques(loaded, reference):
+    computed = rd.control.ComputedTorque(loaded, reference, 25.0, 10.0)
+    law = rd.control.Voltage(loaded, computed)
+    assert law.state_size == 0
+    per_torque = MOTOR["R"] / (MOTOR["gear"] * MOTOR["Km"])
+
+    def by_hand(t, q, qd):  # L = 0: v = R tau / (gear Km), the back-EMF inside tau's model
+        return per_torque * computed(t, q, qd)
+
+    q0, qd0, _ = reference(0.0)
+    traj = rd.simulate(loaded, q0 + 0.1, qd0, 1.0, dt=1e-3, controller=law)
+    hand = rd.simulate(loaded, q0 + 0.1, qd0, 1.0, dt=1e-3, controller=by_hand)
+    np.testing.assert_array_equal(traj.q, hand.q)
+    np.testing.assert_array_equal(traj.qd, hand.qd)
+    assert traj.controller_state.shape[1] == 0
+
+
+def test_voltage_of_a_law_whose_output_is_garbage_names_the_time(nominal, reference):
+    class Broken(rd.control.Controller):
+        state_size, state_names = 1, ["x"]
+
+        def output(self, t, q, qd, z, **kwargs):
+            return None
+
+    law = rd.control.Voltage(nominal, Broken())
+    with pytest.raises(rd.SimulationError, match=r"at t = 0.5 s the torque law returned None"):
+        law.output(0.5, np.zeros(2), np.zeros(2), np.zeros(1))
