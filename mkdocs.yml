@@ -13,6 +13,7 @@ nav:
   - Identification: identification.md
   - Simulation: simulation.md
   - Controllers with memory: controllers.md
+  - Control: control.md
   - Task space: taskspace.md
   - Actuators: actuators.md
   - Symbolic derivation: symbolic.md

@@ -401,3 +401,41 @@ def test_simulate_tracks_a_cartesian_quintic_and_draws_the_target_path(capsys, t
     blobs = re.findall(r"base64,([A-Za-z0-9+/=]+)", page.read_text())
     decoded = b"".join(base64.b64decode(blob) for blob in blobs)
     assert b"/meshcat/elbow/target" in decoded and b"/meshcat/elbow/trail" in decoded
+
+
+def _figure(text, label):
+    return float(re.search(rf"{label}\s+= (\S+)", text).group(1))
+
+
+def test_simulate_slotine_li_tracks_an_elbow_with_an_unknown_payload_and_estimates_its_mass(
+    capsys,
+):
+    code, text, _ = run(
+        capsys, "simulate", "elbow", "--controller", "slotine-li", "--payload", "1", "--no-progress"
+    )
+    assert code == 0
+    assert "carrying an unknown 1 kg payload" in text
+    _, computed, _ = run(capsys, "simulate", "elbow", "--payload", "1", "--no-progress")
+    adaptive = _figure(text, "tracking error")
+    assert adaptive < 1e-4 and adaptive < _figure(computed, "tracking error") / 100
+    estimate = re.search(r"estimated mass\s+= (\S+) kg of payload \(true 1 kg\)", text)
+    assert 0 < float(estimate.group(1)) <= 1.5  # bounded; it need not reach the true mass
+
+
+def test_simulate_passivity_tracks_the_nominal_elbow_and_robust_runs_under_a_payload(capsys):
+    code, text, _ = run(
+        capsys, "simulate", "elbow", "--controller", "passivity", "--duration", "1", "--no-progress"
+    )
+    assert code == 0 and _figure(text, "tracking error") < 1e-8
+    code, text, _ = run(
+        capsys, "simulate", "elbow", "--controller", "robust", "--payload", "1", "--no-progress"
+    )
+    assert code == 0 and "robust control tracking a quintic" in text
+    assert "estimated mass" not in text
+
+
+@pytest.mark.parametrize("payload", ["-1", "nan"])
+def test_simulate_refuses_a_payload_that_is_no_mass_with_one_line(capsys, payload):
+    code, out, err = run(capsys, "simulate", "elbow", "--payload", payload)
+    assert code == 2 and out == ""
+    assert re.fullmatch(r"robodyn simulate: error: --payload must be a finite number >= 0.*\n", err)

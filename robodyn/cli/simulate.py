@@ -10,7 +10,7 @@ import numpy as np
 
 from robodyn.actuators import Plant, actuated
 from robodyn.actuators.spec import load_spec, toml_reader
-from robodyn.checks import check_path, check_time
+from robodyn.checks import check_path, check_scalar, check_time
 from robodyn.cli.common import (
     EXIT_OK,
     add_arm,
@@ -21,11 +21,20 @@ from robodyn.cli.common import (
     require_modules,
     write_arm_page,
 )
-from robodyn.control import CONTROLLERS, TaskSpaceComputedTorque, Voltage, demo_controller
+from robodyn.control import (
+    CONTROLLERS,
+    SlotineLi,
+    TaskSpaceComputedTorque,
+    Voltage,
+    demo_controller,
+)
 from robodyn.manipulator import Manipulator
 from robodyn.simulation import Trajectory, simulate
 from robodyn.trajectory import default_goal
 from robodyn.viz.plotting import check_image_path
+
+#: Largest payload [kg] (what with_payload takes).
+MAX_PAYLOAD = 1e9
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -34,8 +43,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "simulate",
         help="simulate an arm under control (RK4 at 1 kHz by default)",
         description="Simulate ARM from q0 under a controller: computed torque tracking a "
-        "quintic from q0 to q1 (default), PD or PD plus gravity regulating to q1, or free "
-        "motion (none). Prints a summary; --out, --csv and --plot write the trajectory.",
+        "quintic from q0 to q1 (default), passivity-based, Slotine-Li adaptive or robust "
+        "control tracking it, PD or PD plus gravity regulating to q1, or free motion (none). "
+        "With --payload the simulated arm carries a payload the controller does not know. "
+        "Prints a summary; --out, --csv and --plot write the trajectory.",
     )
     add_arm(sim)
     sim.add_argument(
@@ -49,6 +60,13 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         help="step and sample spacing [s] (default 0.001)",
     )
     sim.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
+    sim.add_argument(
+        "--payload",
+        type=float,
+        default=0.0,
+        metavar="KG",
+        help="the simulated arm carries KG at its tool, unknown to the controller (default 0)",
+    )
     sim.add_argument(
         "--control-dt",
         type=float,
@@ -100,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
         toml_reader()
     arm = load_arm(args)
     check_time(args.duration, "--duration")
+    payload = check_scalar(args.payload, "--payload", minimum=0.0, maximum=MAX_PAYLOAD)
     output_paths(args, "out", "csv", "plot", "html")  # before the run, not after
     if args.plot is not None:
         check_image_path(check_path(args.plot, "--plot"))
@@ -112,11 +131,16 @@ def run(args: argparse.Namespace) -> int:
     if motors is not None:
         system = actuated(arm, load_spec(motors, arm.joint_names))
     controller, reference, what = demo_controller(system, args.controller, q0, q1, args.duration)
+    law = controller
     if isinstance(system, Plant) and controller is not None:
         controller, what = Voltage(system, controller), f"{what}, in volts ({system!r})"
+    simulated = system
+    if payload > 0:  # the controllers above keep the nominal model
+        simulated = system.with_payload(payload)
+        what = f"{what}, carrying an unknown {payload:g} kg payload"
     start = time.perf_counter()
     traj = simulate(
-        system,
+        simulated,
         q0,
         np.zeros(arm.n),
         args.duration,
@@ -135,6 +159,12 @@ def run(args: argparse.Namespace) -> int:
     print(format_array("final q", traj.q[-1]))
     if controller is not None:
         print(f"{'final |q - q1|':<16}= {np.abs(traj.q[-1] - q1).max():.3g}")
+    if reference is not None:
+        error = np.abs(reference(float(traj.t[-1]))[0] - traj.q[-1]).max()
+        print(f"{'tracking error':<16}= {error:.3g} (final max |q_d - q|)")
+    if isinstance(law, SlotineLi):
+        estimate = payload_estimate(law, traj)
+        print(f"{'estimated mass':<16}= {estimate:.4g} kg of payload (true {payload:g} kg)")
     print(f"{'energy':<16}= {traj.energy[0]:.6g} J -> {traj.energy[-1]:.6g} J")
     print(f"{'wall time':<16}= {wall:.3g} s ({wall / steps * 1e6:.1f} us per step)")
     currents = None
@@ -151,6 +181,14 @@ def run(args: argparse.Namespace) -> int:
     if args.html is not None:
         write_arm_page(arm, args.html, traj, target_path(controller, traj))
     return EXIT_OK
+
+
+def payload_estimate(law: SlotineLi, traj: Trajectory) -> float:
+    """The estimated payload mass [kg]: how far the estimate moved the tool body's mass (the
+    last ``<body>.m`` of the parameter names) over the run."""
+    mass = [name for name in law.state_names if name.endswith(".m")][-1]
+    state = traj.controller_state[:, traj.controller_state_names.index(mass)]
+    return float(state[-1] - state[0])
 
 
 def target_path(controller: object, traj: Trajectory) -> np.ndarray | None:

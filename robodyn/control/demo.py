@@ -7,14 +7,26 @@ from typing import Any
 import numpy as np
 
 from robodyn.checks import check_arm, check_time
+from robodyn.control.adaptive import SlotineLi
 from robodyn.control.base import Array
 from robodyn.control.joint import PD, ComputedTorque, PDGravity
+from robodyn.control.passivity import PassivityBased
+from robodyn.control.robust import Robust
 from robodyn.control.task import TaskSpaceComputedTorque
 from robodyn.errors import InputError
 from robodyn.trajectory import Reference, quintic
 
 #: The controllers of ``robodyn simulate --controller``.
-CONTROLLERS = ("computed-torque", "pd-gravity", "pd", "task-space", "none")
+CONTROLLERS = (
+    "computed-torque",
+    "pd-gravity",
+    "pd",
+    "task-space",
+    "passivity",
+    "slotine-li",
+    "robust",
+    "none",
+)
 
 
 def demo_controller(
@@ -25,7 +37,10 @@ def demo_controller(
     at 10 rad/s) tracking a quintic that arrives at 3/4 of the duration; PD or PD plus gravity
     with gains 100 and 20 scaled by M(q1)'s diagonal (each joint's inertia), regulating to q1;
     task-space computed torque (the same gains) moving the tool along a straight-line quintic
-    (a pose quintic with six axes) from its pose at q0 to its pose at q1; or no control.
+    (a pose quintic with six axes) from its pose at q0 to its pose at q1; passivity-based,
+    Slotine-Li or robust control (Lambda = 10 1/s, Kd = 20 M(q1)'s diagonal: s decays at about
+    20 1/s; Slotine-Li's Gamma = 10, the robust bound rho = ||G(q1)|| with a boundary layer of
+    0.1 rad/s) tracking the quintic; or no control. Every law uses the model ``arm``.
 
     Raises:
         InputError: arm is no arm or plant, kind none of CONTROLLERS, q0 or q1 no finite
@@ -49,6 +64,19 @@ def demo_controller(
             reference,
             f"computed torque tracking a quintic to q1 in {0.75 * duration:g} s",
         )
+    if kind in ("passivity", "slotine-li", "robust"):
+        reference = quintic(q0, q1, 0.75 * duration)
+        Lambda, Kd = 10.0, 20.0 * np.diag(arm.M(q1))
+        law: Any
+        if kind == "passivity":
+            law, what = PassivityBased(arm, reference, Lambda, Kd), "passivity-based control"
+        elif kind == "slotine-li":
+            law, what = SlotineLi(arm, reference, Lambda, Kd, 10.0), "Slotine-Li adaptive control"
+        else:
+            rho = float(np.linalg.norm(arm.G(q1)))
+            law = Robust(arm, reference, Lambda, Kd, rho, boundary_layer=0.1)
+            what = "robust control"
+        return law, reference, f"{what} tracking a quintic to q1 in {0.75 * duration:g} s"
     if kind in ("pd", "pd-gravity"):
         scale = np.diag(arm.M(q1))  # gains sized to each joint's inertia
         if kind == "pd":
