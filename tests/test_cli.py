@@ -439,3 +439,32 @@ def test_simulate_refuses_a_payload_that_is_no_mass_with_one_line(capsys, payloa
     code, out, err = run(capsys, "simulate", "elbow", "--payload", payload)
     assert code == 2 and out == ""
     assert re.fullmatch(r"robodyn simulate: error: --payload must be a finite number >= 0.*\n", err)
+
+
+def test_simulate_payload_reaches_the_arm_that_runs_but_not_the_model_of_computed_torque(capsys):
+    _, exact, _ = run(capsys, "simulate", "elbow", "--duration", "1", "--no-progress")
+    code, loaded, _ = run(
+        capsys, "simulate", "elbow", "--duration", "1", "--payload", "0.5", "--no-progress"
+    )
+    assert code == 0 and "carrying an unknown 0.5 kg payload" in loaded
+    assert _figure(exact, "tracking error") < 1e-5 < 1e-2 < _figure(loaded, "tracking error")
+
+
+def test_simulate_slotine_li_adapts_on_a_plant_of_dc_motors_with_a_payload(capsys, tmp_path):
+    spec = tmp_path / "motors.toml"
+    spec.write_text("[default]\nKm = 0.05\nKb = 0.05\nR = 1.0\nJm = 1e-4\nBm = 1e-5\ngear = 50\n")
+    code, text, _ = run(
+        capsys,
+        "simulate",
+        "elbow",
+        "--motors",
+        str(spec),
+        "--controller",
+        "slotine-li",
+        "--payload",
+        "1",
+        "--no-progress",
+    )
+    assert code == 0 and "in volts" in text and "carrying an unknown 1 kg payload" in text
+    assert _figure(text, "tracking error") < 1e-4
+    assert re.search(r"estimated mass\s+= \S+ kg of payload \(true 1 kg\)", text)
