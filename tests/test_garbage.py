@@ -344,6 +344,10 @@ def _controller_calls() -> dict[str, Call]:
     calls["Voltage.__call__"] = Call(voltage, 3)
     calls["Voltage.torques"] = Call(voltage.torques, 3)
     calls["Voltage.current_reference"] = Call(voltage.current_reference, 1)
+    remembering = rd.control.Voltage(_PLANT, _SLOTINE)  # forwards the law's memory
+    for method, count in [("output", 4), ("derivative", 4), ("update", 4), ("evaluate", 4)]:
+        calls[f"Voltage.{method}"] = Call(getattr(remembering, method), count)
+    calls["Voltage.initial_state"] = Call(remembering.initial_state, 2)
     for kind in ("TaskSpaceComputedTorque", "TaskSpacePD"):
         reference = rd.trajectory.pose_quintic(_TARGET, _ELBOW.frame_pose([0.4, 0.6]), 1.0)
         controller = getattr(rd.control, kind)(_ELBOW, reference, 10.0, 5.0)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from robodyn.actuators.base import Inversion, checked_inversion
-from robodyn.checks import check_scalar, checked_vector, vector_check
+from robodyn.checks import as_float_array, check_scalar, checked_vector, vector_check
 from robodyn.control.base import Array, Controller, checked_protocol, controller_layout
 from robodyn.errors import InputError, SimulationError
 
@@ -129,7 +129,9 @@ class Voltage(Controller):
         return np.asarray(self.per_torque * tau + self.per_rate * qd, dtype=np.float64)
 
     def _inputs(self, t: float, q: Array, qd: Array, tau: Any) -> Array:
-        """u of the torque law's output tau, shape (n,) or stacked (B, n)."""
+        """u of the torque law's output tau, shape (n,) or stacked (B, n) (q, qd as the law
+        was given them, after it checked them)."""
+        qd = as_float_array(qd, "qd")
         if not (isinstance(tau, np.ndarray) and tau.dtype == np.float64 and tau.shape == qd.shape):
             try:
                 tau = self._check(tau, "torque law output")
@@ -147,7 +149,6 @@ class Voltage(Controller):
         """u of the torque law's output at state z, shape (n,) or (B, n)."""
         if not self.state_size:
             return self(t, q, qd)
-        q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
         return self._inputs(t, q, qd, self.torque_controller.output(t, q, qd, z, **kwargs))
 
     def derivative(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
@@ -172,7 +173,6 @@ class Voltage(Controller):
         if both is None:
             return self.output(t, q, qd, z, **kwargs), self.derivative(t, q, qd, z, **kwargs)
         tau, zdot = both(t, q, qd, z, **kwargs)
-        q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
         return self._inputs(t, q, qd, tau), zdot
 
 
