@@ -90,19 +90,6 @@ def test_voltage_output_is_the_inversion_of_the_laws_output_and_its_derivative_t
     np.testing.assert_array_equal(law.initial_state(q, qd), inner.initial_state(q, qd))
 
 
-def test_a_batch_row_of_voltage_of_slotine_li_equals_the_single_run(nominal, loaded, reference):
-    law = rd.control.Voltage(nominal, rd.control.SlotineLi(nominal, reference, LAMBDA, KD, GAMMA))
-    Q0 = np.array([[0.3, -0.2], [0.5, 0.1]])
-    QD0 = np.zeros((2, 2))
-    batch = rd.simulate_batch(loaded, Q0, QD0, 0.2, dt=2e-3, controller=law)
-    for b in range(2):
-        alone = rd.simulate(loaded, Q0[b], QD0[b], 0.2, dt=2e-3, controller=law)
-        np.testing.assert_allclose(batch.q[b], alone.q, rtol=1e-10, atol=1e-12)
-        np.testing.assert_allclose(
-            batch.controller_state[b], alone.controller_state, rtol=1e-10, atol=1e-12
-        )
-
-
 def test_voltage_of_a_memoryless_law_is_the_l0_inversion_of_its_torques(loaded, reference):
     computed = rd.control.ComputedTorque(loaded, reference, 25.0, 10.0)
     law = rd.control.Voltage(loaded, computed)
@@ -130,3 +117,76 @@ def test_voltage_of_a_law_whose_output_is_garbage_names_the_time(nominal, refere
     law = rd.control.Voltage(nominal, Broken())
     with pytest.raises(rd.SimulationError, match=r"at t = 0.5 s the torque law returned None"):
         law.output(0.5, np.zeros(2), np.zeros(2), np.zeros(1))
+
+
+@pytest.fixture(scope="module")
+def inductive():
+    motor = rd.actuators.DCMotor(**MOTOR, L=1e-2)
+    return (
+        rd.actuated(rd.load("elbow"), [motor, motor]),
+        rd.actuated(rd.load("elbow").with_payload(1.0), [motor, motor]),
+    )
+
+
+def test_current_loop_of_slotine_li_tracks_a_loaded_inductive_plant_ten_times_better(
+    inductive, reference
+):
+    nominal, loaded = inductive
+    adaptive = rd.control.SlotineLi(nominal, reference, LAMBDA, KD, GAMMA)
+    computed = rd.control.ComputedTorque(nominal, reference, LAMBDA**2, 2 * LAMBDA)
+    q0, qd0, _ = reference(0.0)
+    errors, runs = [], []
+    for law in (adaptive, computed):
+        loop = rd.control.CurrentLoop(nominal, law, 20.0, 5.0)
+        traj = rd.simulate(loaded, q0, qd0, 12.0, dt=1e-3, controller=loop)
+        errors.append(_tracking_error(reference, traj)[-2000:].max())
+        runs.append(traj)
+    assert errors[0] < 2e-3
+    assert errors[0] < errors[1] / 10
+    names = list(nominal.parameter_names()) + ["theta1.i_error", "theta2.i_error"]
+    assert list(runs[0].controller_state_names) == names
+    np.testing.assert_array_equal(runs[0].controller_state[0, :-2], nominal.parameters())
+    np.testing.assert_array_equal(runs[0].controller_state[0, -2:], 0.0)
+
+
+def test_current_loop_of_a_law_with_memory_stacks_its_derivative_on_the_laws(inductive, reference):
+    nominal, _ = inductive
+    law = rd.control.SlotineLi(nominal, reference, LAMBDA, KD, GAMMA)
+    loop = rd.control.CurrentLoop(nominal, law, 20.0, 5.0)
+    plain = rd.control.CurrentLoop(nominal, lambda t, q, qd: law.output(t, q, qd, z), 20.0, 5.0)
+    rng = np.random.default_rng(5)
+    z = nominal.parameters() * rng.uniform(0.5, 1.5, len(nominal.parameters()))
+    q, qd, s, xi = (rng.uniform(-1, 1, 2) for _ in range(4))
+    zz = np.concatenate((z, xi))
+    np.testing.assert_array_equal(
+        loop.derivative(0.3, q, qd, zz, s=s)[:-2], law.derivative(0.3, q, qd, z)
+    )
+    np.testing.assert_allclose(
+        loop.derivative(0.3, q, qd, zz, s=s)[-2:], plain.derivative(0.3, q, qd, xi, s=s)
+    )
+    np.testing.assert_allclose(loop.output(0.3, q, qd, zz, s=s), plain.output(0.3, q, qd, xi, s=s))
+
+
+@pytest.mark.parametrize("kind", ["Voltage", "CurrentLoop"])
+def test_a_batch_row_of_slotine_li_in_volts_equals_the_single_run(
+    kind, nominal, loaded, inductive, reference
+):
+    if kind == "CurrentLoop":
+        nominal, loaded = inductive
+    law = rd.control.SlotineLi(nominal, reference, LAMBDA, KD, GAMMA)
+    volts = getattr(rd.control, kind)(nominal, law)
+    Q0, QD0 = np.array([[0.3, -0.2], [0.5, 0.1]]), np.zeros((2, 2))
+    batch = rd.simulate_batch(loaded, Q0, QD0, 0.1, dt=1e-3, controller=volts)
+    for b in range(2):
+        alone = rd.simulate(loaded, Q0[b], QD0[b], 0.1, dt=1e-3, controller=volts)
+        np.testing.assert_allclose(batch.q[b], alone.q, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(
+            batch.controller_state[b], alone.controller_state, rtol=1e-10, atol=1e-12
+        )
+
+
+def test_current_loop_refuses_a_sampled_torque_law_with_memory(inductive, reference):
+    nominal, _ = inductive
+    pid = rd.control.PID(nominal, [0.1, 0.2], 5.0, 1.0, 1.0, period=1e-3)
+    with pytest.raises(rd.InputError, match=r"CurrentLoop is continuous.*PID.*period = 0.001"):
+        rd.control.CurrentLoop(nominal, pid)

@@ -19,6 +19,7 @@ from robodyn.control.base import Array, Controller, checked_protocol, controller
 from robodyn.errors import InputError, SimulationError
 
 _BARE = Inversion(per_torque=1.0)  # a joint without actuator takes its torque as input
+_NONE = np.zeros(0)
 
 
 class Voltage(Controller):
@@ -128,15 +129,23 @@ class Voltage(Controller):
         tau = self.torques(t, q, qd)
         return np.asarray(self.per_torque * tau + self.per_rate * qd, dtype=np.float64)
 
+    def _checked_torques(self, t: float, q: Any, qd: Any, tau: Any) -> Array:
+        """tau (the torque law's output at (t, q, qd)) checked: float64, shape (n,), finite.
+
+        Raises:
+            SimulationError: anything else (it names the time).
+        """
+        try:
+            return self._check(tau, "torque law output")
+        except InputError as err:
+            raise self._bad_torques(t, q, qd, tau, err) from err
+
     def _inputs(self, t: float, q: Array, qd: Array, tau: Any) -> Array:
         """u of the torque law's output tau, shape (n,) or stacked (B, n) (q, qd as the law
         was given them, after it checked them)."""
         qd = as_float_array(qd, "qd")
         if not (isinstance(tau, np.ndarray) and tau.dtype == np.float64 and tau.shape == qd.shape):
-            try:
-                tau = self._check(tau, "torque law output")
-            except InputError as err:
-                raise self._bad_torques(t, q, qd, tau, err) from err
+            tau = self._checked_torques(t, q, qd, tau)
         return np.asarray(self.per_torque * tau + self.per_rate * qd, dtype=np.float64)
 
     def initial_state(self, q0: Array, qd0: Array) -> Array:
@@ -195,6 +204,10 @@ class CurrentLoop(Controller):
 
     Called as ``(t, q, qd)`` without the actuator states it gives the feedforward alone.
 
+    A continuous torque law with memory (``SlotineLi``) keeps it: z = [the law's state; xi],
+    its names first, and the law's derivative with xi' (the law gets ``s=`` when it reads
+    the actuator states).
+
     Args:
         plant: the plant it is designed on (it may run on another plant of the same shape).
         torque_controller: ``(t, q, qd) -> tau_a``.
@@ -202,7 +215,8 @@ class CurrentLoop(Controller):
         integral_gain: K_i [V/(A s)], >= 0; 0: a proportional loop.
 
     Raises:
-        InputError: as :class:`Voltage`; a gain that is not a finite number >= 0.
+        InputError: as :class:`Voltage`; a gain that is not a finite number >= 0; a sampled
+            torque law with memory (the loop is continuous).
     """
 
     uses_actuator_state = True
@@ -210,7 +224,17 @@ class CurrentLoop(Controller):
     def __init__(
         self, plant: Any, torque_controller: Any, gain: float = 20.0, integral_gain: float = 0.0
     ) -> None:
-        self.voltage = Voltage(plant, torque_controller)
+        self.voltage = voltage = Voltage(plant, torque_controller)
+        if voltage.state_size and voltage.period is not None:
+            raise InputError(
+                f"{type(self).__name__} is continuous; the torque law "
+                f"{type(torque_controller).__name__} has memory sampled at period = "
+                f"{voltage.period:g} s (give it period=None, or use Voltage for a digital law)",
+                argument="torque_controller",
+                expected="a law without memory or a continuous one",
+                got=f"period = {voltage.period:g}",
+            )
+        self._memory = voltage.state_size  # the law's state, first in z
         self.plant, self.torque_controller = plant, torque_controller
         self.gain = check_scalar(gain, "gain", minimum=0.0)
         self.integral_gain = check_scalar(integral_gain, "integral_gain", minimum=0.0)
@@ -224,30 +248,52 @@ class CurrentLoop(Controller):
         self._currents = np.array([i for _, i, *_ in self._loops], dtype=np.intp)
         self._current_per_torque = np.array([p for *_, p, _ in self._loops])
         self._limits = np.array([np.inf if m is None else m for *_, m in self._loops])
-        self.state_size = len(self._loops)
-        self.state_names = [f"{plant.actuator_state_names[i]}_error" for i in self._currents]
-        self._last: tuple[float, bytes, bytes, Array] | None = None
+        self.state_size = self._memory + len(self._loops)
+        self.state_names = list(voltage.state_names) + [
+            f"{plant.actuator_state_names[i]}_error" for i in self._currents
+        ]
+        self._last: tuple[float, bytes, bytes, bytes, Array, Array] | None = None
 
-    def _torques(self, t: float, q: Array, qd: Array) -> Array:
-        """The torque law at (t, q, qd), once per evaluation: output and derivative of one
-        integrator stage share it."""
+    def initial_state(self, q0: Array, qd0: Array) -> Array:
+        """z0 = [the torque law's z0; 0 per inductive motor], shape (state_size,)."""
+        z0 = super().initial_state(q0, qd0)
+        if self._memory:
+            z0[: self._memory] = self.voltage.initial_state(q0, qd0)
+        return z0
+
+    def _torques(self, t: float, q: Array, qd: Array, z: Array, s: Array) -> tuple[Array, Array]:
+        """(tau_a, the law's zdot) at (t, q, qd, z), once per evaluation: output and
+        derivative of one integrator stage share it."""
+        k = self._memory
         key_q, key_qd = q.tobytes(), qd.tobytes()
+        key_z = z[:k].tobytes() + (s.tobytes() if self.voltage.uses_actuator_state else b"")
         last = self._last
-        if last is not None and last[0] == t and last[1] == key_q and last[2] == key_qd:
-            return last[3]
-        tau = self.voltage.torques(t, q, qd)
-        self._last = (t, key_q, key_qd, tau)
-        return tau
+        if last is not None and last[:4] == (t, key_q, key_qd, key_z):
+            return last[4], last[5]
+        if k:
+            law, memory = self.torque_controller, z[:k]
+            kwargs = {"s": s} if self.voltage.uses_actuator_state else {}
+            both = getattr(law, "evaluate", None)
+            if both is not None:
+                tau, zdot = both(t, q, qd, memory, **kwargs)
+            else:
+                tau = law.output(t, q, qd, memory, **kwargs)
+                zdot = law.derivative(t, q, qd, memory, **kwargs)
+            tau, zdot = self.voltage._checked_torques(t, q, qd, tau), np.asarray(zdot, dtype=float)
+        else:
+            tau, zdot = self.voltage.torques(t, q, qd), _NONE
+        self._last = (t, key_q, key_qd, key_z, tau, zdot)
+        return tau, zdot
 
     def _loop(
         self, t: float, q: Array, qd: Array, z: Array, s: Array
     ) -> tuple[Array, Array, Array]:
         """(v unclipped, the current errors, the loops' unclipped voltages)."""
-        tau = self._torques(t, q, qd)
+        tau, _ = self._torques(t, q, qd, z, s)
         voltage = self.voltage
         v = voltage.per_torque * tau + voltage.per_rate * qd
         error = self._current_per_torque * tau[self._joints] - s[self._currents]
-        v_loop = v[self._joints] + self.gain * error + self.integral_gain * z
+        v_loop = v[self._joints] + self.gain * error + self.integral_gain * z[self._memory :]
         v[self._joints] = v_loop
         return v, error, v_loop
 
@@ -261,6 +307,9 @@ class CurrentLoop(Controller):
         actuator states, shape (k,); without it the feedforward alone)."""
         s = kwargs.get("s")
         if s is None:
+            if self._memory:
+                z = checked_vector(z, "z (the current loop's state)", self.state_size)
+                return self.voltage.output(t, q, qd, z[: self._memory])
             return self.voltage(t, q, qd)
         z, s = self._checked(z, s)
         v, _, v_loop = self._loop(t, q, qd, z, s)
@@ -283,4 +332,7 @@ class CurrentLoop(Controller):
         z, s = self._checked(z, s)
         _, error, v_loop = self._loop(t, q, qd, z, s)
         winding = ((v_loop > self._limits) & (error > 0)) | ((v_loop < -self._limits) & (error < 0))
-        return np.where(winding, 0.0, error)
+        xi = np.where(winding, 0.0, error)
+        if self._memory:
+            return np.concatenate((self._torques(t, q, qd, z, s)[1], xi))
+        return xi
