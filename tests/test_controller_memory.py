@@ -374,3 +374,14 @@ def test_the_pi_current_loop_runs_in_a_batch_as_in_single_runs(elbow: rd.Manipul
         np.testing.assert_allclose(batch.q[b], one.q, atol=1e-12)
         np.testing.assert_allclose(batch.controller_state[b], one.controller_state, atol=1e-12)
     assert np.abs(batch.controller_state).max() > 0  # the integral moved
+
+
+@pytest.mark.parametrize("huge", [10**400, -(10**400)])
+def test_computed_torque_refuses_integers_too_large_for_a_float(
+    elbow: rd.Manipulator, huge: int
+) -> None:
+    control = rd.control.ComputedTorque(elbow, Q_REF, 1.0, 1.0)
+    with pytest.raises(InputError):
+        control(0.0, [huge, 0], [0, 0])
+    with pytest.raises(InputError):
+        control(0.0, [0, 0], [0, huge])

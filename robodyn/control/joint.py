@@ -100,9 +100,14 @@ class ComputedTorque(Controller):
         q_d, qd_d, qdd_d = self.reference(t)
         try:  # a q or qd that does not broadcast is named; one that does, the arm's ID refuses
             command = qdd_d + self.Kv * (qd_d - qd) + self.Kp * (q_d - q)
-        except (TypeError, ValueError):
-            joint_states(self, q, qd, self.arm.n)
-            raise
+        except (TypeError, ValueError, OverflowError) as err:
+            joint_states(self, q, qd, self.arm.n)  # names a bad q or qd
+            raise InputError(
+                f"ComputedTorque cannot form its command from q and qd: {err}",
+                argument="q",
+                expected="finite joint states",
+                got=type(err).__name__,
+            ) from err
         return self.arm.inverse_dynamics(q, qd, command)
 
 
