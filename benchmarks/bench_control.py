@@ -1,12 +1,14 @@
 """The control schemes' building blocks: the Slotine-Li reference regressor Y(q, qd, qd_r, qdd_r)
 against the regressor W(q, qd, qdd) it is built from, on the same states (issue 17's target:
-at most 5 regressor calls' worth per call).
+at most 5 regressor calls' worth per call); and the cost of a simulated step under each control
+scheme against computed torque (elbow and ur5, RK4 at 1 ms, control at every stage).
 
 Run: python benchmarks/bench_control.py [--number N]
 """
 
 import argparse
 import statistics
+import time
 import timeit
 import warnings
 
@@ -43,6 +45,41 @@ def main() -> None:
             )
         W, Y = (statistics.median(times[k]) / args.number * 1e6 for k in ("W", "Y"))
         print(f"| {name} | {W:.1f} | {Y:.1f} | {Y / W:.2f} |")
+    print()
+    step_table(args.rounds)
+
+
+def step_table(rounds: int, seconds: float = 0.2) -> None:
+    """us per RK4 step of a tracking run under each scheme, interleaved, medians."""
+    print(
+        "| robot | computed torque [us/step] | passivity | slotine-li | robust | (ratios to CT) |"
+    )
+    print("|---|---:|---:|---:|---:|---|")
+    for name in ("elbow", "ur5"):
+        arm = rd.load(name)
+        q1 = np.full(arm.n, 0.3)
+        ref = rd.trajectory.quintic(np.zeros(arm.n), q1, seconds)
+        laws = {
+            "ct": rd.control.ComputedTorque(arm, ref, 100.0, 20.0),
+            "passivity": rd.control.PassivityBased(arm, ref, 10.0, 20.0),
+            "slotine-li": rd.control.SlotineLi(arm, ref, 10.0, 20.0, 1.0),
+            "robust": rd.control.Robust(arm, ref, 10.0, 20.0, 1.0, boundary_layer=0.5),
+        }
+        steps = round(seconds / 1e-3)
+        times: dict[str, list[float]] = {k: [] for k in laws}
+        for _ in range(rounds):
+            for key, law in laws.items():
+                start = time.perf_counter()
+                rd.simulate(arm, np.zeros(arm.n), np.zeros(arm.n), seconds, controller=law)
+                times[key].append((time.perf_counter() - start) / steps * 1e6)
+        med = {k: statistics.median(v) for k, v in times.items()}
+        ratios = ", ".join(
+            f"{med[k] / med['ct']:.2f}" for k in ("passivity", "slotine-li", "robust")
+        )
+        print(
+            f"| {name} | {med['ct']:.1f} | {med['passivity']:.1f} | {med['slotine-li']:.1f} | "
+            f"{med['robust']:.1f} | {ratios} |"
+        )
 
 
 if __name__ == "__main__":
