@@ -49,10 +49,10 @@ from robodyn.control.base import (
     Controller,
     as_reference,
     checked_protocol,
-    finite_states_error,
     gain,
     joint_states,
 )
+from robodyn.control.passivity import sliding
 from robodyn.errors import InputError
 
 if TYPE_CHECKING:
@@ -152,14 +152,7 @@ class Robust(Controller):
             InputError: t, q or qd not finite, or q, qd of another shape.
         """
         checked_protocol(self, t, q, qd)
-        q, qd = joint_states(self, q, qd, self.arm.n)
-        q_d, qd_d, qdd_d = self.reference(t)
-        e = q_d - q
-        qd_r = qd_d + self.Lambda * e
-        qdd_r = qdd_d + self.Lambda * (qd_d - qd)
-        s = qd - qd_r
-        if not np.isfinite(s).all():
-            raise finite_states_error(self, q, qd)
+        _, _, _, qd_r, qdd_r, s = sliding(self, t, q, qd)
         return qd_r, qdd_r, s
 
     def _bound_at(self, t: float, q: Array, qd: Array) -> float:
