@@ -63,9 +63,6 @@ class ClosedLoop:
     def failure(self, t: float, x: Array) -> str:
         return self.system.failure(t, x[: self.size])  # type: ignore[no-any-return]
 
-    def __getattr__(self, name: str) -> Any:  # energy, outside, ...: the plant's
-        return getattr(self.system, name)
-
 
 @dataclass
 class Loop:
