@@ -310,3 +310,15 @@ def test_slotine_li_computes_its_regressor_once_per_integrator_stage(heavy, refe
     controller = rd.control.SlotineLi(model, reference, 1.0, 1.0, 1.0)
     rd.simulate(heavy, [0.1, 0.1], [0.0, 0.0], 0.01, dt=1e-3, controller=controller)
     assert len(calls) == 4 * 10 + 1  # RK4: four stages a step, and the last sample's output
+
+
+def test_payload_mass_is_the_tool_mass_the_estimate_added() -> None:
+    arm = rd.load("elbow")
+    law = rd.control.SlotineLi(arm, [0.0, 0.0], 10.0, 20.0, 1.0)
+    theta = arm.with_payload(0.7).parameters()  # the exact estimate of a 0.7 kg payload
+    assert law.payload_mass(theta) == pytest.approx(0.7, rel=1e-12)
+    assert law.payload_mass(arm.parameters()) == 0.0
+    stacked = law.payload_mass(np.stack([theta, arm.parameters()]))
+    np.testing.assert_allclose(stacked, [0.7, 0.0], rtol=1e-12)
+    with pytest.raises(rd.RobodynError, match="theta_hat of shape"):
+        law.payload_mass(theta[:-1])

@@ -163,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
         error = np.abs(reference(float(traj.t[-1]))[0] - traj.q[-1]).max()
         print(f"{'tracking error':<16}= {error:.3g} (final max |q_d - q|)")
     if isinstance(law, SlotineLi):
-        estimate = payload_estimate(law, traj)
+        estimate = float(law.payload_mass(traj.controller_state[-1]))
         print(f"{'estimated mass':<16}= {estimate:.4g} kg of payload (true {payload:g} kg)")
     print(f"{'energy':<16}= {traj.energy[0]:.6g} J -> {traj.energy[-1]:.6g} J")
     print(f"{'wall time':<16}= {wall:.3g} s ({wall / steps * 1e6:.1f} us per step)")
@@ -181,14 +181,6 @@ def run(args: argparse.Namespace) -> int:
     if args.html is not None:
         write_arm_page(arm, args.html, traj, target_path(controller, traj))
     return EXIT_OK
-
-
-def payload_estimate(law: SlotineLi, traj: Trajectory) -> float:
-    """The estimated payload mass [kg]: how far the estimate moved the tool body's mass (the
-    last ``<body>.m`` of the parameter names) over the run."""
-    mass = [name for name in law.state_names if name.endswith(".m")][-1]
-    state = traj.controller_state[:, traj.controller_state_names.index(mass)]
-    return float(state[-1] - state[0])
 
 
 def target_path(controller: object, traj: Trajectory) -> np.ndarray | None:

@@ -159,6 +159,23 @@ class SlotineLi(Controller):
         )
         return np.asarray(quadratic(s, M) + 0.5 * np.sum(tilde * scaled, axis=-1), dtype=np.float64)
 
+    def payload_mass(self, z: Any) -> Array:
+        """The payload mass [kg] the estimate z (theta_hat, shape (p,) or (B, p)) has added to
+        the tool body: its mass (the last body's ``m`` in ``arm.parameter_names()``) minus the
+        nominal model's (float, or shape (B,)). A run's estimate at its end:
+        ``law.payload_mass(traj.controller_state[-1])``."""
+        z = as_float_array(z, "z")
+        if z.shape[-1:] != (self.state_size,) or z.ndim > 2:
+            raise InputError(
+                f"z must be theta_hat of shape ({self.state_size},) or (B, {self.state_size});"
+                f" got shape {z.shape}",
+                argument="z",
+                expected=f"shape ({self.state_size},) or (B, {self.state_size})",
+                got=f"shape {z.shape}",
+            )
+        tool = _BODY * (self.arm.n - 1)
+        return np.asarray(z[..., tool] - self.arm.parameters()[tool], dtype=np.float64)
+
 
 def _adaptation_gain(Gamma: ArrayLike, p: int) -> Array:
     """Gamma as shape (p,) (diagonal) or (p, p) (symmetric positive definite).
