@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from robodyn.checks import check_bool, check_int
+from robodyn.checks import check_bool, check_int, check_scalar
 from robodyn.errors import InputError, RobodynError
 from robodyn.optional import require
 
@@ -250,6 +250,49 @@ def _run(
 
 # --- the robustness study of robodyn sweep -------------------------------------------------------
 
+#: The controllers of ``robodyn sweep --controller``.
+CONTROLLERS = ("computed-torque", "pd-gravity", "pd", "passivity", "slotine-li", "robust")
+#: The passivity family: tau = Y theta - Kd s, s = -(e_dot + Lambda e).
+PASSIVITY = ("passivity", "slotine-li", "robust")
+#: The robust law's boundary layer [rad/s] (as ``robodyn simulate --controller robust``).
+BOUNDARY_LAYER = 0.1
+
+
+def check_controller(controller: Any, Kp: float, Kv: float, gamma: float, flag: str = "") -> str:
+    """``controller`` if one of CONTROLLERS whose gains it can use (see :func:`robustness`);
+    ``flag`` prefixes the names in messages (``"--"`` for the command line).
+
+    Raises:
+        InputError: an unknown name; Kv = 0 for the passivity family (Lambda = Kp / Kv);
+            Kp = 0 for robust (its ultimate bound needs Lambda > 0); gamma not > 0 and finite.
+    """
+    if not isinstance(controller, str) or controller not in CONTROLLERS:
+        raise InputError(
+            f"{flag}controller {controller!r:.40} is unknown; valid: {', '.join(CONTROLLERS)}",
+            argument=f"{flag}controller",
+            expected=" | ".join(CONTROLLERS),
+            got=repr(controller)[:40],
+        )
+    if controller in PASSIVITY and not Kv > 0:
+        raise InputError(
+            f"{flag}Kv must be > 0 for {controller}: its sliding surface's slope is "
+            f"Lambda = Kp / Kv (and Kd = Kv diag M(q1)), got Kv = {Kv:g}",
+            argument=f"{flag}Kv",
+            expected=f"> 0 for {controller}",
+            got=f"{Kv:g}",
+        )
+    if controller == "robust" and not Kp > 0:
+        raise InputError(
+            f"{flag}Kp must be > 0 for robust: its ultimate bound needs Lambda = Kp / Kv > 0, "
+            f"got Kp = {Kp:g}",
+            argument=f"{flag}Kp",
+            expected="> 0 for robust",
+            got=f"{Kp:g}",
+        )
+    if controller == "slotine-li":
+        check_scalar(gamma, f"{flag}gamma", minimum=0.0, strict=True, what="adaptation gain")
+    return controller
+
 
 def robustness(
     robot: str,
@@ -258,35 +301,57 @@ def robustness(
     Kv: float,
     payload: float,
     duration: float = 2.0,
+    gamma: float = 10.0,
 ) -> dict[str, float]:
     """Tracking of a controller designed on the nominal ``robot`` while the simulated arm
     carries ``payload`` [kg] at its tool: RMS and peak joint error [rad or m] along the
-    demonstration quintic, and peak torque [N m or N]."""
+    demonstration quintic (arriving at 3/4 of ``duration`` [s]), and peak torque [N m or N].
+
+    ``controller`` is one of CONTROLLERS. Kp [1/s^2] and Kv [1/s] are computed torque's
+    acceleration gains (PD and PD plus gravity take them as they are); the passivity family
+    gets the same PD on the tracking error, -Kd s = Kd (e_dot + Lambda e) with
+    Kd = Kv diag(M_nominal(q1)) and Lambda = Kp / Kv [1/s]. Slotine-Li adapts with
+    Gamma = ``gamma`` (> 0) and adds ``estimated_payload`` [kg], the tool mass its final
+    estimate added; robust control bounds the model error by rho = ||G_nominal(q1)|| [N m]
+    with a boundary layer of BOUNDARY_LAYER (as ``robodyn simulate``).
+
+    Raises:
+        InputError: see :func:`check_controller`.
+    """
     import robodyn as rd
     from robodyn.trajectory import default_goal
 
+    check_controller(controller, Kp, Kv, gamma)
     nominal = rd.load(robot)
     actual = nominal.with_payload(payload)
     q0, q1 = default_goal(nominal)
     reference = rd.trajectory.quintic(q0, q1, 0.75 * duration)
+    law: Any
     if controller == "computed-torque":
-        law: Any = rd.control.ComputedTorque(nominal, reference, Kp, Kv)
+        law = rd.control.ComputedTorque(nominal, reference, Kp, Kv)
     elif controller == "pd-gravity":
         law = rd.control.PDGravity(nominal, Kp, Kv, reference)
     elif controller == "pd":
         law = rd.control.PD(Kp, Kv, reference)
     else:
-        raise InputError(
-            f"controller {controller!r} is unknown; valid: computed-torque, pd-gravity, pd",
-            argument="controller",
-            expected="computed-torque | pd-gravity | pd",
-            got=repr(controller),
-        )
+        Lambda, Kd = Kp / Kv, Kv * np.diag(nominal.M(q1))
+        if controller == "passivity":
+            law = rd.control.PassivityBased(nominal, reference, Lambda, Kd)
+        elif controller == "slotine-li":
+            law = rd.control.SlotineLi(nominal, reference, Lambda, Kd, gamma)
+        else:
+            rho = float(np.linalg.norm(nominal.G(q1)))
+            law = rd.control.Robust(
+                nominal, reference, Lambda, Kd, rho, boundary_layer=BOUNDARY_LAYER
+            )
     traj = rd.simulate(actual, q0, np.zeros(nominal.n), duration, controller=law)
     desired = np.array([reference(t)[0] for t in traj.t])
     error = traj.q - desired
-    return {
+    metrics = {
         "rms_error": float(np.sqrt(np.mean(error**2))),
         "peak_error": float(np.abs(error).max()),
         "peak_torque": float(np.abs(traj.tau).max()),
     }
+    if controller == "slotine-li":
+        metrics["estimated_payload"] = float(law.payload_mass(traj.controller_state[-1]))
+    return metrics

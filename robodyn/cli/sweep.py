@@ -11,6 +11,7 @@ import numpy as np
 from robodyn.checks import MAX_INPUT, check_path, check_scalar, check_time
 from robodyn.cli.common import EXIT_OK, output_paths, require_modules
 from robodyn.errors import RobodynError
+from robodyn.sweep import CONTROLLERS
 
 #: The simulation step of every point [s] (rd.simulate's default).
 DT = 1e-3
@@ -31,11 +32,23 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     sweep.add_argument("arm", metavar="ARM", help="a name rd.load takes")
     sweep.add_argument(
-        "--controller", default="computed-torque", choices=("computed-torque", "pd-gravity", "pd")
+        "--controller",
+        nargs="+",
+        default=["computed-torque"],
+        metavar="C",
+        help=f"one or more of {', '.join(CONTROLLERS)}: their rows sit side by side per "
+        "(Kp, Kv, payload)",
     )
     sweep.add_argument("--Kp", type=float, nargs="+", default=[25.0, 100.0, 400.0])
     sweep.add_argument("--Kv", type=float, nargs="+", default=[10.0, 20.0, 40.0])
     sweep.add_argument("--payload", type=float, nargs="+", default=[0.0, 0.5, 1.0], help="[kg]")
+    sweep.add_argument(
+        "--gamma",
+        type=float,
+        nargs="+",
+        default=[10.0],
+        help="Slotine-Li's adaptation gain (> 0), one or more",
+    )
     sweep.add_argument("--duration", type=float, default=2.0, help="simulated time per point [s]")
     sweep.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)")
     sweep.add_argument("--out", metavar="SWEEP.csv", help="write the table as CSV")
@@ -46,7 +59,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
 def run(args: argparse.Namespace) -> int:
     from robodyn.loading import load
     from robodyn.simulation.simulate import step_count
-    from robodyn.sweep import robustness, sweep
+    from robodyn.sweep import check_controller, robustness, sweep
     from robodyn.viz.plotting import check_image_path
 
     require_modules(args, "dask.distributed", "pandas", plot="matplotlib")
@@ -56,27 +69,50 @@ def run(args: argparse.Namespace) -> int:
     for flag, most in (("Kp", MAX_INPUT), ("Kv", MAX_INPUT), ("payload", MAX_PAYLOAD)):
         for value in getattr(args, flag):
             check_scalar(value, f"--{flag}", minimum=0.0, maximum=most)
+    args.controller = list(dict.fromkeys(args.controller))  # each name once, in order
+    for value in args.gamma:
+        check_scalar(value, "--gamma", minimum=0.0, strict=True, what="adaptation gain")
+    for controller in args.controller:  # the smallest gains: a zero that a law refuses, if any
+        check_controller(controller, min(args.Kp), min(args.Kv), min(args.gamma), flag="--")
     step_count(check_time(args.duration, "--duration"), DT)
     load(args.arm)  # a bad name fails here, not in every worker
-    grid = {
-        "robot": [args.arm],
-        "controller": [args.controller],
-        "Kp": args.Kp,
-        "Kv": args.Kv,
-        "payload": args.payload,
-        "duration": [args.duration],
-    }
-    table = sweep(robustness, grid, client=args.scheduler, progress=sys.stderr.isatty())
+    table = sweep(robustness, grid(args), client=args.scheduler, progress=sys.stderr.isatty())
     if "rms_error" not in table:
         raise RobodynError(f"every point of the sweep failed; first: {table['error'].iloc[0]}")
-    shown = table.drop(columns=["robot", "controller", "duration"])
-    print(shown.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+    hidden = ["robot", "duration"] + (["controller"] if len(args.controller) == 1 else [])
+    if "gamma" in table and len(args.gamma) == 1:
+        hidden.append("gamma")
+    if "gamma" in table:  # next to the other parameters (the first point may have none)
+        table.insert(table.columns.get_loc("payload") + 1, "gamma", table.pop("gamma"))
+    shown = table.drop(columns=hidden)
+    print(shown.to_string(index=False, float_format=lambda x: f"{x:.4g}", na_rep="-"))
     if args.out is not None:
         table.to_csv(args.out, index=False)
         print(f"wrote {args.out}")
     if args.plot is not None:
         print(f"wrote {heat_maps(table, args.plot)}")
     return EXIT_OK
+
+
+def grid(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The sweep's points: every (Kp, Kv, payload), and within it every controller (Slotine-Li
+    once per gamma; the others carry no gamma), so rows of one (Kp, Kv, payload) sit together."""
+    points = []
+    for Kp in args.Kp:
+        for Kv in args.Kv:
+            for payload in args.payload:
+                for controller in args.controller:
+                    point = {
+                        "robot": args.arm,
+                        "controller": controller,
+                        "Kp": Kp,
+                        "Kv": Kv,
+                        "payload": payload,
+                        "duration": args.duration,
+                    }
+                    gammas = args.gamma if controller == "slotine-li" else [None]
+                    points += [point if g is None else {**point, "gamma": g} for g in gammas]
+    return points
 
 
 def heat_maps(table: Any, path: str) -> str:
@@ -90,24 +126,55 @@ def heat_maps(table: Any, path: str) -> str:
 
 
 def heat_map_figure(table: Any) -> Any:
-    """One heat map of log10 RMS error over (Kp, Kv) per payload (a pandas DataFrame with
-    columns Kp, Kv, payload, rms_error); failed points are blank, an exact track is drawn at
-    log10 FLOOR."""
+    """Heat maps of log10 RMS error over (Kp, Kv): one per payload across, one row per
+    controller (and Slotine-Li's gamma) when the table has several (a pandas DataFrame with
+    columns Kp, Kv, payload, rms_error, and optionally controller, gamma); failed points are
+    blank, an exact track is drawn at log10 FLOOR."""
     from robodyn.viz.plotting import pyplot
 
     plt = pyplot("robodyn sweep --plot")
     payloads = sorted(table["payload"].unique())
-    figure, axes = plt.subplots(1, len(payloads), figsize=(4 * len(payloads), 3.6), squeeze=False)
-    for ax, payload in zip(axes[0], payloads):
-        part = table[table["payload"] == payload]
-        grid = part.pivot_table(index="Kv", columns="Kp", values="rms_error", dropna=False)
-        values = np.ma.masked_invalid(np.log10(np.maximum(grid.to_numpy(float), FLOOR)))
-        image = ax.imshow(values, origin="lower", cmap="viridis", aspect="auto")
-        ax.set_xticks(range(len(grid.columns)), [f"{v:g}" for v in grid.columns])
-        ax.set_yticks(range(len(grid.index)), [f"{v:g}" for v in grid.index])
-        ax.set_xlabel("Kp")
-        ax.set_ylabel("Kv")
-        ax.set_title(f"payload {payload:g} kg")
-        figure.colorbar(image, ax=ax, label="log10 RMS error")
+    labels = _row_labels(table)
+    rows = list(dict.fromkeys(labels))
+    figure, axes = plt.subplots(
+        len(rows),
+        len(payloads),
+        figsize=(4 * len(payloads), 3.6 * len(rows)),
+        squeeze=False,
+    )
+    for column, payload in enumerate(payloads):
+        maps = []
+        for label in rows:
+            part = table[(labels == label) & (table["payload"] == payload)]
+            grid = part.pivot_table(index="Kv", columns="Kp", values="rms_error", dropna=False)
+            values = np.ma.masked_invalid(np.log10(np.maximum(grid.to_numpy(float), FLOOR)))
+            maps.append((label, grid, values))
+        # one colour scale per payload: the controllers' rows compare at a glance
+        drawn = [v.compressed() for _, _, v in maps if v.count()]
+        low, high = (min(d.min() for d in drawn), max(d.max() for d in drawn)) if drawn else (0, 1)
+        for ax, (label, grid, values) in zip(axes[:, column], maps):
+            image = ax.imshow(
+                values, origin="lower", cmap="viridis", aspect="auto", vmin=low, vmax=high
+            )
+            ax.set_xticks(range(len(grid.columns)), [f"{v:g}" for v in grid.columns])
+            ax.set_yticks(range(len(grid.index)), [f"{v:g}" for v in grid.index])
+            ax.set_xlabel("Kp")
+            ax.set_ylabel("Kv")
+            ax.set_title(f"{label}payload {payload:g} kg")
+            figure.colorbar(image, ax=ax, label="log10 RMS error")
     figure.tight_layout()
     return figure
+
+
+def _row_labels(table: Any) -> Any:
+    """Each row's heat-map row: '' for one controller, else 'controller[ gamma G], '."""
+    import pandas
+
+    if "controller" not in table or table["controller"].nunique() <= 1:
+        if "gamma" not in table or table["gamma"].nunique() <= 1:
+            return pandas.Series("", index=table.index)
+    names = table["controller"] if "controller" in table else pandas.Series("", index=table.index)
+    if "gamma" in table and table["gamma"].nunique() > 1:
+        gammas = table["gamma"].map(lambda g: "" if pandas.isna(g) else f" gamma {g:g}")
+        names = names + gammas
+    return names + ", "
