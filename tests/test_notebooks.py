@@ -15,9 +15,10 @@ NOTEBOOKS = sorted(
 )
 
 
-def test_there_are_the_three_notebooks():
+def test_there_are_the_four_notebooks():
     assert [p.name for p in NOTEBOOKS] == [
         "book_examples.ipynb",
+        "elbow_adaptive.ipynb",
         "elbow_computed_torque.ipynb",
         "elbow_motors.ipynb",
     ]
@@ -37,7 +38,7 @@ def test_a_notebook_is_stored_without_outputs_and_runs(path, tmp_path):
     assert not [o for o in outputs if o.output_type == "error"]
     kinds = {key for o in outputs for key in o.get("data", {})}
     assert "image/png" in kinds  # the plots
-    if path.stem == "elbow_computed_torque":
+    if path.stem in ("elbow_computed_torque", "elbow_adaptive"):  # the Meshcat view inline
         html = [o["data"]["text/html"] for o in outputs if "text/html" in o.get("data", {})]
         assert html and "MeshCat" in html[-1] and "<iframe" in html[-1]
 

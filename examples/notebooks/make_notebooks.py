@@ -40,6 +40,67 @@ NOTEBOOKS = {
             "plt.title('m1 I <= M(q) <= m2 I (Table 2.3-1)')\nplt.show()"
         ),
     ],
+    "elbow_adaptive.ipynb": [
+        new_markdown_cell(
+            "# The elbow with an unknown payload: computed torque and Slotine-Li\n\n"
+            "The elbow carries a 1 kg payload at its tool that the model does not know: "
+            "`arm.with_payload(1.0)` is the true arm, `rd.load('elbow')` the model both controllers "
+            "are built on. They track q_d(t) = (sin t, cos t) rad for 10 s. Computed torque "
+            "(Kp = 100, Kv = 20) on the wrong model cancels the wrong dynamics and keeps a steady "
+            "error; Slotine-Li (`rd.control.SlotineLi`: Lambda = 10, Kd = 20 diag M(q(0)), "
+            "Gamma = 10) adapts its estimate, theta_hat' = -Gamma Y^T s, and tracks. Its Lyapunov "
+            "function V = 1/2 s^T M s + 1/2 theta_tilde^T Gamma^-1 theta_tilde (with the true "
+            "parameters) does not increase along the run; the estimate stays bounded but need not "
+            "reach the true parameters (the estimated payload mass shows it).\n\n"
+            'Needs matplotlib and meshcat: `pip install "robodyn[viz]"`.'
+        ),
+        new_code_cell(
+            "import numpy as np\nimport matplotlib.pyplot as plt\nimport robodyn as rd\n\n"
+            "arm = rd.load('elbow')  # the model\ntrue_arm = arm.with_payload(1.0)  # what is simulated\n"
+            "# q_d(t) = (sin t, cos t): center 0, amplitude 1 rad, 1 rad/s, phases 0 and pi/2\n"
+            "reference = rd.trajectory.sinusoid([0.0, 0.0], 1.0, 1 / (2 * np.pi), [0.0, np.pi / 2])\n"
+            "q0, qd0, _ = reference(0.0)\n\n"
+            "computed_torque = rd.control.ComputedTorque(arm, reference, Kp=100.0, Kv=20.0)\n"
+            "law = rd.control.SlotineLi(arm, reference, Lambda=10.0, Kd=20.0 * np.diag(arm.M(q0)), "
+            "Gamma=10.0)\n"
+            "fixed = rd.simulate(true_arm, q0, qd0, 10.0, controller=computed_torque)\n"
+            "traj = rd.simulate(true_arm, q0, qd0, 10.0, controller=law)"
+        ),
+        new_code_cell(
+            "def tracking_error(run):\n"
+            '    """||q - q_d|| [rad] at every sample, shape (N,)."""\n'
+            "    return np.array([np.linalg.norm(q - reference(t)[0]) for t, q in zip(run.t, run.q)])\n\n"
+            "e_fixed, e_adaptive = tracking_error(fixed), tracking_error(traj)\n"
+            "last = traj.t >= traj.t[-1] - 1.0  # the last second\n"
+            "final_fixed, final_adaptive = e_fixed[last].max(), e_adaptive[last].max()\n"
+            "print(f'largest error over the last second: computed torque {final_fixed:.2e} rad, '\n"
+            "      f'Slotine-Li {final_adaptive:.2e} rad')\n"
+            "assert final_adaptive < 2e-3 and 10 * final_adaptive < final_fixed"
+        ),
+        new_code_cell(
+            "theta = true_arm.parameters()\n"
+            "V = np.array([law.lyapunov(t, q, qd, z, parameters=theta)\n"
+            "              for t, q, qd, z in zip(traj.t, traj.q, traj.qd, traj.controller_state)])\n"
+            "rise = np.diff(V).max()\nmass = law.payload_mass(traj.controller_state)\n"
+            "print(f'V from {V[0]:.4f} to {V[-1]:.4f}, largest increase between samples {rise:.1e}')\n"
+            "print(f'estimated payload {mass[-1]:.3f} kg (true 1 kg)')\n"
+            "assert rise <= 1e-6 * V[0]"
+        ),
+        new_code_cell(
+            "fig, axes = plt.subplots(3, 1, sharex=True, figsize=(7, 8))\n"
+            "axes[0].semilogy(fixed.t[1:], e_fixed[1:], label='computed torque')\n"
+            "axes[0].semilogy(traj.t[1:], e_adaptive[1:], label='Slotine-Li')\n"
+            "axes[0].set_ylabel('||q - q_d|| [rad]')\naxes[0].legend()\n"
+            "axes[1].plot(traj.t, mass, label='estimate')\n"
+            "axes[1].axhline(1.0, color='k', linestyle='--', label='true')\n"
+            "axes[1].set_ylabel('payload [kg]')\naxes[1].legend()\n"
+            "axes[2].plot(traj.t, V)\naxes[2].set_ylabel('V [J]')\naxes[2].set_xlabel('t [s]')\n"
+            "plt.show()"
+        ),
+        new_code_cell(
+            "viewer = rd.Viewer(true_arm, live=False)\nviewer.draw_trail(traj)\nviewer.animate(traj)"
+        ),
+    ],
     "elbow_computed_torque.ipynb": [
         new_markdown_cell(
             "# The elbow arm under computed torque\n\nA quintic from (0, 0) to (1, -0.75) rad, "
@@ -98,8 +159,18 @@ NOTEBOOKS = {
     ],
 }
 
+
+def _keep_ids(cells: list, path: Path) -> None:
+    """Give the cells the ids of the stored notebook's cells at the same places (nbformat draws
+    random ones), so that regenerating an unchanged notebook rewrites it unchanged."""
+    if path.exists():
+        for cell, old in zip(cells, nbformat.read(path, as_version=4).cells):
+            cell["id"] = old["id"]
+
+
 if __name__ == "__main__":
     for name, cells in NOTEBOOKS.items():
+        _keep_ids(cells, HERE / name)
         notebook = new_notebook(cells=cells)
         notebook.metadata["kernelspec"] = {
             "name": "python3",
