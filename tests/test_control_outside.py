@@ -25,6 +25,7 @@ from scipy.integrate import cumulative_simpson, solve_ivp
 from test_against_outside import assert_agrees, mujoco_model, mujoco_terms
 
 import robodyn as rd
+from robodyn.actuators import DCMotor
 
 IVP = {"method": "DOP853", "rtol": 1e-11, "atol": 1e-11}
 #: The elbow of the regressor checks: not the defaults, and with joint friction of each kind.
@@ -189,11 +190,24 @@ def test_ur5_reference_regressor_matches_mujocos_polarized_bias_and_skew_symmetr
             {"payloads": [(*payload, "tool0")], "damping": damping, "armature": armature},
         ),
     }
+    # a plant of DC motors without inductance: gear^2 Jm of armature, gear^2 (Bm + Km Kb / R)
+    # of viscous damping (MuJoCo's joint armature and damping)
+    gears = np.linspace(20.0, 60.0, n)
+    motors = [DCMotor(Km=0.05, Kb=0.06, R=1.5, Jm=2e-5, Bm=1e-5, gear=g) for g in gears]
+    arms["ur5 plant + payload"] = (
+        rd.actuated(base.with_payload(*payload), motors),
+        {
+            "payloads": [(*payload, "tool0")],
+            "damping": gears**2 * (1e-5 + 0.05 * 0.06 / 1.5),
+            "armature": gears**2 * 2e-5,
+        },
+    )
     eye = np.eye(n)
     for label, (arm, extras) in arms.items():
         model = mujoco_model(base.urdf, base.joint_names, **extras)
         theta = arm.parameters()
-        F = damping if extras else np.zeros(n)  # viscous: F(qd) = F * qd
+        F = extras.get("damping", np.zeros(n))  # viscous: F(qd) = F * qd
+        rows = []
         for _ in range(3):
             q = rng.uniform(-np.pi, np.pi, n)
             qd, qd_r, qdd_r = rng.standard_normal((3, n))
@@ -220,6 +234,11 @@ def test_ur5_reference_regressor_matches_mujocos_polarized_bias_and_skew_symmetr
             skew = Mdot - 2 * C_rd
             assert_agrees(skew, -skew.T, 1e-7, f"{label}: Mdot - 2C skew", relative=False)
             assert_agrees(rest, G_mj + F * qd, 1e-8, f"{label}: Y(q, qd, 0, 0) theta = G + F")
+            rows.append((q, qd, qd_r, qdd_r, expected))
+        Q, QD, QD_R, QDD_R, expected = (np.array(x) for x in zip(*rows, strict=True))
+        stacked = arm.reference_regressor(Q, QD, QD_R, QDD_R)
+        assert stacked.shape == (3, n, len(theta))
+        assert_agrees(stacked @ theta, expected, 1e-8, f"{label}: stacked rows vs MuJoCo")
 
 
 # --- 2. PassivityBased and SlotineLi against hand-written closed loops -----------------------
@@ -424,6 +443,12 @@ def test_robust_on_a_vertical_slider_settles_at_the_hand_steady_state_within_its
     assert_agrees(abs(s_push), delta, 1e-6, "Robust: |s| under a push of rho vs delta")
 
 
+def robust_sliding(t, q, qd, goal, Lambda):
+    """(e, e_dot, qd_r, qdd_r, s) for a set point."""
+    e, e_dot = goal - q, -qd
+    return e, e_dot, Lambda * e, Lambda * e_dot, qd - Lambda * e
+
+
 def test_robust_on_the_heavier_elbow_settles_at_the_hand_steady_state_within_its_bound():
     """At rest (qd = 0, qdd_r = 0, C(q, 0) = 0) the model error is G(q) - G_0(q), and inside the
     layer s = -(G - G_0)(q) / (Kd + rho / epsilon), G from the hand energies. The ultimate
@@ -451,3 +476,18 @@ def test_robust_on_the_heavier_elbow_settles_at_the_hand_steady_state_within_its
         f"{np.sqrt(bound['m2'] / bound['m1']):.2f}"
     )
     assert 0.01 < ratio < 1.0
+    # V = 1/2 s^T M s of the true arm: V' = -s^T Kd s - rho s^T sat(s / epsilon)
+    # - s^T Y (theta - theta_0), exactly (s stays inside the layer here)
+    samples = list(zip(traj.t, traj.q, traj.qd, strict=True))
+    V = [law.lyapunov(t, q, qd, None, parameters=true.parameters()) for t, q, qd in samples]
+    rate = []
+    for t, q, qd in samples:
+        _, _, qd_r, qdd_r, s = robust_sliding(t, q, qd, goal, Lambda)
+        v = rho * s / max(np.linalg.norm(s), epsilon)
+        Y = hand_Y(q, qd, qd_r, qdd_r, a1=1.0)
+        rate.append(-Kd * s @ s - s @ v - s @ Y @ (theta - theta_0))
+    # after the layer's fast mode (rate rho / (epsilon m), ~3000/s) has died out: 1 ms samples
+    # do not resolve it
+    settled = traj.t[2:-2] >= 0.02
+    got, expected = derivative(V, 1e-3)[settled], np.array(rate[2:-2])[settled]
+    assert_agrees(got, expected, FD, "Robust elbow: dV/dt")
