@@ -19,9 +19,11 @@ from robodyn.errors import (
     URDFError,
 )
 from robodyn.identification import Identification, identify
+from robodyn.limits import Limits
 from robodyn.loading import available, from_urdf_string, load
 from robodyn.manipulator import Manipulator
 from robodyn.properties import PropertyCheck, PropertyReport, check_properties
+from robodyn.sensor import Sensor
 from robodyn.simulation import BatchTrajectory, Trajectory, simulate, simulate_batch
 from robodyn.stacked import set_threads
 from robodyn.sweep import sweep
@@ -46,12 +48,14 @@ __all__ = [
     "InertiaError",
     "InputError",
     "InverseKinematicsError",
+    "Limits",
     "Manipulator",
     "MissingDependencyError",
     "PropertyCheck",
     "PropertyReport",
     "RobodynError",
     "RobodynWarning",
+    "Sensor",
     "SimulationError",
     "SingularInertiaError",
     "SingularJacobianError",

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,10 +27,54 @@ Law = Callable[[float, Array], Array]  # (t, x) -> u, x read-only
 Update = Callable[[float, Array], Array]  # (t, x) -> x with a sampled controller's state updated
 Guard = Callable[[float, Array, Array], Array]  # (t, x, after) -> the states kept
 Samples = tuple[Array, Array, Array, Array]
+
+
+class Events(Protocol):
+    """What splits steps at events (joint stops: :class:`robodyn.simulation.stops.Stops`)."""
+
+    def start(self, x0: Array, rate: Callable[[float, Array], Array]) -> Array:
+        """The initial state, events at t = 0 handled."""
+        ...
+
+    def resolve(
+        self,
+        t: float,
+        x: Array,
+        after: Array,
+        h: float,
+        step: Callable[[float, Array, float], Array],
+        rate: Callable[[float, Array], Array],
+    ) -> Array:
+        """The state at t + h given the step (t, x) -> after, events inside it handled."""
+        ...
+
+    def crossings(self, x: Array) -> list[Callable[[float, Array], float]]:
+        """solve_ivp's terminal event functions of the impacts that may come from x."""
+        ...
+
+    def land(self, t: float, x: Array, rate: Callable[[float, Array], Array]) -> Array:
+        """The state after the impacts at an event state x (one run)."""
+        ...
+
+    def settle(self, x: Array, k: int) -> Array:
+        """x at the end of sample interval k - 1, the joints that left their stops freed."""
+        ...
+
+    def replay(self, k: int) -> None:
+        """Set the resting joints to those recorded at sample k."""
+        ...
+
+    def resting(self) -> bool:
+        """Whether a joint rests on a stop now."""
+        ...
+
+
 #: The adaptive methods of scipy.integrate.solve_ivp.
 ADAPTIVE_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 _hypot = math.hypot
+#: Most impacts inside one sample interval of an adaptive run.
+_MAX_EVENTS = 64
 
 
 def _frozen(x: Array) -> Array:
@@ -48,33 +92,29 @@ def rk4(
     progress: bool,
     update: Update | None = None,
     guard: Guard | None = None,
+    events: Events | None = None,
 ) -> Samples:
     """Classic fixed-step RK4 with step ``dt`` [s] for ``steps`` steps from x0, shape
     (state_size,) or stacked runs (B, state_size).
 
     ``update(t, x) -> x`` (sampled runs) replaces the state at each sample time after the law
-    has read it (a sampled controller's own state); ``guard(t, x, after) -> after`` checks each
-    step (default: a non-finite state or one that left the model raises; a batch instead stops
-    the runs concerned and returns their held states)."""
+    has read it (a sampled controller's own state); ``events`` (joint stops) sees each step and
+    may split it at an impact, with sub-steps of the same input; ``guard(t, x, after) -> after``
+    checks each step (default: a non-finite state or one that left the model raises; a batch
+    instead stops the runs concerned and returns their held states)."""
     f, stop = system.derivative, system.stop_reason
-    h, half, h6 = dt, 0.5 * dt, dt / 6.0
+    h = dt
     x = _frozen(np.array(x0, dtype=float))
     X, U, XD = [x], [], []  # appending beats writing rows into arrays
     continuous = hold is None
     period = hold or 1
     u = law(0.0, x)
     start = x if update is None or continuous else update(0.0, x)
-    for k in _progress(steps, progress, system.name):
-        t = k * h
-        if k and (continuous or k % period == 0):
-            u = law(t, x)
-            if update is not None:
-                x = update(t, x)
-        elif k == 0:
-            x = start
-        k1 = f(t, x, u)
-        XD.append(k1)
-        U.append(u)
+
+    def advance(t: float, x: Array, u: Array, h: float, k1: Array) -> Array:
+        """x after one RK4 step h from (t, x) with k1 = f(t, x, u) (u held, or the law's at
+        every stage for continuous control)."""
+        half = 0.5 * h
         tm, te = t + half, t + h
         if continuous:  # the law sees the stage states: read-only
             x2 = _frozen(x + half * k1)
@@ -88,10 +128,37 @@ def rk4(
             k3 = f(tm, x + half * k2, u)
             k4 = f(te, x + h * k3, u)
         k23 = k2 + k3
-        after = _frozen(x + h6 * (k1 + k23 + k23 + k4))
+        return _frozen(x + (h / 6.0) * (k1 + k23 + k23 + k4))
+
+    if events is not None:
+        start = _frozen(events.start(start, lambda t, x: f(t, x, law(t, _frozen(x)))))
+    for k in _progress(steps, progress, system.name):
+        t = k * h
+        if k and (continuous or k % period == 0):
+            u = law(t, x)
+            if update is not None:
+                x = update(t, x)
+        elif k == 0:
+            x = start
+        k1 = f(t, x, u)
+        XD.append(k1)
+        U.append(u)
+        after = advance(t, x, u, h, k1)
+        if events is not None:
+
+            def step(t0: float, x0: Array, h0: float, held: Array = u) -> Array:
+                x0 = _frozen(np.array(x0))
+                u0 = law(t0, x0) if continuous else held
+                return advance(t0, x0, u0, h0, f(t0, x0, u0))
+
+            def rate(t0: float, x0: Array, held: Array = u) -> Array:
+                x0 = _frozen(np.array(x0))
+                return f(t0, x0, law(t0, x0) if continuous else held)
+
+            after = _frozen(events.resolve(t, x, after, h, step, rate))
         if guard is not None:
             after = _frozen(guard(t, x, after))
-        elif not _hypot(*after.tolist()) <= MAX_INPUT or stop(te, after) is not None:
+        elif not _hypot(*after.tolist()) <= MAX_INPUT or stop(t + h, after) is not None:
             halt(system, t, x, after)
         x = after
         X.append(x)
@@ -125,10 +192,13 @@ def adaptive(
     rtol: float,
     atol: float,
     update: Update | None = None,
+    events: Events | None = None,
 ) -> Samples:
     """scipy's ``solve_ivp`` with ``method``, sampled every ``dt`` [s]: one solve for a
     continuous law, one per control interval for a sampled one (``update`` as for
-    :func:`rk4`)."""
+    :func:`rk4`); with ``events`` (joint stops) one per sample interval, each ended at the
+    impacts ``events.crossings`` locates (solve_ivp's terminal events) and continued from
+    ``events.land``'s state after them."""
     from scipy.integrate import solve_ivp
 
     f = system.derivative
@@ -142,15 +212,9 @@ def adaptive(
             raise _Diverged(t, x)
         return xd
 
-    edges = [*range(0, steps, hold), steps] if hold else [0, steps]
-    x = _frozen(np.array(x0, dtype=float))
-    pieces = [x[None, :]]
-    for start, stop in zip(edges[:-1], edges[1:]):
-        if hold:
-            held.append(law(grid[start], x))
-            if update is not None:
-                x = _frozen(np.array(update(grid[start], x)))
-        try:
+    def segment(start: int, stop: int, x: Array) -> tuple[bool, Array]:
+        """(success, states at grid[start : stop + 1])."""
+        if events is None:
             solution = solve_ivp(
                 rhs,
                 (grid[start], grid[stop]),
@@ -160,13 +224,60 @@ def adaptive(
                 rtol=rtol,
                 atol=atol,
             )
+            return bool(solution.success), solution.y.T
+        states, t0, x0, k = [x], grid[start], x, start + 1
+        for _ in range(_MAX_EVENTS * (stop - start)):  # solve to the next impact, land, go on
+            if k > stop:
+                return True, np.array(states)
+            end = k if events.resting() else stop  # one sample at a time while a joint rests
+            solution = solve_ivp(
+                rhs,
+                (t0, grid[end]),
+                x0,
+                method=method,
+                t_eval=grid[k : end + 1],
+                rtol=rtol,
+                atol=atol,
+                events=events.crossings(x0) or None,
+            )
+            reached = np.asarray(solution.y).T if len(solution.t) else ()
+            for row in reached:
+                states.append(events.settle(_frozen(np.array(row)), k))
+                k += 1
+            if not solution.success:
+                return False, np.array(states)
+            if solution.status != 1:
+                t0, x0 = grid[k - 1], states[-1]
+                continue
+            first = min((times[0], i) for i, times in enumerate(solution.t_events) if len(times))
+            t0 = float(first[0])
+            x0 = _frozen(np.array(events.land(t0, solution.y_events[first[1]][0], rate)))
+            if k <= stop and grid[k] - t0 <= 1e-9 * dt:  # the impact at a sample
+                states.append(events.settle(x0, k))
+                t0, k = grid[k], k + 1
+        return False, np.array(states)
+
+    def rate(t: float, x: Array) -> Array:
+        return rhs(t, _frozen(np.array(x)))
+
+    edges = [*range(0, steps, hold), steps] if hold else [0, steps]
+    x = _frozen(np.array(x0, dtype=float))
+    if events is not None:
+        x = _frozen(np.array(events.start(x, rate)))
+    pieces = [x[None, :]]
+    for start, stop in zip(edges[:-1], edges[1:]):
+        if hold and start % hold == 0:
+            held.append(law(grid[start], x))
+            if update is not None:
+                x = _frozen(np.array(update(grid[start], x)))
+        try:
+            success, states = segment(start, stop, x)
         except _Diverged as err:
             halt(system, float(err.t), err.x, np.full_like(err.x, np.nan))
-        states = solution.y.T
         ok = [
             _hypot(*s.tolist()) <= MAX_INPUT and system.stop_reason(0.0, s) is None for s in states
         ]
-        if not solution.success or len(states) != stop - start + 1 or not all(ok):
+        if not success or len(states) != stop - start + 1 or not all(ok):
             bad = ok.index(False) if not all(ok) else len(states) - 1
             last = max(bad - 1, 0)
             halt(system, float(grid[start + last]), states[last], states[bad])
@@ -176,6 +287,8 @@ def adaptive(
     U, XD = [], []
     for k, tk in enumerate(grid):
         xk = _frozen(X[k].copy())
+        if events is not None:
+            events.replay(k)  # the joints resting at this sample
         if hold and not (k == steps and steps % hold == 0):
             u = held[min(k // hold, len(held) - 1)]
         else:

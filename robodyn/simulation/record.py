@@ -24,6 +24,8 @@ from robodyn.errors import InputError, RobodynError
 Array = NDArray[np.float64]
 #: Most samples a loaded trajectory may hold (a 10^4 s run at 1 kHz).
 MAX_SAMPLES = 10_000_001
+#: The records of a realistic run (rd.Limits, rd.Sensor), each (N, n), optional in files.
+REALISTIC = ("tau_command", "limit_torque", "q_measured")
 
 
 @dataclass
@@ -46,6 +48,12 @@ class Trajectory:
         controller_state: the controller's own state z, shape (N, c) (c = 0 without one): at
             a sample time, the state its output used there.
         controller_state_names: their names (``Controller.state_names``).
+        tau_command: what the controller asked, shape (N, n) (= tau unless ``rd.Limits``
+            clipped it; a plant's: the actuators' joint torques, as tau).
+        limit_torque: the joint stops' reactions on the joints, shape (N, n), [N m] or [N]
+            (zero off the stops and without ``rd.Limits``; impacts are impulses, not here).
+        q_measured: q as the controller saw it, shape (N, n) (= q without an ``rd.Sensor``;
+            between control samples, the last sample's measurement).
     """
 
     t: Array
@@ -61,9 +69,12 @@ class Trajectory:
     actuator_state_names: list[str] = field(default_factory=list)
     controller_state: Array = field(default_factory=lambda: np.zeros((0, 0)))
     controller_state_names: list[str] = field(default_factory=list)
+    tau_command: Array = field(default_factory=lambda: np.zeros((0, 0)))
+    limit_torque: Array = field(default_factory=lambda: np.zeros((0, 0)))
+    q_measured: Array = field(default_factory=lambda: np.zeros((0, 0)))
 
     _FIELDS = ("t", "q", "qd", "qdd", "tau", "energy")
-    _OPTIONAL = ("u", "actuator_state", "controller_state")
+    _OPTIONAL = ("u", "actuator_state", "controller_state", *REALISTIC)
 
     def __post_init__(self) -> None:
         """Check the arrays and names by the rules of :meth:`load` (float64 arrays that pass
@@ -82,6 +93,9 @@ class Trajectory:
         out.setdefault("u", np.array(out["tau"]))
         out.setdefault("actuator_state", np.zeros((N, len(out["actuator_state_names"]))))
         out.setdefault("controller_state", np.zeros((N, len(out["controller_state_names"]))))
+        out.setdefault("tau_command", out["tau"])
+        out.setdefault("limit_torque", np.zeros_like(out["tau"]))
+        out.setdefault("q_measured", out["q"])
         for key, value in out.items():
             setattr(self, key, value)
 
@@ -147,7 +161,9 @@ class Trajectory:
 
     def to_csv(self, path: str | Path) -> Path:
         """Write one row per time: t, q_<joint>..., qd_..., qdd_..., tau_..., energy, then (for a
-        plant) u_<input>... and the actuator states, then the controller's states.
+        plant) u_<input>... and the actuator states, then the controller's states, then (a
+        realistic run's, where they differ from tau, zero and q) tau_command_<joint>...,
+        limit_torque_..., q_measured_....
 
         Raises:
             RobodynError: the path cannot be written (also a full disk).
@@ -164,6 +180,15 @@ class Trajectory:
         if self.controller_state_names:
             header += [f"controller_{c}" for c in self.controller_state_names]
             columns.append(self.controller_state)
+        for key, default in (
+            ("tau_command", self.tau),
+            ("limit_torque", np.zeros_like(self.tau)),
+            ("q_measured", self.q),
+        ):  # a realistic run's records, where they say something
+            value = getattr(self, key)
+            if not np.array_equal(value, default):
+                header += [f"{key}_{j}" for j in names]
+                columns.append(value)
         table = np.column_stack(columns)
         try:
             with path.open("w", newline="") as stream:
@@ -352,7 +377,7 @@ def checked_arrays(
     k = len(out["actuator_state_names"])
     c = len(out["controller_state_names"])
     expected = {
-        **{key: (*runs, count, n) for key in ("q", "qd", "qdd", "tau", "u")},
+        **{key: (*runs, count, n) for key in ("q", "qd", "qdd", "tau", "u", *REALISTIC)},
         "energy": (*runs, count),
         "actuator_state": (*runs, count, k),
         "controller_state": (*runs, count, c),

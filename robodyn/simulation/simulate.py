@@ -22,9 +22,11 @@ from numpy.typing import ArrayLike, NDArray
 from robodyn.actuators.plant import Plant, plant_kernels
 from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_callable, check_time
 from robodyn.errors import InputError
+from robodyn.limits import Limits
 from robodyn.simulation import integrators
 from robodyn.simulation.closed_loop import Loop, close_loop, controller_period
 from robodyn.simulation.record import Trajectory
+from robodyn.simulation.stops import Limited, Stops
 from robodyn.simulation.system import ArmSystem, Disturbance, PlantSystem
 
 if TYPE_CHECKING:
@@ -51,6 +53,8 @@ def simulate(
     rtol: float = 1e-9,
     atol: float = 1e-9,
     actuator_state0: ArrayLike | None = None,
+    limits: Limits | None = None,
+    sensor: Any = None,
 ) -> Trajectory:
     """Simulate ``arm`` (or an actuated plant) from (q0, qd0) for ``duration`` seconds.
 
@@ -77,6 +81,12 @@ def simulate(
             Stiff electrics (an L / R near the step) need dt well below L / R with RK4 (dt <=
             L / R is stable, L / (5 R) accurate) or ``method="Radau"``; a diverging run stops
             with a SimulationError saying so.
+        limits: :class:`rd.Limits`: the applied torque clipped to +-effort (``traj.tau``, the
+            command in ``traj.tau_command``), joints stopped at their position limits (impacts
+            located inside the step, an impulse through M(q) with the restitution, resting
+            there while pushed in: the reaction in ``traj.limit_torque``). None: no limits.
+        sensor: :class:`rd.Sensor`: what a sampled controller sees (quantized, noisy, delayed
+            q; qd from differences), recorded in ``traj.q_measured``. None: the true state.
 
     Raises:
         InputError: a bad argument (shapes, times, method, tolerances, a period that is not a
@@ -95,16 +105,42 @@ def simulate(
     dt = duration / steps
     hold = hold_steps(controller_period(controller, control_dt, dt), dt, steps)
     system, z0 = plant_system(arm, checked_disturbance(arm.n, disturbance), actuator_state0)
-    loop = close_loop(system, controller, np.concatenate([q0, qd0, z0]), hold)
+    limited, stops = limited_system(system, limits, dt)
+    x0 = np.concatenate([q0, qd0, z0])
+    if stops is not None:
+        stops.check_start(x0)
+    loop = close_loop(limited or system, controller, x0, hold)
     if method == "rk4":
         t, X, U, XD = integrators.rk4(
-            loop.system, loop.x0, steps, dt, loop.law, hold, progress, loop.update
+            loop.system, loop.x0, steps, dt, loop.law, hold, progress, loop.update, events=stops
         )
     else:
         t, X, U, XD = integrators.adaptive(
-            loop.system, loop.x0, steps, dt, loop.law, hold, method, rtol, atol, loop.update
+            loop.system, loop.x0, steps, dt, loop.law, hold, method, rtol, atol, loop.update, stops
         )
-    return record(arm, system, loop, t, X, U, XD)
+    return record(arm, system, loop, t, X, U, XD, limited, stops)
+
+
+def limited_system(
+    system: Any, limits: Limits | None, dt: float, rows: int | None = None
+) -> tuple[Limited | None, Stops | None]:
+    """The system with ``limits`` applied and the stops' event handler (None where there is
+    nothing to apply).
+
+    Raises:
+        InputError: limits is not an rd.Limits, or does not fit the arm (see Limits.check).
+    """
+    if limits is None:
+        return None, None
+    if not isinstance(limits, Limits):
+        raise InputError(
+            f"limits must be an rd.Limits (or None), got {type(limits).__name__}",
+            argument="limits",
+            expected="rd.Limits(lower, upper, effort, restitution) or rd.Limits.from_arm(arm)",
+            got=type(limits).__name__,
+        )
+    limited = Limited(system, limits, rows)
+    return limited, Stops(limited, dt) if limited.stops else None
 
 
 def plant_system(
@@ -138,14 +174,25 @@ def record(
     X: Array,
     U: Array,
     XD: Array,
+    limited: Limited | None = None,
+    stops: Stops | None = None,
 ) -> Trajectory:
     """The Trajectory of a run's samples: times (N,), states (N, 2n + k + c), the law's
     outputs (N, m + c) and the state derivatives (N, 2n + k + c)."""
     n, S, m = arm.n, system.state_size, loop.m
     Q, QD, Z = X[:, :n].copy(), X[:, n : 2 * n].copy(), X[:, 2 * n : S].copy()
-    inputs = U[:, :m].copy() if U.shape[1] != m else U
+    command = U[:, :m].copy() if U.shape[1] != m else U
+    inputs = command if limited is None else limited.applied(command)
     plant = arm if isinstance(arm, Plant) else None
     tau = inputs if plant is None else plant_kernels(plant).joint_torques_of(QD, Z, inputs)
+    extra: dict[str, Array] = {}
+    if limited is not None:
+        extra["tau_command"] = command if plant is None else tau
+        extra["limit_torque"] = np.zeros_like(tau)
+    if stops is not None and limited is not None:
+        sides = stops.sides(len(t))
+        for k in np.flatnonzero(sides.any(axis=1)):
+            extra["limit_torque"][k] = limited.reaction(t[k], X[k, :S], command[k], sides[k])
     return Trajectory(
         t,
         Q,
@@ -160,6 +207,7 @@ def record(
         actuator_state_names=[] if plant is None else list(plant.actuator_state_names),
         controller_state=X[:, S:].copy(),
         controller_state_names=loop.state_names,
+        **extra,
     )
 
 

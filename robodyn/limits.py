@@ -1,0 +1,166 @@
+"""What a real arm will not do: :class:`Limits` (joint stops and torque limits) for a run.
+
+``rd.simulate(arm, ..., limits=rd.Limits(...))`` clips the applied torque to +-effort and
+stops each joint at its position limits as a stop does (an impact inside the step, an
+impulse through M(q), resting there while pushed into it); see
+:mod:`robodyn.simulation.stops` for how.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_scalar
+from robodyn.errors import InputError
+
+Array = NDArray[np.float64]
+
+#: URDF values at or beyond this magnitude mean "no limit" (Pinocchio's continuous joints).
+_UNLIMITED = 1e10
+
+
+class Limits:
+    """Joint stops and torque limits, each per joint or one value for all, None where absent.
+
+    Args:
+        lower, upper: the stops' positions, [rad] or [m], scalar or shape (n,); -inf / +inf
+            (or None) for a joint without that stop. lower < upper where both are finite.
+        effort: the largest |applied torque| per joint, [N m] or [N], > 0, scalar or (n,);
+            +inf (or None) for no limit. The controller's command is clipped to +-effort
+            (``traj.tau`` is what was applied, ``traj.tau_command`` what was asked). A plant's
+            actuators keep their own limits (voltage, valve travel): effort is for bare arms.
+        restitution: e in [0, 1], the ratio of the joint's speed after an impact to before
+            (0: it stays at the stop; 1: it bounces back elastically).
+
+    The joint count is checked when a run uses the limits (``check(n)``).
+    """
+
+    def __init__(
+        self,
+        lower: ArrayLike | None = None,
+        upper: ArrayLike | None = None,
+        effort: ArrayLike | None = None,
+        restitution: float = 0.0,
+    ) -> None:
+        self.lower = _bound(lower, "lower", -np.inf)
+        self.upper = _bound(upper, "upper", np.inf)
+        self.effort = _bound(effort, "effort", np.inf, positive=True)
+        self.restitution = check_scalar(restitution, "restitution", minimum=0.0, maximum=1.0)
+
+    @classmethod
+    def from_arm(cls, arm: Any, restitution: float = 0.0) -> Limits:
+        """The URDF's position limits (a continuous joint has none) and, for a bare arm, its
+        effort limits (a value <= 0, as URDFs write for joints without one, means none); a
+        plant (``rd.actuated``) gets its position limits only: its actuators limit the rest.
+
+        Raises:
+            InputError: arm is no arm or plant, restitution outside [0, 1].
+        """
+        check_arm(arm, "Limits.from_arm", plants=True)
+        joints = arm.joints
+        lower = np.where(np.abs(joints.lower) < _UNLIMITED, joints.lower, -np.inf)
+        upper = np.where(np.abs(joints.upper) < _UNLIMITED, joints.upper, np.inf)
+        effort: Array | None = None
+        if getattr(arm, "actuators", None) is None:
+            raw = np.asarray(arm.model.effortLimit, dtype=float)
+            effort = np.where((raw > 0) & (raw < _UNLIMITED), raw, np.inf)
+        return cls(lower, upper, effort, restitution)
+
+    @property
+    def has_stops(self) -> bool:
+        """Whether any joint has a finite stop."""
+        return bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
+
+    @property
+    def has_effort(self) -> bool:
+        """Whether any joint's torque is limited."""
+        return bool(np.isfinite(self.effort).any())
+
+    def check(self, n: int, plant: bool = False) -> tuple[Array, Array, Array]:
+        """(lower, upper, effort), each of shape (n,), for a run of an n-joint arm (a plant
+        with ``plant=True``).
+
+        Raises:
+            InputError: a per-joint value of another length, lower >= upper at a joint, or an
+                effort limit on a plant.
+        """
+        out = []
+        for name in ("lower", "upper", "effort"):
+            value = getattr(self, name)
+            if value.ndim == 1 and value.shape != (n,):
+                raise InputError(
+                    f"Limits.{name} has {value.shape[0]} entries; the arm has {n} joints: give "
+                    "one per joint or one value for all",
+                    argument=name,
+                    expected=f"a scalar or shape ({n},)",
+                    got=f"shape {value.shape}",
+                )
+            out.append(np.broadcast_to(value, (n,)).astype(float))
+        lower, upper, effort = out
+        crossed = np.flatnonzero(~(lower < upper))
+        if crossed.size:
+            i = int(crossed[0])
+            raise InputError(
+                f"Limits: joint {i} has lower = {lower[i]:g} >= upper = {upper[i]:g}; the stops "
+                "must leave room to move",
+                argument="lower",
+                expected="lower < upper",
+                got=f"{lower[i]:g} >= {upper[i]:g}",
+            )
+        if plant and np.isfinite(effort).any():
+            raise InputError(
+                "Limits.effort is for bare arms: a plant's inputs are its actuators' (volts, "
+                "valve openings), which keep their own limits; give effort=None (as "
+                "Limits.from_arm(plant) does)",
+                argument="effort",
+                expected="None for a plant",
+                got=np.array2string(effort, precision=4),
+            )
+        return lower, upper, effort
+
+    def __repr__(self) -> str:
+        def show(x: Array) -> str:
+            return np.array2string(x, precision=4) if x.ndim else f"{float(x):g}"
+
+        return (
+            f"Limits(lower={show(self.lower)}, upper={show(self.upper)}, "
+            f"effort={show(self.effort)}, restitution={self.restitution:g})"
+        )
+
+
+def _bound(value: ArrayLike | None, name: str, default: float, positive: bool = False) -> Array:
+    """A limit as a float array (0-d or (n,)), ``default`` for None; +-inf is "none"."""
+    if value is None:
+        return np.array(default)
+    x = as_float_array(value, name)
+    sign = "> 0" if positive else "a finite number or +-inf"
+    if x.ndim > 1 or x.size == 0 and x.ndim == 1:
+        raise InputError(
+            f"Limits.{name} must be a scalar or one value per joint, shape (n,); got shape "
+            f"{x.shape}",
+            argument=name,
+            expected="a scalar or shape (n,)",
+            got=f"shape {x.shape}",
+        )
+    finite = np.isfinite(x)
+    bad = np.isnan(x) | (finite & (np.abs(x) > MAX_INPUT))
+    if positive:
+        bad |= ~(x > 0) | (x == -np.inf)
+    elif name == "lower":
+        bad |= x == np.inf
+    else:
+        bad |= x == -np.inf
+    if bad.any():
+        shown = np.array2string(x, precision=4)
+        raise InputError(
+            f"Limits.{name} must be {sign}"
+            f"{'' if positive else (' (-inf: none)' if name == 'lower' else ' (+inf: none)')} "
+            f"with magnitude <= {MAX_INPUT:g}; got {shown:.80}",
+            argument=name,
+            expected=sign,
+            got=shown[:80],
+        )
+    return np.array(x, dtype=float)
