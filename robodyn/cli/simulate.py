@@ -23,11 +23,13 @@ from robodyn.cli.common import (
 )
 from robodyn.control import (
     CONTROLLERS,
+    Controller,
     SlotineLi,
     TaskSpaceComputedTorque,
     Voltage,
     demo_controller,
 )
+from robodyn.errors import SimulationError
 from robodyn.manipulator import Manipulator
 from robodyn.simulation import Trajectory, simulate
 from robodyn.trajectory import default_goal
@@ -132,6 +134,8 @@ def run(args: argparse.Namespace) -> int:
         system = actuated(arm, load_spec(motors, arm.joint_names))
     controller, reference, what = demo_controller(system, args.controller, q0, q1, args.duration)
     law = controller
+    if args.control_dt is not None and isinstance(law, Controller) and law.state_size:
+        law.period = args.control_dt  # its sampled update steps by its own period
     if isinstance(system, Plant) and controller is not None:
         controller, what = Voltage(system, controller), f"{what}, in volts ({system!r})"
     simulated = system
@@ -139,17 +143,29 @@ def run(args: argparse.Namespace) -> int:
         simulated = system.with_payload(payload)
         what = f"{what}, carrying an unknown {payload:g} kg payload"
     start = time.perf_counter()
-    traj = simulate(
-        simulated,
-        q0,
-        np.zeros(arm.n),
-        args.duration,
-        dt=args.dt,
-        controller=controller,
-        control_dt=args.control_dt,
-        method=args.method,
-        progress=args.progress and sys.stderr.isatty(),
-    )
+    try:
+        traj = simulate(
+            simulated,
+            q0,
+            np.zeros(arm.n),
+            args.duration,
+            dt=args.dt,
+            controller=controller,
+            control_dt=args.control_dt,
+            method=args.method,
+            progress=args.progress and sys.stderr.isatty(),
+        )
+    except SimulationError as err:
+        if args.controller not in ("passivity", "slotine-li", "robust"):
+            raise
+        raise SimulationError(
+            f"{err}; the demo's fixed gains of {args.controller} may be too stiff for dt = "
+            f"{args.dt:g} s along a quintic to q1 in {0.75 * args.duration:g} s: try a smaller "
+            "--dt (and --control-dt) or a longer --duration",
+            err.t,
+            err.q,
+            err.qd,
+        ) from err
     wall = time.perf_counter() - start
     steps = len(traj) - 1
     print(f"{arm.name}: {steps} steps of {traj.t[1] - traj.t[0]:g} s ({args.method}), {what}")

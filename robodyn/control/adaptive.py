@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import as_float_array, check_arm, check_bool, checked_vector
+from robodyn.checks import as_float_array, check_arm, check_bool, check_scalar, checked_vector
 from robodyn.control.base import (
     Array,
     Controller,
@@ -26,7 +26,13 @@ from robodyn.control.base import (
     checked_protocol,
     gain,
 )
-from robodyn.control.passivity import inertia_matrix, quadratic, sliding, true_parameters
+from robodyn.control.passivity import (
+    finite_result,
+    inertia_matrix,
+    quadratic,
+    sliding,
+    true_parameters,
+)
 from robodyn.errors import InputError
 
 if TYPE_CHECKING:
@@ -108,7 +114,8 @@ class SlotineLi(Controller):
         if self.projection:
             held = self._floor & (z <= 0.0) & (zdot < 0.0)
             zdot = np.where(held, 0.0, zdot)
-        return np.asarray(tau, dtype=np.float64), np.asarray(zdot, dtype=np.float64)
+        tau, zdot = finite_result(self, t, tau, "torque"), np.asarray(zdot, dtype=np.float64)
+        return tau, finite_result(self, t, zdot, "estimate's derivative")
 
     def output(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """tau = Y theta_hat - Kd s, shape (n,) or (B, n)."""
@@ -118,12 +125,33 @@ class SlotineLi(Controller):
         """theta_hat' = -Gamma Y^T s, shape (p,) or (B, p)."""
         return self.evaluate(t, q, qd, z)[1]
 
+    def update(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
+        """theta_hat at the next sample of a sampled run, z + period theta_hat' (forward Euler),
+        shape (p,) or (B, p).
+
+        Raises:
+            InputError: ``period`` is None (a run's ``control_dt`` does not reach the update:
+                set ``controller.period = control_dt``), or bad states or z.
+        """
+        if self.period is None:
+            raise InputError(
+                "SlotineLi sampled (control_dt=) updates its estimate by z + period "
+                "theta_hat', and its period is None: the estimate would stay at its start; "
+                "set controller.period = control_dt (the sample period [s])",
+                argument="period",
+                expected="the sample period [s]",
+                got="None",
+            )
+        zdot = self.evaluate(t, q, qd, z)[1]  # z checked there
+        return np.asarray(np.asarray(z, dtype=np.float64) + self.period * zdot, dtype=np.float64)
+
     def consistent(self, theta: Any) -> Array:
         """P(theta), the physically consistent parameters nearest in the sense of the class
         docstring (shape (p,) or (B, p))."""
         theta = as_float_array(theta, "theta")
         if theta.ndim == 2:
-            return np.array([self.consistent(row) for row in theta])
+            rows = [self.consistent(row) for row in theta]
+            return np.array(rows).reshape(len(theta), self.state_size)
         theta = checked_vector(theta, "theta", self.state_size)
         n = self.arm.n
         bodies = [_consistent_body(theta[_BODY * i : _BODY * (i + 1)]) for i in range(n)]
@@ -149,6 +177,7 @@ class SlotineLi(Controller):
                 expected=f"shape ({self.state_size},)",
                 got="None",
             )
+        check_scalar(t, "t", what="time", maximum=1e9)
         theta = true_parameters(self.arm, parameters)
         q, qd, _, _, _, s = sliding(self, t, q, qd)
         z = checked_memory(self, z, q)
@@ -157,7 +186,8 @@ class SlotineLi(Controller):
         scaled = (
             tilde / self.Gamma if self.Gamma.ndim == 1 else np.linalg.solve(self.Gamma, tilde.T).T
         )
-        return np.asarray(quadratic(s, M) + 0.5 * np.sum(tilde * scaled, axis=-1), dtype=np.float64)
+        V = quadratic(s, M) + 0.5 * np.sum(tilde * scaled, axis=-1)
+        return finite_result(self, t, V, "Lyapunov function")
 
     def payload_mass(self, z: Any) -> Array:
         """The payload mass [kg] the estimate z (theta_hat, shape (p,) or (B, p)) has added to
@@ -172,6 +202,13 @@ class SlotineLi(Controller):
                 argument="z",
                 expected=f"shape ({self.state_size},) or (B, {self.state_size})",
                 got=f"shape {z.shape}",
+            )
+        if not np.isfinite(z).all():
+            raise InputError(
+                "z must be a finite theta_hat; got NaN or infinity",
+                argument="z",
+                expected="finite values",
+                got="NaN or infinity",
             )
         tool = _BODY * (self.arm.n - 1)
         return np.asarray(z[..., tool] - self.arm.parameters()[tool], dtype=np.float64)

@@ -17,15 +17,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import check_arm, checked_vector
+from robodyn.checks import all_finite, check_arm, check_scalar, checked_vector
 from robodyn.control.base import (
     Array,
     Controller,
     as_reference,
+    checked_memory,
     finite_states_error,
     gain,
     joint_states,
 )
+from robodyn.errors import InputError
 
 if TYPE_CHECKING:
     from robodyn.actuators.plant import Plant
@@ -39,16 +41,107 @@ def sliding(
     ``reference``, ``Lambda`` and ``arm``); each shape (n,) or stacked (B, n).
 
     Raises:
-        InputError: q or qd of the wrong shape, or not finite.
+        InputError: q or qd of the wrong shape, or not finite; no rows; per-run gains of
+            another count of runs; a reference that gave no three finite vectors of shape (n,).
     """
-    q, qd = joint_states(controller, q, qd, controller.arm.n)
-    q_d, qd_d, qdd_d = controller.reference(t)
+    q, qd = stacked_states(controller, q, qd)
+    q_d, qd_d, qdd_d = reference_at(controller, t)
     e, e_dot = q_d - q, qd_d - qd
     if not np.isfinite(e + e_dot).all():
         raise finite_states_error(controller, q, qd)
     qd_r = qd_d + controller.Lambda * e
     qdd_r = qdd_d + controller.Lambda * e_dot
     return q, qd, e, qd_r, qdd_r, qd - qd_r
+
+
+def stacked_states(controller: Any, q: Any, qd: Any) -> tuple[Array, Array]:
+    """(q, qd) given to a law of this family, shape (n,) or (B, n) with B >= 1, and as many
+    rows as its per-run gains (``Lambda`` or ``Kd`` of shape (B, n)) if it has any.
+
+    Raises:
+        InputError: another shape, no rows, or per-run gains with one state or another B.
+    """
+    q, qd = joint_states(controller, q, qd, controller.arm.n)
+    name = type(controller).__name__
+    if q.ndim == 2 and not len(q):
+        raise InputError(
+            f"{name} got stacked states with no rows, q of shape {q.shape}; expected one "
+            f"state ({controller.arm.n},) or B >= 1 rows (B, {controller.arm.n})",
+            argument="q",
+            expected=f"B >= 1 rows of {controller.arm.n}",
+            got=f"shape {q.shape}",
+        )
+    for which in ("Lambda", "Kd"):
+        value = getattr(controller, which)
+        if value.ndim == 2 and (q.ndim != 2 or len(q) != len(value)):
+            raise InputError(
+                f"{name}'s {which} has shape {value.shape}: per-run gains, one row per run of "
+                f"rd.simulate_batch ({len(value)} runs), but q has shape {q.shape}; give "
+                f"{len(value)} stacked states, or a gain of shape ({controller.arm.n},) (a gain "
+                "matrix is not supported: give its diagonal)",
+                argument=which,
+                expected=f"q of shape ({len(value)}, {controller.arm.n})",
+                got=f"q of shape {q.shape}",
+            )
+    return q, qd
+
+
+def reference_at(controller: Any, t: float) -> tuple[Array, Array, Array]:
+    """(q_d, qd_d, qdd_d) = ``controller.reference(t)``, each checked: shape (n,), finite.
+
+    Raises:
+        InputError: the reference gave anything else.
+    """
+    n = controller.arm.n
+    values = controller.reference(t)
+    shapes = [np.shape(v) for v in values] if isinstance(values, (tuple, list)) else []
+    if len(shapes) != 3 or any(shape != (n,) for shape in shapes):
+        raise InputError(
+            f"{type(controller).__name__}'s reference({_time(t)}) gave {values!r:.80}; expected "
+            f"(q_d, qd_d, qdd_d), three vectors of shape ({n},)",
+            argument="reference",
+            expected=f"three vectors of shape ({n},)",
+            got=f"shapes {shapes}" if shapes else type(values).__name__,
+        )
+    q_d, qd_d, qdd_d = (np.asarray(v, dtype=np.float64) for v in values)
+    if not np.isfinite(q_d + qd_d + qdd_d).all():
+        given = {"q_d": q_d, "qd_d": qd_d, "qdd_d": qdd_d}
+        which = next(k for k, v in given.items() if not np.isfinite(v).all())
+        raise InputError(
+            f"{type(controller).__name__}'s reference({_time(t)}) gave {which} with NaN or "
+            "infinity; expected finite values",
+            argument="reference",
+            expected="finite values",
+            got=f"{which} = {np.array2string(given[which], precision=4)}"[:80],
+        )
+    return q_d, qd_d, qdd_d
+
+
+def _time(t: Any) -> str:
+    """t for a message: a number as %g, anything else as its short repr."""
+    try:
+        return f"{float(t):g}"
+    except (TypeError, ValueError, OverflowError):
+        return repr(t)[:20]
+
+
+def finite_result(controller: Any, t: float, value: Any, what: str) -> Array:
+    """``value`` (the law's torque or Lyapunov function at time t [s]) as a float array, if it
+    is finite.
+
+    Raises:
+        InputError: NaN or infinity (an overflow: gains, states or estimate too large).
+    """
+    result: Array = np.asarray(value, dtype=np.float64)
+    if not (all_finite(result) if result.ndim == 1 else bool(np.isfinite(result).all())):
+        raise InputError(
+            f"{type(controller).__name__}'s {what} at t = {_time(t)} overflowed to NaN or "
+            "infinity from finite inputs: its gains, the state or the estimate are too large",
+            argument="controller",
+            expected=f"a finite {what}",
+            got="NaN or infinity",
+        )
+    return result
 
 
 def inertia_matrix(arm: Manipulator | Plant, q: Array, parameters: Array | None) -> Array:
@@ -108,7 +201,7 @@ class PassivityBased(Controller):
         """tau, shape (n,) or (B, n)."""
         q, qd, _, qd_r, qdd_r, s = sliding(self, t, q, qd)
         Y = self.arm.reference_regressor(q, qd, qd_r, qdd_r)
-        return np.asarray(Y @ self.theta - self.Kd * s, dtype=np.float64)
+        return finite_result(self, t, Y @ self.theta - self.Kd * s, "torque")
 
     def lyapunov(self, t: float, q: Any, qd: Any, z: Any = None, parameters: Any = None) -> Array:
         """V = 1/2 s^T M s + e^T Lambda Kd e (float, or shape (B,) for stacked states).
@@ -116,11 +209,16 @@ class PassivityBased(Controller):
         On the model (M of ``parameters``, shape (p,), or None: the controller's own) with
         diagonal gains, V_dot = -(e_dot^T Kd e_dot + e^T Lambda Kd Lambda e) <= 0, from
         M s_dot + C s + Kd s = 0, the skew symmetry of Mdot - 2C and e_dot = -s - Lambda e.
-        z is unused (no state).
+        z: None or the empty state (shape (0,) or (B, 0)); the law has none.
+
+        Raises:
+            InputError: bad t, states, z or parameters.
         """
+        check_scalar(t, "t", what="time", maximum=1e9)
         q, qd, e, _, _, s = sliding(self, t, q, qd)
+        if z is not None:
+            checked_memory(self, z, q)
         theta = None if parameters is None else true_parameters(self.arm, parameters)
         M = inertia_matrix(self.arm, q, theta)
-        return np.asarray(
-            quadratic(s, M) + np.sum(e * self.Lambda * self.Kd * e, axis=-1), dtype=np.float64
-        )
+        V = quadratic(s, M) + np.sum(e * self.Lambda * self.Kd * e, axis=-1)
+        return finite_result(self, t, V, "Lyapunov function")

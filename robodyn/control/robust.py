@@ -48,11 +48,17 @@ from robodyn.control.base import (
     Array,
     Controller,
     as_reference,
+    checked_memory,
     checked_protocol,
     gain,
-    joint_states,
 )
-from robodyn.control.passivity import sliding
+from robodyn.control.passivity import (
+    finite_result,
+    inertia_matrix,
+    quadratic,
+    sliding,
+    stacked_states,
+)
 from robodyn.errors import InputError
 
 if TYPE_CHECKING:
@@ -178,7 +184,7 @@ class Robust(Controller):
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
         """tau, shape (n,) (or (B, n) for stacked states, row by row)."""
-        q, qd = joint_states(self, q, qd, self.arm.n)
+        q, qd = stacked_states(self, q, qd)
         if q.ndim == 2:
             return np.array([self(t, qi, qdi) for qi, qdi in zip(q, qd)])
         qd_r, qdd_r, s = self.references(t, q, qd)
@@ -186,24 +192,25 @@ class Robust(Controller):
         rho = self._bound_at(t, q, qd)
         size = float(np.linalg.norm(s))
         v = rho * s / max(size, self.epsilon)  # rho sat(s / epsilon)
-        return np.asarray(Y @ self.theta_0 - self.Kd * s - v, dtype=np.float64)
+        return finite_result(self, t, Y @ self.theta_0 - self.Kd * s - v, "torque")
 
     def lyapunov(
         self, t: float, q: Array, qd: Array, z: Array, parameters: ArrayLike | None = None
-    ) -> float:
+    ) -> Any:
         """V = 1/2 s^T M(q) s [J], M of the true parameters (shape (p,), the arm's
-        ``parameters()`` layout) or, with None, of the nominal model. z: the (empty) state.
+        ``parameters()`` layout) or, with None, of the nominal model: a float, or shape (B,)
+        for stacked states (B, n). z: None or the (empty) state, shape (0,) or (B, 0).
 
         Raises:
-            InputError: bad states, or parameters of another shape or not finite.
+            InputError: bad t, states or z, or parameters of another shape or not finite.
         """
-        checked_protocol(self, t, q, qd, z)
-        q, qd = joint_states(self, q, qd, self.arm.n)
-        theta = self._parameters(parameters)
-        _, _, s = self.references(t, q, qd)
-        zero = np.zeros(self.arm.n)
-        Ms = (self.arm.regressor(q, zero, s) - self.arm.regressor(q, zero, zero)) @ theta
-        return 0.5 * float(s @ Ms)
+        check_scalar(t, "t", what="time", maximum=1e9)
+        q, qd, _, _, _, s = sliding(self, t, q, qd)
+        if z is not None:
+            checked_memory(self, z, q)
+        theta = None if parameters is None else self._parameters(parameters)
+        V = finite_result(self, t, quadratic(s, inertia_matrix(self.arm, q, theta)), "Lyapunov")
+        return float(V) if V.ndim == 0 else V
 
     # --- the guarantee -------------------------------------------------------------------
 
