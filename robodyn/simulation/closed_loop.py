@@ -351,3 +351,57 @@ def controller_law(controller: Any, m: int, name: str) -> Law:
             ) from err
 
     return law
+
+
+def sensed(loop: Loop, sensor: Any, dt: float, steps: int, rows: int | None = None) -> Any:
+    """``loop`` with its sampled law and update seeing q and qd through ``sensor`` (an
+    rd.Sensor), and the run's :class:`~robodyn.sensor.Reading` (None without a sensor): at
+    control sample c (t = c hold dt) the controller reads the sensor's q and qd in place of the
+    true ones, the same for its output and its update.
+
+    Raises:
+        InputError: a sensor is not an rd.Sensor, or the control is continuous.
+    """
+    from robodyn.sensor import Sensor
+
+    if sensor is None:
+        return loop, None
+    if not isinstance(sensor, Sensor):
+        raise InputError(
+            f"sensor must be an rd.Sensor (or None), got {type(sensor).__name__}",
+            argument="sensor",
+            expected="rd.Sensor(resolution, noise, delay, seed)",
+            got=type(sensor).__name__,
+        )
+    if loop.hold is None:
+        raise InputError(
+            "a sensor needs sampled control: give control_dt (or a controller with a period); "
+            "a continuous controller would read the sensor at every integrator stage",
+            argument="sensor",
+            expected="control_dt=k * dt",
+            got="control_dt=None",
+        )
+    n, hold = loop.system.n, loop.hold
+    period = hold * dt
+    reading = sensor.reading(n, period, steps // hold + 1, rows)
+
+    def seeing(function: Callable[[float, Array], Any]) -> Callable[[float, Array], Any]:
+        def through_sensor(t: float, x: Array) -> Any:
+            q, qd = reading.seen(round(t / period), x[..., :n], x[..., n : 2 * n])
+            seen = np.array(x)
+            seen[..., :n], seen[..., n : 2 * n] = q, qd
+            return function(t, _frozen(seen))
+
+        return through_sensor
+
+    law, update = seeing(loop.law), None
+    if loop.update is not None:
+        k, sensed_update = len(loop.state_names), seeing(loop.update)
+
+        def update_on_truth(t: float, x: Array) -> Array:  # the true state, z updated
+            out = np.array(x)
+            out[..., -k:] = sensed_update(t, x)[..., -k:]
+            return _frozen(out)
+
+        update = update_on_truth
+    return Loop(loop.system, law, update, hold, loop.x0, loop.m, loop.state_names), reading

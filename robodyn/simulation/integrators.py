@@ -105,6 +105,8 @@ def rk4(
     f, stop = system.derivative, system.stop_reason
     h = dt
     x = _frozen(np.array(x0, dtype=float))
+    if events is not None:  # joints starting on a stop: the state after their impacts
+        x = _frozen(np.array(events.start(x, lambda t, x: f(t, x, law(t, _frozen(x))))))
     X, U, XD = [x], [], []  # appending beats writing rows into arrays
     continuous = hold is None
     period = hold or 1
@@ -130,8 +132,6 @@ def rk4(
         k23 = k2 + k3
         return _frozen(x + (h / 6.0) * (k1 + k23 + k23 + k4))
 
-    if events is not None:
-        start = _frozen(events.start(start, lambda t, x: f(t, x, law(t, _frozen(x)))))
     for k in _progress(steps, progress, system.name):
         t = k * h
         if k and (continuous or k % period == 0):

@@ -24,7 +24,7 @@ from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_callable,
 from robodyn.errors import InputError
 from robodyn.limits import Limits
 from robodyn.simulation import integrators
-from robodyn.simulation.closed_loop import Loop, close_loop, controller_period
+from robodyn.simulation.closed_loop import Loop, close_loop, controller_period, sensed
 from robodyn.simulation.record import Trajectory
 from robodyn.simulation.stops import Limited, Stops
 from robodyn.simulation.system import ArmSystem, Disturbance, PlantSystem
@@ -109,7 +109,7 @@ def simulate(
     x0 = np.concatenate([q0, qd0, z0])
     if stops is not None:
         stops.check_start(x0)
-    loop = close_loop(limited or system, controller, x0, hold)
+    loop, reading = sensed(close_loop(limited or system, controller, x0, hold), sensor, dt, steps)
     if method == "rk4":
         t, X, U, XD = integrators.rk4(
             loop.system, loop.x0, steps, dt, loop.law, hold, progress, loop.update, events=stops
@@ -118,7 +118,10 @@ def simulate(
         t, X, U, XD = integrators.adaptive(
             loop.system, loop.x0, steps, dt, loop.law, hold, method, rtol, atol, loop.update, stops
         )
-    return record(arm, system, loop, t, X, U, XD, limited, stops)
+    traj = record(arm, system, loop, t, X, U, XD, limited, stops)
+    if reading is not None:
+        traj.q_measured = reading.measured(np.arange(len(t)) // hold)
+    return traj
 
 
 def limited_system(
