@@ -51,7 +51,10 @@ def plot_trajectory(
 ) -> Path:
     """Write a PNG with three panels: joint positions (dashed: the desired ones (N, n), if
     given), joint torques, and energy; a fourth with motor currents (names, (N, m) values [A])
-    when given. Returns the path written.
+    when given. A realistic run's records are marked where they say something: the spans in
+    which a joint rests on a stop (grey, on the positions), the measured q (dotted), the
+    saturated spans (red, on the torques) with the commanded torques (dotted). Returns the
+    path written.
 
     Raises:
         MissingDependencyError: matplotlib is missing.
@@ -75,7 +78,19 @@ def plot_trajectory(
             ax_q.plot(t, column, "--", color=line.get_color(), linewidth=1)
     ax_q.set_ylabel("q [rad] or [m]")
     ax_q.legend(names, loc="best", fontsize="small")
-    ax_tau.plot(t, trajectory.tau)
+    if not np.array_equal(trajectory.q_measured, trajectory.q):
+        for line, column in zip(lines, trajectory.q_measured.T):
+            ax_q.plot(t, column, ":", color=line.get_color(), linewidth=1)
+    shade(ax_q, t, (trajectory.limit_torque != 0).any(axis=1), "grey", "at a stop")
+    torque_lines = ax_tau.plot(t, trajectory.tau)
+    saturated = (trajectory.tau != trajectory.tau_command).any(axis=1)
+    if saturated.any():
+        for line, column in zip(torque_lines, trajectory.tau_command.T):
+            ax_tau.plot(t, column, ":", color=line.get_color(), linewidth=1)
+        low, high = np.percentile(trajectory.tau, [0, 100])
+        margin = 0.25 * (high - low or 1.0)
+        ax_tau.set_ylim(low - margin, high + margin)  # the applied torques, not the asked
+    shade(ax_tau, t, saturated, "red", "saturated (dotted: commanded)")
     ax_tau.set_ylabel("tau [N m] or [N]")
     ax_e.plot(t, trajectory.energy, color="black")
     ax_e.set_ylabel("energy [J]")
@@ -92,3 +107,16 @@ def plot_trajectory(
     finally:
         plt.close(figure)
     return path
+
+
+def shade(ax: Any, t: np.ndarray, mask: np.ndarray, color: str, label: str) -> None:
+    """Shade the spans of ``t`` where ``mask`` (N,) holds, labelled once in the legend."""
+    if not mask.any():
+        return
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
+    for start, stop in zip(edges[::2], edges[1::2]):
+        end = t[min(stop, len(t) - 1)]
+        ax.axvspan(
+            t[start], end, color=color, alpha=0.15, label=label if start == edges[0] else None
+        )
+    ax.legend(loc="best", fontsize="small")
