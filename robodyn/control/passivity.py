@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import all_finite, check_arm, check_scalar, checked_vector
+from robodyn.checks import all_finite, as_float_array, check_arm, check_scalar, checked_vector
 from robodyn.control.base import (
     Array,
     Controller,
@@ -34,6 +34,9 @@ if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
 
 
+_NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
+
+
 def sliding(
     controller: Any, t: float, q: Any, qd: Any
 ) -> tuple[Array, Array, Array, Array, Array, Array]:
@@ -45,10 +48,11 @@ def sliding(
             another count of runs; a reference that gave no three finite vectors of shape (n,).
     """
     q, qd = stacked_states(controller, q, qd)
-    q_d, qd_d, qdd_d = reference_at(controller, t)
+    desired = reference_at(controller, t)
+    q_d, qd_d, qdd_d = desired
     e, e_dot = q_d - q, qd_d - qd
-    if not np.isfinite(e + e_dot).all():
-        raise finite_states_error(controller, q, qd)
+    if not np.isfinite(e + e_dot + qdd_d).all():
+        raise nonfinite_error(controller, t, q, qd, desired)
     qd_r = qd_d + controller.Lambda * e
     qdd_r = qdd_d + controller.Lambda * e_dot
     return q, qd, e, qd_r, qdd_r, qd - qd_r
@@ -87,13 +91,18 @@ def stacked_states(controller: Any, q: Any, qd: Any) -> tuple[Array, Array]:
 
 
 def reference_at(controller: Any, t: float) -> tuple[Array, Array, Array]:
-    """(q_d, qd_d, qdd_d) = ``controller.reference(t)``, each checked: shape (n,), finite.
+    """(q_d, qd_d, qdd_d) = ``controller.reference(t)``, each of shape (n,) (finiteness is
+    :func:`sliding`'s to check, with the states).
 
     Raises:
         InputError: the reference gave anything else.
     """
-    n = controller.arm.n
-    values = controller.reference(t)
+    n, values = controller.arm.n, controller.reference(t)
+    if values.__class__ is tuple and len(values) == 3:  # the fast path: three float vectors
+        a, b, c = values
+        if a.__class__ is b.__class__ is c.__class__ is _NDARRAY:
+            if a.shape == b.shape == c.shape == (n,) and a.dtype == b.dtype == c.dtype == _F64:
+                return values
     shapes = [np.shape(v) for v in values] if isinstance(values, (tuple, list)) else []
     if len(shapes) != 3 or any(shape != (n,) for shape in shapes):
         raise InputError(
@@ -103,18 +112,24 @@ def reference_at(controller: Any, t: float) -> tuple[Array, Array, Array]:
             expected=f"three vectors of shape ({n},)",
             got=f"shapes {shapes}" if shapes else type(values).__name__,
         )
-    q_d, qd_d, qdd_d = (np.asarray(v, dtype=np.float64) for v in values)
-    if not np.isfinite(q_d + qd_d + qdd_d).all():
-        given = {"q_d": q_d, "qd_d": qd_d, "qdd_d": qdd_d}
-        which = next(k for k, v in given.items() if not np.isfinite(v).all())
-        raise InputError(
-            f"{type(controller).__name__}'s reference({_time(t)}) gave {which} with NaN or "
-            "infinity; expected finite values",
-            argument="reference",
-            expected="finite values",
-            got=f"{which} = {np.array2string(given[which], precision=4)}"[:80],
-        )
+    q_d, qd_d, qdd_d = (as_float_array(v, "reference") for v in values)
     return q_d, qd_d, qdd_d
+
+
+def nonfinite_error(controller: Any, t: float, q: Array, qd: Array, desired: Any) -> InputError:
+    """The error for NaN or infinity in the states q, qd or the reference's values
+    ``desired`` = (q_d, qd_d, qdd_d) at time t [s]."""
+    if not (np.isfinite(q).all() and np.isfinite(qd).all()):
+        return finite_states_error(controller, q, qd)
+    given = dict(zip(("q_d", "qd_d", "qdd_d"), desired))
+    which = next((k for k, v in given.items() if not np.isfinite(v).all()), "qdd_d")
+    return InputError(
+        f"{type(controller).__name__}'s reference({_time(t)}) gave {which} with NaN or "
+        "infinity; expected finite values",
+        argument="reference",
+        expected="finite values",
+        got=f"{which} = {np.array2string(given[which], precision=4)}"[:80],
+    )
 
 
 def _time(t: Any) -> str:
