@@ -207,3 +207,32 @@ def test_cli_a_demo_law_that_diverges_says_what_to_change(capsys):
     assert code != 0
     err = capsys.readouterr().err
     assert "--dt" in err and "--duration" in err and "Traceback" not in err
+
+
+def test_slotine_li_initial_state_checks_the_start_s_shape(elbow):
+    law = _law("SlotineLi", elbow, [0.3, 0.2])
+    np.testing.assert_array_equal(law.initial_state(np.zeros(2), np.zeros(2)), law.estimate)
+    with pytest.raises(InputError, match="shape"):
+        law.initial_state(np.zeros(3), np.zeros(3))
+    with pytest.raises(InputError, match="one start"):
+        law.initial_state(np.zeros((2, 2)), np.zeros((2, 2)))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=rd.SimulationError,
+    reason="Voltage hands a stateless torque law stacked states in simulate_batch on a plant "
+    "of inductive motors, then wants one torque (robodyn/control/voltage.py; ComputedTorque "
+    "too)",
+)
+def test_passivity_in_volts_runs_in_a_batch_on_dc_motors():
+    from robodyn.actuators import DCMotor
+
+    motor = DCMotor(Km=0.05, Kb=0.05, R=1.0, L=2e-3, Jm=1e-4, Bm=1e-5, gear=50)
+    plant = rd.actuated(rd.load("elbow"), [motor, motor])
+    reference = rd.trajectory.quintic([0.0, 0.0], [0.5, 0.3], 1.0)
+    law = rd.control.Voltage(plant, rd.control.PassivityBased(plant, reference, LAMBDA, KD))
+    Q0 = np.array([[0.0, 0.0], [0.1, -0.1], [0.05, 0.0]])
+    batch = rd.simulate_batch(plant, Q0, np.zeros_like(Q0), 0.05, controller=law)
+    alone = rd.simulate(plant, Q0[1], np.zeros(2), 0.05, controller=law)
+    np.testing.assert_allclose(batch.q[1], alone.q, rtol=1e-9, atol=1e-12)

@@ -25,6 +25,7 @@ from robodyn.control.base import (
     checked_memory,
     checked_protocol,
     gain,
+    joint_states,
 )
 from robodyn.control.passivity import (
     finite_result,
@@ -97,9 +98,18 @@ class SlotineLi(Controller):
         """theta_hat at the start, shape (p,), whatever the start (q0, qd0, shape (n,)).
 
         Raises:
-            InputError: q0 or qd0 not finite.
+            InputError: q0 or qd0 not finite or not of shape (n,).
         """
         checked_protocol(self, 0.0, q0, qd0)
+        q0, _ = joint_states(self, q0, qd0, self.arm.n)
+        if q0.ndim != 1:
+            raise InputError(
+                f"SlotineLi.initial_state takes one start, q0 and qd0 of shape ({self.arm.n},);"
+                f" got shape {q0.shape}",
+                argument="q0",
+                expected=f"shape ({self.arm.n},)",
+                got=f"shape {q0.shape}",
+            )
         return np.array(self.estimate, dtype=np.float64)
 
     def evaluate(self, t: float, q: Any, qd: Any, z: Any, **kwargs: Any) -> tuple[Array, Array]:
