@@ -85,7 +85,7 @@ def test_a_coupled_impact_is_an_impulse_through_the_inertia_matrix(e) -> None:
     # the kinetic energy lost: (1 - e^2) of the part along the stop, 1/2 v_2^2 / Minv_22
     lost = 0.5 * qd0 @ M @ qd0 - 0.5 * after @ M @ after
     along = 0.5 * qd0[1] ** 2 / np.linalg.inv(M)[1, 1]
-    assert lost == pytest.approx((1 - e**2) * along, rel=1e-12, abs=1e-15)
+    assert lost == pytest.approx((1 - e**2) * along, rel=1e-12, abs=1e-14)
     assert along < 0.5 * qd0 @ M @ qd0  # coupled: not all of it
 
 

@@ -384,13 +384,12 @@ def sensed(loop: Loop, sensor: Any, dt: float, steps: int, rows: int | None = No
     n, hold = loop.system.n, loop.hold
     period = hold * dt
     reading = sensor.reading(n, period, steps // hold + 1, rows)
+    rate, concatenate = 1.0 / period, np.concatenate
 
     def seeing(function: Callable[[float, Array], Any]) -> Callable[[float, Array], Any]:
         def through_sensor(t: float, x: Array) -> Any:
-            q, qd = reading.seen(round(t / period), x[..., :n], x[..., n : 2 * n])
-            seen = np.array(x)
-            seen[..., :n], seen[..., n : 2 * n] = q, qd
-            return function(t, _frozen(seen))
+            q, qd = reading.seen(round(t * rate), x[..., :n], x[..., n : 2 * n])
+            return function(t, _frozen(concatenate((q, qd, x[..., 2 * n :]), axis=-1)))
 
         return through_sensor
 

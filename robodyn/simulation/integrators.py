@@ -36,6 +36,10 @@ class Events(Protocol):
         """The initial state, events at t = 0 handled."""
         ...
 
+    def pending(self, after: Array) -> bool:
+        """Whether the step that ended at ``after`` needs :meth:`resolve` (a quick test)."""
+        ...
+
     def resolve(
         self,
         t: float,
@@ -144,7 +148,7 @@ def rk4(
         XD.append(k1)
         U.append(u)
         after = advance(t, x, u, h, k1)
-        if events is not None:
+        if events is not None and events.pending(after):
 
             def step(t0: float, x0: Array, h0: float, held: Array = u) -> Array:
                 x0 = _frozen(np.array(x0))

@@ -28,6 +28,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from robodyn.errors import InputError
@@ -48,6 +49,15 @@ def _resting(Minv: Array, a0: Array, side: Array) -> tuple[Array, Array]:
     stops, and the stops' reactions (0 for the joints not held)."""
     active = np.flatnonzero(side)
     lam = np.zeros(len(a0))
+    if len(active) == 1:  # one joint at a stop (the common case): scalars
+        j = int(active[0])
+        push = -a0[j] / Minv[j, j]
+        if side[j] * push > 0.0:  # it would have to pull: the joint leaves
+            return a0, lam
+        lam[j] = push
+        qdd = a0 + Minv[:, j] * push
+        qdd[j] = 0.0
+        return qdd, lam
     while active.size:
         block = Minv[np.ix_(active, active)]
         push = -np.linalg.solve(block, a0[active])
@@ -84,30 +94,44 @@ class Limited:
         self.clips = bool(np.isfinite(self.effort).any())
         self.stops = limits.has_stops
         self.mechanics = one.arm
+        self._data = one.arm.create_data()  # its own: M^-1 while the run's system computes
         self.rows = rows
         self.side = np.zeros((rows, self.n) if rows is not None else self.n, dtype=np.int8)
+        #: whether a joint rests on a stop now (kept by :meth:`sides_changed`)
+        self.holding = [False]
         f = system.derivative
         low, high = -self.effort, self.effort
-        clip = self.clips
-        side = self.side
+        clip, holding = self.clips, self.holding
+        last: list[Any] = [None, None]  # the last input and its clipped form
 
         def derivative(t: float, x: Array, u: Array) -> Array:
             if clip:
-                u = np.minimum(np.maximum(u, low), high)
+                if u is not last[0]:  # a held input is clipped once per step, not per stage
+                    last[0], last[1] = u, np.minimum(np.maximum(u, low), high)
+                u = last[1]
             xd: Array = f(t, x, u)
-            if side.any():
+            if holding[0]:
                 xd = self._held(x, xd)
             return xd
 
         self.derivative = derivative
+
+    def sides_changed(self) -> None:
+        """Note that ``side`` changed (a joint came to rest on a stop or left it)."""
+        self.holding[0] = bool(self.side.any())
 
     def applied(self, U: Array) -> Array:
         """The torques applied for commands U (any shape ending in n): clipped to +-effort."""
         return np.minimum(np.maximum(U, -self.effort), self.effort) if self.clips else U
 
     def inverse_inertia(self, q: Array) -> Array:
-        """M(q)^-1, shape (n, n), of the mechanics (with a plant's reflected inertias)."""
-        return np.asarray(np.linalg.inv(self.mechanics.M(np.array(q))), dtype=np.float64)
+        """M(q)^-1, shape (n, n), of the mechanics (with a plant's reflected inertias):
+        Pinocchio's computeMinverse (its upper triangle, mirrored)."""
+        mechanics = self.mechanics
+        upper = pin.computeMinverse(
+            mechanics.model, self._data, mechanics.joints.to_config(np.array(q, dtype=float))
+        )
+        return np.asarray(np.triu(upper) + np.triu(upper, 1).T, dtype=np.float64)
 
     def _held(self, x: Array, xd: Array) -> Array:
         n = self.n
@@ -161,11 +185,30 @@ class Stops:
         self.lower, self.upper = limited.lower, limited.upper
         self.e = limited.restitution
         self.history: list[tuple[int, Array]] = [(0, limited.side.copy())]
+        self._bounded = [
+            (j, float(self.lower[j]), float(self.upper[j]))
+            for j in range(self.n)
+            if np.isfinite(self.lower[j]) or np.isfinite(self.upper[j])
+        ]
         # where an event state counts as at the stop (solve_ivp's events land within tolerance)
         slack = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(self.lower), self.lower, 0)))
         self._near_lower = self.lower + slack
         slack = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(self.upper), self.upper, 0)))
         self._near_upper = self.upper - slack
+
+    def pending(self, after: Array) -> bool:
+        """Whether the step that ended at ``after`` needs :meth:`resolve`: a joint rests on
+        a stop (it may leave it), or a free joint passed one (a quick test, in Python
+        floats: numpy on six entries costs four times as much)."""
+        if self.limited.holding[0]:
+            return True
+        if after.ndim == 2:
+            return bool(self.crossed(after).any())
+        q = after[: self.n].tolist()
+        for j, low, high in self._bounded:
+            if not low <= q[j] <= high:
+                return True
+        return False
 
     def check_start(self, x0: Array) -> None:
         """Refuse initial positions beyond a stop.
@@ -285,6 +328,7 @@ class Stops:
                 break
             side = recorded
         self.limited.side[...] = side
+        self.limited.sides_changed()
 
     def _release(self, X: Array, side: Array) -> bool:
         """Free the resting joints that left their stops; whether any did."""
@@ -297,6 +341,7 @@ class Stops:
         if not left.any():
             return False
         side[left] = 0
+        self.limited.sides_changed()
         return True
 
     def _earliest(self, X0: Array, X1: Array, hits: Array, h: float) -> tuple[float, int, int]:
@@ -390,6 +435,7 @@ class Stops:
         for j in resting:
             v[j] = 0.0
             side[j] = direction[j]
+        self.limited.sides_changed()
         x[:n], x[n : 2 * n] = q, v
         return x
 
