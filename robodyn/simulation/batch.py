@@ -24,24 +24,44 @@ from robodyn.actuators.plant import Plant, plant_kernels
 from robodyn.checks import MAX_INPUT, check_arm, check_path, check_time
 from robodyn.errors import InputError, RobodynError
 from robodyn.simulation import integrators
-from robodyn.simulation.closed_loop import close_loop, controller_period
-from robodyn.simulation.record import Trajectory, checked_arrays, is_empty, write_npz
+from robodyn.simulation.closed_loop import close_loop, controller_period, sensed
+from robodyn.simulation.record import (
+    REALISTIC,
+    Trajectory,
+    checked_arrays,
+    is_empty,
+    write_npz,
+)
 from robodyn.simulation.simulate import (
     checked_actuator_state0,
     checked_disturbance,
     hold_steps,
+    limited_system,
     plant_system,
     step_count,
 )
+from robodyn.simulation.stops import Limited, Stops
 from robodyn.simulation.system import Disturbance, Rows
 
 if TYPE_CHECKING:
+    from robodyn.limits import Limits
     from robodyn.manipulator import Manipulator
 
 Array = NDArray[np.float64]
 #: Most values a batch may record (B runs x N samples x its columns): 4 GB of float64.
 MAX_BATCH_VALUES = 500_000_000
-_KEYS = ("t", "q", "qd", "qdd", "tau", "energy", "u", "actuator_state", "controller_state")
+_KEYS = (
+    "t",
+    "q",
+    "qd",
+    "qdd",
+    "tau",
+    "energy",
+    "u",
+    "actuator_state",
+    "controller_state",
+    *REALISTIC,
+)
 
 
 @dataclass
@@ -57,6 +77,8 @@ class BatchTrajectory:
         robot, joint_names: as in :class:`Trajectory`.
         u: the inputs, shape (B, N, n) (tau for an arm); actuator_state (B, N, k) and
             controller_state (B, N, c) with their names, as in :class:`Trajectory`.
+        tau_command, limit_torque, q_measured: shape (B, N, n), as in :class:`Trajectory`
+            (defaults tau, zeros, q).
     """
 
     t: Array
@@ -73,6 +95,9 @@ class BatchTrajectory:
     actuator_state_names: list[str] = field(default_factory=list)
     controller_state: Array = field(default_factory=lambda: np.zeros((0, 0, 0)))
     controller_state_names: list[str] = field(default_factory=list)
+    tau_command: Array = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    limit_torque: Array = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    q_measured: Array = field(default_factory=lambda: np.zeros((0, 0, 0)))
 
     def __post_init__(self) -> None:
         """Check the arrays, names and failed runs by the rules of :meth:`load` (float64 arrays
@@ -93,6 +118,9 @@ class BatchTrajectory:
         out.setdefault("u", np.array(out["tau"]))
         out.setdefault("actuator_state", np.zeros((B, N, len(out["actuator_state_names"]))))
         out.setdefault("controller_state", np.zeros((B, N, len(out["controller_state_names"]))))
+        out.setdefault("tau_command", out["tau"])
+        out.setdefault("limit_torque", np.zeros_like(out["tau"]))
+        out.setdefault("q_measured", out["q"])
         for key, value in out.items():
             setattr(self, key, value)
 
@@ -149,6 +177,9 @@ class BatchTrajectory:
             actuator_state_names=list(self.actuator_state_names),
             controller_state=self.controller_state[b],
             controller_state_names=list(self.controller_state_names),
+            tau_command=self.tau_command[b],
+            limit_torque=self.limit_torque[b],
+            q_measured=self.q_measured[b],
         )
 
     def save(self, path: str | Path) -> Path:
@@ -252,6 +283,8 @@ def simulate_batch(
     actuator_state0: ArrayLike | None = None,
     *,
     disturbance: Disturbance | None = None,
+    limits: Limits | None = None,
+    sensor: Any = None,
 ) -> BatchTrajectory:
     """B runs of ``arm`` (or a plant) from the rows of Q0, QD0 (shape (B, n)) for ``duration``
     [s], RK4 with step dt [s], as :func:`rd.simulate` runs each row.
@@ -265,10 +298,17 @@ def simulate_batch(
             every stage or sampled every control_dt seconds (or its own ``period``).
         actuator_state0: a plant's initial actuator states, (k,) for every run or (B, k).
         disturbance: ``tau_d(t) -> (n,) or (B, n)`` added to the joint torques.
+        limits: :class:`rd.Limits` for every run, as for :func:`rd.simulate` (torques clipped,
+            joints stopped; ``batch.tau_command``, ``batch.limit_torque``). An impact in one
+            run splits the step of all runs there (each row stays an RK4 solution).
+        sensor: :class:`rd.Sensor` for every run (sampled control), with independent noise
+            per run; what each saw in ``batch.q_measured``.
 
     Raises:
         InputError: bad arguments (shapes, times, B = 0, a batch too large to record, a
-            controller that is no callable or returns the wrong shape at t = 0).
+            controller that is no callable or returns the wrong shape at t = 0, limits not an
+            rd.Limits or a run starting beyond a stop, a sensor not an rd.Sensor or on
+            continuous control).
     """
     check_arm(arm, "simulate_batch", plants=True)
     Q = arm.joints.rows(Q0, "Q0")
@@ -289,7 +329,9 @@ def simulate_batch(
     one, _ = plant_system(arm, None, None)
     system = Rows(one, push)
     Z0 = _actuator_states(arm, actuator_state0, B)
-    width = 5 * arm.n + Z0.shape[1] + 1 + int(getattr(controller, "state_size", 0) or 0)
+    # q, qd, qdd, tau, u, limit_torque; with limits tau_command, with a sensor q_measured
+    extra = int(limits is not None) + int(sensor is not None)
+    width = (6 + extra) * arm.n + Z0.shape[1] + 1 + int(getattr(controller, "state_size", 0) or 0)
     if B * (steps + 1) * width > MAX_BATCH_VALUES:
         raise InputError(
             f"{B} runs x {steps + 1} samples x {width} values exceed the {MAX_BATCH_VALUES:.0e} "
@@ -298,12 +340,31 @@ def simulate_batch(
             expected=f"B * N * {width} <= {MAX_BATCH_VALUES:.0e}",
             got=f"{B * (steps + 1) * width:.3g}",
         )
+    limited, stops = limited_system(system, limits, dt, rows=B)
+    X0 = np.hstack([Q, QD, Z0])
+    if stops is not None:
+        stops.check_start(X0)
     runs = _Runs(B, arm.n)
-    loop = close_loop(system, controller, np.hstack([Q, QD, Z0]), hold, batch=runs)
+    loop = close_loop(limited or system, controller, X0, hold, batch=runs)
+    loop, reading = sensed(loop, sensor, dt, steps, rows=B)
     t, X, U, XD = integrators.rk4(
-        loop.system, loop.x0, steps, dt, loop.law, hold, False, loop.update, runs.guard(system)
+        loop.system,
+        loop.x0,
+        steps,
+        dt,
+        loop.law,
+        hold,
+        False,
+        loop.update,
+        runs.guard(system),
+        events=stops,
     )
-    return _record(arm, system, loop.m, loop.state_names, runs, t, X, U, XD)
+    batch = _record(arm, system, loop.m, loop.state_names, runs, t, X, U, XD, limited)
+    if stops is not None and limits is not None:
+        batch.limit_torque = _reactions(arm, push, limits, stops, runs, t, X, U, loop.m)
+    if reading is not None and hold is not None:  # a sensor needs sampled control
+        batch.q_measured = reading.measured(np.arange(len(t)) // hold)
+    return batch
 
 
 def _actuator_states(arm: Any, value: ArrayLike | None, B: int) -> Array:
@@ -430,11 +491,14 @@ def _record(
     X: Array,
     U: Array,
     XD: Array,
+    limited: Limited | None = None,
 ) -> BatchTrajectory:
-    """The BatchTrajectory of the samples (N, B, ...) of the integrator."""
+    """The BatchTrajectory of the samples (N, B, ...) of the integrator (the applied inputs
+    clipped by ``limited``, the commands in tau_command)."""
     n, S = arm.n, system.state_size
     states = np.transpose(X, (1, 0, 2))  # (B, N, columns)
-    inputs = np.ascontiguousarray(np.transpose(U, (1, 0, 2))[:, :, :m])
+    command = np.ascontiguousarray(np.transpose(U, (1, 0, 2))[:, :, :m])
+    inputs = command if limited is None else limited.applied(command)
     qdd = np.nan_to_num(np.transpose(XD[:, :, n : 2 * n], (1, 0, 2)))
     Q, QD = states[:, :, :n].copy(), states[:, :, n : 2 * n].copy()
     Z = states[:, :, 2 * n : S].copy()
@@ -444,6 +508,7 @@ def _record(
     else:  # the integrator's samples (a failed run may hold NaN): the unchecked form
         joint_torques_of = plant_kernels(plant).joint_torques_of
         tau = np.array([joint_torques_of(qd, z, u) for qd, z, u in zip(QD, Z, inputs)])
+    extra = {} if limited is None else {"tau_command": command if plant is None else tau}
     return BatchTrajectory(
         t,
         Q,
@@ -459,4 +524,42 @@ def _record(
         actuator_state_names=[] if plant is None else list(plant.actuator_state_names),
         controller_state=states[:, :, S:].copy(),
         controller_state_names=names,
+        **extra,
     )
+
+
+def _reactions(
+    arm: Any,
+    push: Disturbance | None,
+    limits: Limits,
+    stops: Stops,
+    runs: _Runs,
+    t: Array,
+    X: Array,
+    U: Array,
+    m: int,
+) -> Array:
+    """The stops' reactions (B, N, n) at the samples where a run rests on a stop, each as
+    :func:`rd.simulate` records that run's (its own disturbance row); zero for a failed run
+    from its failure on (its held state is no motion)."""
+    sides = stops.sides(len(t))  # (B, N, n)
+    B, N, n = sides.shape
+    out = np.zeros((B, N, n))
+    S = arm.n * 2 + int(getattr(arm, "k", 0))
+    one, _ = plant_system(arm, None, None)
+    for b in map(int, np.flatnonzero(sides.any(axis=(1, 2)))):
+        failure = runs.failed.get(b)
+        end = N if failure is None else int(np.searchsorted(t, [failure[0]], "right")[0])
+        resting = np.flatnonzero(sides[b, :end].any(axis=1))
+        if not resting.size:
+            continue
+        row_push = None if push is None else _row_of(push, b, B, n)
+        limited = Limited(Rows(one, row_push), limits, rows=1)
+        for k in resting:
+            out[b, k] = limited.reaction(t[k], X[k, b, :S], U[k, b, :m], sides[b, k])
+    return out
+
+
+def _row_of(push: Disturbance, b: int, B: int, n: int) -> Disturbance:
+    """Run b's disturbance, (n,), of a batch's ``push(t) -> (n,) or (B, n)``."""
+    return lambda t: np.broadcast_to(push(t), (B, n))[b]
