@@ -120,7 +120,7 @@ def simulate(
         )
     traj = record(arm, system, loop, t, X, U, XD, limited, stops)
     if reading is not None:
-        traj.q_measured = reading.measured(np.arange(len(t)) // hold)
+        traj.q_measured = reading.measured(np.arange(len(t)) // (hold or 1))
     return traj
 
 
