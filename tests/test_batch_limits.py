@@ -267,3 +267,16 @@ def test_a_plant_batch_with_stops_is_its_single_runs():
         np.testing.assert_allclose(batch[b].limit_torque, single.limit_torque, rtol=0, atol=1e-7)
         np.testing.assert_array_equal(batch[b].tau_command, batch[b].tau)  # a plant's
         assert single.limit_torque[-1, 1] > 0.0  # resting on h = 0 at the end
+
+
+def test_many_rows_hitting_their_stops_in_one_step_each_bounce_as_alone(cylindrical):
+    # 40 runs landing within the same step: each impact splits the step of all rows, so the
+    # step holds 40 impacts; every run must still bounce with its restitution
+    arm, B = cylindrical, 40
+    limits = rd.Limits.from_arm(arm, restitution=0.5)
+    Q = np.tile([0.0, 0.3, 0.5], (B, 1))
+    Q[:, 1] += np.linspace(0.0, 1e-3, B)
+    batch = rd.simulate_batch(arm, Q, np.zeros((B, 3)), 0.4, 1e-2, limits=limits)
+    for b in range(B):
+        single = rd.simulate(arm, Q[b], np.zeros(3), 0.4, 1e-2, limits=limits)
+        np.testing.assert_allclose(batch[b].q, single.q, rtol=0, atol=1e-9)

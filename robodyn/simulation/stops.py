@@ -263,7 +263,7 @@ class Stops:
                 self._record(round((t + h) / self.dt))
             return after
         t0, rest = t, h
-        for _ in range(MAX_EVENTS):
+        for _ in range(MAX_EVENTS * len(X1)):  # per run: a batch's rows may all hit
             fraction, row, joint = self._earliest(X0, X1, hits, rest)
             s = self._refine(t0, X0, X1, rest, fraction, row, joint, step, one)
             Xe = np.array(np.atleast_2d(step(t0, X0[0] if one else X0, s * rest)))
