@@ -46,20 +46,12 @@ def test_every_row_of_a_batch_with_stops_is_its_single_run(cylindrical, restitut
         np.testing.assert_allclose(row.tau, single.tau, rtol=0, atol=1e-9)
         np.testing.assert_allclose(row.limit_torque, single.limit_torque, rtol=0, atol=1e-9)
         np.testing.assert_array_equal(row.tau_command, single.tau_command)
-        assert ((row.q >= arm_lower(limits)) & (row.q <= arm_upper(limits))).all()
+        assert ((row.q >= limits.lower) & (row.q <= limits.upper)).all()
     h, hd = batch.q[:, :, 1], batch.qd[:, :, 1]
     assert h[0, -1] == h[1, -1] == 0.0 if restitution == 0 else h[:2].min() < 0.01  # landed
     assert (hd[:2] > 0).any() == (restitution > 0)  # and bounced if they may
     assert h[2].min() > 0.6 and h[3].max() < 2.0  # row 2 never touches; row 3 leaves the top
     assert not batch.limit_torque[2].any() and not batch.limit_torque[3].any()
-
-
-def arm_lower(limits: rd.Limits) -> np.ndarray:
-    return np.asarray(limits.lower)
-
-
-def arm_upper(limits: rd.Limits) -> np.ndarray:
-    return np.asarray(limits.upper)
 
 
 def test_a_row_resting_on_its_stop_carries_the_weight(cylindrical):
