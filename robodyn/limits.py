@@ -13,7 +13,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_scalar
+from robodyn.checks import (
+    MAX_INPUT,
+    as_float_array,
+    check_arm,
+    check_bool,
+    check_int,
+    check_scalar,
+)
 from robodyn.errors import InputError
 
 Array = NDArray[np.float64]
@@ -87,6 +94,7 @@ class Limits:
             InputError: a per-joint value of another length, lower >= upper at a joint, or an
                 effort limit on a plant.
         """
+        n, plant = check_int(n, "n", 1), check_bool(plant, "plant")
         out = []
         for name in ("lower", "upper", "effort"):
             value = getattr(self, name)

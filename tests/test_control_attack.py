@@ -179,12 +179,6 @@ def test_cli_slotine_li_with_control_dt_adapts(capsys):
     assert float(line.split("=")[1].split()[0]) > 0.05
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="simulate_batch's guard asks the bare plant why a run with a controller state "
-    "diverged (Rows.failure -> Pinocchio ValueError on the [q; qd; z] row); robodyn/simulation",
-)
 def test_a_sampled_adaptive_batch_that_diverges_stops_with_a_robodyn_error(elbow):
     """Euler steps of 5 ms with Gamma = 10 from an offset start diverge (a discrete
     adaptation too stiff for its period): the batch must say so, as rd.simulate does."""
@@ -196,7 +190,8 @@ def test_a_sampled_adaptive_batch_that_diverges_stops_with_a_robodyn_error(elbow
         rd.simulate(true, [0.1, -0.1], np.zeros(2), 0.3, controller=law)
     Q0 = np.array([[0.1, -0.1], [0.0, 0.0]])
     traj = rd.simulate_batch(true, Q0, np.zeros_like(Q0), 0.3, controller=law)
-    assert not np.isfinite(traj.q).all() or len(traj.t) < 301
+    assert 0 in traj.failed  # the run that diverges alone stops in the batch too, saying why
+    assert "diverged" in traj.failed[0][1] or "singular" in traj.failed[0][1]
 
 
 def test_cli_a_demo_law_that_diverges_says_what_to_change(capsys):
@@ -218,13 +213,6 @@ def test_slotine_li_initial_state_checks_the_start_s_shape(elbow):
         law.initial_state(np.zeros((2, 2)), np.zeros((2, 2)))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=rd.SimulationError,
-    reason="Voltage hands a stateless torque law stacked states in simulate_batch on a plant "
-    "of inductive motors, then wants one torque (robodyn/control/voltage.py; ComputedTorque "
-    "too)",
-)
 def test_passivity_in_volts_runs_in_a_batch_on_dc_motors():
     from robodyn.actuators import DCMotor
 
@@ -236,3 +224,13 @@ def test_passivity_in_volts_runs_in_a_batch_on_dc_motors():
     batch = rd.simulate_batch(plant, Q0, np.zeros_like(Q0), 0.05, controller=law)
     alone = rd.simulate(plant, Q0[1], np.zeros(2), 0.05, controller=law)
     np.testing.assert_allclose(batch.q[1], alone.q, rtol=1e-9, atol=1e-12)
+
+
+def test_a_controller_with_state_sampled_by_control_dt_alone_is_refused(elbow):
+    """Its default update is z + period zdot: without a period z would never move."""
+    law = rd.control.PID(elbow, [0.3, 0.2], 100.0, 50.0, 20.0)
+    with pytest.raises(InputError, match="period"):
+        rd.simulate(elbow, [0, 0], [0, 0], 0.1, controller=law, control_dt=5e-3)
+    sampled = rd.control.PID(elbow, [0.3, 0.2], 100.0, 50.0, 20.0, period=5e-3)
+    traj = rd.simulate(elbow, [0, 0], [0, 0], 0.1, controller=sampled)
+    assert np.abs(traj.controller_state[-1]).min() > 0.0  # the integral moved

@@ -320,6 +320,7 @@ def _controller_calls() -> dict[str, Call]:
     calls["SlotineLi.evaluate"] = Call(_SLOTINE.evaluate, 4)
     calls["SlotineLi.lyapunov"] = Call(_SLOTINE.lyapunov, 5)
     calls["SlotineLi.consistent"] = Call(_SLOTINE.consistent, 1)
+    calls["SlotineLi.payload_mass"] = Call(_SLOTINE.payload_mass, 1)
     calls["control.Robust"] = Call(
         lambda *a: rd.control.Robust(_ELBOW, *a[:4], boundary_layer=a[4]), 5
     )
@@ -419,6 +420,27 @@ def _simulation_calls() -> dict[str, Call]:
             2,
         ),
         "simulate_batch": Call(lambda *a: rd.simulate_batch(_ELBOW, *a), 6),
+        "Limits": Call(rd.Limits, 4),
+        "Limits.from_arm": Call(rd.Limits.from_arm, 2),
+        "Limits.check": Call(lambda n, p: rd.Limits(upper=[1.0, 2.0]).check(n, p), 2),
+        "simulate(limits)": Call(
+            lambda q0, qd0, lim: rd.simulate(_ELBOW, q0, qd0, 0.01, limits=lim), 3
+        ),
+        "Sensor": Call(rd.Sensor, 4),
+        "Sensor.quantize": Call(rd.Sensor(resolution=1e-3).quantize, 1),
+        "Sensor.reading": Call(rd.Sensor(noise=0.1).reading, 4),
+        "simulate(sensor)": Call(
+            lambda q0, cdt, sensor: rd.simulate(
+                _ELBOW,
+                q0,
+                [0, 0],
+                0.01,
+                controller=_CONTROLLERS["PD"],
+                control_dt=cdt,
+                sensor=sensor,
+            ),
+            3,
+        ),
         "simulate_batch(stacked)": Call(
             lambda Q0, QD0: rd.simulate_batch(_ELBOW, Q0, QD0, 0.01), 2, stacked(2)
         ),

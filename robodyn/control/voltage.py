@@ -100,10 +100,27 @@ class Voltage(Controller):
             SimulationError: the torque law returned anything else (it names the time).
         """
         tau = self.torque_controller(t, q, qd)
+        if np.ndim(q) == 2:  # stacked runs (a batch): one row of torques per run
+            return self._inputs_rows(t, q, qd, tau)
         try:
             return self._check(tau, "torque law output")
         except InputError as err:
             raise self._bad_torques(t, q, qd, tau, err) from err
+
+    def _inputs_rows(self, t: float, q: Any, qd: Any, tau: Any) -> Array:
+        """Stacked torques (B, n) of stacked states q (B, n), checked row by row."""
+        rows = np.asarray(q).shape[0]
+        try:
+            out = as_float_array(tau, "torque law output")
+        except InputError as err:
+            raise self._bad_torques(t, q, qd, tau, err) from err
+        if out.shape != (rows, self.plant.n) or not np.isfinite(out).all():
+            got = f"shape {out.shape}" if out.shape != (rows, self.plant.n) else "NaN or inf"
+            err = InputError(
+                f"torque law output: {got}", argument="tau", expected="(B, n)", got=got
+            )
+            raise self._bad_torques(t, q, qd, tau, err)
+        return np.asarray(out, dtype=np.float64)
 
     def _bad_torques(self, t: float, q: Any, qd: Any, tau: Any, err: InputError) -> Exception:
         got = "None" if tau is None else err.got

@@ -135,6 +135,17 @@ def close_loop(
         law = batch.law(controller, m) if batch is not None else controller_law(controller, m, name)
         return Loop(system, law, None, hold, x0, m, [])
     names = layout.names if layout else []
+    if hold is not None and k and layout is not None and layout.period is None:
+        name = type(controller).__name__
+        raise InputError(
+            f"{name} has a state of its own and no period: sampled by control_dt alone, its "
+            f"update (z + period * zdot) would never move z. Give the controller its period "
+            f"(e.g. {name}(..., period=control_dt), or set controller.period) and leave "
+            "control_dt out, or run it continuously (control_dt=None)",
+            argument="control_dt",
+            expected="None, with a controller that has state and no period",
+            got="a number",
+        )
     z0 = _initial_states(controller, x0, n, k)
     loop_system = ClosedLoop(system, k) if k else system
     evaluate = _evaluator(controller, n, S, uses_s, sampled=hold is not None)

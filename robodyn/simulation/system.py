@@ -114,7 +114,7 @@ class ArmSystem:
     def failure(self, t: float, x: Array) -> str:
         """ "M(q) is singular" if it is at x, else that the state diverged."""
         n = self.n
-        if not all_finite(self.acceleration(x[:n].copy(), x[n:].copy(), np.zeros(n))):
+        if not all_finite(self.acceleration(x[:n].copy(), x[n : 2 * n].copy(), np.zeros(n))):
             return "M(q) is singular"
         return "the state diverged (NaN, infinity, or a step the integrator could not take)"
 
