@@ -116,10 +116,10 @@ class Voltage(Controller):
             raise self._bad_torques(t, q, qd, tau, err) from err
         if out.shape != (rows, self.plant.n) or not np.isfinite(out).all():
             got = f"shape {out.shape}" if out.shape != (rows, self.plant.n) else "NaN or inf"
-            err = InputError(
+            refused = InputError(
                 f"torque law output: {got}", argument="tau", expected="(B, n)", got=got
             )
-            raise self._bad_torques(t, q, qd, tau, err)
+            raise self._bad_torques(t, q, qd, tau, refused)
         return np.asarray(out, dtype=np.float64)
 
     def _bad_torques(self, t: float, q: Any, qd: Any, tau: Any, err: InputError) -> Exception:
