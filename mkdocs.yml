@@ -14,6 +14,7 @@ nav:
   - Simulation: simulation.md
   - Controllers with memory: controllers.md
   - Control: control.md
+  - Realistic runs: realistic.md
   - Task space: taskspace.md
   - Actuators: actuators.md
   - Symbolic derivation: symbolic.md

@@ -59,6 +59,18 @@ def _integrates(out: str, folder: Path) -> None:
     assert (folder / "elbow_pid.png").stat().st_size > 10_000
 
 
+def _realistic(out: str, folder: Path) -> None:
+    # the applied torque never exceeds the effort though the command does; the realistic run
+    # tracks worse than the ideal one, and the error grows as the encoder coarsens
+    assert _number(r"largest applied \|tau\| / effort: (\S+)", out) <= 1.0
+    assert _number(r"largest commanded \|tau\| / effort: (\S+)", out) > 1.0
+    ideal = _number(r"ideal run, largest tracking error: (\S+) rad", out)
+    assert _number(r"14-bit encoder, largest tracking error: (\S+) rad", out) > ideal
+    errors = [float(m) for m in re.findall(r"^\| \d+ \| \S+ \| (\S+) \|", out, re.M)]
+    assert len(errors) == 5 and errors[-1] > errors[-2] > errors[0]
+    assert (folder / "ur5_realistic.png").stat().st_size > 10_000
+
+
 #: what each example's output must show (the physics it demonstrates), by script name
 EXPECTATIONS = {
     "elbow_motors": _drives,
@@ -66,6 +78,7 @@ EXPECTATIONS = {
     "ur5_properties": _holds,
     "panda_identification": _identifies,
     "elbow_pid": _integrates,
+    "ur5_realistic": _realistic,
 }
 
 
