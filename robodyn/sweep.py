@@ -25,10 +25,12 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from robodyn.checks import check_bool, check_int, check_scalar
 from robodyn.errors import InputError, RobodynError
 from robodyn.optional import require
+from robodyn.sensor import MAX_DELAY
 
 #: The seconds of work one Dask task should carry at least.
 TASK_SECONDS = 1.0
@@ -256,6 +258,29 @@ CONTROLLERS = ("computed-torque", "pd-gravity", "pd", "passivity", "slotine-li",
 PASSIVITY = ("passivity", "slotine-li", "robust")
 #: The robust law's boundary layer [rad/s] (as ``robodyn simulate --controller robust``).
 BOUNDARY_LAYER = 0.1
+#: The control sample [s] of a sweep point with a sensor (1 kHz, the simulation's step).
+SAMPLE = 1e-3
+#: Most bits of an encoder (a step of 2 pi / 2**32 rad is 1.5 nrad).
+MAX_BITS = 32
+
+
+def encoder_resolution(arm: Any, bits: Any) -> NDArray[np.float64]:
+    """The step [rad or m] of a ``bits``-bit encoder on each joint of ``arm``, shape (n,):
+    2 pi / 2**bits for an angle (revolute, continuous), the joint's travel
+    (upper - lower) / 2**bits for a prismatic joint with finite URDF limits, else
+    1 m / 2**bits.
+
+    Raises:
+        InputError: bits not an integer in [1, MAX_BITS].
+    """
+    from robodyn.limits import Limits
+
+    counts = 2.0 ** check_int(bits, "encoder_bits", 1, MAX_BITS)
+    stops = Limits.from_arm(arm)
+    lower, upper, _ = stops.check(arm.n, plant=getattr(arm, "actuators", None) is not None)
+    travel = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
+    prismatic = np.array([kind == "prismatic" for kind in arm.joints.types])
+    return np.where(prismatic, travel, 2 * np.pi) / counts
 
 
 def check_controller(controller: Any, Kp: float, Kv: float, gamma: float, flag: str = "") -> str:
@@ -302,10 +327,19 @@ def robustness(
     payload: float,
     duration: float = 2.0,
     gamma: float = 10.0,
+    encoder_bits: int | None = None,
+    delay: int = 0,
+    limits: bool = False,
 ) -> dict[str, float]:
     """Tracking of a controller designed on the nominal ``robot`` while the simulated arm
-    carries ``payload`` [kg] at its tool: RMS and peak joint error [rad or m] along the
-    demonstration quintic (arriving at 3/4 of ``duration`` [s]), and peak torque [N m or N].
+    carries ``payload`` [kg] at its tool: RMS and peak joint error [rad or m] of the true q
+    along the demonstration quintic (arriving at 3/4 of ``duration`` [s]), and peak applied
+    torque [N m or N].
+
+    ``encoder_bits`` (an int in [1, 32], see :func:`encoder_resolution`) or ``delay`` (control
+    samples, >= 0) put an ``rd.Sensor`` between the arm and the controller, sampled every
+    SAMPLE [s]; ``limits`` runs under ``rd.Limits.from_arm(nominal)`` (its stops and efforts)
+    and adds ``saturated``, the share of samples whose command was clipped.
 
     ``controller`` is one of CONTROLLERS. Kp [1/s^2] and Kv [1/s] are computed torque's
     acceleration gains (PD and PD plus gravity take them as they are); the passivity family
@@ -344,7 +378,24 @@ def robustness(
             law = rd.control.Robust(
                 nominal, reference, Lambda, Kd, rho, boundary_layer=BOUNDARY_LAYER
             )
-    traj = rd.simulate(actual, q0, np.zeros(nominal.n), duration, controller=law)
+    sensor, control_dt = None, None
+    delay = check_int(delay, "delay", 0, MAX_DELAY)
+    if encoder_bits is not None or delay:
+        resolution = None if encoder_bits is None else encoder_resolution(nominal, encoder_bits)
+        sensor, control_dt = rd.Sensor(resolution, delay=delay), SAMPLE
+        if isinstance(law, rd.control.Controller) and law.state_size:
+            law.period = SAMPLE  # its sampled update steps by its own period
+    bounds = rd.Limits.from_arm(nominal) if check_bool(limits, "limits") else None
+    traj = rd.simulate(
+        actual,
+        q0,
+        np.zeros(nominal.n),
+        duration,
+        controller=law,
+        control_dt=control_dt,
+        limits=bounds,
+        sensor=sensor,
+    )
     desired = np.array([reference(t)[0] for t in traj.t])
     error = traj.q - desired
     metrics = {
@@ -352,6 +403,8 @@ def robustness(
         "peak_error": float(np.abs(error).max()),
         "peak_torque": float(np.abs(traj.tau).max()),
     }
+    if bounds is not None:
+        metrics["saturated"] = float(np.mean((traj.tau != traj.tau_command).any(axis=1)))
     if controller == "slotine-li":
         metrics["estimated_payload"] = float(law.payload_mass(traj.controller_state[-1]))
     return metrics

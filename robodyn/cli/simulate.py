@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from robodyn.actuators import Plant, actuated
 from robodyn.actuators.spec import load_spec, toml_reader
-from robodyn.checks import check_path, check_scalar, check_time
+from robodyn.checks import check_int, check_path, check_scalar, check_time
 from robodyn.cli.common import (
     EXIT_OK,
     add_arm,
@@ -29,9 +31,12 @@ from robodyn.control import (
     Voltage,
     demo_controller,
 )
-from robodyn.errors import SimulationError
+from robodyn.errors import InputError, SimulationError
+from robodyn.limits import Limits
 from robodyn.manipulator import Manipulator
+from robodyn.sensor import MAX_DELAY, Sensor
 from robodyn.simulation import Trajectory, simulate
+from robodyn.sweep import MAX_BITS, encoder_resolution
 from robodyn.trajectory import default_goal
 from robodyn.viz.plotting import check_image_path
 
@@ -101,6 +106,31 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         help="drive the joints with actuators from a spec file (DC motors, hydraulics; see the "
         "README): the controller's torques become voltages",
     )
+    real = sim.add_argument_group(
+        "realistic runs",
+        "the URDF's joint stops and effort limits, and a sensor between the arm and the "
+        "controller (any sensor flag samples the control law: every --dt unless --control-dt)",
+    )
+    real.add_argument(
+        "--limits",
+        action="store_true",
+        help="joint stops at the URDF's position limits, torques clipped to its efforts",
+    )
+    real.add_argument(
+        "--restitution",
+        metavar="E",
+        help="with --limits: the stops' restitution in [0, 1] (0, the default: a joint stays)",
+    )
+    real.add_argument(
+        "--encoder-bits",
+        metavar="B",
+        help="encoders of B bits (1..32): 2 pi / 2**B rad per step (prismatic: travel / 2**B)",
+    )
+    real.add_argument(
+        "--noise", metavar="S", help="Gaussian measurement noise, standard deviation [rad or m]"
+    )
+    real.add_argument("--delay", metavar="K", help="the controller sees q K samples old")
+    real.add_argument("--seed", metavar="N", help="with --noise: the noise's seed (default 0)")
     sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory (.npz)")
     sim.add_argument("--csv", metavar="RUN.csv", help="write the trajectory as CSV")
     sim.add_argument("--plot", metavar="RUN.png", help="plot q, tau and energy to a PNG")
@@ -132,10 +162,14 @@ def run(args: argparse.Namespace) -> int:
     system: Manipulator | Plant = arm
     if motors is not None:
         system = actuated(arm, load_spec(motors, arm.joint_names))
+    limits, sensor = realism(args, system)
+    control_dt = args.control_dt
+    if sensor is not None and control_dt is None:
+        control_dt = args.dt  # a sensor needs sampled control
     controller, reference, what = demo_controller(system, args.controller, q0, q1, args.duration)
     law = controller
-    if args.control_dt is not None and isinstance(law, Controller) and law.state_size:
-        law.period = args.control_dt  # its sampled update steps by its own period
+    if control_dt is not None and isinstance(law, Controller) and law.state_size:
+        law.period = control_dt  # its sampled update steps by its own period
     if isinstance(system, Plant) and controller is not None:
         controller, what = Voltage(system, controller), f"{what}, in volts ({system!r})"
     simulated = system
@@ -151,9 +185,11 @@ def run(args: argparse.Namespace) -> int:
             args.duration,
             dt=args.dt,
             controller=controller,
-            control_dt=args.control_dt,
+            control_dt=control_dt,
             method=args.method,
             progress=args.progress and sys.stderr.isatty(),
+            limits=limits,
+            sensor=sensor,
         )
     except SimulationError as err:
         if args.controller not in ("passivity", "slotine-li", "robust"):
@@ -168,6 +204,8 @@ def run(args: argparse.Namespace) -> int:
         ) from err
     wall = time.perf_counter() - start
     steps = len(traj) - 1
+    if sensor is not None and args.control_dt is None:
+        what = f"{what}, sampled every step (control_dt = dt: a sensor needs sampled control)"
     print(f"{arm.name}: {steps} steps of {traj.t[1] - traj.t[0]:g} s ({args.method}), {what}")
     print(format_array("q0", q0))
     if controller is not None:
@@ -183,6 +221,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'estimated mass':<16}= {estimate:.4g} kg of payload (true {payload:g} kg)")
     print(f"{'energy':<16}= {traj.energy[0]:.6g} J -> {traj.energy[-1]:.6g} J")
     print(f"{'wall time':<16}= {wall:.3g} s ({wall / steps * 1e6:.1f} us per step)")
+    for line in realism_summary(traj, limits, sensor, arm.joint_names):
+        print(line)
     currents = None
     if isinstance(system, Plant):
         currents = system.motor_currents(traj.qd, traj.actuator_state, traj.u)
@@ -197,6 +237,107 @@ def run(args: argparse.Namespace) -> int:
     if args.html is not None:
         write_arm_page(arm, args.html, traj, target_path(controller, traj))
     return EXIT_OK
+
+
+def number(text: str) -> int | float | str:
+    """A flag's text as an int, else a float, else the text itself (for a robodyn check to
+    refuse in one line, where argparse's ``type=`` would print its usage)."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def realism(args: argparse.Namespace, system: Manipulator | Plant) -> tuple[Limits | None, Any]:
+    """The run's ``rd.Limits`` (--limits, --restitution) and ``rd.Sensor`` (--encoder-bits,
+    --noise, --delay, --seed), None where not asked.
+
+    Raises:
+        InputError: a bad value, or --restitution without --limits, --seed without --noise.
+    """
+    if args.restitution is not None and not args.limits:
+        raise InputError(
+            "--restitution is the stops' restitution: give --limits too",
+            argument="--restitution",
+            expected="--limits --restitution E",
+            got=f"--restitution {args.restitution}",
+        )
+    if args.seed is not None and args.noise is None:
+        raise InputError(
+            "--seed seeds the measurement noise: give --noise S too",
+            argument="--seed",
+            expected="--noise S --seed N",
+            got=f"--seed {args.seed}",
+        )
+    limits = None
+    if args.limits:
+        e = 0.0 if args.restitution is None else number(args.restitution)
+        e = check_scalar(e, "--restitution", minimum=0.0, maximum=1.0, what="restitution")
+        limits = Limits.from_arm(system, restitution=e)
+    given = (args.encoder_bits, args.noise, args.delay)
+    if all(value is None for value in given):
+        return limits, None
+    arm = system.arm if isinstance(system, Plant) else system
+    resolution: float | NDArray[np.float64] | None = None
+    noise = None
+    if args.encoder_bits is not None:
+        bits = check_int(number(args.encoder_bits), "--encoder-bits", 1, MAX_BITS)
+        steps = encoder_resolution(arm, bits)
+        resolution = float(steps[0]) if (steps == steps[0]).all() else steps  # a shorter repr
+    if args.noise is not None:
+        noise = check_scalar(
+            number(args.noise), "--noise", minimum=0.0, what="standard deviation [rad or m]"
+        )
+    delay = 0 if args.delay is None else check_int(number(args.delay), "--delay", 0, MAX_DELAY)
+    seed = 0 if args.seed is None else check_int(number(args.seed), "--seed", 0, 2**63 - 1)
+    return limits, Sensor(resolution, noise, delay, seed)
+
+
+def realism_summary(
+    traj: Trajectory, limits: Limits | None, sensor: Any, names: list[str]
+) -> list[str]:
+    """The summary's lines on the limits (saturated share and peak command over effort, the
+    stop contacts per joint) and the sensor (its settings, the largest measurement error)."""
+    lines = []
+    if limits is not None:
+        _, _, effort = limits.check(traj.q.shape[1])
+        if np.isfinite(effort).any():
+            saturated = (traj.tau != traj.tau_command).any(axis=1)
+            ratio = np.abs(traj.tau_command) / effort  # 0 where effort is infinite
+            j = int(np.unravel_index(np.argmax(ratio), ratio.shape)[1])
+            lines.append(
+                f"{'saturated':<16}= {saturated.mean():.1%} of samples (peak |tau_command| / "
+                f"effort = {ratio.max():.3g}, at {names[j]})"
+            )
+        resting = (traj.limit_torque != 0).sum(axis=0)
+        bounces = impacts(traj, limits)
+        touched = [
+            f"{name} {rest} samples resting, {hits} impacts"
+            for name, rest, hits in zip(names, resting.tolist(), bounces.tolist())
+            if rest or hits
+        ]
+        lines.append(f"{'stop contacts':<16}= {'; '.join(touched) or 'none'}")
+    if sensor is not None:
+        lines.append(f"{'sensor':<16}= {sensor!r}")
+        error = np.abs(traj.q_measured - traj.q).max()
+        lines.append(f"{'sensor error':<16}= {error:.3g} (max |q_measured - q|)")
+    return lines
+
+
+def impacts(traj: Trajectory, limits: Limits) -> NDArray[np.int64]:
+    """Per joint, the sample intervals in which it struck a stop and left it again (a
+    bounce): its velocity turned from into a stop to away from it, and the stop lies within
+    what the two velocities cover in the interval. Shape (n,)."""
+    lower, upper, _ = limits.check(traj.q.shape[1])
+    h = np.diff(traj.t)[:, None]
+    before, after = traj.qd[:-1], traj.qd[1:]
+    reach = h * (np.abs(before) + np.abs(after)) + 1e-12
+    q0, q1 = traj.q[:-1], traj.q[1:]
+    at_lower = (before < 0) & (after > 0) & (q0 - lower <= reach) & (q1 - lower <= reach)
+    at_upper = (before > 0) & (after < 0) & (upper - q0 <= reach) & (upper - q1 <= reach)
+    return (at_lower | at_upper).sum(axis=0)  # type: ignore[no-any-return]
 
 
 def target_path(controller: object, traj: Trajectory) -> np.ndarray | None:

@@ -8,10 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from robodyn.checks import MAX_INPUT, check_path, check_scalar, check_time
+from robodyn.checks import MAX_INPUT, check_int, check_path, check_scalar, check_time
 from robodyn.cli.common import EXIT_OK, output_paths, require_modules
+from robodyn.cli.simulate import number
 from robodyn.errors import RobodynError
-from robodyn.sweep import CONTROLLERS
+from robodyn.sensor import MAX_DELAY
+from robodyn.sweep import CONTROLLERS, MAX_BITS
 
 #: The simulation step of every point [s] (rd.simulate's default).
 DT = 1e-3
@@ -25,10 +27,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
     """Register the command."""
     sweep = commands.add_parser(
         "sweep",
-        help="tracking error and peak torque over gains x payloads (Dask)",
+        help="tracking error and peak torque over gains x payloads [x encoder bits x delays] "
+        "(Dask)",
         description="Simulate ARM under a controller designed on the nominal arm while the "
         "simulated arm carries a payload at its tool, for every combination of Kp, Kv and "
-        "payload, on a Dask cluster (local processes by default); print the table.",
+        "payload (and, given, encoder bits and sensor delay), on a Dask cluster (local "
+        "processes by default); print the table.",
     )
     sweep.add_argument("arm", metavar="ARM", help="a name rd.load takes")
     sweep.add_argument(
@@ -48,6 +52,24 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         nargs="+",
         default=[10.0],
         help="Slotine-Li's adaptation gain (> 0), one or more",
+    )
+    sweep.add_argument(
+        "--encoder-bits",
+        nargs="+",
+        metavar="B",
+        help="encoders of B bits (integers in 1..32) in front of the controller, sampled at "
+        "1 kHz: 2 pi / 2**B rad per step (a prismatic joint: its travel / 2**B)",
+    )
+    sweep.add_argument(
+        "--delay",
+        nargs="+",
+        metavar="K",
+        help="the controller sees q K samples (of 1 ms) old, integers >= 0; sampled at 1 kHz",
+    )
+    sweep.add_argument(
+        "--limits",
+        action="store_true",
+        help="run under the URDF's joint stops and effort limits (adds the saturated share)",
     )
     sweep.add_argument("--duration", type=float, default=2.0, help="simulated time per point [s]")
     sweep.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)")
@@ -75,11 +97,15 @@ def run(args: argparse.Namespace) -> int:
     for controller in args.controller:  # the smallest gains: a zero that a law refuses, if any
         check_controller(controller, min(args.Kp), min(args.Kv), min(args.gamma), flag="--")
     step_count(check_time(args.duration, "--duration"), DT)
+    args.encoder_bits = integers(args.encoder_bits, "--encoder-bits", 1, MAX_BITS)
+    args.delay = integers(args.delay, "--delay", 0, MAX_DELAY)
     load(args.arm)  # a bad name fails here, not in every worker
     table = sweep(robustness, grid(args), client=args.scheduler, progress=sys.stderr.isatty())
     if "rms_error" not in table:
         raise RobodynError(f"every point of the sweep failed; first: {table['error'].iloc[0]}")
     hidden = ["robot", "duration"] + (["controller"] if len(args.controller) == 1 else [])
+    if "limits" in table:  # every point's: the saturated column says what it did
+        hidden.append("limits")
     if "gamma" in table and len(args.gamma) == 1:
         hidden.append("gamma")
     if "gamma" in table:  # next to the other parameters (the first point may have none)
@@ -110,9 +136,27 @@ def grid(args: argparse.Namespace) -> list[dict[str, Any]]:
                         "payload": payload,
                         "duration": args.duration,
                     }
+                    if getattr(args, "limits", False):
+                        point["limits"] = True
                     gammas = args.gamma if controller == "slotine-li" else [None]
                     points += [point if g is None else {**point, "gamma": g} for g in gammas]
+    for name in ("encoder_bits", "delay"):  # the sensor's axes, given: innermost
+        values = getattr(args, name, None)
+        if values:
+            points = [{**point, name: v} for point in points for v in values]
     return points
+
+
+def integers(values: list[str] | None, flag: str, lowest: int, highest: int) -> list[int] | None:
+    """The integers of a list flag, each once, in order (None when not given).
+
+    Raises:
+        InputError: one is no integer in [lowest, highest] (a one-line error, not argparse's).
+    """
+    if values is None:
+        return None
+    found = [check_int(number(text), flag, lowest, highest) for text in values]
+    return list(dict.fromkeys(found))
 
 
 def heat_maps(table: Any, path: str) -> str:
