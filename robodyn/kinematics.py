@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robodyn.checks import (
     as_float_array,
+    check_bool,
     check_int,
     check_scalar,
     checked_vector,
@@ -205,51 +206,122 @@ def inverse_kinematics(
     tolerance: float = 1e-10,
     max_iterations: int = 500,
     restarts: int = 20,
+    follow: bool = False,
 ) -> Vector:
-    """Joint positions q (shape (n,)) with ``frame_pose(q, frame) == target``.
+    """Joint positions q (shape (n,)) with ``frame_pose(q, frame) == target``; for stacked
+    targets (N, 4, 4) or (N, 3), one q per row, shape (N, n).
 
     Levenberg-Marquardt (damped least squares with adaptive damping) on SE(3): the error is
     Pinocchio's log6 of the pose error in the frame, its Jacobian log6's times the frame
     Jacobian. A 3-vector target asks for the frame's position only (world axes). q stays
-    within the joint limits (each step is projected onto them). Each start follows the target
-    by continuation (four intermediate poses on the SE(3) geodesic from the start's pose, which
-    avoids most local minima of a large first error: 25 of 30 random ur5 poses from one start
-    against 14 without). From q0 (default: the middle of the limits), then from seeded random
-    starts within the limits, until the error's norm is below ``tolerance`` ([m] and [rad]).
+    within the joint limits (each step is projected onto them). First straight from q0
+    (default: the middle of the limits), stopped early when it stalls (the error not halved
+    in ten steps); then by continuation from q0 (four intermediate poses on the SE(3) geodesic
+    from the start's pose, which avoids most local minima of a large first error); then from
+    seeded random starts within the limits (each straight, then by continuation), until the
+    error's norm is below ``tolerance`` ([m] and [rad]). The hard cases pay for the fallbacks,
+    not the easy ones.
+
+    Args:
+        q0: the seed, shape (n,); for stacked targets (n,) for every row or (N, n) one per row.
+        follow: stacked targets: seed each row with the previous row's answer (the first
+            with q0), for a path of nearby poses.
 
     Raises:
         InputError: the arm has no joints, the frame moves with none, target is neither a
-            rigid transform (see checks.rigid_transform) nor a finite 3-vector, or q0 or an
-            option is bad.
+            rigid transform (see checks.rigid_transform) nor a finite 3-vector (nor a stack of
+            them), or q0 or an option is bad.
         InverseKinematicsError: no start converged (the target is out of reach, or beyond the
-            joint limits); it says how close the best attempt came and keeps its q.
+            joint limits); it says how close the best attempt came (and for stacked targets
+            which row) and keeps its q.
     """
     require_joints(arm, "inverse_kinematics")  # Pinocchio crashes on an arm without joints
     fid = frame_id(arm, frame)
     require_moving_frame(arm, fid, "inverse_kinematics")
-    goal = _target(target)
+    value = as_float_array(target, "target")
+    rows = value.ndim == 3 or (value.ndim == 2 and value.shape != (4, 4))
+    goals = [_target(row, f"target[{k}]") for k, row in enumerate(value)] if rows else None
+    goal = None if rows else _target(value)
     tolerance = check_scalar(tolerance, "tolerance", minimum=0.0, strict=True)
     max_iterations = check_int(max_iterations, "max_iterations", minimum=1, maximum=10**6)
     restarts = check_int(restarts, "restarts", minimum=0, maximum=10**4)
+    follow = check_bool(follow, "follow")
     lower, upper = arm.position_limits
-    low, high = sampling_box(lower, upper)  # restarts: within the limits, one turn if unlimited
-    start = (low + high) / 2
-    if q0 is not None:
-        start = np.clip(arm.joints.vector(q0, "q0"), lower, upper)
-    rng = np.random.default_rng(0)
-    problem = _Problem(arm, fid, lower, upper, max_iterations)
-    best_q, best_error = start, math.inf
-    for attempt in range(restarts + 1):
-        q = start if attempt == 0 else rng.uniform(low, high)
-        q, error = _continued(problem, goal, q, tolerance)
-        if error < best_error:
-            best_q, best_error = q, error
+    low, high = sampling_box(lower, upper)
+    problem = _Problem(arm, fid, lower, upper, max_iterations, tolerance, restarts, low, high)
+    middle = (problem.low + problem.high) / 2
+    if goals is None:
+        start = middle if q0 is None else np.clip(arm.joints.vector(q0, "q0"), lower, upper)
+        return _attempts(problem, goal, start)
+    if not goals:
+        raise InputError(
+            "target holds no row; stacked targets are (N, 4, 4) or (N, 3) with N >= 1",
+            argument="target",
+            expected="N >= 1 rows",
+            got=f"shape {value.shape}",
+        )
+    seeds = _seeds(arm, q0, len(goals), follow, middle)
+    out = np.empty((len(goals), arm.n))
+    for k, row in enumerate(goals):
+        seed = out[k - 1] if follow and k else seeds[k]
+        try:
+            out[k] = _attempts(problem, row, np.clip(seed, lower, upper))
+        except InverseKinematicsError as err:
+            raise InverseKinematicsError(
+                f"row {k} of {len(goals)}: {err}", q=err.q, residual=err.residual
+            ) from None
+    return out
+
+
+def _seeds(arm: Manipulator, q0: ArrayLike | None, N: int, follow: bool, middle: Vector) -> Any:
+    """One seed per row of N stacked targets: q0 (n,) for every row, (N, n) one per row."""
+    if q0 is None:
+        return np.tile(middle, (N, 1))
+    seeds = as_float_array(q0, "q0")
+    if seeds.ndim == 2 and not follow:
+        return arm.joints.rows(seeds, "q0", N)
+    if seeds.ndim == 2:
+        raise InputError(
+            "follow=True seeds each row with the previous answer: give one seed q0 of shape "
+            f"({arm.n},) for the first row, not {seeds.shape}",
+            argument="q0",
+            expected=f"shape ({arm.n},)",
+            got=f"shape {seeds.shape}",
+        )
+    return np.tile(arm.joints.vector(seeds, "q0"), (N, 1))
+
+
+def _attempts(problem: _Problem, goal: pin.SE3 | Vector, start: Vector) -> Vector:
+    """q reaching ``goal``: straight from start, by continuation, then from random starts.
+
+    Raises:
+        InverseKinematicsError: none converged.
+    """
+    tolerance = problem.tolerance
+    q, error = _solve(problem, goal, start, tolerance)
+    if error <= tolerance:
+        return q
+    best_q, best_error = q, error
+    rng = None
+    for attempt in range(problem.restarts + 1):
+        if attempt:
+            rng = rng or np.random.default_rng(0)
+            start = rng.uniform(problem.low, problem.high)
+            q, error = _solve(problem, goal, start, tolerance)
+            if error <= tolerance:
+                return q
+            if error < best_error:
+                best_q, best_error = q, error
+        q, error = _continued(problem, goal, start, tolerance)
         if error <= tolerance:
             return q
+        if error < best_error:
+            best_q, best_error = q, error
+    arm = problem.arm
     kind = "position" if isinstance(goal, np.ndarray) else "pose"
     raise InverseKinematicsError(
         f"inverse kinematics of {arm.name} found no q reaching the {kind} of "
-        f"{frame_name(arm, fid)!r}: the best of {restarts + 1} starts stopped "
+        f"{frame_name(arm, problem.fid)!r}: the best of {problem.restarts + 1} starts stopped "
         f"{best_error:.3g} from it (tolerance {tolerance:g}); the target is out of reach or "
         "beyond the joint limits",
         q=best_q,
@@ -257,18 +329,18 @@ def inverse_kinematics(
     )
 
 
-def _target(target: ArrayLike) -> pin.SE3 | Vector:
+def _target(target: ArrayLike, name: str = "target") -> pin.SE3 | Vector:
     """The goal: a pose T_wf (4, 4) as an SE3, or a position (3,) in world axes [m]."""
-    value = as_float_array(target, "target")
+    value = as_float_array(target, name)
     if value.shape == (4, 4):
-        return pin.SE3(rigid_transform(value, "target"))
+        return pin.SE3(rigid_transform(value, name))
     if value.shape == (3,):
-        return checked_vector(value, "target", 3)
+        return checked_vector(value, name, 3)
     raise InputError(
-        f"target has shape {value.shape}, expected a 4 x 4 pose T_wf (world <- frame, shape "
-        "(4, 4)) or a position of shape (3,) [m]",
+        f"{name} has shape {value.shape}, expected a 4 x 4 pose T_wf (world <- frame, shape "
+        "(4, 4)) or a position of shape (3,) [m], or a stack of them, (N, 4, 4) or (N, 3)",
         argument="target",
-        expected="(4, 4) rigid transform or (3,) position",
+        expected="(4, 4) rigid transform, (3,) position, (N, 4, 4) or (N, 3)",
         got=f"shape {value.shape}",
     )
 
@@ -295,13 +367,22 @@ CONTINUATION_STEPS = 4
 
 @dataclass(frozen=True)
 class _Problem:
-    """An inverse-kinematics problem: the frame, the joint limits, the iteration budget."""
+    """An inverse-kinematics problem: the frame, the joint limits (and the box random starts
+    are drawn from), the budgets, the tolerance."""
 
     arm: Manipulator
     fid: int
     lower: Vector
     upper: Vector
     max_iterations: int
+    tolerance: float
+    restarts: int
+    low: Vector  # the box random starts come from (sampling_box)
+    high: Vector
+
+
+#: A straight attempt stalls when its error has not halved over this many accepted steps.
+STALL_STEPS = 10
 
 
 def _continued(
@@ -326,23 +407,29 @@ def _continued(
 def _solve(
     problem: _Problem, goal: pin.SE3 | Vector, q: Vector, tolerance: float
 ) -> tuple[Vector, float]:
-    """Levenberg-Marquardt from q; returns (q, norm of its error)."""
+    """Levenberg-Marquardt from q, stopped when it stalls (the error not halved over
+    STALL_STEPS accepted steps, or the damping beyond 1e12); returns (q, norm of its error)."""
     arm, fid, lower, upper = problem.arm, problem.fid, problem.lower, problem.upper
     error, J = _residual(arm, fid, goal, q)
-    norm, damping = float(np.linalg.norm(error)), 1e-3
+    norm, damping = math.sqrt(error @ error), 1e-3
+    history = [norm]
+    diagonal = slice(None, None, arm.n + 1)  # the diagonal of a flattened n x n matrix
+    solve, minimum, maximum, sqrt = np.linalg.solve, np.minimum, np.maximum, math.sqrt
     for _ in range(problem.max_iterations):
         if norm <= tolerance:
             break
         H = J.T @ J
-        step = np.linalg.solve(
-            H + damping * (np.diag(np.diag(H)) + 1e-9 * np.eye(arm.n)), J.T @ error
-        )
-        trial = np.clip(q - step, lower, upper)
+        A = H.copy()
+        A.flat[diagonal] += damping * (H.flat[diagonal] + 1e-9)
+        trial = minimum(maximum(q - solve(A, J.T @ error), lower), upper)
         trial_error, trial_J = _residual(arm, fid, goal, trial)
-        trial_norm = float(np.linalg.norm(trial_error))
+        trial_norm = sqrt(trial_error @ trial_error)
         if trial_norm < norm:
             q, error, J, norm = trial, trial_error, trial_J, trial_norm
             damping = max(damping / 3.0, 1e-12)
+            history.append(norm)
+            if len(history) > STALL_STEPS and norm > 0.5 * history[-STALL_STEPS - 1]:
+                break  # stalled: a local minimum, or crawling along a limit
         else:
             damping *= 4.0
             if damping > 1e12:

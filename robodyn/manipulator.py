@@ -673,16 +673,34 @@ class Manipulator:
         return taskspace.task_space(self, q, qd, fid, rows, expressed_in)
 
     def inverse_kinematics(
-        self, T: ArrayLike, q0: ArrayLike | None = None, frame: str | None = None, **options: Any
+        self,
+        T: ArrayLike,
+        q0: ArrayLike | None = None,
+        frame: str | None = None,
+        *,
+        tolerance: float = 1e-10,
+        max_iterations: int = 500,
+        restarts: int = 20,
+        follow: bool = False,
     ) -> Vector:
         """q, shape (n,), with ``frame_pose(q, frame) == T`` (a (4, 4) pose, or a (3,)
-        position), within the joint limits, to 1e-10; options: tolerance, max_iterations,
-        restarts (see robodyn.kinematics.inverse_kinematics).
+        position), within the joint limits, to ``tolerance``; stacked targets (N, 4, 4) or
+        (N, 3) give (N, n), one seed per row (q0 (n,) or (N, n)), or with ``follow=True``
+        each row seeded by the previous answer (see robodyn.kinematics.inverse_kinematics).
 
         Raises:
             InverseKinematicsError: out of reach (it says how close it came).
         """
-        return kinematics.inverse_kinematics(self, T, q0, frame, **options)
+        return kinematics.inverse_kinematics(
+            self,
+            T,
+            q0,
+            frame,
+            tolerance=tolerance,
+            max_iterations=max_iterations,
+            restarts=restarts,
+            follow=follow,
+        )
 
     def _axes(self, frame: str | None, axes: Any) -> Any:
         """axes, or the frame's default axes (names), computed once per frame."""

@@ -197,7 +197,12 @@ def _pose(**changes):
         (_pose(t03=1e300), "position .* beyond"),
         (np.array([np.nan, 0.0, 0.0]), "target holds NaN, infinity"),
         (np.array([1e300, 0.0, 0.0]), "target holds NaN, infinity or values beyond"),
-        (np.eye(3), "target has shape \\(3, 3\\), expected a 4 x 4 pose .* or a position"),
+        (
+            np.zeros((2, 4)),
+            "target\\[0\\] has shape \\(4,\\), expected a 4 x 4 pose .* or a position",
+        ),
+        (np.zeros((2, 3, 3)), "target\\[0\\] has shape \\(3, 3\\)"),
+        (np.zeros((0, 4, 4)), "no row"),
         (np.zeros(4), "target has shape \\(4,\\)"),
         ("pose", "target must hold real numbers"),
     ],
@@ -227,3 +232,45 @@ def test_inverse_kinematics_refuses_bad_options_and_seeds(option, value, message
     ur5 = rd.load("ur5")
     with pytest.raises(rd.InputError, match=message):
         ur5.inverse_kinematics(ur5.frame_pose(np.full(6, 0.3)), **{option: value})
+
+
+def test_stacked_targets_give_one_answer_per_row():
+    arm = rd.load("ur5")
+    rng = np.random.default_rng(3)
+    answers = rng.uniform(-2.0, 2.0, (5, arm.n))
+    poses = np.array([arm.frame_pose(q) for q in answers])
+    near = answers + rng.uniform(-0.05, 0.05, answers.shape)
+    Q = arm.inverse_kinematics(poses, near)  # one seed per row
+    assert Q.shape == (5, arm.n)
+    for q, T in zip(Q, poses):
+        np.testing.assert_allclose(arm.frame_pose(q), T, atol=1e-9)
+    positions = poses[:, :3, 3]
+    P = arm.inverse_kinematics(positions, near[0])  # one seed for every row
+    np.testing.assert_allclose(
+        np.array([arm.frame_pose(q)[:3, 3] for q in P]), positions, atol=1e-9
+    )
+
+
+def test_follow_seeds_each_row_with_the_previous_answer():
+    arm = rd.load("ur5")
+    start = np.full(arm.n, 0.3)  # away from q = 0, where ur5's wrist is singular
+    path = rd.trajectory.quintic(start, np.full(arm.n, 0.9), 1.0)
+    poses = np.array([arm.frame_pose(path(t)[0]) for t in np.linspace(0, 1, 20)])
+    Q = arm.inverse_kinematics(poses, start, follow=True)
+    q, loop = start, []
+    for T in poses:
+        q = arm.inverse_kinematics(T, q)
+        loop.append(q)
+    np.testing.assert_array_equal(Q, np.array(loop))
+    # seeded by its neighbour, each answer stays on the path's branch (no jumps between rows)
+    assert np.abs(np.diff(Q, axis=0)).max() < 0.2
+    with pytest.raises(rd.InputError, match="follow=True"):
+        arm.inverse_kinematics(poses, np.zeros((20, arm.n)), follow=True)
+
+
+def test_a_stacked_row_out_of_reach_is_named():
+    arm = rd.load("ur5")
+    poses = np.array([arm.frame_pose(np.zeros(arm.n))] * 3)
+    poses[1, :3, 3] = [5.0, 0.0, 0.0]  # 5 m away: beyond the arm's reach
+    with pytest.raises(rd.InverseKinematicsError, match="row 1 of 3"):
+        arm.inverse_kinematics(poses, restarts=1)
