@@ -292,3 +292,132 @@ def test_an_elbow_resting_on_its_stop_feels_the_hand_reaction_and_leaves_when_pu
         assert min(reaction) >= 0.0 and max(reaction) > 0.2  # pushing, and not a trace
         assert_agrees(traj.limit_torque[inside, 1], reaction, 1e-9, f"{label}: the reaction")
         assert np.all(traj.limit_torque[:, 0] == 0)
+
+
+# --- 3. a mass dropped onto a stop: closed forms ---------------------------------------------
+
+
+def bouncing_ball(H, g, e, t):
+    """Height of a mass dropped from rest at H onto a floor at 0, restitution e, at times t:
+    impact k at T_k = T0 (1 + 2 e + ... + 2 e^k), T0 = sqrt(2 H / g); flight k rebounds at
+    e^k v0 (v0 = g T0) to the apex e^(2k) H; at rest on the floor from
+    T_inf = T0 (1 + 2 e / (1 - e)) on. Returns (h(t), the impact times, T_inf)."""
+    T0 = np.sqrt(2 * H / g)
+    flights = 2 * T0 * e ** np.arange(1, 60)  # after impact k, k = 0, 1, ...: 2 e^(k+1) T0
+    impacts = T0 + np.concatenate([[0.0], np.cumsum(flights)])
+    h = np.zeros_like(t)
+    before = t < T0
+    h[before] = H - g * t[before] ** 2 / 2
+    for k in range(len(impacts) - 1):
+        inside = (t >= impacts[k]) & (t < impacts[k + 1])
+        s, v = t[inside] - impacts[k], e ** (k + 1) * g * T0
+        h[inside] = v * s - g * s**2 / 2
+    return h, impacts, T0 * (1 + 2 * e / (1 - e))
+
+
+SOLVE_IVP_REBOUNDS_AT_ITS_START = pytest.mark.xfail(
+    strict=True,
+    reason="fault: after an impact the next solve_ivp starts on the stop (gap 0); when its "
+    "first step spans the whole rebound, the event is located at the start and land() hits "
+    "again a joint moving away from the stop: the velocity flips by -e each time until the "
+    "joint rests, ~19 ms (5 bounces) before the closed form's T_K",
+)
+
+
+@pytest.mark.parametrize(
+    "method", ["rk4", pytest.param("DOP853", marks=SOLVE_IVP_REBOUNDS_AT_ITS_START)]
+)
+def test_the_cylindrical_slider_dropped_on_its_stop_bounces_as_the_closed_form(method):
+    """h from 0.5 m onto the stop at 0, e = 0.5: the heights, impact times and apexes e^(2k) H
+    of the closed form; robodyn rests a rebound whose flight 2 e^(k+1) T0 is shorter than dt
+    at the impact T_K before it, so it rests at most dt / (1 - e) before T_inf, and the
+    reaction is then (m1 + m2) g."""
+    H, g, e, dt, duration = 0.5, 9.81, 0.5, 1e-3, 1.5
+    arm = rd.arms.cylindrical(J=1.0, m1=1.0, m2=2.0, g=g)
+    limits = rd.Limits(lower=[-np.inf, 0.0, -np.inf], upper=np.inf, restitution=e)
+    kwargs = {"method": method} if method == "rk4" else ROBODYN_IVP
+    traj = rd.simulate(arm, [0.0, H, 0.5], np.zeros(3), duration, dt=dt, limits=limits, **kwargs)
+    expected, impacts, T_inf = bouncing_ball(H, g, e, traj.t)
+    T0 = impacts[0]
+    K = int(np.argmax(2 * T0 * e ** np.arange(1, len(impacts) + 1) < dt))  # the last impact
+    T_K = impacts[K]
+    on_stop = traj.limit_torque[:, 1] != 0
+    rests_from = traj.t[np.argmax(on_stop)]
+    assert on_stop[traj.t >= rests_from].all()  # once resting, it stays
+    print(
+        f"{method}: rests at sample {rests_from:.4f} s; T_K = {T_K:.6f} s (impact {K}), "
+        f"T_inf = {T_inf:.6f} s: {T_inf - T_K:.2e} s early (bound dt / (1 - e) = "
+        f"{dt / (1 - e):.1e})"
+    )
+    assert T_K <= rests_from < T_K + dt + 1e-12
+    assert 0 < T_inf - T_K <= dt / (1 - e)
+    flying = traj.t < T_K - dt
+    assert_agrees(
+        traj.q[flying, 1], expected[flying], 1e-9, f"{method}: h(t) before the rest", False
+    )
+    late = ~flying
+    still = expected[late].max()
+    print(f"{method}: height the closed form still bounces after the rest: {still:.1e} m")
+    assert_agrees(traj.q[late, 1], expected[late], e ** (2 * K + 2) * H + 1e-12, "after", False)
+    for k in range(min(K, 4)):  # the apexes, from the samples of each flight
+        flight = (traj.t > impacts[k]) & (traj.t < impacts[k + 1])
+        apex = traj.q[flight, 1].max()
+        assert abs(apex - e ** (2 * k + 2) * H) <= g * dt**2 / 8 + 1e-9, (k, apex)
+    assert_agrees(
+        traj.limit_torque[on_stop, 1], np.full(on_stop.sum(), 3.0 * g), 1e-12, "(m1 + m2) g"
+    )
+    assert np.all(traj.q[:, [0, 2]] == [0.0, 0.5])
+
+
+# --- 4. an encoder with delay in a sampled loop, by hand ---------------------------------------
+
+
+def test_a_sampled_pd_on_a_delayed_encoder_matches_a_hand_loop_with_its_own_sensor_model():
+    """The controller at sample k sees y_k = r round(q_true[k - d] / r) (the first measurement
+    before d samples have passed) and yd_k = (y_k - y_(k-1)) / T (0 at k = 0); the torque is
+    held for T. The hand loop: RK4 at robodyn's step on the hand elbow (elbow_terms)."""
+    params = (1.0, 1.0, 1.0, 1.0, 9.81)
+    arm = rd.arms.elbow(*params)
+    Kp, Kv, q_ref = np.array([200.0, 80.0]), np.array([15.0, 6.0]), np.array([0.6, -0.4])
+    r, d, T, dt, duration = 2 * np.pi / 2**10, 3, 2e-3, 1e-3, 1.0
+    q0, qd0 = np.array([0.1, 0.2]), np.array([0.3, -0.2])
+    sensor = rd.Sensor(resolution=r, delay=d)
+    traj = rd.simulate(
+        arm,
+        q0,
+        qd0,
+        duration,
+        dt=dt,
+        controller=rd.control.PD(Kp, Kv, q_ref),
+        control_dt=T,
+        sensor=sensor,
+    )
+
+    def rate(x, tau):
+        M, h = elbow_terms(x[:2], x[2:], *params)
+        return np.concatenate([x[2:], np.linalg.solve(M, tau - h)])
+
+    x, per = np.concatenate([q0, qd0]), round(T / dt)
+    states, seen, measured = [x], [], []
+    for k in range(round(duration / T)):
+        measured.append(r * np.round(x[:2] / r))  # round half to even, as np.rint
+        y = measured[max(k - d, 0)]
+        y_before = measured[max(k - 1 - d, 0)] if k > 0 else y
+        tau = Kp * (q_ref - y) - Kv * (y - y_before) / T
+        seen += [y] * per
+        for _ in range(per):
+            k1 = rate(x, tau)
+            k2 = rate(x + dt / 2 * k1, tau)
+            k3 = rate(x + dt / 2 * k2, tau)
+            k4 = rate(x + dt * k3, tau)
+            x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            states.append(x)
+    states = np.array(states)
+    assert np.abs(states[-1, :2] - q_ref).max() < 0.3  # the loop works despite the sensor
+    assert len(np.unique(np.round(np.array(measured)[:, 0] / r))) > 10  # many encoder steps
+    assert_agrees(traj.q, states[:, :2], 1e-12, "delayed encoder PD vs hand loop: q", False)
+    assert_agrees(traj.qd, states[:, 2:], 1e-10, "delayed encoder PD vs hand loop: qd", False)
+    assert_agrees(traj.q_measured[:-1], np.array(seen), 1e-12, "what the controller saw", False)
+    truly_seen = np.array(seen)[::per]
+    lag = states[::per][np.maximum(np.arange(len(truly_seen)) - d, 0), :2]
+    assert np.all(np.abs(truly_seen - lag) <= r / 2 + 1e-15)  # within half a step of q d ago
