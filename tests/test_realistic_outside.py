@@ -315,18 +315,7 @@ def bouncing_ball(H, g, e, t):
     return h, impacts, T0 * (1 + 2 * e / (1 - e))
 
 
-SOLVE_IVP_REBOUNDS_AT_ITS_START = pytest.mark.xfail(
-    strict=True,
-    reason="fault: after an impact the next solve_ivp starts on the stop (gap 0); when its "
-    "first step spans the whole rebound, the event is located at the start and land() hits "
-    "again a joint moving away from the stop: the velocity flips by -e each time until the "
-    "joint rests, ~19 ms (5 bounces) before the closed form's T_K",
-)
-
-
-@pytest.mark.parametrize(
-    "method", ["rk4", pytest.param("DOP853", marks=SOLVE_IVP_REBOUNDS_AT_ITS_START)]
-)
+@pytest.mark.parametrize("method", ["rk4", "DOP853"])
 def test_the_cylindrical_slider_dropped_on_its_stop_bounces_as_the_closed_form(method):
     """h from 0.5 m onto the stop at 0, e = 0.5: the heights, impact times and apexes e^(2k) H
     of the closed form; robodyn rests a rebound whose flight 2 e^(k+1) T0 is shorter than dt

@@ -229,11 +229,14 @@ def adaptive(
                 atol=atol,
             )
             return bool(solution.success), solution.y.T
-        states, t0, x0, k = [x], grid[start], x, start + 1
+        states, t0, x0, k, landed = [x], grid[start], x, start + 1, False
         for _ in range(_MAX_EVENTS * (stop - start)):  # solve to the next impact, land, go on
             if k > stop:
                 return True, np.array(states)
             end = k if events.resting() else stop  # one sample at a time while a joint rests
+            # just after an impact a joint sits on its stop (its event function 0): a first
+            # step spanning its whole rebound would find the root at t0 again
+            opening = min(1e-3 * dt, 0.25 * (grid[end] - t0)) if landed else None
             solution = solve_ivp(
                 rhs,
                 (t0, grid[end]),
@@ -243,7 +246,9 @@ def adaptive(
                 rtol=rtol,
                 atol=atol,
                 events=events.crossings(x0) or None,
+                first_step=opening,
             )
+            landed = False
             reached = np.asarray(solution.y).T if len(solution.t) else ()
             for row in reached:
                 states.append(events.settle(_frozen(np.array(row)), k))
@@ -256,6 +261,7 @@ def adaptive(
             first = min((times[0], i) for i, times in enumerate(solution.t_events) if len(times))
             t0 = float(first[0])
             x0 = _frozen(np.array(events.land(t0, solution.y_events[first[1]][0], rate)))
+            landed = True
             if k <= stop and grid[k] - t0 <= 1e-9 * dt:  # the impact at a sample
                 states.append(events.settle(x0, k))
                 t0, k = grid[k], k + 1
