@@ -303,6 +303,8 @@ def rigid_transform(T: Any, name: str) -> NDArray[np.float64]:
         InputError: anything else, saying which of these fails and what came.
     """
     value = as_float_array(T, name)
+    if value.shape == (4, 4) and _is_rigid(value.tolist()):
+        return value  # the common case, in Python floats (numpy on 4 x 4 costs 4x as much)
     expected = "a 4 x 4 rigid transform [[R, p], [0, 0, 0, 1]], R a rotation"
 
     def refuse(message: str, got: str) -> InputError:
@@ -343,6 +345,24 @@ def rigid_transform(T: Any, name: str) -> NDArray[np.float64]:
             np.array2string(value[:3, 3], precision=4),
         )
     return value
+
+
+def _is_rigid(rows: list[list[float]]) -> bool:
+    """Whether the rows of a 4 x 4 transform pass every test of :func:`rigid_transform`."""
+    (a, b, c, x), (d, e, f, y), (g, h, i, z), bottom = rows
+    if not all(math.isfinite(v) for v in (a, b, c, x, d, e, f, y, g, h, i, z, *bottom)):
+        return False
+    if max(abs(bottom[0]), abs(bottom[1]), abs(bottom[2]), abs(bottom[3] - 1.0)) > RIGID_TOLERANCE:
+        return False
+    columns = ((a, d, g), (b, e, h), (c, f, i))
+    for j, u in enumerate(columns):  # R^T R = I: the columns orthonormal
+        for k in range(j, 3):
+            v = columns[k]
+            dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+            if abs(dot - (1.0 if j == k else 0.0)) > RIGID_TOLERANCE:
+                return False
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return det > 0 and _hypot(x, y, z) <= MAX_INPUT
 
 
 def check_callable(value: Any, name: str, signature: str, arguments: int | None = None) -> Any:

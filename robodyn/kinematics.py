@@ -18,9 +18,9 @@ the arm's own Pinocchio Data.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -247,11 +247,12 @@ def inverse_kinematics(
     restarts = check_int(restarts, "restarts", minimum=0, maximum=10**4)
     follow = check_bool(follow, "follow")
     lower, upper = arm.position_limits
-    low, high = sampling_box(lower, upper)
-    problem = _Problem(arm, fid, lower, upper, max_iterations, tolerance, restarts, low, high)
-    middle = (problem.low + problem.high) / 2
+    problem = _Problem(arm, fid, (lower, upper), max_iterations, tolerance, restarts)
     if goals is None:
-        start = middle if q0 is None else np.clip(arm.joints.vector(q0, "q0"), lower, upper)
+        if q0 is None:
+            start = problem.middle
+        else:
+            start = np.minimum(np.maximum(arm.joints.vector(q0, "q0"), lower), upper)
         return _attempts(problem, goal, start)
     if not goals:
         raise InputError(
@@ -260,7 +261,7 @@ def inverse_kinematics(
             expected="N >= 1 rows",
             got=f"shape {value.shape}",
         )
-    seeds = _seeds(arm, q0, len(goals), follow, middle)
+    seeds = _seeds(arm, q0, len(goals), follow, problem.middle)
     out = np.empty((len(goals), arm.n))
     for k, row in enumerate(goals):
         seed = out[k - 1] if follow and k else seeds[k]
@@ -306,7 +307,7 @@ def _attempts(problem: _Problem, goal: pin.SE3 | Vector, start: Vector) -> Vecto
     for attempt in range(problem.restarts + 1):
         if attempt:
             rng = rng or np.random.default_rng(0)
-            start = rng.uniform(problem.low, problem.high)
+            start = rng.uniform(*problem.box)
             q, error = _solve(problem, goal, start, tolerance)
             if error <= tolerance:
                 return q
@@ -365,20 +366,33 @@ def _residual(
 CONTINUATION_STEPS = 4
 
 
-@dataclass(frozen=True)
 class _Problem:
-    """An inverse-kinematics problem: the frame, the joint limits (and the box random starts
-    are drawn from), the budgets, the tolerance."""
+    """An inverse-kinematics problem: the frame, the joint limits, the budgets, the
+    tolerance; ``box`` is where starts are drawn (computed when first asked)."""
 
-    arm: Manipulator
-    fid: int
-    lower: Vector
-    upper: Vector
-    max_iterations: int
-    tolerance: float
-    restarts: int
-    low: Vector  # the box random starts come from (sampling_box)
-    high: Vector
+    def __init__(
+        self,
+        arm: Manipulator,
+        fid: int,
+        limits: tuple[Vector, Vector],
+        max_iterations: int,
+        tolerance: float,
+        restarts: int,
+    ) -> None:
+        self.arm, self.fid, self.max_iterations = arm, fid, max_iterations
+        self.lower, self.upper = limits
+        self.tolerance, self.restarts = tolerance, restarts
+
+    @functools.cached_property
+    def box(self) -> tuple[Vector, Vector]:
+        """(low, high): :func:`sampling_box` of the limits."""
+        return sampling_box(self.lower, self.upper)
+
+    @property
+    def middle(self) -> Vector:
+        """The middle of the box, the default start, shape (n,)."""
+        low, high = self.box
+        return (low + high) / 2
 
 
 #: A straight attempt stalls when its error has not halved over this many accepted steps.
