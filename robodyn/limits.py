@@ -56,6 +56,18 @@ class Limits:
         self.upper = _bound(upper, "upper", np.inf)
         self.effort = _bound(effort, "effort", np.inf, positive=True)
         self.restitution = check_scalar(restitution, "restitution", minimum=0.0, maximum=1.0)
+        given = [(k, getattr(self, k)) for k in ("lower", "upper", "effort")]
+        sized = [(k, v.size) for k, v in given if v.ndim]
+        if len({size for _, size in sized}) > 1:
+            (first, n), (other, m) = sized[0], next(x for x in sized if x[1] != sized[0][1])
+            raise InputError(
+                f"Limits.{first} has {n} entries and Limits.{other} {m}: give one per joint "
+                "(the same count for each) or one value for all",
+                argument=other,
+                expected=f"a scalar or shape ({n},)",
+                got=f"shape ({m},)",
+            )
+        _check_room(*np.broadcast_arrays(self.lower, self.upper))
 
     @classmethod
     def from_arm(cls, arm: Any, restitution: float = 0.0) -> Limits:
@@ -108,16 +120,7 @@ class Limits:
                 )
             out.append(np.broadcast_to(value, (n,)).astype(float))
         lower, upper, effort = out
-        crossed = np.flatnonzero(~(lower < upper))
-        if crossed.size:
-            i = int(crossed[0])
-            raise InputError(
-                f"Limits: joint {i} has lower = {lower[i]:g} >= upper = {upper[i]:g}; the stops "
-                "must leave room to move",
-                argument="lower",
-                expected="lower < upper",
-                got=f"{lower[i]:g} >= {upper[i]:g}",
-            )
+        _check_room(lower, upper)
         if plant and np.isfinite(effort).any():
             raise InputError(
                 "Limits.effort is for bare arms: a plant's inputs are its actuators' (volts, "
@@ -136,6 +139,22 @@ class Limits:
         return (
             f"Limits(lower={show(self.lower)}, upper={show(self.upper)}, "
             f"effort={show(self.effort)}, restitution={self.restitution:g})"
+        )
+
+
+def _check_room(lower: Array, upper: Array) -> None:
+    """Refuse a joint whose stops leave no room: lower >= upper (arrays of one shape)."""
+    crossed = np.flatnonzero(~(np.atleast_1d(lower) < np.atleast_1d(upper)))
+    if crossed.size:
+        i = int(crossed[0])
+        low, high = float(np.atleast_1d(lower)[i]), float(np.atleast_1d(upper)[i])
+        joint = f"joint {i}" if np.ndim(lower) else "every joint"
+        raise InputError(
+            f"Limits: {joint} has lower = {low:g} >= upper = {high:g}; the stops must leave "
+            "room to move",
+            argument="lower",
+            expected="lower < upper",
+            got=f"{low:g} >= {high:g}",
         )
 
 

@@ -279,8 +279,9 @@ def _checked_currents(currents: Any, N: int) -> tuple[list[str], Array] | None:
 
 
 def is_empty(value: Any) -> bool:
-    """True for an array without values: an optional array left at its default."""
-    return isinstance(value, np.ndarray) and value.size == 0
+    """True for an optional array left at its default: an array with every axis of length
+    0 (a (N, 0) or (0, n) array is a wrong shape, for the check to refuse)."""
+    return isinstance(value, np.ndarray) and value.ndim > 0 and not any(value.shape)
 
 
 def write_npz(path: str | Path, **arrays: Any) -> Path:

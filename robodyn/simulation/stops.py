@@ -94,7 +94,9 @@ class Limited:
         self.clips = bool(np.isfinite(self.effort).any())
         self.stops = limits.has_stops
         self.mechanics = one.arm
+        _check_radii(self.mechanics, self.lower)
         self._data = one.arm.create_data()  # its own: M^-1 while the run's system computes
+        self._below = np.tril_indices(self.n, -1)
         self.rows = rows
         self.side = np.zeros((rows, self.n) if rows is not None else self.n, dtype=np.int8)
         #: whether a joint rests on a stop now (kept by :meth:`sides_changed`)
@@ -128,10 +130,15 @@ class Limited:
         """M(q)^-1, shape (n, n), of the mechanics (with a plant's reflected inertias):
         Pinocchio's computeMinverse (its upper triangle, mirrored)."""
         mechanics = self.mechanics
-        upper = pin.computeMinverse(
-            mechanics.model, self._data, mechanics.joints.to_config(np.array(q, dtype=float))
+        upper = np.array(
+            pin.computeMinverse(
+                mechanics.model, self._data, mechanics.joints.to_config(np.array(q, dtype=float))
+            ),
+            dtype=np.float64,
         )
-        return np.asarray(np.triu(upper) + np.triu(upper, 1).T, dtype=np.float64)
+        below = self._below
+        upper[below] = upper.T[below]  # the lower triangle Pinocchio leaves unset
+        return upper
 
     def _held(self, x: Array, xd: Array) -> Array:
         n = self.n
@@ -185,6 +192,7 @@ class Stops:
         self.lower, self.upper = limited.lower, limited.upper
         self.e = limited.restitution
         self.history: list[tuple[int, Array]] = [(0, limited.side.copy())]
+        self._landed, self._landed_in = 0, -1  # impacts :meth:`land` met in sample interval
         self._bounded = [
             (j, float(self.lower[j]), float(self.upper[j]))
             for j in range(self.n)
@@ -304,11 +312,16 @@ class Stops:
     def land(self, t: float, x: Array, rate: Rate) -> Array:
         """One run's state x at an event after the impacts of the free joints at (within
         tolerance) or beyond their stops."""
-        X = np.array(x)[None, :]
+        X: Array = np.array(x)[None, :]
         q = X[0, : self.n]
         near = (q <= self._near_lower) | (q >= self._near_upper)
         hits = np.flatnonzero(near & (self.limited.side == 0))
-        return self._impact(t, X, 0, hits, rate) if hits.size else X[0]
+        if not hits.size:
+            return np.array(x)
+        sample = int(t // self.dt)  # beyond MAX_EVENTS impacts in a sample: rest (as resolve)
+        self._landed = self._landed + 1 if sample == self._landed_in else 1
+        self._landed_in = sample
+        return self._impact(t, X, 0, hits, rate, e=0.0 if self._landed > MAX_EVENTS else None)
 
     def settle(self, x: Array, k: int) -> Array:
         """x (one run) at sample k, with the resting joints that left their stops freed."""
@@ -451,6 +464,23 @@ class Stops:
         for (k, side), nxt in zip(self.history, [*self.history[1:], (samples, None)]):
             out[k : nxt[0]] = side
         return out if len(shape) == 1 else np.swapaxes(out, 0, 1)
+
+
+def _check_radii(arm: Any, lower: Array) -> None:
+    """Refuse a lower stop at or below 0 on a radius joint: the model ends at r = 0 (a
+    radius must stay > 0), so the run would stop there before such a stop could act."""
+    names = list(arm.joint_names)
+    for name in arm.radius_joints:
+        j = names.index(name)
+        if np.isfinite(lower[j]) and not lower[j] > 0.0:
+            raise InputError(
+                f"Limits.lower[{j}] = {lower[j]:g} is a stop of the radius {name!r}, which "
+                "must stay > 0 (the model ends at r = 0): put the stop above 0, or give "
+                "-inf for none",
+                argument="lower",
+                expected=f"lower[{j}] > 0 or -inf",
+                got=f"{lower[j]:g}",
+            )
 
 
 def _gap(j: int, bound: float, sign: float) -> Callable[[float, Array], float]:

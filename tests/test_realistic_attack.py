@@ -1,0 +1,173 @@
+"""A demanding user's attack on the realistic-run names (rd.Limits, rd.Sensor, the new
+records): bad input refused where it is given, stops on every arm kind, the physics of
+impacts (closed forms of energy and reactions) with every integrator."""
+
+import time
+
+import numpy as np
+import pytest
+
+import robodyn as rd
+from robodyn.errors import InputError, RobodynError
+
+G = 9.81
+METHODS = ["rk4", "RK45", "DOP853", "Radau"]
+
+
+# --- bad input, refused where it is given ------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"lower": 1.0, "upper": 0.0}, "lower = 1 >= upper = 0"),
+        ({"lower": 0.5, "upper": 0.5}, "room to move"),
+        ({"lower": [0.0, 1.0], "upper": [1.0, 1.0]}, "joint 1"),
+        ({"lower": 0.0, "upper": [1.0, -1.0]}, "joint 1"),
+        ({"lower": [0.0, 0.0], "upper": [1.0, 1.0, 1.0]}, "lower has 2 entries.*upper 3"),
+        ({"upper": [1.0, 1.0], "effort": [1.0, 1.0, 1.0]}, "upper has 2 entries.*effort 3"),
+    ],
+)
+def test_limits_without_room_or_of_mismatched_lengths_are_refused_when_made(kwargs, match):
+    with pytest.raises(InputError, match=match):
+        rd.Limits(**kwargs)
+
+
+def test_limits_that_fit_together_are_kept() -> None:
+    limits = rd.Limits(lower=[0.0, -1.0], upper=1.0, effort=[2.0, 3.0])
+    lower, upper, effort = limits.check(2)
+    np.testing.assert_array_equal(upper, [1.0, 1.0])
+    np.testing.assert_array_equal(effort, [2.0, 3.0])
+
+
+@pytest.mark.parametrize("arm_name", ["cylindrical", "polar"])
+@pytest.mark.parametrize("stop", [0.0, -0.2])
+def test_a_stop_at_or_below_zero_on_a_radius_is_refused(arm_name, stop) -> None:
+    """The model ends at r = 0: the run would stop there before such a stop could act."""
+    arm = rd.load(arm_name)
+    j = arm.joint_names.index(arm.radius_joints[0])
+    lower = np.full(arm.n, -np.inf)
+    lower[j] = stop
+    q0 = np.zeros(arm.n)
+    q0[j] = 0.5
+    with pytest.raises(InputError, match="radius") as err:
+        rd.simulate(arm, q0, np.zeros(arm.n), 0.01, limits=rd.Limits(lower=lower))
+    assert err.value.argument == "lower"
+
+
+def test_a_stop_above_zero_on_a_radius_holds_it() -> None:
+    arm = rd.arms.cylindrical(g=G)
+    limits = rd.Limits(lower=[-np.inf, -np.inf, 0.05])
+    traj = rd.simulate(arm, [0.0, 0.5, 0.5], [0.0, 0.0, -2.0], 0.5, limits=limits)
+    assert traj.q[:, 2].min() == 0.05
+
+
+@pytest.mark.parametrize("key", ["tau_command", "limit_torque", "q_measured"])
+@pytest.mark.parametrize("empty", ["rows", "columns"])
+def test_a_trajectory_by_hand_refuses_an_empty_record_of_the_wrong_shape(key, empty) -> None:
+    """(N, 0) or (0, n) is no default left in place: a silent default would hide it."""
+    N, n = 5, 2
+    base = {k: np.zeros((N, n)) for k in ("q", "qd", "qdd", "tau")}
+    shape = (N, 0) if empty == "columns" else (0, n)
+    with pytest.raises(RobodynError, match=f"{key} has shape"):
+        rd.Trajectory(t=np.arange(N) * 1e-3, energy=np.zeros(N), **base, **{key: np.zeros(shape)})
+
+
+def test_a_batch_by_hand_refuses_an_empty_record_of_the_wrong_shape() -> None:
+    B, N, n = 2, 4, 2
+    base = {k: np.zeros((B, N, n)) for k in ("q", "qd", "qdd", "tau")}
+    with pytest.raises(RobodynError, match="tau_command has shape"):
+        rd.BatchTrajectory(
+            t=np.arange(N) * 1e-3, energy=np.zeros((B, N)), **base, tau_command=np.zeros((B, N, 0))
+        )
+
+
+# --- impacts: closed forms -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_rattling_between_close_stops_ends_at_rest_for_every_method(method) -> None:
+    """Stops 1 um apart at 5 m/s: millions of impacts a second; the joint comes to rest
+    (beyond Stops.MAX_EVENTS impacts in a sample) instead of failing as 'diverged'."""
+    arm = rd.arms.cylindrical(g=0.0)
+    gap = 1e-6
+    limits = rd.Limits(lower=[-np.inf, 0.5, 0.1], upper=[np.inf, 0.5 + gap, 1.5], restitution=1.0)
+    traj = rd.simulate(arm, [0.0, 0.5, 0.5], [0.0, 5.0, 0.0], 0.05, limits=limits, method=method)
+    assert ((traj.q[:, 1] >= 0.5) & (traj.q[:, 1] <= 0.5 + gap)).all()
+    assert traj.qd[-1, 1] == 0.0
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_restitution_one_conserves_energy_with_two_coupled_joints_on_stops(method) -> None:
+    arm = rd.arms.elbow(m1=1.2, m2=0.8, g=0.0)
+    limits = rd.Limits(lower=-1.0, upper=1.0, restitution=1.0)
+    traj = rd.simulate(arm, [0.5, 0.5], [1.0, 1.0], 2.0, limits=limits, method=method)
+    assert (np.abs(traj.q) <= 1.0).all()
+    assert traj.q.max() > 1.0 - 1e-2  # it did reach the stops
+    tol = 1e-10 if method == "rk4" else 1e-6
+    np.testing.assert_allclose(traj.energy, traj.energy[0], rtol=tol)
+
+
+@pytest.mark.parametrize("e", [0.0, 0.4, 0.8])
+def test_an_impact_at_the_start_loses_one_minus_e_squared_of_the_energy_along_the_stop(e):
+    """Starting on the elbow's upper stop moving into it: T+ = T- - (1 - e^2) (J v)^2 /
+    (2 J M^-1 J^T), J = e_2 (no gravity: the energy is T)."""
+    arm = rd.arms.elbow(m1=1.2, m2=0.8, g=0.0)
+    q0, v = np.array([0.3, 1.0]), np.array([0.7, 2.0])
+    traj = rd.simulate(arm, q0, v, 1e-3, limits=rd.Limits(upper=[np.inf, 1.0], restitution=e))
+    M = np.asarray(arm.M(q0))
+    T_before = 0.5 * v @ M @ v
+    along = 0.5 * v[1] ** 2 / np.linalg.inv(M)[1, 1]
+    assert traj.energy[0] == pytest.approx(T_before - (1 - e**2) * along, rel=1e-12)
+    assert traj.qd[0, 1] == pytest.approx(-e * v[1], abs=1e-12)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_huge_push_into_a_stop_rests_with_the_reaction_of_the_push(method) -> None:
+    arm = rd.arms.cylindrical(m1=1.3, m2=0.7, g=G)
+    m = float(arm.G([0.0, 0.5, 0.5])[1] / G)
+    push = 1e5
+
+    def controller(t, q, qd):
+        return np.array([0.0, -push, 0.0])
+
+    limits = rd.Limits(lower=[-np.inf, 0.0, 0.1])  # no effort limit: the push is applied
+    traj = rd.simulate(arm, [0, 0.5, 0.5], [0, 0, 0], 0.2, controller=controller, limits=limits)
+    on = traj.q[:, 1] == 0.0
+    assert on[-10:].all() and (traj.qd[on, 1] == 0.0).all()
+    np.testing.assert_allclose(traj.limit_torque[on, 1], push + m * G, rtol=1e-12)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_zeno_bouncing_with_e_0_9_ends_at_rest_in_bounded_time(method) -> None:
+    """Bounces from h end by T (1 + 2 e / (1 - e)), T = sqrt(2 h / g); then it rests with
+    the weight on the stop."""
+    arm = rd.arms.cylindrical(m1=1.3, m2=0.7, g=G)
+    h, e = 0.2, 0.9
+    end = np.sqrt(2 * h / G) * (1 + 2 * e / (1 - e))
+    start = time.perf_counter()
+    traj = rd.simulate(
+        arm, [0, h, 0.5], [0, 0, 0], end + 0.3, limits=rd.Limits.from_arm(arm, e), method=method
+    )
+    assert time.perf_counter() - start < 60.0
+    late = traj.t > end + 0.1
+    assert (traj.q[late, 1] == 0.0).all()
+    m = float(arm.G([0.0, 0.5, 0.5])[1] / G)
+    np.testing.assert_allclose(traj.limit_torque[late, 1], m * G, rtol=1e-12)
+
+
+def test_a_plant_with_stops_and_a_sensor_rests_on_its_stop() -> None:
+    motor = rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, L=2e-3, Jm=1e-4, Bm=1e-5, gear=50)
+    plant = rd.actuated(rd.load("elbow"), [motor, motor])
+    limits = rd.Limits(lower=[-np.inf, -0.2], upper=[np.inf, 0.2], restitution=0.3)
+
+    def controller(t, q, qd):
+        return np.array([0.0, 5.0])  # volts pushing joint 2 into its upper stop
+
+    run = {"dt": 1e-4, "control_dt": 1e-3, "limits": limits, "sensor": rd.Sensor(resolution=1e-3)}
+    traj = rd.simulate(plant, [0.0, 0.0], [0.0, 0.0], 0.4, controller=controller, **run)
+    assert (traj.q[:, 1] <= 0.2).all() and traj.q[-1, 1] == 0.2
+    assert traj.limit_torque[-1, 1] < 0.0  # the upper stop pushes back
+    steps = traj.q_measured / 1e-3
+    np.testing.assert_allclose(steps, np.rint(steps), atol=1e-9)  # multiples of the step
+    assert np.abs(traj.q_measured - traj.q)[::10].max() <= 0.5e-3 + 1e-12  # at the samples
