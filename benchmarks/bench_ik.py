@@ -117,17 +117,17 @@ def main() -> None:
         kind = "position only" if position_only else "pose"
         print(f"| {name} {kind}, default seed | {solved}/{args.poses} | {percentiles(times)} |")
     print()
-    start = np.full(arm.n, 0.3)  # away from q = 0, where ur5's wrist is singular
-    path = rd.trajectory.quintic(start, np.full(arm.n, 0.9), 1.0)
+    seed = np.full(arm.n, 0.3)  # away from q = 0, where ur5's wrist is singular
+    path = rd.trajectory.quintic(seed, np.full(arm.n, 0.9), 1.0)
     poses = np.array([arm.frame_pose(path(t)[0], frame) for t in np.linspace(0, 1, 200)])
     start = time.perf_counter()
-    q, loop = start, []
+    q, loop = seed, []
     for T in poses:
         q = arm.inverse_kinematics(T, q)
         loop.append(q)
     single = (time.perf_counter() - start) * 1e3
     start = time.perf_counter()
-    stacked = arm.inverse_kinematics(poses, start, follow=True)
+    stacked = arm.inverse_kinematics(poses, seed, follow=True)
     together = (time.perf_counter() - start) * 1e3
     same = np.abs(stacked - np.array(loop)).max()
     print("| 200 poses along a path (ur5) | loop of single calls [ms] | one stacked call [ms] |")

@@ -299,10 +299,14 @@ def _attempts(problem: _Problem, goal: pin.SE3 | Vector, start: Vector) -> Vecto
         InverseKinematicsError: none converged.
     """
     tolerance = problem.tolerance
+    best_q, best_error = _newton(problem, goal, start, tolerance)
+    if best_error <= tolerance:
+        return best_q
     q, error = _solve(problem, goal, start, tolerance)
     if error <= tolerance:
         return q
-    best_q, best_error = q, error
+    if error < best_error:
+        best_q, best_error = q, error
     rng = None
     for attempt in range(problem.restarts + 1):
         if attempt:
@@ -382,6 +386,21 @@ class _Problem:
         self.arm, self.fid, self.max_iterations = arm, fid, max_iterations
         self.lower, self.upper = limits
         self.tolerance, self.restarts = tolerance, restarts
+        revolute = np.array([kind == "revolute" for kind in arm.joints.types])
+        #: revolute joints whose range spans a turn: a step beyond a limit wraps by 2 pi (the
+        #: same pose) instead of stopping at the limit
+        self.wraps = revolute & (self.upper - self.lower >= _TURN)
+        self.any_wraps = bool(self.wraps.any())
+
+    def project(self, q: Vector) -> Vector:
+        """q within the limits: wrapped by whole turns where a joint :attr:`wraps`, else
+        clipped."""
+        lower, upper = self.lower, self.upper
+        if self.any_wraps:
+            wraps = self.wraps
+            q = np.where(wraps & (q > upper), q - _TURN * np.ceil((q - upper) / _TURN), q)
+            q = np.where(wraps & (q < lower), q + _TURN * np.ceil((lower - q) / _TURN), q)
+        return np.minimum(np.maximum(q, lower), upper)
 
     @functools.cached_property
     def box(self) -> tuple[Vector, Vector]:
@@ -397,6 +416,36 @@ class _Problem:
 
 #: A straight attempt stalls when its error has not halved over this many accepted steps.
 STALL_STEPS = 10
+#: Gauss-Newton steps (the first attempt) stop when the error has not improved for this many.
+NEWTON_STALL = 15
+_TURN = 2.0 * math.pi
+
+
+def _newton(
+    problem: _Problem, goal: pin.SE3 | Vector, q: Vector, tolerance: float
+) -> tuple[Vector, float]:
+    """Full Gauss-Newton steps (damping 1e-12, every step taken, as Pinocchio's IK example)
+    from q, projected onto the limits; stopped when the error has not improved for
+    NEWTON_STALL steps. Fast where it converges (most targets); returns (best q, its error)."""
+    arm, fid = problem.arm, problem.fid
+    error, J = _residual(arm, fid, goal, q)
+    norm = math.sqrt(error @ error)
+    best_q, best, since = q, norm, 0
+    regular = 1e-12 * np.eye(len(error))
+    solve, project, sqrt = np.linalg.solve, problem.project, math.sqrt
+    for _ in range(min(problem.max_iterations, 10 * NEWTON_STALL)):
+        if norm <= tolerance:
+            break
+        q = project(q - J.T @ solve(J @ J.T + regular, error))
+        error, J = _residual(arm, fid, goal, q)
+        norm = sqrt(error @ error)
+        if norm < best:
+            best_q, best, since = q, norm, 0
+        else:
+            since += 1
+            if since >= NEWTON_STALL:
+                break
+    return best_q, best
 
 
 def _continued(
@@ -423,19 +472,19 @@ def _solve(
 ) -> tuple[Vector, float]:
     """Levenberg-Marquardt from q, stopped when it stalls (the error not halved over
     STALL_STEPS accepted steps, or the damping beyond 1e12); returns (q, norm of its error)."""
-    arm, fid, lower, upper = problem.arm, problem.fid, problem.lower, problem.upper
+    arm, fid, project = problem.arm, problem.fid, problem.project
     error, J = _residual(arm, fid, goal, q)
     norm, damping = math.sqrt(error @ error), 1e-3
     history = [norm]
     diagonal = slice(None, None, arm.n + 1)  # the diagonal of a flattened n x n matrix
-    solve, minimum, maximum, sqrt = np.linalg.solve, np.minimum, np.maximum, math.sqrt
+    solve, sqrt = np.linalg.solve, math.sqrt
     for _ in range(problem.max_iterations):
         if norm <= tolerance:
             break
         H = J.T @ J
         A = H.copy()
         A.flat[diagonal] += damping * (H.flat[diagonal] + 1e-9)
-        trial = minimum(maximum(q - solve(A, J.T @ error), lower), upper)
+        trial = project(q - solve(A, J.T @ error))
         trial_error, trial_J = _residual(arm, fid, goal, trial)
         trial_norm = sqrt(trial_error @ trial_error)
         if trial_norm < norm:
