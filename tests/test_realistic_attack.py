@@ -171,3 +171,24 @@ def test_a_plant_with_stops_and_a_sensor_rests_on_its_stop() -> None:
     steps = traj.q_measured / 1e-3
     np.testing.assert_allclose(steps, np.rint(steps), atol=1e-9)  # multiples of the step
     assert np.abs(traj.q_measured - traj.q)[::10].max() <= 0.5e-3 + 1e-12  # at the samples
+
+
+@pytest.mark.parametrize("control_dt", [None, 1e-3])
+def test_a_controller_refilling_one_array_is_clipped_by_its_values(control_dt) -> None:
+    """A controller may return the same array, refilled, at every call: the effort clip must
+    follow its values, not its identity (the motion equals that of fresh arrays)."""
+    arm = rd.arms.elbow()
+    out = np.zeros(2)
+
+    def refilled(t, q, qd):
+        out[:] = -200 * (q - 0.5) - 20 * qd
+        return out
+
+    def fresh(t, q, qd):
+        return -200 * (q - 0.5) - 20 * qd
+
+    run = {"control_dt": control_dt, "limits": rd.Limits(effort=[300.0, 50.0])}
+    a = rd.simulate(arm, [0, 0], [0, 0], 0.5, controller=refilled, **run)
+    b = rd.simulate(arm, [0, 0], [0, 0], 0.5, controller=fresh, **run)
+    assert (np.abs(b.tau_command) > [300.0, 50.0]).any()  # the clip acts
+    np.testing.assert_array_equal(a.q, b.q)

@@ -104,13 +104,17 @@ class Limited:
         f = system.derivative
         low, high = -self.effort, self.effort
         clip, holding = self.clips, self.holding
-        last: list[Any] = [None, None]  # the last input and its clipped form
+        last: list[Any] = [None, None]  # the last input's values and its clipped form
 
         def derivative(t: float, x: Array, u: Array) -> Array:
             if clip:
-                if u is not last[0]:  # a held input is clipped once per step, not per stage
-                    last[0], last[1] = u, np.minimum(np.maximum(u, low), high)
-                u = last[1]
+                if u.ndim == 1:  # a held input is clipped once per step, not per stage:
+                    key = u.tolist()  # by its values (a controller may refill one array)
+                    if key != last[0]:
+                        last[0], last[1] = key, np.minimum(np.maximum(u, low), high)
+                    u = last[1]
+                else:
+                    u = np.minimum(np.maximum(u, low), high)
             xd: Array = f(t, x, u)
             if holding[0]:
                 xd = self._held(x, xd)
