@@ -192,3 +192,19 @@ def test_a_controller_refilling_one_array_is_clipped_by_its_values(control_dt) -
     b = rd.simulate(arm, [0, 0], [0, 0], 0.5, controller=fresh, **run)
     assert (np.abs(b.tau_command) > [300.0, 50.0]).any()  # the clip acts
     np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_the_plot_of_a_run_on_a_stop_keeps_the_joints_legend(tmp_path) -> None:
+    """The stop's shaded span joins the legend of the joint names, not replaces it."""
+    pytest.importorskip("matplotlib")
+    arm = rd.arms.cylindrical(g=G)
+    limits = rd.Limits(lower=[-np.inf, 0.0, 0.1], effort=[5.0, 100.0, 100.0])
+
+    def controller(t, q, qd):
+        return np.array([10.0, -30.0, 0.0])  # theta saturated, h pressed on its stop
+
+    traj = rd.simulate(arm, [0, 0.1, 0.5], [0, 0, 0], 0.3, controller=controller, limits=limits)
+    assert (traj.limit_torque[:, 1] != 0).any() and (traj.tau != traj.tau_command).any()
+    text = traj.plot(tmp_path / "run.svg").read_text()
+    for label in ("theta", "at a stop", "saturated (dotted: commanded)"):
+        assert f"<!-- {label} -->" in text

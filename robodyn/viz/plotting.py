@@ -73,15 +73,17 @@ def plot_trajectory(
         axes[3].set_ylabel("motor current [A]")
         axes[3].legend(currents[0], loc="best", fontsize="small")  # type: ignore[index]
     lines = ax_q.plot(t, trajectory.q)
+    for line, name in zip(lines, names):
+        line.set_label(name)
     if desired is not None:
         for line, column in zip(lines, desired.T):
             ax_q.plot(t, column, "--", color=line.get_color(), linewidth=1)
     ax_q.set_ylabel("q [rad] or [m]")
-    ax_q.legend(names, loc="best", fontsize="small")
     if not np.array_equal(trajectory.q_measured, trajectory.q):
         for line, column in zip(lines, trajectory.q_measured.T):
             ax_q.plot(t, column, ":", color=line.get_color(), linewidth=1)
     shade(ax_q, t, (trajectory.limit_torque != 0).any(axis=1), "grey", "at a stop")
+    ax_q.legend(loc="best", fontsize="small")  # the joints' names, and the stops' span
     torque_lines = ax_tau.plot(t, trajectory.tau)
     saturated = (trajectory.tau != trajectory.tau_command).any(axis=1)
     if saturated.any():
@@ -91,6 +93,8 @@ def plot_trajectory(
         margin = 0.25 * (high - low or 1.0)
         ax_tau.set_ylim(low - margin, high + margin)  # the applied torques, not the asked
     shade(ax_tau, t, saturated, "red", "saturated (dotted: commanded)")
+    if saturated.any():
+        ax_tau.legend(loc="best", fontsize="small")
     ax_tau.set_ylabel("tau [N m] or [N]")
     ax_e.plot(t, trajectory.energy, color="black")
     ax_e.set_ylabel("energy [J]")
@@ -110,7 +114,8 @@ def plot_trajectory(
 
 
 def shade(ax: Any, t: np.ndarray, mask: np.ndarray, color: str, label: str) -> None:
-    """Shade the spans of ``t`` where ``mask`` (N,) holds, labelled once in the legend."""
+    """Shade the spans of ``t`` where ``mask`` (N,) holds, labelled once (for the legend the
+    caller draws)."""
     if not mask.any():
         return
     edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
@@ -119,4 +124,3 @@ def shade(ax: Any, t: np.ndarray, mask: np.ndarray, color: str, label: str) -> N
         ax.axvspan(
             t[start], end, color=color, alpha=0.15, label=label if start == edges[0] else None
         )
-    ax.legend(loc="best", fontsize="small")
