@@ -13,8 +13,10 @@ argument check (``arm.joints.vector``) raises :class:`~robodyn.joints.Stacked` o
 path when it meets a block; the decorator catches it and answers for the block. A single state
 never raises, so its cost is one thin call (a wrapper with the method's own signature).
 
-Threads: :func:`set_threads` (default 1: on this 2-core machine OpenMP's spin-wait made two
-threads 3-10x slower than one for N <= 1000).
+Threads: :func:`set_threads` (default 1). With k > 1 each kind and size of call runs with k
+threads or one, whichever measures faster now (:mod:`robodyn.parallel`): k threads where they
+pay (large blocks, an idle machine), one where they do not (small blocks, a busy neighbour:
+OpenMP's spinning threads made two threads 2.4-4x slower than one there).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from numpy.typing import NDArray
 from robodyn.checks import check_int
 from robodyn.errors import SingularInertiaError
 from robodyn.joints import Stacked
+from robodyn.parallel import ThreadChoice
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -39,6 +42,8 @@ if TYPE_CHECKING:
 Matrix = NDArray[np.float64]
 Method = TypeVar("Method", bound=Callable[..., Any])
 _THREADS = 1
+#: one thread or _THREADS, whichever runs each kind and size of call faster now
+_CHOICE = ThreadChoice()
 _POOLS: weakref.WeakKeyDictionary[Any, dict[str, Any]] = weakref.WeakKeyDictionary()
 
 
@@ -85,7 +90,12 @@ def rnea(arm: Manipulator, Q: Matrix, QD: Matrix, QDD: Matrix, gravity: bool = T
     """RNEA of every row (no friction), shape (N, n)."""
     pool = _pools(arm)["gravity" if gravity else "free"]
     out = np.empty_like(QD)
-    pin.rneaInParallel(_THREADS, pool, configurations(arm, Q).T, QD.T, QDD.T, out.T)
+    config = configurations(arm, Q).T
+    _CHOICE.run(
+        ("rnea", len(Q).bit_length()),
+        _THREADS,
+        lambda k: pin.rneaInParallel(k, pool, config, QD.T, QDD.T, out.T),
+    )
     return out
 
 
@@ -140,7 +150,12 @@ def accelerations(arm: Manipulator, Q: Matrix, QD: Matrix, TAU: Matrix) -> Matri
     out = np.empty_like(QD)
     torque = np.ascontiguousarray(TAU - friction(arm, QD) if _has_friction(arm) else TAU)
     pool = _pools(arm)["gravity"]
-    pin.abaInParallel(_THREADS, pool, configurations(arm, Q).T, QD.T, torque.T, out.T)
+    config = configurations(arm, Q).T
+    _CHOICE.run(
+        ("aba", len(Q).bit_length()),
+        _THREADS,
+        lambda k: pin.abaInParallel(k, pool, config, QD.T, torque.T, out.T),
+    )
     return out
 
 
