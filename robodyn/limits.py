@@ -71,7 +71,8 @@ class Limits:
 
     @classmethod
     def from_arm(cls, arm: Any, restitution: float = 0.0) -> Limits:
-        """The URDF's position limits (a continuous joint has none) and, for a bare arm, its
+        """The URDF's position limits (a continuous joint has none, nor one whose <limit>
+        leaves lower >= upper, as one without lower and upper does) and, for a bare arm, its
         effort limits (a value <= 0, as URDFs write for joints without one, means none); a
         plant (``rd.actuated``) gets its position limits only: its actuators limit the rest.
 
@@ -82,6 +83,8 @@ class Limits:
         joints = arm.joints
         lower = np.where(np.abs(joints.lower) < _UNLIMITED, joints.lower, -np.inf)
         upper = np.where(np.abs(joints.upper) < _UNLIMITED, joints.upper, np.inf)
+        empty = ~(lower < upper)  # a URDF <limit> without lower and upper reads 0 and 0
+        lower, upper = np.where(empty, -np.inf, lower), np.where(empty, np.inf, upper)
         effort: Array | None = None
         if getattr(arm, "actuators", None) is None:
             raw = np.asarray(arm.model.effortLimit, dtype=float)

@@ -208,3 +208,20 @@ def test_the_plot_of_a_run_on_a_stop_keeps_the_joints_legend(tmp_path) -> None:
     text = traj.plot(tmp_path / "run.svg").read_text()
     for label in ("theta", "at a stop", "saturated (dotted: commanded)"):
         assert f"<!-- {label} -->" in text
+
+
+def test_from_arm_reads_a_urdf_limit_without_lower_and_upper_as_no_stop() -> None:
+    """URDF's lower and upper default to 0: such a joint has no range given, not an empty one
+    (the run must not be refused for it)."""
+    import re
+
+    bare = '<limit effort="0" velocity="0"/>'
+    urdf = re.sub(r"<limit[^>]*>", bare, rd.arms.elbow_urdf(), count=1)
+    arm = rd.from_urdf_string(urdf)
+    assert arm.joints.lower[0] == arm.joints.upper[0] == 0.0
+    limits = rd.Limits.from_arm(arm)
+    lower, upper, effort = limits.check(arm.n)
+    assert lower[0] == -np.inf and upper[0] == np.inf and effort[0] == np.inf
+    assert np.isfinite(lower[1]) and np.isfinite(upper[1])  # the other joint keeps its stops
+    traj = rd.simulate(arm, [0.0, 0.0], [2.0, 0.0], 0.05, limits=limits)
+    assert traj.q[-1, 0] > 0.05
