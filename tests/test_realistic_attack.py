@@ -225,3 +225,18 @@ def test_from_arm_reads_a_urdf_limit_without_lower_and_upper_as_no_stop() -> Non
     assert np.isfinite(lower[1]) and np.isfinite(upper[1])  # the other joint keeps its stops
     traj = rd.simulate(arm, [0.0, 0.0], [2.0, 0.0], 0.05, limits=limits)
     assert traj.q[-1, 0] > 0.05
+
+
+@pytest.mark.parametrize("sensor", [None, rd.Sensor(resolution=1e-3, true_velocity=True)])
+def test_a_batch_row_starting_on_its_stop_moving_into_it_rebounds_as_its_single_run(sensor):
+    """Row 1 starts on the lower stop at 1 m/s into it: it rebounds at e v to (e v)^2 / 2 g."""
+    arm = rd.arms.cylindrical(g=G)
+    limits = rd.Limits.from_arm(arm, restitution=0.5)
+    Q0, V0 = [[0, 0.5, 0.5], [0, 0.0, 0.5]], [[0, 0, 0], [0, -1.0, 0]]
+    run = {"limits": limits, "sensor": sensor, "control_dt": 1e-3 if sensor else None}
+    batch = rd.simulate_batch(arm, Q0, V0, 0.3, **run)
+    assert batch.qd[1, 0, 1] == 0.5
+    assert batch.q[1, :, 1].max() == pytest.approx(0.5**2 / (2 * G), rel=1e-3)
+    for r in range(2):
+        single = rd.simulate(arm, Q0[r], V0[r], 0.3, **run)
+        np.testing.assert_allclose(batch.q[r], single.q, atol=1e-12)

@@ -246,13 +246,13 @@ class Stops:
         """The initial state with joints starting at a stop resting there (or rebounding, if
         they move into it)."""
         X = np.array(np.atleast_2d(x0))
-        n = self.n
+        n, one = self.n, np.ndim(x0) == 1
         for r, x in enumerate(X):
             at_low = (x[:n] == self.lower) & (x[n : 2 * n] <= 0.0)
             at_high = (x[:n] == self.upper) & (x[n : 2 * n] >= 0.0)
             hits = np.flatnonzero(at_low | at_high)
             if hits.size:
-                X[r] = self._impact(0.0, X, r, hits, rate)
+                X[r] = self._impact(0.0, X, r, hits, rate, one)  # a batch: its rows' rate
         self._record(0)
         return X if np.ndim(x0) == 2 else X[0]
 
@@ -435,7 +435,8 @@ class Stops:
         Minv = self.limited.inverse_inertia(q)
         resting = [int(j) for j in np.flatnonzero(side)]
         if e > 0.0:
-            a = np.atleast_2d(rate(t, X[0] if one else X))[r, n : 2 * n]
+            given = np.array(X[0] if one else X)  # a copy: the rate may freeze its input
+            a = np.atleast_2d(rate(t, given))[r, n : 2 * n]
             for j in hits:
                 into = direction[j] * a[j] > 0.0  # the free motion presses it into the stop
                 if into and 2 * e * abs(v[j]) < abs(a[j]) * self.dt:
