@@ -24,6 +24,7 @@ there instead, so a bouncing joint comes to rest in finitely many impacts.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -31,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from robodyn.errors import InputError
+from robodyn.errors import InputError, RobodynWarning
 from robodyn.limits import Limits
 
 Array = NDArray[np.float64]
@@ -197,6 +198,7 @@ class Stops:
         self.e = limited.restitution
         self.history: list[tuple[int, Array]] = [(0, limited.side.copy())]
         self._landed, self._landed_in = 0, -1  # impacts :meth:`land` met in sample interval
+        self._warned = False  # whether the run was told of a step with too many impacts
         self._bounded = [
             (j, float(self.lower[j]), float(self.upper[j]))
             for j in range(self.n)
@@ -296,6 +298,7 @@ class Stops:
             if not hits.any():
                 break
         else:  # too many impacts in one step: the joints still beyond rest at their stops
+            self._overflowed(t)
             beyond = self.crossed(X1)
             for r in np.flatnonzero(beyond.any(axis=1)):
                 X1[r] = self._impact(t + h, X1, r, np.flatnonzero(beyond[r]), rate, one, 0.0)
@@ -325,6 +328,8 @@ class Stops:
         sample = int(t // self.dt)  # beyond MAX_EVENTS impacts in a sample: rest (as resolve)
         self._landed = self._landed + 1 if sample == self._landed_in else 1
         self._landed_in = sample
+        if self._landed > MAX_EVENTS:
+            self._overflowed(t)
         return self._impact(t, X, 0, hits, rate, e=0.0 if self._landed > MAX_EVENTS else None)
 
     def settle(self, x: Array, k: int) -> Array:
@@ -456,6 +461,21 @@ class Stops:
         self.limited.sides_changed()
         x[:n], x[n : 2 * n] = q, v
         return x
+
+    def _overflowed(self, t: float) -> None:
+        """Warn (once a run) that a step met more than MAX_EVENTS impacts, so that joints
+        were set to rest at their stops whatever the restitution (kinetic energy lost)."""
+        if self._warned:
+            return
+        self._warned = True
+        warnings.warn(
+            f"{self.limited.name}: more than {MAX_EVENTS} impacts in one step of "
+            f"{self.dt:g} s near t = {t:g} s (a joint rattling between close stops): the "
+            "joints concerned rest at their stops from there, losing their kinetic energy "
+            "whatever the restitution; a smaller dt resolves more impacts",
+            RobodynWarning,
+            stacklevel=2,
+        )
 
     def _record(self, k: int) -> None:
         side = self.limited.side
