@@ -42,8 +42,12 @@ class Limits:
         restitution: e in [0, 1], the ratio of the joint's speed after an impact to before
             (0: it stays at the stop; 1: it bounces back elastically).
 
-    The joint count is checked when a run uses the limits (``check(n)``).
+    The joint count is checked when a run uses the limits (``check(n)``). The values are
+    read-only (properties and read-only arrays): a run cannot meet limits changed past the
+    checks (make new Limits instead).
     """
+
+    __slots__ = ("_effort", "_lower", "_restitution", "_upper")
 
     def __init__(
         self,
@@ -52,10 +56,10 @@ class Limits:
         effort: ArrayLike | None = None,
         restitution: float = 0.0,
     ) -> None:
-        self.lower = _bound(lower, "lower", -np.inf)
-        self.upper = _bound(upper, "upper", np.inf)
-        self.effort = _bound(effort, "effort", np.inf, positive=True)
-        self.restitution = check_scalar(restitution, "restitution", minimum=0.0, maximum=1.0)
+        self._lower = _bound(lower, "lower", -np.inf)
+        self._upper = _bound(upper, "upper", np.inf)
+        self._effort = _bound(effort, "effort", np.inf, positive=True)
+        self._restitution = check_scalar(restitution, "restitution", minimum=0.0, maximum=1.0)
         given = [(k, getattr(self, k)) for k in ("lower", "upper", "effort")]
         sized = [(k, v.size) for k, v in given if v.ndim]
         if len({size for _, size in sized}) > 1:
@@ -68,6 +72,26 @@ class Limits:
                 got=f"shape ({m},)",
             )
         _check_room(*np.broadcast_arrays(self.lower, self.upper))
+
+    @property
+    def lower(self) -> Array:
+        """The lower stops [rad or m], 0-d or (n,), read-only; -inf: none."""
+        return self._lower
+
+    @property
+    def upper(self) -> Array:
+        """The upper stops [rad or m], 0-d or (n,), read-only; +inf: none."""
+        return self._upper
+
+    @property
+    def effort(self) -> Array:
+        """The torque limits [N m or N], 0-d or (n,), read-only; +inf: none."""
+        return self._effort
+
+    @property
+    def restitution(self) -> float:
+        """The coefficient of restitution e in [0, 1]."""
+        return self._restitution
 
     @classmethod
     def from_arm(cls, arm: Any, restitution: float = 0.0) -> Limits:
@@ -193,4 +217,6 @@ def _bound(value: ArrayLike | None, name: str, default: float, positive: bool = 
             expected=sign,
             got=shown[:80],
         )
-    return np.array(x, dtype=float)
+    out = np.array(x, dtype=float)
+    out.flags.writeable = False
+    return out

@@ -241,3 +241,15 @@ def test_a_batch_row_starting_on_its_stop_moving_into_it_rebounds_as_its_single_
     for r in range(2):
         single = rd.simulate(arm, Q0[r], V0[r], 0.3, **run)
         np.testing.assert_allclose(batch.q[r], single.q, atol=1e-12)
+
+
+def test_limits_cannot_be_changed_past_their_checks() -> None:
+    """A restitution set to 3 after the checks made a bouncing slider gain energy 10^7-fold."""
+    limits = rd.Limits(upper=[1.0, 2.0], effort=5.0, restitution=0.5)
+    with pytest.raises(AttributeError):
+        limits.restitution = 3.0
+    with pytest.raises(AttributeError):
+        limits.lower = np.array([5.0])
+    with pytest.raises(ValueError, match="read-only"):
+        limits.upper[0] = -1.0
+    assert limits.restitution == 0.5 and limits.upper.tolist() == [1.0, 2.0]
