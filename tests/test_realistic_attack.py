@@ -253,3 +253,23 @@ def test_limits_cannot_be_changed_past_their_checks() -> None:
     with pytest.raises(ValueError, match="read-only"):
         limits.upper[0] = -1.0
     assert limits.restitution == 0.5 and limits.upper.tolist() == [1.0, 2.0]
+
+
+def test_a_coupled_joint_resting_on_its_stop_carries_the_reaction_of_the_equations() -> None:
+    """The elbow's joint 2 rests on the stop gravity presses it into while joint 1 swings: at
+    every sample on the stop, inverse dynamics with qdd_2 = 0 gives lambda_2 = (M qdd + h -
+    tau)_2 and 0 = (M qdd + h - tau)_1 (h = C qd + G; tau = 0)."""
+    arm = rd.arms.elbow(m1=1.2, m2=0.8, g=G)
+    q0 = np.array([0.3, 0.0])
+    falls = float(arm.forward_dynamics(q0, [0.0, 0.0], [0.0, 0.0])[1])  # qdd_2 of the free arm
+    side = np.sign(falls)
+    limits = rd.Limits(lower=[-np.inf, 0.0]) if side < 0 else rd.Limits(upper=[np.inf, 0.0])
+    traj = rd.simulate(arm, q0, [0.0, 0.0], 0.5, limits=limits)
+    on = np.flatnonzero(traj.limit_torque[:, 1] != 0.0)
+    assert len(on) > 400 and (traj.q[on, 1] == 0.0).all() and (traj.qdd[on, 1] == 0.0).all()
+    for k in on[::50]:
+        q, qd, qdd = traj.q[k], traj.qd[k], traj.qdd[k]
+        residual = arm.inverse_dynamics(q, qd, qdd) - traj.tau[k]
+        assert residual[0] == pytest.approx(0.0, abs=1e-9)
+        assert traj.limit_torque[k, 1] == pytest.approx(residual[1], rel=1e-9)
+        assert side * traj.limit_torque[k, 1] < 0.0  # the stop pushes against gravity
