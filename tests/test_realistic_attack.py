@@ -273,3 +273,41 @@ def test_a_coupled_joint_resting_on_its_stop_carries_the_reaction_of_the_equatio
         assert residual[0] == pytest.approx(0.0, abs=1e-9)
         assert traj.limit_torque[k, 1] == pytest.approx(residual[1], rel=1e-9)
         assert side * traj.limit_torque[k, 1] < 0.0  # the stop pushes against gravity
+
+
+def test_a_controller_refilling_one_array_is_recorded_sample_by_sample():
+    arm = rd.arms.elbow()
+    out = np.zeros(2)
+
+    def refill(t, q, qd):
+        out[:] = -200 * (q - 0.5) - 20 * qd
+        return out
+
+    for kwargs in ({}, {"control_dt": 1e-3}, {"method": "RK45"}):
+        traj = rd.simulate(arm, [0, 0], [0, 0], 0.1, controller=refill, **kwargs)
+        np.testing.assert_allclose(traj.tau[0], [100.0, 100.0])
+        assert not np.allclose(traj.tau[0], traj.tau[-1])
+
+
+def test_a_sensor_reads_sample_0_after_an_impact_at_the_start():
+    cyl = rd.arms.cylindrical()
+    seen = []
+
+    def law(t, q, qd):
+        seen.append((t, qd[1]))
+        return np.zeros(3)
+
+    limits = rd.Limits.from_arm(cyl, restitution=0.5)
+    traj = rd.simulate(
+        cyl,
+        [0, 0, 0.5],
+        [0, -1.0, 0],
+        0.005,
+        controller=law,
+        control_dt=1e-3,
+        limits=limits,
+        sensor=rd.Sensor(true_velocity=True),
+    )
+    assert traj.qd[0, 1] == pytest.approx(0.5)  # -e times the speed into the stop
+    at_start = [v for t, v in seen if t == 0.0]
+    assert at_start[-1] == pytest.approx(0.5)  # the sample the controller acts on: after it

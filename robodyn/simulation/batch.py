@@ -24,7 +24,7 @@ from robodyn.actuators.plant import Plant, plant_kernels
 from robodyn.checks import MAX_INPUT, check_arm, check_path, check_time
 from robodyn.errors import InputError, RobodynError
 from robodyn.simulation import integrators
-from robodyn.simulation.closed_loop import close_loop, controller_period, sensed
+from robodyn.simulation.closed_loop import close_loop, controller_period, sensed, started
 from robodyn.simulation.record import (
     REALISTIC,
     Trajectory,
@@ -345,7 +345,7 @@ def simulate_batch(
     if stops is not None:
         stops.check_start(X0)
     runs = _Runs(B, arm.n)
-    loop = close_loop(limited or system, controller, X0, hold, batch=runs)
+    loop = started(close_loop(limited or system, controller, X0, hold, batch=runs), stops)
     loop, reading = sensed(loop, sensor, dt, steps, rows=B)
     t, X, U, XD = integrators.rk4(
         loop.system,

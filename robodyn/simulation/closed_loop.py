@@ -364,6 +364,22 @@ def controller_law(controller: Any, m: int, name: str) -> Law:
     return law
 
 
+def started(loop: Loop, stops: Any) -> Loop:
+    """``loop`` from the state after the impacts of joints that start on a stop moving into
+    it (``stops``: a :class:`~robodyn.simulation.stops.Stops`, or None), the controller's true
+    law giving the accelerations (before any sensor: sample 0 is read after the impacts)."""
+    if stops is None:
+        return loop
+    f, law = loop.system.derivative, loop.law
+
+    def rate(t: float, x: Array) -> Array:
+        x = _frozen(np.array(x))
+        return f(t, x, law(t, x))  # type: ignore[no-any-return]
+
+    x0 = _frozen(np.array(stops.start(loop.x0, rate)))
+    return Loop(loop.system, law, loop.update, loop.hold, x0, loop.m, loop.state_names)
+
+
 def sensed(loop: Loop, sensor: Any, dt: float, steps: int, rows: int | None = None) -> Any:
     """``loop`` with its sampled law and update seeing q and qd through ``sensor`` (an
     rd.Sensor), and the run's :class:`~robodyn.sensor.Reading` (None without a sensor): at

@@ -32,10 +32,6 @@ Samples = tuple[Array, Array, Array, Array]
 class Events(Protocol):
     """What splits steps at events (joint stops: :class:`robodyn.simulation.stops.Stops`)."""
 
-    def start(self, x0: Array, rate: Callable[[float, Array], Array]) -> Array:
-        """The initial state, events at t = 0 handled."""
-        ...
-
     def pending(self, after: Array) -> bool:
         """Whether the step that ended at ``after`` needs :meth:`resolve` (a quick test)."""
         ...
@@ -109,8 +105,6 @@ def rk4(
     f, stop = system.derivative, system.stop_reason
     h = dt
     x = _frozen(np.array(x0, dtype=float))
-    if events is not None:  # joints starting on a stop: the state after their impacts
-        x = _frozen(np.array(events.start(x, lambda t, x: f(t, x, law(t, _frozen(x))))))
     X, U, XD = [x], [], []  # appending beats writing rows into arrays
     continuous = hold is None
     period = hold or 1
@@ -146,7 +140,7 @@ def rk4(
             x = start
         k1 = f(t, x, u)
         XD.append(k1)
-        U.append(u)
+        U.append(u.copy())  # a controller may refill the array it returns
         after = advance(t, x, u, h, k1)
         if events is not None and events.pending(after):
 
@@ -168,7 +162,7 @@ def rk4(
         X.append(x)
     t_end = steps * h
     u = law(t_end, x) if continuous or steps % period == 0 else u
-    U.append(u)
+    U.append(u.copy())
     XD.append(f(t_end, x, u))
     return (
         np.arange(steps + 1, dtype=np.float64) * h,
@@ -272,12 +266,10 @@ def adaptive(
 
     edges = [*range(0, steps, hold), steps] if hold else [0, steps]
     x = _frozen(np.array(x0, dtype=float))
-    if events is not None:
-        x = _frozen(np.array(events.start(x, rate)))
     pieces = [x[None, :]]
     for start, stop in zip(edges[:-1], edges[1:]):
         if hold and start % hold == 0:
-            held.append(law(grid[start], x))
+            held.append(np.array(law(grid[start], x)))
             if update is not None:
                 x = _frozen(np.array(update(grid[start], x)))
         try:
@@ -303,7 +295,7 @@ def adaptive(
             u = held[min(k // hold, len(held) - 1)]
         else:
             u = law(tk, xk)
-        U.append(u)
+        U.append(np.array(u))
         XD.append(f(tk, xk, u))
     return grid, X, np.array(U), np.array(XD, dtype=np.float64)
 

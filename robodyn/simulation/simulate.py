@@ -24,7 +24,13 @@ from robodyn.checks import MAX_INPUT, as_float_array, check_arm, check_callable,
 from robodyn.errors import InputError
 from robodyn.limits import Limits
 from robodyn.simulation import integrators
-from robodyn.simulation.closed_loop import Loop, close_loop, controller_period, sensed
+from robodyn.simulation.closed_loop import (
+    Loop,
+    close_loop,
+    controller_period,
+    sensed,
+    started,
+)
 from robodyn.simulation.record import Trajectory
 from robodyn.simulation.stops import Limited, Stops
 from robodyn.simulation.system import ArmSystem, Disturbance, PlantSystem
@@ -109,7 +115,8 @@ def simulate(
     x0 = np.concatenate([q0, qd0, z0])
     if stops is not None:
         stops.check_start(x0)
-    loop, reading = sensed(close_loop(limited or system, controller, x0, hold), sensor, dt, steps)
+    loop = started(close_loop(limited or system, controller, x0, hold), stops)
+    loop, reading = sensed(loop, sensor, dt, steps)
     if method == "rk4":
         t, X, U, XD = integrators.rk4(
             loop.system, loop.x0, steps, dt, loop.law, hold, progress, loop.update, events=stops
