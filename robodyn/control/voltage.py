@@ -100,7 +100,7 @@ class Voltage(Controller):
             SimulationError: the torque law returned anything else (it names the time).
         """
         tau = self.torque_controller(t, q, qd)
-        if np.ndim(q) == 2:  # stacked runs (a batch): one row of torques per run
+        if getattr(q, "ndim", 1) == 2:  # stacked runs (a batch): one row of torques per run
             return self._inputs_rows(t, q, qd, tau)
         try:
             return self._check(tau, "torque law output")

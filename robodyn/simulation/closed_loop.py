@@ -46,6 +46,7 @@ class ClosedLoop:
     def __init__(self, system: Any, k: int) -> None:
         self.system, self.k = system, k
         self.name, self.n = system.name, system.n
+        self.may_stop = getattr(system, "may_stop", True)
         self.size = system.state_size  # entries of x_plant
         self.state_size = system.state_size + k
         self.input_size = system.input_size + k

@@ -82,6 +82,18 @@ def _frozen(x: Array) -> Array:
     return x
 
 
+def _combined(x: Array, h: float, k1: Array, k2: Array, k3: Array, k4: Array) -> Array:
+    """x + h/6 (k1 + 2 k2 + 2 k3 + k4), read-only, in place on one new array (on the few
+    entries of an arm's state numpy's allocations cost more than its arithmetic)."""
+    out = k2 + k3
+    out *= 2.0
+    out += k1
+    out += k4
+    out *= h / 6.0
+    out += x
+    return _frozen(out)
+
+
 def rk4(
     system: System,
     x0: Array,
@@ -103,6 +115,7 @@ def rk4(
     checks each step (default: a non-finite state or one that left the model raises; a batch
     instead stops the runs concerned and returns their held states)."""
     f, stop = system.derivative, system.stop_reason
+    may_stop = getattr(system, "may_stop", True)
     h = dt
     x = _frozen(np.array(x0, dtype=float))
     X, U, XD = [x], [], []  # appending beats writing rows into arrays
@@ -112,23 +125,29 @@ def rk4(
     start = x if update is None or continuous else update(0.0, x)
 
     def advance(t: float, x: Array, u: Array, h: float, k1: Array) -> Array:
-        """x after one RK4 step h from (t, x) with k1 = f(t, x, u) (u held, or the law's at
-        every stage for continuous control)."""
+        """x after one RK4 step h from (t, x) with k1 = f(t, x, u): the law at every stage
+        (it sees the stage states, read-only)."""
         half = 0.5 * h
         tm, te = t + half, t + h
-        if continuous:  # the law sees the stage states: read-only
-            x2 = _frozen(x + half * k1)
-            k2 = f(tm, x2, law(tm, x2))
-            x3 = _frozen(x + half * k2)
-            k3 = f(tm, x3, law(tm, x3))
-            x4 = _frozen(x + h * k3)
-            k4 = f(te, x4, law(te, x4))
-        else:
-            k2 = f(tm, x + half * k1, u)
-            k3 = f(tm, x + half * k2, u)
-            k4 = f(te, x + h * k3, u)
-        k23 = k2 + k3
-        return _frozen(x + (h / 6.0) * (k1 + k23 + k23 + k4))
+        x2 = _frozen(x + half * k1)
+        k2 = f(tm, x2, law(tm, x2))
+        x3 = _frozen(x + half * k2)
+        k3 = f(tm, x3, law(tm, x3))
+        x4 = _frozen(x + h * k3)
+        k4 = f(te, x4, law(te, x4))
+        return _combined(x, h, k1, k2, k3, k4)
+
+    def advance_held(t: float, x: Array, u: Array, h: float, k1: Array) -> Array:
+        """The same with the input u held over the step (sampled control)."""
+        half = 0.5 * h
+        tm = t + half
+        k2 = f(tm, x + half * k1, u)
+        k3 = f(tm, x + half * k2, u)
+        k4 = f(t + h, x + h * k3, u)
+        return _combined(x, h, k1, k2, k3, k4)
+
+    if not continuous:
+        advance = advance_held
 
     for k in _progress(steps, progress, system.name):
         t = k * h
@@ -156,7 +175,9 @@ def rk4(
             after = _frozen(events.resolve(t, x, after, h, step, rate))
         if guard is not None:
             after = _frozen(guard(t, x, after))
-        elif not _hypot(*after.tolist()) <= MAX_INPUT or stop(t + h, after) is not None:
+        elif not _hypot(*after.tolist()) <= MAX_INPUT or (
+            may_stop and stop(t + h, after) is not None
+        ):
             halt(system, t, x, after)
         x = after
         X.append(x)

@@ -87,6 +87,7 @@ class Limited:
     def __init__(self, system: Any, limits: Limits, rows: int | None = None) -> None:
         self.system = system
         self.name, self.n = system.name, system.n
+        self.may_stop = getattr(system, "may_stop", True)
         self.state_size, self.input_size = system.state_size, system.input_size
         one = getattr(system, "one", system)  # a batch's Rows: the system of one run
         plant = getattr(one, "plant", None)

@@ -43,6 +43,8 @@ class System(Protocol):
     n: int
     state_size: int
     input_size: int
+    #: whether ``stop_reason`` can ever answer (False: the integrator need not ask)
+    may_stop: bool
 
     def derivative(self, t: float, x: Array, u: Array) -> Array:
         """xdot, shape (state_size,), at time t [s]; non-finite where the model breaks down."""
@@ -81,6 +83,7 @@ class ArmSystem:
         self._radius = [arm.joint_names.index(j) for j in arm.radius_joints]
         #: indices in q of the radius joints (which must stay > 0)
         self.radius_indices = tuple(self._radius)
+        self.may_stop = bool(self._radius)
         #: ``derivative(t, x, u)`` -> xdot = [qd; FD(q, qd, u + tau_d(t))], shape (2n,): a
         #: closure over the arm's constants (a third less overhead per call than a method)
         self.derivative = self._derivative_function()
@@ -151,6 +154,7 @@ class PlantSystem:
         self.input_size = plant.n
         self._mechanics = ArmSystem(plant.equivalent)
         self.radius_indices = self._mechanics.radius_indices
+        self.may_stop = self._mechanics.may_stop
         #: ``derivative(t, x, u)`` -> xdot = [qd; FD(q, qd, tau_a + tau_d); zdot]
         self.derivative = self._fast(disturbance) or self._general(disturbance)
 
@@ -237,6 +241,7 @@ class Rows:
         self.name, self.n = one.name, one.n
         self.state_size, self.input_size = one.state_size, one.input_size
         self.radius = list(one.radius_indices)
+        self.may_stop = one.may_stop
         n, push, arm = one.n, disturbance, one.arm
         accelerations, contiguous, hstack = stacked.accelerations, np.ascontiguousarray, np.hstack
         plant = getattr(one, "plant", None)
