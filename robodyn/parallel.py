@@ -8,8 +8,11 @@ of them waits for a core at every call and the pair runs 2.4-4x slower than one 
 machine. So the choice is measured: the first calls of each kind and size alternate one and k
 threads and the faster (by the median time) is used; a k-thread call that took twice the
 one-thread call ends the measurement at once. The choice is measured again after ``every``
-calls, an interval that doubles (up to 64 times) while the choice stays the same, so a
-neighbour that starts or stops is followed and the measuring costs well under 1 %.
+calls, an interval that doubles (up to 8 times) while the choice stays the same; and while k
+threads are in use each call is timed against the time measured for them: three calls in a
+row 1.5x slower than that (a neighbour took a core) measure again at once. So a neighbour
+that starts or stops is followed within a few calls or a few thousand, and the measuring
+costs well under 1 %.
 """
 
 from __future__ import annotations
@@ -28,12 +31,13 @@ EVERY = 256
 class _Key:
     """The measurement state of one kind and size of call."""
 
-    __slots__ = ("chosen", "interval", "next", "calls", "times")
+    __slots__ = ("chosen", "interval", "next", "calls", "times", "reference", "strikes")
 
     def __init__(self, every: int) -> None:
         self.chosen = 0  # 0: not chosen yet
         self.interval, self.next, self.calls = every, 0, 0
         self.times: dict[int, list[float]] = {}
+        self.reference, self.strikes = 0.0, 0  # the chosen count's measured time, slow calls
 
 
 class ThreadChoice:
@@ -56,8 +60,18 @@ class ThreadChoice:
         if state is None:
             state = self._keys[key] = _Key(self.every)
         state.calls += 1
-        if state.calls < state.next and state.chosen in (1, threads):
-            return call(state.chosen)
+        if state.calls < state.next and state.chosen == 1:
+            return call(1)
+        if state.calls < state.next and state.chosen == threads:
+            start = time.perf_counter()
+            out = call(threads)
+            if time.perf_counter() - start > 1.5 * state.reference:
+                state.strikes += 1
+                if state.strikes >= 3:  # slower than measured: a neighbour took a core
+                    state.next, state.interval = state.calls + 1, self.every // 2
+            else:
+                state.strikes = 0
+            return out
         times = state.times
         count = 1 if len(times.get(1, ())) <= len(times.get(threads, ())) else threads
         start = time.perf_counter()
@@ -65,12 +79,14 @@ class ThreadChoice:
         times.setdefault(count, []).append(time.perf_counter() - start)
         one, many = times.get(1, []), times.get(threads, [])
         if count == threads and many[-1] > 2.0 * one[-1]:
-            self._decide(state, 1)  # k threads lose badly: no need to measure more
+            self._decide(state, 1, 0.0)  # k threads lose badly: no need to measure more
         elif len(many) >= self.probes:
-            self._decide(state, threads if statistics.median(many) < statistics.median(one) else 1)
+            best_one, best_many = statistics.median(one), statistics.median(many)
+            self._decide(state, threads if best_many < best_one else 1, best_many)
         return out
 
-    def _decide(self, state: _Key, count: int) -> None:
+    def _decide(self, state: _Key, count: int, reference: float) -> None:
         same = count == state.chosen
-        state.interval = min(state.interval * 2, 64 * self.every) if same else self.every
+        state.interval = min(state.interval * 2, 8 * self.every) if same else self.every
         state.chosen, state.next, state.times = count, state.calls + state.interval, {}
+        state.reference, state.strikes = reference, 0

@@ -44,6 +44,9 @@ Method = TypeVar("Method", bound=Callable[..., Any])
 _THREADS = 1
 #: one thread or _THREADS, whichever runs each kind and size of call faster now
 _CHOICE = ThreadChoice()
+#: Fewer rows run on one thread: two gained nothing at 16 rows here, and measuring them beside
+#: a busy process (a thread waiting for a core costs more than the call) cost 15 %.
+MIN_THREADED_ROWS = 64
 _POOLS: weakref.WeakKeyDictionary[Any, dict[str, Any]] = weakref.WeakKeyDictionary()
 
 
@@ -93,7 +96,7 @@ def rnea(arm: Manipulator, Q: Matrix, QD: Matrix, QDD: Matrix, gravity: bool = T
     config = configurations(arm, Q).T
     _CHOICE.run(
         ("rnea", len(Q).bit_length()),
-        _THREADS,
+        _THREADS if len(Q) >= MIN_THREADED_ROWS else 1,
         lambda k: pin.rneaInParallel(k, pool, config, QD.T, QDD.T, out.T),
     )
     return out
@@ -153,7 +156,7 @@ def accelerations(arm: Manipulator, Q: Matrix, QD: Matrix, TAU: Matrix) -> Matri
     config = configurations(arm, Q).T
     _CHOICE.run(
         ("aba", len(Q).bit_length()),
-        _THREADS,
+        _THREADS if len(Q) >= MIN_THREADED_ROWS else 1,
         lambda k: pin.abaInParallel(k, pool, config, QD.T, torque.T, out.T),
     )
     return out

@@ -77,3 +77,15 @@ def test_stacked_calls_with_threads_answer_as_with_one():
             np.testing.assert_array_equal(two[1], one[1])
     finally:
         rd.set_threads(previous)
+
+
+def test_a_neighbour_that_starts_is_followed_within_a_few_calls(monkeypatch):
+    clock = Clock(monkeypatch, {1: 1e-3, 2: 0.6e-3})
+    choice = ThreadChoice()
+    for _ in range(EVERY * 40):  # long enough for the longest interval between measurements
+        choice.run("aba", 2, clock)
+    assert choice.chosen("aba") == 2
+    clock.seconds = {1: 1e-3, 2: 3e-3}  # a neighbour takes a core: 2 threads 3x slower
+    for _ in range(3 + 2 * PROBES):
+        choice.run("aba", 2, clock)
+    assert choice.chosen("aba") == 1
