@@ -427,9 +427,25 @@ class Plant:
         return self.equivalent.task_space(q, qd, frame, axes, expressed_in=expressed_in)
 
     def inverse_kinematics(
-        self, T: ArrayLike, q0: ArrayLike | None = None, frame: str | None = None, **options: Any
+        self,
+        T: ArrayLike,
+        q0: ArrayLike | None = None,
+        frame: str | None = None,
+        *,
+        tolerance: float = 1e-10,
+        max_iterations: int = 500,
+        restarts: int = 20,
+        follow: bool = False,
     ) -> Vector:
-        return self.equivalent.inverse_kinematics(T, q0, frame, **options)
+        return self.equivalent.inverse_kinematics(
+            T,
+            q0,
+            frame,
+            tolerance=tolerance,
+            max_iterations=max_iterations,
+            restarts=restarts,
+            follow=follow,
+        )
 
     def to_pinocchio(self, q: ArrayLike) -> Vector:
         return self.equivalent.to_pinocchio(q)
