@@ -269,9 +269,18 @@ def inverse_kinematics(
             out[k] = _attempts(problem, row, np.clip(seed, lower, upper))
         except InverseKinematicsError as err:
             raise InverseKinematicsError(
-                f"row {k} of {len(goals)}: {err}", q=err.q, residual=err.residual
+                f"row {k} of {len(goals)}: {err}{_THREE_BY_THREE if value.shape == (3, 3) else ''}",
+                q=err.q,
+                residual=err.residual,
             ) from None
     return out
+
+
+#: What a failing (3, 3) target is told: three positions, not a rotation.
+_THREE_BY_THREE = (
+    " (a (3, 3) target is three stacked positions, one per row, not a rotation: a pose is a "
+    "(4, 4) T_wf)"
+)
 
 
 def _seeds(arm: Manipulator, q0: ArrayLike | None, N: int, follow: bool, middle: Vector) -> Any:

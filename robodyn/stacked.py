@@ -66,8 +66,10 @@ def threads() -> int:
     return _THREADS
 
 
-def _pools(arm: Manipulator) -> dict[str, Any]:
-    """The arm's ModelPools (with gravity, and a zero-gravity twin), made on first use."""
+def _pools(arm: Manipulator, count: int) -> dict[str, Any]:
+    """The arm's ModelPools (with gravity, and a zero-gravity twin), made on first use, with
+    at least ``count`` Datas (the thread count of the call: read once by the caller, so a
+    ``set_threads`` from another Python thread cannot leave the pool smaller than the call)."""
     pools = _POOLS.get(arm)
     if pools is None:
         model = pin.Model(arm.model)
@@ -75,10 +77,10 @@ def _pools(arm: Manipulator) -> dict[str, Any]:
         free.gravity = pin.Motion.Zero()
         pools = {"gravity": pin.ModelPool(model, 1), "free": pin.ModelPool(free, 1), "size": 1}
         _POOLS[arm] = pools
-    if pools["size"] < _THREADS:
+    if pools["size"] < count:
         for key in ("gravity", "free"):
-            pools[key].resize(_THREADS)
-        pools["size"] = _THREADS
+            pools[key].resize(count)
+        pools["size"] = count
     return pools
 
 
@@ -91,12 +93,13 @@ def configurations(arm: Manipulator, Q: Matrix) -> Matrix:
 
 def rnea(arm: Manipulator, Q: Matrix, QD: Matrix, QDD: Matrix, gravity: bool = True) -> Matrix:
     """RNEA of every row (no friction), shape (N, n)."""
-    pool = _pools(arm)["gravity" if gravity else "free"]
+    count = _THREADS if len(Q) >= MIN_THREADED_ROWS else 1
+    pool = _pools(arm, count)["gravity" if gravity else "free"]
     out = np.empty_like(QD)
     config = configurations(arm, Q).T
     _CHOICE.run(
         ("rnea", len(Q).bit_length()),
-        _THREADS if len(Q) >= MIN_THREADED_ROWS else 1,
+        count,
         lambda k: pin.rneaInParallel(k, pool, config, QD.T, QDD.T, out.T),
     )
     return out
@@ -152,11 +155,12 @@ def accelerations(arm: Manipulator, Q: Matrix, QD: Matrix, TAU: Matrix) -> Matri
     (for batch integrators that stop those runs alone)."""
     out = np.empty_like(QD)
     torque = np.ascontiguousarray(TAU - friction(arm, QD) if _has_friction(arm) else TAU)
-    pool = _pools(arm)["gravity"]
+    count = _THREADS if len(Q) >= MIN_THREADED_ROWS else 1
+    pool = _pools(arm, count)["gravity"]
     config = configurations(arm, Q).T
     _CHOICE.run(
         ("aba", len(Q).bit_length()),
-        _THREADS if len(Q) >= MIN_THREADED_ROWS else 1,
+        count,
         lambda k: pin.abaInParallel(k, pool, config, QD.T, torque.T, out.T),
     )
     return out

@@ -283,6 +283,28 @@ def encoder_resolution(arm: Any, bits: Any) -> NDArray[np.float64]:
     return np.where(prismatic, travel, 2 * np.pi) / counts
 
 
+def check_delay(delay: Any, duration: float, sample: float, flag: str = "") -> int:
+    """``delay`` (control samples of ``sample`` [s]) if an integer in [0, MAX_DELAY] shorter
+    than the run of ``duration`` [s]; ``flag`` prefixes the name in messages.
+
+    Raises:
+        InputError: not such an integer, or delay * sample >= duration (the controller would
+            see only the start, never the arm move).
+    """
+    count = check_int(delay, f"{flag}delay", 0, MAX_DELAY)
+    most = max(math.ceil(duration / sample - 1e-9) - 1, 0)  # the largest delay * sample < duration
+    if count > most:
+        raise InputError(
+            f"{flag}delay {count} samples of {sample:g} s is {count * sample:g} s, not shorter "
+            f"than the run of {duration:g} s: the controller would never see the arm move; "
+            f"give at most {most} samples or a longer run",
+            argument=f"{flag}delay",
+            expected=f"an integer in [0, {most}]",
+            got=str(count),
+        )
+    return count
+
+
 def check_controller(controller: Any, Kp: float, Kv: float, gamma: float, flag: str = "") -> str:
     """``controller`` if one of CONTROLLERS whose gains it can use (see :func:`robustness`);
     ``flag`` prefixes the names in messages (``"--"`` for the command line).
@@ -328,7 +350,7 @@ def robustness(
     duration: float = 2.0,
     gamma: float = 10.0,
     encoder_bits: int | None = None,
-    delay: int = 0,
+    delay: int | None = None,
     limits: bool = False,
 ) -> dict[str, float]:
     """Tracking of a controller designed on the nominal ``robot`` while the simulated arm
@@ -337,9 +359,10 @@ def robustness(
     torque [N m or N].
 
     ``encoder_bits`` (an int in [1, 32], see :func:`encoder_resolution`) or ``delay`` (control
-    samples, >= 0) put an ``rd.Sensor`` between the arm and the controller, sampled every
-    SAMPLE [s]; ``limits`` runs under ``rd.Limits.from_arm(nominal)`` (its stops and efforts)
-    and adds ``saturated``, the share of samples whose command was clipped.
+    samples, >= 0, shorter than the run; 0 too, sampled as the delays it is compared with)
+    put an ``rd.Sensor`` between the arm and the controller, sampled every SAMPLE [s];
+    ``limits`` runs under ``rd.Limits.from_arm(nominal)`` (its stops and efforts) and adds
+    ``saturated``, the share of samples whose command was clipped.
 
     ``controller`` is one of CONTROLLERS. Kp [1/s^2] and Kv [1/s] are computed torque's
     acceleration gains (PD and PD plus gravity take them as they are); the passivity family
@@ -350,7 +373,7 @@ def robustness(
     with a boundary layer of BOUNDARY_LAYER (as ``robodyn simulate``).
 
     Raises:
-        InputError: see :func:`check_controller`.
+        InputError: see :func:`check_controller` and :func:`check_delay`.
     """
     import robodyn as rd
     from robodyn.trajectory import default_goal
@@ -379,10 +402,11 @@ def robustness(
                 nominal, reference, Lambda, Kd, rho, boundary_layer=BOUNDARY_LAYER
             )
     sensor, control_dt = None, None
-    delay = check_int(delay, "delay", 0, MAX_DELAY)
-    if encoder_bits is not None or delay:
+    if delay is not None:
+        delay = check_delay(delay, duration, SAMPLE)
+    if encoder_bits is not None or delay is not None:
         resolution = None if encoder_bits is None else encoder_resolution(nominal, encoder_bits)
-        sensor, control_dt = rd.Sensor(resolution, delay=delay), SAMPLE
+        sensor, control_dt = rd.Sensor(resolution, delay=delay or 0), SAMPLE
         if isinstance(law, rd.control.Controller) and law.state_size:
             law.period = SAMPLE  # its sampled update steps by its own period
     bounds = rd.Limits.from_arm(nominal) if check_bool(limits, "limits") else None

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import sys
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -36,7 +39,7 @@ from robodyn.limits import Limits
 from robodyn.manipulator import Manipulator
 from robodyn.sensor import MAX_DELAY, Sensor
 from robodyn.simulation import Trajectory, simulate
-from robodyn.sweep import MAX_BITS, encoder_resolution
+from robodyn.sweep import MAX_BITS, check_delay, encoder_resolution
 from robodyn.trajectory import default_goal
 from robodyn.viz.plotting import check_image_path
 
@@ -143,7 +146,27 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
     sim.set_defaults(run=run)
 
 
+@contextlib.contextmanager
+def printed_after() -> Iterator[None]:
+    """Hold what the block prints and print it after the block (also when it raises): a reader
+    that leaves early (``robodyn simulate ... --csv run.csv | head -1``) cannot stop the files
+    the block writes after its first lines."""
+    held = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(held):
+            yield
+    finally:
+        sys.stdout.write(held.getvalue())
+
+
 def run(args: argparse.Namespace) -> int:
+    """The command: the summary printed once the run and its files are done."""
+    with printed_after():
+        return simulate_and_report(args)
+
+
+def simulate_and_report(args: argparse.Namespace) -> int:
+    """The run, its summary and its files (see :func:`add_parser`)."""
     require_modules(args, html="meshcat", plot="matplotlib")
     motors = input_path(args.motors, "--motors")
     if motors is not None:
@@ -166,6 +189,9 @@ def run(args: argparse.Namespace) -> int:
     control_dt = args.control_dt
     if sensor is not None and control_dt is None:
         control_dt = args.dt  # a sensor needs sampled control
+    if sensor is not None:  # a delay as long as the run shows the controller only q0
+        sample = check_time(control_dt, "--dt" if args.control_dt is None else "--control-dt")
+        check_delay(sensor.delay, args.duration, sample, flag="--")
     controller, reference, what = demo_controller(system, args.controller, q0, q1, args.duration)
     law = controller
     if control_dt is not None and isinstance(law, Controller) and law.state_size:

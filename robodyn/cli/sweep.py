@@ -10,7 +10,7 @@ import numpy as np
 
 from robodyn.checks import MAX_INPUT, check_int, check_path, check_scalar, check_time
 from robodyn.cli.common import EXIT_OK, output_paths, require_modules
-from robodyn.cli.simulate import number
+from robodyn.cli.simulate import number, printed_after
 from robodyn.errors import RobodynError
 from robodyn.sensor import MAX_DELAY
 from robodyn.sweep import CONTROLLERS, MAX_BITS
@@ -81,7 +81,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
 def run(args: argparse.Namespace) -> int:
     from robodyn.loading import load
     from robodyn.simulation.simulate import step_count
-    from robodyn.sweep import check_controller, robustness, sweep
+    from robodyn.sweep import SAMPLE, check_controller, check_delay, robustness, sweep
     from robodyn.viz.plotting import check_image_path
 
     require_modules(args, "dask.distributed", "pandas", plot="matplotlib")
@@ -99,6 +99,8 @@ def run(args: argparse.Namespace) -> int:
     step_count(check_time(args.duration, "--duration"), DT)
     args.encoder_bits = integers(args.encoder_bits, "--encoder-bits", 1, MAX_BITS)
     args.delay = integers(args.delay, "--delay", 0, MAX_DELAY)
+    for delay in args.delay or ():
+        check_delay(delay, args.duration, SAMPLE, flag="--")
     load(args.arm)  # a bad name fails here, not in every worker
     table = sweep(robustness, grid(args), client=args.scheduler, progress=sys.stderr.isatty())
     if "rms_error" not in table:
@@ -111,12 +113,13 @@ def run(args: argparse.Namespace) -> int:
     if "gamma" in table:  # next to the other parameters (the first point may have none)
         table.insert(table.columns.get_loc("payload") + 1, "gamma", table.pop("gamma"))
     shown = table.drop(columns=hidden)
-    print(shown.to_string(index=False, float_format=lambda x: f"{x:.4g}", na_rep="-"))
-    if args.out is not None:
-        table.to_csv(args.out, index=False)
-        print(f"wrote {args.out}")
-    if args.plot is not None:
-        print(f"wrote {heat_maps(table, args.plot)}")
+    with printed_after():  # the files, even when the reader leaves after the table's first line
+        print(shown.to_string(index=False, float_format=lambda x: f"{x:.4g}", na_rep="-"))
+        if args.out is not None:
+            table.to_csv(args.out, index=False)
+            print(f"wrote {args.out}")
+        if args.plot is not None:
+            print(f"wrote {heat_maps(table, args.plot)}")
     return EXIT_OK
 
 

@@ -1,0 +1,165 @@
+"""Faults a new user's attack found in inverse kinematics, the threads of stacked calls and the
+realistic-run command line: each test failed before its fix."""
+
+from __future__ import annotations
+
+import importlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from test_cli_errors import assert_one_line_error, no_work  # noqa: F401 - no_work: a fixture
+
+import robodyn as rd
+from robodyn import stacked
+from robodyn.cli import main
+from robodyn.parallel import ThreadChoice
+
+SWEEP = importlib.import_module("robodyn.sweep")  # the module (rd.sweep is its function)
+
+
+@pytest.fixture
+def every_call_threaded(monkeypatch):
+    """Stacked calls run with the thread count asked, never one thread by measurement."""
+    monkeypatch.setattr(ThreadChoice, "run", lambda self, key, threads, call: call(threads))
+    previous = rd.set_threads(1)
+    yield
+    rd.set_threads(previous)
+
+
+# --- inverse kinematics ---------------------------------------------------------------------
+
+
+def test_a_three_by_three_target_out_of_reach_says_it_was_read_as_positions():
+    """A rotation matrix passed alone is three positions (as documented); its failure says so
+    instead of only 'out of reach'."""
+    arm = rd.load("elbow")
+    with pytest.raises(rd.InverseKinematicsError, match=r"row 1 of 3: .*three stacked positions"):
+        arm.inverse_kinematics(np.eye(3))
+    # three reachable positions are still three answers, each reaching its row
+    Q = np.array([[0.1, 0.2], [0.3, -0.4], [-1.0, 1.0]])
+    points = np.array([arm.frame_pose(q)[:3, 3] for q in Q])
+    answers = arm.inverse_kinematics(points)
+    reached = np.array([arm.frame_pose(q)[:3, 3] for q in answers])
+    np.testing.assert_allclose(reached, points, atol=1e-9)
+
+
+# --- threads ----------------------------------------------------------------------------------
+
+
+def test_set_threads_from_another_thread_mid_call_never_leaves_the_pool_too_small(
+    every_call_threaded, monkeypatch
+):
+    """Another Python thread raising the count between a call's pool and its run made
+    Pinocchio raise ValueError('The pool is too small'); the call uses the count it sized."""
+    arm = rd.load("elbow")
+    rng = np.random.default_rng(0)
+    Q, QD = rng.uniform(-1, 1, (128, 2)), rng.normal(size=(128, 2))
+    expected = arm.G(Q), arm.V(Q, QD)
+    original = stacked.configurations
+    counts = iter(range(2, 40))
+
+    def raised_meanwhile(arm, Q):  # runs after the pool was fetched, before the parallel call
+        rd.set_threads(next(counts))
+        return original(arm, Q)
+
+    monkeypatch.setattr(stacked, "configurations", raised_meanwhile)
+    for _ in range(6):
+        np.testing.assert_array_equal(arm.G(Q), expected[0])
+        np.testing.assert_array_equal(arm.V(Q, QD), expected[1])
+        arm.forward_dynamics(Q, QD, QD)
+
+
+@pytest.mark.parametrize("rows", [63, 64, 65, 255, 256, 257, 1000])
+def test_two_and_three_threads_answer_bit_for_bit_as_one(every_call_threaded, rows):
+    arm = rd.load("panda")
+    rng = np.random.default_rng(rows)
+    lower, upper = arm.position_limits
+    Q = rng.uniform(lower, upper, (rows, arm.n))
+    QD, QDD = rng.normal(size=(2, rows, arm.n))
+    answers = {}
+    for count in (1, 2, 3):
+        rd.set_threads(count)
+        answers[count] = (
+            arm.inverse_dynamics(Q, QD, QDD),
+            arm.forward_dynamics(Q, QD, QDD),
+            arm.V(Q, QD),
+            arm.G(Q),
+        )
+    for count in (2, 3):
+        for many, one in zip(answers[count], answers[1]):
+            np.testing.assert_array_equal(many, one)
+
+
+def test_a_batch_with_two_threads_is_the_batch_with_one(every_call_threaded):
+    arm = rd.load("ur5")
+    rng = np.random.default_rng(1)
+    Q0, QD0 = rng.uniform(-1, 1, (96, 6)), np.zeros((96, 6))
+    runs = {}
+    for count in (1, 2):
+        rd.set_threads(count)
+        runs[count] = rd.simulate_batch(arm, Q0, QD0, 0.02)
+    np.testing.assert_array_equal(runs[2].q, runs[1].q)
+    np.testing.assert_array_equal(runs[2].qd, runs[1].qd)
+
+
+# --- the realistic-run command line -------------------------------------------------------------
+
+
+def test_a_sweeps_zero_delay_is_sampled_like_the_delays_it_is_compared_with():
+    """``--delay 0 5`` compared a continuous law (delay 0: no sensor) with a law sampled at
+    1 kHz; the zero-order hold alone costs more than the exact model's error."""
+    args = ("elbow", "computed-torque", 100.0, 20.0, 0.0, 0.5)
+    continuous = SWEEP.robustness(*args)["rms_error"]
+    held = SWEEP.robustness(*args, delay=0)["rms_error"]
+    one = SWEEP.robustness(*args, delay=1)["rms_error"]
+    assert continuous < 1e-8 < 1e-5 < held < one
+    assert SWEEP.robustness(*args, encoder_bits=32, delay=0)["rms_error"] == pytest.approx(
+        held, rel=1e-3
+    )
+
+
+def test_a_delay_as_long_as_the_run_is_refused():
+    args = ("elbow", "computed-torque", 100.0, 20.0, 0.0, 0.05)
+    with pytest.raises(rd.InputError, match=r"delay 50 samples .* give at most 49 samples"):
+        SWEEP.robustness(*args, delay=50)
+    assert SWEEP.robustness(*args, delay=49)["rms_error"] > 0
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--delay", "1000"], r"--delay 1000 samples of 0.001 s is 1 s, not shorter than the run"),
+        (["--delay", "50"], r"give at most 49 samples"),
+        (["--delay", "5", "--control-dt", "0.01"], r"--delay 5 samples of 0.01 s .* at most 4"),
+    ],
+)
+@pytest.mark.usefixtures("no_work")
+def test_simulate_refuses_a_delay_as_long_as_the_run(capsys, flags, message):
+    code = main(["simulate", "elbow", "--duration", "0.05", "--no-progress", *flags])
+    assert_one_line_error(code, capsys.readouterr().err, message)
+
+
+@pytest.mark.usefixtures("no_work")
+def test_sweep_refuses_a_delay_as_long_as_the_run_before_the_work(capsys):
+    argv = ["sweep", "elbow", "--Kp", "100", "--Kv", "20", "--payload", "0"]
+    code = main([*argv, "--duration", "0.05", "--delay", "0", "50"])
+    assert_one_line_error(code, capsys.readouterr().err, r"--delay 50 samples .* at most 49")
+
+
+def test_a_reader_that_leaves_at_once_does_not_stop_the_files(tmp_path):
+    """``robodyn simulate ... --csv run.csv | head -1``: the summary's first lines met the
+    closed pipe and the run stopped before writing its files."""
+    csv, npz = tmp_path / "run.csv", tmp_path / "run.npz"
+    argv = [sys.executable, "-m", "robodyn.cli", "simulate", "elbow", "--duration", "0.05"]
+    argv += ["--limits", "--encoder-bits", "10", "--csv", str(csv), "--out", str(npz)]
+    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert process.stdout is not None and process.stderr is not None
+    process.stdout.close()  # the reader is gone before the first line
+    err = process.stderr.read().decode()
+    process.wait(timeout=120)
+    assert "Traceback" not in err, err
+    assert csv.exists() and npz.exists(), err
+    header = csv.read_text().splitlines()[0].split(",")
+    assert "q_measured_theta1" in header and "tau_command_theta1" in header
