@@ -48,8 +48,15 @@ class Events(Protocol):
         """The state at t + h given the step (t, x) -> after, events inside it handled."""
         ...
 
-    def crossings(self, x: Array) -> list[Callable[[float, Array], float]]:
-        """solve_ivp's terminal event functions of the impacts that may come from x."""
+    def crossings(
+        self, x: Array, inputs: Callable[[float, Array], Array] | None = None
+    ) -> list[Callable[[float, Array], float]]:
+        """solve_ivp's terminal event functions of the impacts (and, given the input, the
+        departures) that may come from x."""
+        ...
+
+    def depart(self, joint: int) -> None:
+        """Free a resting joint (its departure event)."""
         ...
 
     def land(self, t: float, x: Array, rate: Callable[[float, Array], Array]) -> Array:
@@ -248,19 +255,19 @@ def adaptive(
         for _ in range(_MAX_EVENTS * (stop - start)):  # solve to the next impact, land, go on
             if k > stop:
                 return True, np.array(states)
-            end = k if events.resting() else stop  # one sample at a time while a joint rests
             # just after an impact a joint sits on its stop (its event function 0): a first
             # step spanning its whole rebound would find the root at t0 again
-            opening = min(1e-3 * dt, 0.25 * (grid[end] - t0)) if landed else None
+            opening = min(1e-3 * dt, 0.25 * (grid[stop] - t0)) if landed else None
+            crossings = events.crossings(x0, inputs)
             solution = solve_ivp(
                 rhs,
-                (t0, grid[end]),
+                (t0, grid[stop]),
                 x0,
                 method=method,
-                t_eval=grid[k : end + 1],
+                t_eval=grid[k : stop + 1],
                 rtol=rtol,
                 atol=atol,
-                events=events.crossings(x0) or None,
+                events=crossings or None,
                 first_step=opening,
             )
             landed = False
@@ -274,8 +281,13 @@ def adaptive(
                 t0, x0 = grid[k - 1], states[-1]
                 continue
             first = min((times[0], i) for i, times in enumerate(solution.t_events) if len(times))
-            t0 = float(first[0])
-            x0 = _frozen(np.array(events.land(t0, solution.y_events[first[1]][0], rate)))
+            t0, event = float(first[0]), crossings[first[1]]
+            xe = solution.y_events[first[1]][0]
+            if event.departure:  # type: ignore[attr-defined]
+                events.depart(event.joint)  # type: ignore[attr-defined]
+                x0 = _frozen(np.array(xe))
+            else:
+                x0 = _frozen(np.array(events.land(t0, xe, rate)))
             landed = True
             if k <= stop and grid[k] - t0 <= 1e-9 * dt:  # the impact at a sample
                 states.append(events.settle(x0, k))
@@ -284,6 +296,9 @@ def adaptive(
 
     def rate(t: float, x: Array) -> Array:
         return rhs(t, _frozen(np.array(x)))
+
+    def inputs(t: float, x: Array) -> Array:
+        return held[-1] if hold else law(t, _frozen(np.array(x)))
 
     edges = [*range(0, steps, hold), steps] if hold else [0, steps]
     x = _frozen(np.array(x0, dtype=float))

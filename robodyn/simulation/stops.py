@@ -40,6 +40,8 @@ Step = Callable[[float, Array, float], Array]  # (t, x, h) -> the state after a 
 Rate = Callable[[float, Array], Array]  # (t, x) -> xdot with the step's input
 #: Most impacts handled inside one step (more: the joints concerned rest at their stops).
 MAX_EVENTS = 16
+#: The reaction [N m or N] below which a resting joint counts as pulled off its stop.
+_UNLOADED = 1e-9
 #: Relative position tolerance of a located impact.
 _TOLERANCE = 1e-12
 
@@ -170,6 +172,20 @@ class Limited:
         a0 = np.asarray(f(t, X, self.applied(Uu)))
         a0 = a0[n : 2 * n] if one else a0[0, n : 2 * n]
         return _resting(self.inverse_inertia(x[:n]), a0, side)[1]
+
+    def needed_reaction(self, t: float, x: Array, u: Array, side: Array) -> Array:
+        """The reactions, shape (n,), that would hold every joint of ``side`` at one state x
+        with command u, signs unchecked: a stop that would have to pull shows as a reaction
+        of the wrong sign (where :meth:`reaction` has the joint leave)."""
+        n = self.n
+        active = np.flatnonzero(side)
+        out = np.zeros(n)
+        if not active.size:
+            return out
+        a0 = np.asarray(self.system.derivative(t, x, self.applied(u)))[n : 2 * n]
+        Minv = self.inverse_inertia(x[:n])
+        out[active] = -np.linalg.solve(Minv[np.ix_(active, active)], a0[active])
+        return out
 
     def stop_reason(self, t: float, x: Array) -> str | None:
         return self.system.stop_reason(t, x)  # type: ignore[no-any-return]
@@ -306,16 +322,43 @@ class Stops:
         self._record(round((t + h) / self.dt))
         return X1[0] if one else X1
 
-    def crossings(self, x: Array) -> list[Callable[[float, Array], float]]:
-        """solve_ivp's terminal event functions of the free joints' stops, from state x."""
+    def crossings(
+        self, x: Array, inputs: Callable[[float, Array], Array] | None = None
+    ) -> list[Callable[[float, Array], float]]:
+        """solve_ivp's terminal event functions from state x: the free joints reaching their
+        stops, and (given ``inputs(t, x) -> u``, the run's input) the resting joints' reactions
+        falling through zero (the stop would have to pull: the joint leaves). Each function
+        has ``joint`` and ``departure`` (True for the latter)."""
         functions: list[Any] = []
-        free = self.limited.side == 0
+        side = self.limited.side
+        free = side == 0
         lower, upper = self.lower, self.upper
         for j in np.flatnonzero(free & np.isfinite(lower)):
-            functions.append(_event(_gap(int(j), lower[j], 1.0)))
+            functions.append(_event(_gap(int(j), lower[j], 1.0), int(j)))
         for j in np.flatnonzero(free & np.isfinite(upper)):
-            functions.append(_event(_gap(int(j), upper[j], -1.0)))
+            functions.append(_event(_gap(int(j), upper[j], -1.0), int(j)))
+        if inputs is not None and side.any():
+            resting = side.copy()
+            S, m = self.limited.state_size, self.limited.input_size
+            needed = self.limited.needed_reaction
+
+            def pushing(j: int) -> Callable[[float, Array], float]:
+                def push(t: float, y: Array) -> float:  # > 0 while the stop pushes (or bears
+                    # nothing: a joint at rest on an unloaded stop stays, not departs each step)
+                    u = np.asarray(inputs(t, y))[:m]
+                    lam = needed(t, np.asarray(y)[:S], u, resting)[j]
+                    return float(-resting[j] * lam + _UNLOADED)
+
+                return push
+
+            for j in np.flatnonzero(resting):
+                functions.append(_event(pushing(int(j)), int(j), departure=True))
         return functions
+
+    def depart(self, joint: int) -> None:
+        """Free a resting joint whose stop stopped pushing (its departure event)."""
+        self.limited.side[joint] = 0
+        self.limited.sides_changed()
 
     def land(self, t: float, x: Array, rate: Rate) -> Array:
         """One run's state x at an event after the impacts of the free joints at (within
@@ -518,8 +561,12 @@ def _gap(j: int, bound: float, sign: float) -> Callable[[float, Array], float]:
     return gap
 
 
-def _event(function: Callable[[float, Array], float]) -> Callable[[float, Array], float]:
-    """A terminal solve_ivp event, met when ``function`` falls through zero."""
+def _event(
+    function: Callable[[float, Array], float], joint: int, departure: bool = False
+) -> Callable[[float, Array], float]:
+    """A terminal solve_ivp event of ``joint``, met when ``function`` falls through zero."""
     function.terminal = True  # type: ignore[attr-defined]
     function.direction = -1.0  # type: ignore[attr-defined]
+    function.joint = joint  # type: ignore[attr-defined]
+    function.departure = departure  # type: ignore[attr-defined]
     return function
