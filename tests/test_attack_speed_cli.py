@@ -163,3 +163,29 @@ def test_a_reader_that_leaves_at_once_does_not_stop_the_files(tmp_path):
     assert csv.exists() and npz.exists(), err
     header = csv.read_text().splitlines()[0].split(",")
     assert "q_measured_theta1" in header and "tau_command_theta1" in header
+
+
+def test_the_heat_maps_keep_encoders_and_delays_apart():
+    """A sweep over encoder bits or delays drew each (Kp, Kv) cell as the mean of its
+    encoders' and delays' errors; each now has its own row of maps, its cells the table's."""
+    import pandas
+
+    from robodyn.cli.sweep import heat_map_figure
+
+    rows = [
+        {"Kp": Kp, "Kv": 20.0, "payload": 0.0, "encoder_bits": bits, "delay": delay}
+        for Kp in (100.0, 400.0)
+        for bits in (8, 16)
+        for delay in (0, 2)
+    ]
+    table = pandas.DataFrame(rows)
+    table["rms_error"] = 10.0 ** -np.arange(len(table), dtype=float)  # every point its own
+    figure = heat_map_figure(table)
+    drawn = {}
+    for ax in figure.axes:
+        if ax.get_images():
+            drawn[ax.get_title()] = np.ma.filled(ax.get_images()[0].get_array(), np.nan)
+    assert len(drawn) == 4
+    for (bits, delay), part in table.groupby(["encoder_bits", "delay"]):
+        cells = drawn[f"{bits} bits, delay {delay}, payload 0 kg"]
+        np.testing.assert_allclose(cells.ravel(), np.log10(part["rms_error"]), rtol=1e-12)

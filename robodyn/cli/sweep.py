@@ -174,9 +174,9 @@ def heat_maps(table: Any, path: str) -> str:
 
 def heat_map_figure(table: Any) -> Any:
     """Heat maps of log10 RMS error over (Kp, Kv): one per payload across, one row per
-    controller (and Slotine-Li's gamma) when the table has several (a pandas DataFrame with
-    columns Kp, Kv, payload, rms_error, and optionally controller, gamma); failed points are
-    blank, an exact track is drawn at log10 FLOOR."""
+    controller (and Slotine-Li's gamma), encoder and delay when the table has several (a pandas
+    DataFrame with columns Kp, Kv, payload, rms_error, and optionally controller, gamma,
+    encoder_bits, delay); failed points are blank, an exact track is drawn at log10 FLOOR."""
     from robodyn.viz.plotting import pyplot
 
     plt = pyplot("robodyn sweep --plot")
@@ -214,14 +214,24 @@ def heat_map_figure(table: Any) -> Any:
 
 
 def _row_labels(table: Any) -> Any:
-    """Each row's heat-map row: '' for one controller, else 'controller[ gamma G], '."""
+    """Each row's heat-map row: the values of the axes beside (Kp, Kv, payload) that vary, as
+    'controller[ gamma G], [B bits, ][delay K, ]' ('' when none varies), so that no heat-map
+    cell averages points of different encoders or delays."""
     import pandas
 
-    if "controller" not in table or table["controller"].nunique() <= 1:
-        if "gamma" not in table or table["gamma"].nunique() <= 1:
-            return pandas.Series("", index=table.index)
-    names = table["controller"] if "controller" in table else pandas.Series("", index=table.index)
-    if "gamma" in table and table["gamma"].nunique() > 1:
-        gammas = table["gamma"].map(lambda g: "" if pandas.isna(g) else f" gamma {g:g}")
-        names = names + gammas
-    return names + ", "
+    def varies(column: str) -> bool:
+        return column in table and table[column].nunique() > 1
+
+    labels = pandas.Series("", index=table.index)
+    if varies("controller") or varies("gamma"):
+        if "controller" in table:
+            labels = labels + table["controller"]
+        if varies("gamma"):
+            gammas = table["gamma"].map(lambda g: "" if pandas.isna(g) else f" gamma {g:g}")
+            labels = labels + gammas
+        labels = labels + ", "
+    if varies("encoder_bits"):
+        labels = labels + table["encoder_bits"].map(lambda b: f"{b:g} bits, ")
+    if varies("delay"):
+        labels = labels + table["delay"].map(lambda k: f"delay {k:g}, ")
+    return labels
