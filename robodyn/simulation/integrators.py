@@ -71,10 +71,6 @@ class Events(Protocol):
         """Set the resting joints to those recorded at sample k."""
         ...
 
-    def resting(self) -> bool:
-        """Whether a joint rests on a stop now."""
-        ...
-
 
 #: The adaptive methods of scipy.integrate.solve_ivp.
 ADAPTIVE_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")

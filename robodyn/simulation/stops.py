@@ -382,10 +382,6 @@ class Stops:
         self._record(k)
         return x
 
-    def resting(self) -> bool:
-        """Whether a joint rests on a stop now."""
-        return bool(self.limited.side.any())
-
     def replay(self, k: int) -> None:
         """Set the resting joints to those recorded at sample k."""
         side = self.history[0][1]
