@@ -22,6 +22,8 @@ import time
 from collections.abc import Callable, Hashable
 from typing import Any
 
+from robodyn.checks import check_int
+
 #: Calls of each thread count per measurement.
 PROBES = 3
 #: Calls before the first re-measurement (of one kind and size).
@@ -41,10 +43,17 @@ class _Key:
 
 
 class ThreadChoice:
-    """The thread count for each (kind, size) of call, measured as it runs (see the module)."""
+    """The thread count for each (kind, size) of call, measured as it runs (see the module):
+    ``probes`` calls of each count per measurement, ``every`` calls before the first
+    re-measurement.
+
+    Raises:
+        InputError: probes or every not an integer >= 1.
+    """
 
     def __init__(self, probes: int = PROBES, every: int = EVERY) -> None:
-        self.probes, self.every = probes, every
+        self.probes = check_int(probes, "probes", minimum=1, maximum=10**6)
+        self.every = check_int(every, "every", minimum=1, maximum=10**9)
         self._keys: dict[Hashable, _Key] = {}
 
     def chosen(self, key: Hashable) -> int:

@@ -189,3 +189,11 @@ def test_the_heat_maps_keep_encoders_and_delays_apart():
     for (bits, delay), part in table.groupby(["encoder_bits", "delay"]):
         cells = drawn[f"{bits} bits, delay {delay}, payload 0 kg"]
         np.testing.assert_allclose(cells.ravel(), np.log10(part["rms_error"]), rtol=1e-12)
+
+
+@pytest.mark.parametrize(("probes", "every"), [(0, 256), (-1, 5), (3, 0), (2.5, 1), (True, 8)])
+def test_a_thread_choice_with_bad_budgets_is_refused(probes, every):
+    """ThreadChoice(probes=0) failed on its first threaded call with statistics' 'no median
+    for empty data'."""
+    with pytest.raises(rd.InputError, match=r"(probes|every) must be an integer in \[1, "):
+        ThreadChoice(probes, every)
