@@ -385,3 +385,12 @@ def test_computed_torque_refuses_integers_too_large_for_a_float(
         control(0.0, [huge, 0], [0, 0])
     with pytest.raises(InputError):
         control(0.0, [0, 0], [0, huge])
+
+
+def test_a_controller_with_an_arm_refuses_states_of_another_joint_count():
+    arm = rd.load("elbow")
+    law = rd.control.PID(arm, [0.0, 0.0], 1.0, 1.0, 1.0)
+    with pytest.raises(rd.InputError, match="has 2 joints"):
+        law.initial_state(np.zeros(3), np.zeros(3))
+    with pytest.raises(rd.InputError, match="has 2 joints"):
+        law.output(0.0, np.zeros(3), np.zeros(3), np.zeros(2))

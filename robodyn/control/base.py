@@ -184,6 +184,17 @@ def checked_protocol(controller: Any, t: Any, q: Any, qd: Any, z: Any = None) ->
     q, qd = as_float_array(q, "q"), as_float_array(qd, "qd")
     if not (np.isfinite(q).all() and np.isfinite(qd).all()):
         raise finite_states_error(controller, q, qd)
+    arm = getattr(controller, "arm", None)
+    n = getattr(arm, "n", None)
+    if n is not None and (q.shape[-1:] != (n,) or qd.shape != q.shape or q.ndim > 2):
+        raise InputError(
+            f"{type(controller).__name__} got q of shape {q.shape} and qd of shape {qd.shape}; "
+            f"its arm {getattr(arm, 'name', '')} has {n} joints: one state ({n},) each, or "
+            f"stacked (B, {n})",
+            argument="q",
+            expected=f"shape ({n},) or (B, {n})",
+            got=f"shapes {q.shape}, {qd.shape}",
+        )
     if z is None:
         return _EMPTY
     name = f"z (the state of {type(controller).__name__})"
