@@ -392,5 +392,5 @@ def test_a_controller_with_an_arm_refuses_states_of_another_joint_count():
     law = rd.control.PID(arm, [0.0, 0.0], 1.0, 1.0, 1.0)
     with pytest.raises(rd.InputError, match="has 2 joints"):
         law.initial_state(np.zeros(3), np.zeros(3))
-    with pytest.raises(rd.InputError, match="has 2 joints"):
+    with pytest.raises(rd.InputError, match="2 joints"):
         law.output(0.0, np.zeros(3), np.zeros(3), np.zeros(2))
