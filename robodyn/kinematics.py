@@ -214,7 +214,8 @@ def inverse_kinematics(
     Levenberg-Marquardt (damped least squares with adaptive damping) on SE(3): the error is
     Pinocchio's log6 of the pose error in the frame, its Jacobian log6's times the frame
     Jacobian. A 3-vector target asks for the frame's position only (world axes). q stays
-    within the joint limits (each step is projected onto them). First straight from q0
+    within the joint limits (the seed and each step are projected onto them: wrapped by whole
+    turns where a revolute joint's range spans one, else clipped). First straight from q0
     (default: the middle of the limits), stopped early when it stalls (the error not halved
     in ten steps); then by continuation from q0 (four intermediate poses on the SE(3) geodesic
     from the start's pose, which avoids most local minima of a large first error); then from
@@ -249,10 +250,7 @@ def inverse_kinematics(
     lower, upper = arm.position_limits
     problem = _Problem(arm, fid, (lower, upper), max_iterations, tolerance, restarts)
     if goals is None:
-        if q0 is None:
-            start = problem.middle
-        else:
-            start = np.minimum(np.maximum(arm.joints.vector(q0, "q0"), lower), upper)
+        start = problem.middle if q0 is None else problem.project(arm.joints.vector(q0, "q0"))
         return _attempts(problem, goal, start)
     if not goals:
         raise InputError(
@@ -266,7 +264,7 @@ def inverse_kinematics(
     for k, row in enumerate(goals):
         seed = out[k - 1] if follow and k else seeds[k]
         try:
-            out[k] = _attempts(problem, row, np.clip(seed, lower, upper))
+            out[k] = _attempts(problem, row, problem.project(seed))
         except InverseKinematicsError as err:
             raise InverseKinematicsError(
                 f"row {k} of {len(goals)}: {err}{_THREE_BY_THREE if value.shape == (3, 3) else ''}",

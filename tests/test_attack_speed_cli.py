@@ -45,6 +45,22 @@ def test_a_three_by_three_target_out_of_reach_says_it_was_read_as_positions():
     np.testing.assert_allclose(reached, points, atol=1e-9)
 
 
+def test_a_seed_a_turn_beyond_the_limits_is_wrapped_not_clipped():
+    """The elbow's joints span [-pi, pi]; a seed a whole turn outside is the same configuration
+    and, being the answer, is returned (clipped to +-pi it led to the other elbow branch)."""
+    arm = rd.load("elbow")
+    rng = np.random.default_rng(0)
+    lower, upper = arm.position_limits
+    for _ in range(40):
+        q = rng.uniform(0.2, 3.0, 2) * rng.choice([-1.0, 1.0], 2)
+        seed = q - 2 * np.pi * np.sign(q)  # each joint a turn away, outside [-pi, pi]
+        assert ((seed < lower) | (seed > upper)).all()
+        point = arm.frame_pose(q)[:3, 3]
+        np.testing.assert_allclose(arm.inverse_kinematics(point, q0=seed), q, atol=1e-9)
+        stacked_answer = arm.inverse_kinematics(point[None], q0=seed[None])
+        np.testing.assert_allclose(stacked_answer[0], q, atol=1e-9)
+
+
 # --- threads ----------------------------------------------------------------------------------
 
 
