@@ -331,11 +331,16 @@ def _attempts(problem: _Problem, goal: pin.SE3 | Vector, start: Vector) -> Vecto
             best_q, best_error = q, error
     arm = problem.arm
     kind = "position" if isinstance(goal, np.ndarray) else "pose"
+    why = "the target is out of reach or beyond the joint limits"
+    if best_error < ROUNDING:
+        why = (
+            "so close that the rest is floating-point rounding: the target is reached, the "
+            f"tolerance is too fine; give tolerance >= {ROUNDING:g}"
+        )
     raise InverseKinematicsError(
         f"inverse kinematics of {arm.name} found no q reaching the {kind} of "
         f"{frame_name(arm, problem.fid)!r}: the best of {problem.restarts + 1} starts stopped "
-        f"{best_error:.3g} from it (tolerance {tolerance:g}); the target is out of reach or "
-        "beyond the joint limits",
+        f"{best_error:.3g} from it (tolerance {tolerance:g}); {why}",
         q=best_q,
         residual=best_error,
     )
@@ -373,6 +378,8 @@ def _residual(
     return np.array(pin.log6(error_pose).vector), pin.Jlog6(error_pose) @ J
 
 
+#: A best error below this [m, rad] failed only a tolerance finer than rounding reaches.
+ROUNDING = 1e-13
 #: Intermediate targets of the continuation (the last is the target itself).
 CONTINUATION_STEPS = 4
 

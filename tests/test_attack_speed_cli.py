@@ -61,6 +61,17 @@ def test_a_seed_a_turn_beyond_the_limits_is_wrapped_not_clipped():
         np.testing.assert_allclose(stacked_answer[0], q, atol=1e-9)
 
 
+def test_a_tolerance_finer_than_rounding_is_not_called_out_of_reach():
+    """tolerance=1e-18 on a reachable pose said 'out of reach' 4e-17 from it."""
+    arm = rd.load("ur5")
+    q = np.array([0.3, -1.0, 1.2, 0.4, 0.5, 0.6])
+    with pytest.raises(rd.InverseKinematicsError, match="floating-point rounding") as caught:
+        arm.inverse_kinematics(arm.frame_pose(q), q0=q + 0.1, tolerance=1e-18, restarts=0)
+    assert "out of reach" not in str(caught.value) and caught.value.residual < 1e-13
+    with pytest.raises(rd.InverseKinematicsError, match="out of reach"):
+        arm.inverse_kinematics([5.0, 5.0, 5.0], restarts=0)
+
+
 # --- threads ----------------------------------------------------------------------------------
 
 
