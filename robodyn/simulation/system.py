@@ -220,6 +220,35 @@ class PlantSystem:
         return np.asarray(self._mechanics.energy(X[:, : 2 * n]) + stored, dtype=np.float64)
 
 
+def _one_row_fast(
+    rows: Callable[[float, Array, Array], Array],
+    one: ArmSystem | PlantSystem,
+    push: Disturbance | None,
+) -> Callable[[float, Array, Array], Array]:
+    """``rows`` with a batch of one run stepped by the single run's derivative (the stacked
+    calls' fixed costs made B = 1 seven times slower per step than one run): for an arm with any
+    disturbance (it adds to the input), for a plant without one."""
+    single = one.derivative  # the system of one run, made without a disturbance
+    n = one.n
+    if push is not None and getattr(one, "plant", None) is not None:
+        return rows
+    if push is None:
+
+        def derivative(t: float, X: Array, U: Array) -> Array:
+            if len(X) == 1:
+                return single(t, X[0], U[0])[None, :]
+            return rows(t, X, U)
+
+        return derivative
+
+    def pushed(t: float, X: Array, U: Array) -> Array:
+        if len(X) == 1:
+            return single(t, X[0], U[0] + np.reshape(push(t), -1)[:n])[None, :]
+        return rows(t, X, U)
+
+    return pushed
+
+
 class Rows:
     """B runs of a system stepped together: states (B, state_size), inputs (B, input_size).
 
@@ -235,13 +264,20 @@ class Rows:
     derivative: Callable[[float, Array, Array], Array]
 
     def __init__(self, one: ArmSystem | PlantSystem, disturbance: Disturbance | None) -> None:
-        from robodyn import stacked
-
         self.one = one
         self.name, self.n = one.name, one.n
         self.state_size, self.input_size = one.state_size, one.input_size
         self.radius = list(one.radius_indices)
         self.may_stop = one.may_stop
+        self.derivative = _one_row_fast(self._stacked(one, disturbance), one, disturbance)
+
+    @staticmethod
+    def _stacked(
+        one: ArmSystem | PlantSystem, disturbance: Disturbance | None
+    ) -> Callable[[float, Array, Array], Array]:
+        """The derivative of stacked rows (B, state_size)."""
+        from robodyn import stacked
+
         n, push, arm = one.n, disturbance, one.arm
         accelerations, contiguous, hstack = stacked.accelerations, np.ascontiguousarray, np.hstack
         plant = getattr(one, "plant", None)
@@ -252,8 +288,7 @@ class Rows:
                 tau = U if push is None else U + push(t)
                 return hstack((QD, accelerations(arm, contiguous(X[:, :n]), QD, tau)))
 
-            self.derivative = derivative
-            return
+            return derivative
         K = plant.linear_actuators()
         if K is not None and not plant.equivalent.friction.any():
             # as PlantSystem's fast path: the viscous friction folded into K, the inviscid ABA
@@ -269,8 +304,7 @@ class Rows:
                 QDD = accelerations(inviscid, contiguous(X[:, :n]), QD, contiguous(tau))
                 return hstack((QD, QDD, out[:, n:]))
 
-            self.derivative = linear_plant
-            return
+            return linear_plant
         unchecked = plant_kernels(plant)  # x and u are the integrator's
         torques, rates = unchecked.torques, unchecked.derivative
 
@@ -292,7 +326,7 @@ class Rows:
             QDD = accelerations(arm, contiguous(X[:, :n]), QD, contiguous(tau))
             return hstack((QD, QDD, Zd.reshape(len(X), -1)))
 
-        self.derivative = plant_derivative
+        return plant_derivative
 
     def outside(self, X: Array) -> Any:
         """Rows whose state left the model (a radius at or below 0), shape (B,) bool."""
