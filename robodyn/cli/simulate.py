@@ -191,7 +191,8 @@ def simulate_and_report(args: argparse.Namespace) -> int:
         control_dt = args.dt  # a sensor needs sampled control
     if sensor is not None:  # a delay as long as the run shows the controller only q0
         sample = check_time(control_dt, "--dt" if args.control_dt is None else "--control-dt")
-        check_delay(sensor.delay, args.duration, sample, flag="--")
+        if sample <= args.duration:  # else the run refuses the period itself
+            check_delay(sensor.delay, args.duration, sample, flag="--")
     controller, reference, what = demo_controller(system, args.controller, q0, q1, args.duration)
     law = controller
     if control_dt is not None and isinstance(law, Controller) and law.state_size:
