@@ -144,6 +144,10 @@ class JointSpace:
         size = width * self.n
         if x.ndim == 2 and x.shape[1] == size and len(x):
             raise Stacked(self.rows(x, name, width=width), name)
+        if x.ndim == 2 and x.shape[1] == size:
+            raise self.input_error(
+                name, f"shape ({size},), or stacked rows (N, {size}) with N >= 1", "no rows"
+            )
         if x.shape != (size,):
             expected = f"shape ({size},)" if width == 1 else f"({size},) = [q; qd]"
             raise self.input_error(name, expected, f"shape {x.shape}")

@@ -181,3 +181,10 @@ def test_a_payload_at_the_tool_weighs_what_it_should(rng):
         rd.arms.elbow().with_payload(-1.0)
     with pytest.raises(rd.InputError, match="com has"):
         rd.arms.elbow().with_payload(1.0, com=(0, 0))
+
+
+def test_a_stack_without_rows_says_n_must_be_at_least_one():
+    arm = rd.load("ur5")
+    for call in (arm.G, lambda Q: arm.M(Q), lambda Q: arm.inverse_dynamics(Q, Q, Q)):
+        with pytest.raises(rd.InputError, match="N >= 1"):
+            call(np.zeros((0, 6)))
