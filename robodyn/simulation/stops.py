@@ -113,7 +113,7 @@ class Limited:
         def derivative(t: float, x: Array, u: Array) -> Array:
             if clip:
                 if u.ndim == 1:  # a held input is clipped once per step, not per stage:
-                    key = u.tolist()  # by its values (a controller may refill one array)
+                    key = u.tobytes()  # by its values (a controller may refill one array)
                     if key != last[0]:
                         last[0], last[1] = key, np.minimum(np.maximum(u, low), high)
                     u = last[1]
