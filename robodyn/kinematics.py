@@ -405,11 +405,14 @@ class _Problem:
         #: same pose) instead of stopping at the limit
         self.wraps = revolute & (self.upper - self.lower >= _TURN)
         self.any_wraps = bool(self.wraps.any())
+        self._lower, self._upper = self.lower.tolist(), self.upper.tolist()
 
     def project(self, q: Vector) -> Vector:
         """q within the limits: wrapped by whole turns where a joint :attr:`wraps`, else
         clipped."""
         lower, upper = self.lower, self.upper
+        if all(a <= v <= b for v, a, b in zip(q.tolist(), self._lower, self._upper)):
+            return q  # the common case, in Python floats (the numpy below costs 4 us)
         if self.any_wraps:
             wraps = self.wraps
             q = np.where(wraps & (q > upper), q - _TURN * np.ceil((q - upper) / _TURN), q)
