@@ -225,3 +225,12 @@ def test_the_simulation_steps_through_the_plants_unchecked_kernels(monkeypatch):
     traj = rd.simulate(plant, [0.1, 0.2], [0, 0], 0.01, controller=lambda t, q, qd: [1.0, 0.5])
     batch = rd.simulate_batch(plant, [[0.1, 0.2]] * 2, [[0, 0]] * 2, 0.01)
     assert np.isfinite(traj.tau).all() and np.isfinite(batch.tau).all()
+
+
+def test_stacked_states_beyond_1e50_are_refused_not_infinite_energy():
+    motor = rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, L=2e-3, Jm=1e-4, Bm=1e-5, gear=50)
+    plant = rd.actuated(rd.load("elbow"), [motor, None])
+    X = np.zeros((3, plant.state_size))
+    X[2, -1] = 1e300  # a current whose 1/2 L i^2 overflows
+    with pytest.raises(rd.InputError, match="beyond 1e50"):
+        plant.energy(X)

@@ -778,14 +778,15 @@ class Plant:
                 break
             block = as_float_array(value, name)
             N = len(blocks[0]) if blocks else (len(block) if block.ndim == 2 else -1)
-            if block.shape != (N, width) or not np.isfinite(block).all():
+            if block.shape != (N, width) or not (np.abs(block) <= MAX_INPUT).all():
                 raise InputError(
-                    f"stacked {name} must be a finite block of shape (N, {width})"
+                    f"stacked {name} must be a finite block of shape (N, {width}) with entries "
+                    f"of magnitude <= {MAX_INPUT:g}"
                     f"{f' with N = {N} (the rows of x)' if blocks else ''}, or one state of "
-                    f"shape ({width},); got shape {block.shape}",
+                    f"shape ({width},); got {_what(block, (N, width))}",
                     argument=name,
                     expected=f"shape ({width},) or (N, {width})",
-                    got=f"shape {block.shape}",
+                    got=_what(block, (N, width)),
                 )
             blocks.append(block)
         return tuple(blocks)
@@ -895,3 +896,10 @@ def plant_kernels(plant: Plant) -> PlantKernels:
     interface for the simulation (robodyn.simulation), which hands them float64 arrays of the
     right shapes and checks the state itself. They return NaN where the model breaks down."""
     return PlantKernels(plant._torques, plant._derivative, plant._joint_torques_of, plant._energies)
+
+
+def _what(block: Matrix, shape: tuple[int, int]) -> str:
+    """What is wrong with a stacked block: its shape, or its values."""
+    if block.shape != shape:
+        return f"shape {block.shape}"
+    return "NaN, infinity or an entry beyond 1e50"
