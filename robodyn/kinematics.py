@@ -215,13 +215,14 @@ def inverse_kinematics(
     Pinocchio's log6 of the pose error in the frame, its Jacobian log6's times the frame
     Jacobian. A 3-vector target asks for the frame's position only (world axes). q stays
     within the joint limits (the seed and each step are projected onto them: wrapped by whole
-    turns where a revolute joint's range spans one, else clipped). First straight from q0
-    (default: the middle of the limits), stopped early when it stalls (the error not halved
-    in ten steps); then by continuation from q0 (four intermediate poses on the SE(3) geodesic
-    from the start's pose, which avoids most local minima of a large first error); then from
-    seeded random starts within the limits (each straight, then by continuation), until the
-    error's norm is below ``tolerance`` ([m] and [rad]). The hard cases pay for the fallbacks,
-    not the easy ones.
+    turns where a revolute joint's range spans one, else clipped). First full Gauss-Newton
+    steps from q0 (default: the middle of the limits), as Pinocchio's IK example takes them,
+    stopped after NEWTON_STALL steps without progress; then Levenberg-Marquardt from q0,
+    stopped early when it stalls (the error not halved in ten steps); then by continuation
+    from q0 (four intermediate poses on the SE(3) geodesic from the start's pose, which avoids
+    most local minima of a large first error); then from seeded random starts within the
+    limits (each straight, then by continuation), until the error's norm is below
+    ``tolerance`` ([m] and [rad]). The hard cases pay for the fallbacks, not the easy ones.
 
     Args:
         q0: the seed, shape (n,); for stacked targets (n,) for every row or (N, n) one per row.

@@ -9,11 +9,14 @@ accelerations and A the set of resting joints, M qdd = M a0 + sum_A e_j lambda_j
 qdd_A = 0, i.e. lambda_A = -(Minv_AA)^-1 a0_A, qdd = a0 + Minv[:, A] lambda_A (the other
 joints feel the reaction through the inertia matrix). A stop pushes, never pulls: a joint whose
 lambda would pull (the net torque draws it away) is left out of A for that evaluation, so it
-accelerates off the stop, and once it has left the joint is free again.
+accelerates off the stop, and once it has left the joint is free again (with RK4 at the end
+of the step; with solve_ivp at a terminal event, the reaction that would hold it falling
+through zero).
 
 An impact: when a free joint passes a stop during a step, the crossing time is located inside
 the step (a cubic Hermite guess from both ends' q and qd, refined by regula falsi on the
-integrator's own sub-steps), the run is stepped to it, and an impulse through M acts: with J
+integrator's own sub-steps; solve_ivp's terminal events), the run is stepped to it, and an
+impulse through M acts: with J
 the rows of the joints hitting (and those resting), qd+ = qd- + Minv J^T Lambda such that
 J qd+ = -e J qd- for the joints hitting (0 for those resting), the least change of kinetic
 energy that does so (the kinetic energy lost is (1 - e^2) times the part in the stop's
