@@ -348,11 +348,15 @@ def controller_law(controller: Any, m: int, name: str) -> Law:
         return lambda t, x: zero
     n = m
     output = vector_check(m, lambda u, what: checked_vector(u, what, m))
+    # robodyn's own controllers return a new array per call; a user's may refill one array,
+    # which the integrator keeps for each sample: theirs are copied
+    own = type(controller).__module__.startswith("robodyn.")
 
     def law(t: float, x: Array) -> Array:
         u = controller(t, x[:n], x[n : 2 * n])
         try:
-            return output(u, "controller output")
+            checked = output(u, "controller output")
+            return checked if own else checked.copy()
         except InputError as err:
             raise SimulationError(
                 f"simulation of {name} stopped at t = {t:.6g} s: the controller returned "

@@ -162,7 +162,7 @@ def rk4(
             x = start
         k1 = f(t, x, u)
         XD.append(k1)
-        U.append(u.copy())  # a controller may refill the array it returns
+        U.append(u)  # a new array per law call (closed_loop copies what a user's law refills)
         after = advance(t, x, u, h, k1)
         if events is not None and events.pending(after):
 
@@ -186,7 +186,7 @@ def rk4(
         X.append(x)
     t_end = steps * h
     u = law(t_end, x) if continuous or steps % period == 0 else u
-    U.append(u.copy())
+    U.append(u)
     XD.append(f(t_end, x, u))
     return (
         np.arange(steps + 1, dtype=np.float64) * h,
