@@ -224,3 +224,29 @@ def test_a_thread_choice_with_bad_budgets_is_refused(probes, every):
     for empty data'."""
     with pytest.raises(rd.InputError, match=r"(probes|every) must be an integer in \[1, "):
         ThreadChoice(probes, every)
+
+
+def test_a_csv_to_a_closed_pipe_ends_quietly():
+    """``robodyn simulate ... --csv /dev/stdout | head -1``: the reader left, no error."""
+    import subprocess
+    import sys
+
+    run = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "robodyn.cli",
+            "simulate",
+            "elbow",
+            "--duration",
+            "0.5",
+            "--csv",
+            "/dev/stdout",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    run.stdout.readline()
+    run.stdout.close()
+    stderr = run.stderr.read().decode()
+    assert run.wait() == 141 and "error" not in stderr, stderr

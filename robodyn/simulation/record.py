@@ -195,6 +195,8 @@ class Trajectory:
                 writer = csv.writer(stream)
                 writer.writerow(header)
                 writer.writerows(table.tolist())
+        except BrokenPipeError:
+            raise  # a reader that closed its pipe (--csv /dev/stdout | head): not an error here
         except OSError as err:
             raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
         return path
