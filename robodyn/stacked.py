@@ -93,14 +93,24 @@ def configurations(arm: Manipulator, Q: Matrix) -> Matrix:
 
 def rnea(arm: Manipulator, Q: Matrix, QD: Matrix, QDD: Matrix, gravity: bool = True) -> Matrix:
     """RNEA of every row (no friction), shape (N, n)."""
-    count = _THREADS if len(Q) >= MIN_THREADED_ROWS else 1
-    pool = _pools(arm, count)["gravity" if gravity else "free"]
-    out = np.empty_like(QD)
+    pool = "gravity" if gravity else "free"
+    return _in_parallel(arm, pool, "rnea", pin.rneaInParallel, Q, QD, QDD)
+
+
+def _in_parallel(
+    arm: Manipulator, pool: str, kind: str, call: Any, Q: Matrix, A: Matrix, B: Matrix
+) -> Matrix:
+    """``call(k, pool, configurations, A, B, out)`` (rneaInParallel, abaInParallel) on the rows,
+    shape (N, n), with the thread count :data:`_CHOICE` picks for this ``kind`` and size of
+    call (one below MIN_THREADED_ROWS rows)."""
+    count = _THREADS if len(Q) >= MIN_THREADED_ROWS else 1  # read once: see _pools
+    models = _pools(arm, count)[pool]
+    out = np.empty_like(A)
     config = configurations(arm, Q).T
     _CHOICE.run(
-        ("rnea", len(Q).bit_length()),
+        (kind, len(Q).bit_length()),
         count,
-        lambda k: pin.rneaInParallel(k, pool, config, QD.T, QDD.T, out.T),
+        lambda k: call(k, models, config, A.T, B.T, out.T),
     )
     return out
 
@@ -153,17 +163,8 @@ def forward_dynamics(arm: Manipulator, Q: Matrix, QD: Matrix, TAU: Matrix) -> Ma
 def accelerations(arm: Manipulator, Q: Matrix, QD: Matrix, TAU: Matrix) -> Matrix:
     """qdd of every row without the singularity check: non-finite rows where M is singular
     (for batch integrators that stop those runs alone)."""
-    out = np.empty_like(QD)
     torque = np.ascontiguousarray(TAU - friction(arm, QD) if _has_friction(arm) else TAU)
-    count = _THREADS if len(Q) >= MIN_THREADED_ROWS else 1
-    pool = _pools(arm, count)["gravity"]
-    config = configurations(arm, Q).T
-    _CHOICE.run(
-        ("aba", len(Q).bit_length()),
-        count,
-        lambda k: pin.abaInParallel(k, pool, config, QD.T, torque.T, out.T),
-    )
-    return out
+    return _in_parallel(arm, "gravity", "aba", pin.abaInParallel, Q, QD, torque)
 
 
 def inertia(arm: Manipulator, Q: Matrix) -> Matrix:

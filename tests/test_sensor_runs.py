@@ -47,17 +47,8 @@ def test_velocity_is_the_difference_of_successive_measurements() -> None:
     for (_, q0, _), (_, q1, qd1) in zip(law.seen, law.seen[1:]):
         np.testing.assert_allclose(qd1, (q1 - q0) / 2e-3, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(law.seen[0][2], [0.0, 0.0])  # a drive starting from rest
-    _, exact = run(rd.Sensor(resolution=1e-3, true_velocity=True), control_dt=2e-3)
+    truth, exact = run(rd.Sensor(resolution=1e-3, true_velocity=True), control_dt=2e-3)
     t, q, qd = exact.seen[10]
-    truth = rd.simulate(
-        rd.load("elbow"),
-        [0, 0],
-        [0, 0],
-        0.3,
-        controller=Recorder(rd.load("elbow"), [0.8, -0.5]),
-        control_dt=2e-3,
-        sensor=rd.Sensor(resolution=1e-3, true_velocity=True),
-    )
     np.testing.assert_array_equal(qd, truth.qd[int(round(t / 1e-3))])
 
 
@@ -75,40 +66,22 @@ def test_noise_has_the_standard_deviation_asked_and_the_seed_reproduces_it() -> 
     sigma = 1e-3
     arm = rd.load("elbow")
     still = rd.control.PDGravity(arm, 1.0, 1.0, [0.0, 0.0])
-    traj = rd.simulate(
-        arm,
-        [0, 0],
-        [0, 0],
-        4.0,
-        controller=still,
-        control_dt=1e-3,
-        sensor=rd.Sensor(noise=sigma, seed=7),
-    )
+
+    def noisy(seed: int) -> rd.Trajectory:
+        sensor = rd.Sensor(noise=sigma, seed=seed)
+        return rd.simulate(
+            arm, [0, 0], [0, 0], 4.0, controller=still, control_dt=1e-3, sensor=sensor
+        )
+
+    traj = noisy(7)
     error = (traj.q_measured - traj.q).ravel()
     N = error.size
     assert abs(error.std() - sigma) < 5 * sigma / np.sqrt(2 * N)
     assert abs(error.mean()) < 5 * sigma / np.sqrt(N)
-    again = rd.simulate(
-        arm,
-        [0, 0],
-        [0, 0],
-        4.0,
-        controller=still,
-        control_dt=1e-3,
-        sensor=rd.Sensor(noise=sigma, seed=7),
-    )
+    again = noisy(7)
     np.testing.assert_array_equal(again.q, traj.q)
     np.testing.assert_array_equal(again.q_measured, traj.q_measured)
-    other = rd.simulate(
-        arm,
-        [0, 0],
-        [0, 0],
-        4.0,
-        controller=still,
-        control_dt=1e-3,
-        sensor=rd.Sensor(noise=sigma, seed=8),
-    )
-    assert not np.array_equal(other.q_measured, traj.q_measured)
+    assert not np.array_equal(noisy(8).q_measured, traj.q_measured)
 
 
 def test_pd_on_encoder_differences_at_1_khz_stays_stable_on_ur5() -> None:

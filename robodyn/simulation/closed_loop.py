@@ -11,6 +11,7 @@ one stops the run (a SimulationError naming the time), or in a batch only that r
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -381,8 +382,7 @@ def started(loop: Loop, stops: Any) -> Loop:
         x = _frozen(np.array(x))
         return f(t, x, law(t, x))  # type: ignore[no-any-return]
 
-    x0 = _frozen(np.array(stops.start(loop.x0, rate)))
-    return Loop(loop.system, law, loop.update, loop.hold, x0, loop.m, loop.state_names)
+    return dataclasses.replace(loop, x0=_frozen(np.array(stops.start(loop.x0, rate))))
 
 
 def sensed(loop: Loop, sensor: Any, dt: float, steps: int, rows: int | None = None) -> Any:
@@ -435,4 +435,4 @@ def sensed(loop: Loop, sensor: Any, dt: float, steps: int, rows: int | None = No
             return _frozen(out)
 
         update = update_on_truth
-    return Loop(loop.system, law, update, hold, loop.x0, loop.m, loop.state_names), reading
+    return dataclasses.replace(loop, law=law, update=update), reading

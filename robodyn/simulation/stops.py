@@ -166,29 +166,30 @@ class Limited:
     def reaction(self, t: float, x: Array, u: Array, side: Array) -> Array:
         """The stops' reactions lambda, shape (n,), at one state x with command u and resting
         joints ``side`` (as recorded for that sample)."""
-        n = self.n
         if not side.any():
-            return np.zeros(n)
-        f = self.system.derivative
-        one = self.rows is None
-        X, Uu = (x, u) if one else (x[None, :], u[None, :])
-        a0 = np.asarray(f(t, X, self.applied(Uu)))
-        a0 = a0[n : 2 * n] if one else a0[0, n : 2 * n]
-        return _resting(self.inverse_inertia(x[:n]), a0, side)[1]
+            return np.zeros(self.n)
+        return _resting(*self._free(t, x, u), side)[1]
 
     def needed_reaction(self, t: float, x: Array, u: Array, side: Array) -> Array:
         """The reactions, shape (n,), that would hold every joint of ``side`` at one state x
         with command u, signs unchecked: a stop that would have to pull shows as a reaction
         of the wrong sign (where :meth:`reaction` has the joint leave)."""
-        n = self.n
         active = np.flatnonzero(side)
-        out = np.zeros(n)
-        if not active.size:
-            return out
-        a0 = np.asarray(self.system.derivative(t, x, self.applied(u)))[n : 2 * n]
-        Minv = self.inverse_inertia(x[:n])
-        out[active] = -np.linalg.solve(Minv[np.ix_(active, active)], a0[active])
+        out = np.zeros(self.n)
+        if active.size:
+            Minv, a0 = self._free(t, x, u)
+            out[active] = -np.linalg.solve(Minv[np.ix_(active, active)], a0[active])
         return out
+
+    def _free(self, t: float, x: Array, u: Array) -> tuple[Array, Array]:
+        """(M^-1 (n, n), the free accelerations a0 (n,)) at one state x under command u."""
+        n = self.n
+        if self.rows is None:
+            a0 = np.asarray(self.system.derivative(t, x, self.applied(u)))[n : 2 * n]
+        else:  # the batch's system takes rows
+            rows = self.system.derivative(t, x[None, :], self.applied(u[None, :]))
+            a0 = np.asarray(rows)[0, n : 2 * n]
+        return self.inverse_inertia(x[:n]), a0
 
     def stop_reason(self, t: float, x: Array) -> str | None:
         return self.system.stop_reason(t, x)  # type: ignore[no-any-return]
@@ -225,10 +226,8 @@ class Stops:
             if np.isfinite(self.lower[j]) or np.isfinite(self.upper[j])
         ]
         # where an event state counts as at the stop (solve_ivp's events land within tolerance)
-        slack = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(self.lower), self.lower, 0)))
-        self._near_lower = self.lower + slack
-        slack = 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(self.upper), self.upper, 0)))
-        self._near_upper = self.upper - slack
+        self._near_lower = self.lower + _slack(self.lower)
+        self._near_upper = self.upper - _slack(self.upper)
 
     def pending(self, after: Array) -> bool:
         """Whether the step that ended at ``after`` needs :meth:`resolve`: a joint rests on
@@ -479,7 +478,7 @@ class Stops:
         for j in hits:
             into_lower = abs(q[j] - self.lower[j]) <= abs(q[j] - self.upper[j])
             q[j] = self.lower[j] if into_lower else self.upper[j]
-        direction = np.where(np.isclose(q, self.lower, rtol=0, atol=0) | (q <= self.lower), -1, 1)
+        direction = np.where(q <= self.lower, -1, 1)  # which stop each joint is at
         Minv = self.limited.inverse_inertia(q)
         resting = [int(j) for j in np.flatnonzero(side)]
         if e > 0.0:
@@ -549,6 +548,11 @@ def _check_radii(arm: Any, lower: Array) -> None:
                 expected=f"lower[{j}] > 0 or -inf",
                 got=f"{lower[j]:g}",
             )
+
+
+def _slack(bound: Array) -> Array:
+    """1e-9 relative to each finite stop (1e-9 absolute below 1): an event's tolerance."""
+    return 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(bound), bound, 0.0)))
 
 
 def _gap(j: int, bound: float, sign: float) -> Callable[[float, Array], float]:
