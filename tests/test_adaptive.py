@@ -3,6 +3,8 @@ torque on the same wrong model does not; its Lyapunov function (with the true pa
 increases and its derivative is the proof's -s^T Kd s; the estimate stays inside the ball V(0)
 allows; projection keeps it physical; bad arguments."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -312,9 +314,14 @@ def test_slotine_li_computes_its_regressor_once_per_integrator_stage(heavy, refe
     assert len(calls) == 4 * 10 + 1  # RK4: four stages a step, and the last sample's output
 
 
-def test_payload_mass_is_the_tool_mass_the_estimate_added() -> None:
-    arm = rd.load("elbow")
-    law = rd.control.SlotineLi(arm, [0.0, 0.0], 10.0, 20.0, 1.0)
+@pytest.mark.parametrize("name", ["elbow", "panda"])
+def test_payload_mass_is_the_tool_mass_the_estimate_added(name: str) -> None:
+    # the tool body is the one with_payload loads (panda's: link7, not the right finger last
+    # in parameter order)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", rd.RobodynWarning)  # panda's <mimic> fingers
+        arm = rd.load(name)
+    law = rd.control.SlotineLi(arm, np.zeros(arm.n), 10.0, 20.0, 1.0)
     theta = arm.with_payload(0.7).parameters()  # the exact estimate of a 0.7 kg payload
     assert law.payload_mass(theta) == pytest.approx(0.7, rel=1e-12)
     assert law.payload_mass(arm.parameters()) == 0.0

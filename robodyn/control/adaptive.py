@@ -201,9 +201,10 @@ class SlotineLi(Controller):
 
     def payload_mass(self, z: Any) -> Array:
         """The payload mass [kg] the estimate z (theta_hat, shape (p,) or (B, p)) has added to
-        the tool body: its mass (the last body's ``m`` in ``arm.parameter_names()``) minus the
-        nominal model's (float, or shape (B,)). A run's estimate at its end:
-        ``law.payload_mass(traj.controller_state[-1])``."""
+        the tool body: its mass minus the nominal model's (float, or shape (B,)). The tool body
+        is the one ``arm.with_payload`` loads: the body the tool frame is fixed to (panda's
+        link7, not the fingers after it in ``arm.parameter_names()``). A run's estimate at its
+        end: ``law.payload_mass(traj.controller_state[-1])``."""
         z = as_float_array(z, "z")
         if z.shape[-1:] != (self.state_size,) or z.ndim > 2:
             raise InputError(
@@ -220,7 +221,9 @@ class SlotineLi(Controller):
                 expected="finite values",
                 got="NaN or infinity",
             )
-        tool = _BODY * (self.arm.n - 1)
+        model = self.arm.model
+        body = model.frames[self.arm.frame_index(None)].parentJoint - 1  # joint 0: the world
+        tool = _BODY * body  # the body's mass is its first inertial parameter
         return np.asarray(z[..., tool] - self.arm.parameters()[tool], dtype=np.float64)
 
 
