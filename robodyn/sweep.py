@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import check_bool, check_int, check_scalar
+from robodyn.checks import check_bool, check_int, check_scalar, check_time
 from robodyn.errors import InputError, RobodynError
 from robodyn.optional import require
 from robodyn.sensor import MAX_DELAY
@@ -283,6 +283,19 @@ def encoder_resolution(arm: Any, bits: Any) -> NDArray[np.float64]:
     return np.where(prismatic, travel, 2 * np.pi) / counts
 
 
+def sample_period(duration: float) -> float:
+    """The sensor's sample [s] in a run of ``duration`` [s]: the step rd.simulate takes for a
+    dt of SAMPLE (shortened to divide the duration, 0.2505 / 251 s for 0.2505 s).
+
+    Raises:
+        InputError: a duration that is not a finite time > 0, or shorter than SAMPLE.
+    """
+    from robodyn.simulation.simulate import step_count
+
+    duration = check_time(duration, "duration")
+    return duration / step_count(duration, SAMPLE)
+
+
 def check_delay(delay: Any, duration: float, sample: float, flag: str = "") -> int:
     """``delay`` (control samples of ``sample`` [s]) if an integer in [0, MAX_DELAY] shorter
     than the run of ``duration`` [s]; ``flag`` prefixes the name in messages.
@@ -403,12 +416,13 @@ def robustness(
             )
     sensor, control_dt = None, None
     if delay is not None:
-        delay = check_delay(delay, duration, SAMPLE)
+        delay = check_delay(delay, duration, sample_period(duration))
     if encoder_bits is not None or delay is not None:
         resolution = None if encoder_bits is None else encoder_resolution(nominal, encoder_bits)
-        sensor, control_dt = rd.Sensor(resolution, delay=delay or 0), SAMPLE
+        control_dt = sample_period(duration)
+        sensor = rd.Sensor(resolution, delay=delay or 0)
         if isinstance(law, rd.control.Controller) and law.state_size:
-            law.period = SAMPLE  # its sampled update steps by its own period
+            law.period = control_dt  # its sampled update steps by its own period
     bounds = rd.Limits.from_arm(nominal) if check_bool(limits, "limits") else None
     traj = rd.simulate(
         actual,

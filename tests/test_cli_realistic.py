@@ -204,3 +204,41 @@ def test_a_sweep_over_delays_with_limits_shows_both(capsys, monkeypatch, tmp_pat
 def test_bad_sweep_sensor_flags_are_one_line_errors(capsys, flags, message):
     code = main(["sweep", "elbow", *flags])
     assert_one_line_error(code, capsys.readouterr().err, message)
+
+
+# --- a step the run shortens to divide the duration: the implied sampling is that step ------------
+
+
+def test_a_sensor_samples_every_step_the_run_takes_when_dt_does_not_divide_it(capsys, tmp_path):
+    # 0.1 s / 0.0007 s is no whole number: the run takes ceil(0.1 / 0.0007) shorter steps, and
+    # the control a sensor implies is sampled at each of them (not at the --dt given)
+    path = tmp_path / "run.csv"
+    argv = ["simulate", "elbow", "--duration", "0.1", "--dt", "0.0007", "--encoder-bits", "10"]
+    argv += ["--delay", "2", "--csv", str(path)]
+    code = main(argv)
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    with path.open() as stream:
+        rows = list(csv.reader(stream))
+    c = {name: np.array([float(r[i]) for r in rows[1:]]) for i, name in enumerate(rows[0])}
+    steps = math.ceil(0.1 / 0.0007)
+    np.testing.assert_allclose(np.diff(c["t"]), 0.1 / steps, rtol=1e-9)
+    assert f"{steps} steps of {0.1 / steps:g} s" in out.out
+    step = 2 * np.pi / 1024  # each sample: the encoder's count of q two samples before
+    for joint in rd.load("elbow").joint_names:
+        measured, q = c[f"q_measured_{joint}"], c[f"q_{joint}"]
+        np.testing.assert_allclose(measured[2:], np.rint(q[:-2] / step) * step, atol=1e-12)
+
+
+def test_a_sweep_samples_every_step_when_1_ms_does_not_divide_the_duration(
+    capsys, monkeypatch, tmp_path
+):
+    # 0.2505 s: rd.simulate's 1 ms step shortens to 0.2505 / 251 s; the sensor samples there
+    short = ["--duration", "0.2505", "--encoder-bits", "16", "8", "--delay", "0", "3"]
+    _, table = sweep(capsys, monkeypatch, tmp_path, *short)
+    assert "error" not in table, table["error"].tolist()
+    assert np.isfinite(table["rms_error"]).all() and len(table) == 4
+    errors = table.set_index(["encoder_bits", "delay"])["rms_error"]
+    assert errors[16, 0] < errors[8, 0] and errors[16, 0] < errors[16, 3]
+    ideal = SWEEP.robustness("elbow", "computed-torque", 100.0, 20.0, 0.0, 0.2505)
+    assert ideal["rms_error"] < errors[16, 0]  # the exact model tracks closer than the sensor

@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -445,3 +446,56 @@ def test_save_html_takes_only_bools_as_trail_and_frames(elbow_motion, tmp_path, 
     with pytest.raises(rd.InputError, match=f"{option} must be True or False"):
         viewer.save_html(tmp_path / "page.html", traj, **{option: value})
     assert not (tmp_path / "page.html").exists()
+
+
+@pytest.mark.parametrize("end", [float("inf"), float("nan"), 1e300])
+def test_a_trajectory_that_cannot_be_played_is_an_input_error(elbow_motion, tmp_path, end):
+    arm, traj = elbow_motion
+    endless = dataclasses.replace(traj)  # rd.Trajectory refuses such times: set them after
+    endless.t = traj.t.copy()
+    endless.t[-1] = end
+    viewer = Viewer(arm, live=False)
+    for show in (
+        lambda: viewer.save_html(tmp_path / "x.html", endless),
+        lambda: viewer.play(endless),
+    ):
+        with pytest.raises(rd.InputError) as info:
+            show()
+        assert info.value.argument == "traj.t"
+        assert "at most" in str(info.value) or "finite" in str(info.value)
+    assert not (tmp_path / "x.html").exists()
+
+
+def test_a_long_trajectory_names_a_speed_that_plays_it(elbow_motion):
+    arm, traj = elbow_motion
+    long = dataclasses.replace(traj, t=traj.t * 3000.0)  # 6000 s: 180,000 frames at speed 1
+    viewer = Viewer(arm, live=False)
+    with pytest.raises(rd.InputError, match=r"pass a larger speed \(e.g. speed=(\d+)\)") as info:
+        viewer.animate(long)
+    speed = int(re.search(r"speed=(\d+)", str(info.value)).group(1))
+    viewer.animate(long, speed=speed)  # the speed it names plays it
+    assert viewer.window.tree.animation is not None
+
+
+@pytest.mark.parametrize(
+    "points",
+    [
+        [[0.0, 0.0, 0.0], [1e300, 0.0, 0.0]],
+        [[0.0, 0.0, 0.0], [float("nan"), 0.0, 0.0]],
+        [[0.0, 0.0, 0.0]],
+        np.zeros((3, 2)),
+        [[0.0, 0.0, 0.0], ["x", 0.0, 0.0]],
+    ],
+)
+def test_draw_path_refuses_points_beyond_the_input_bound(elbow_motion, points):
+    viewer = Viewer(elbow_motion[0], live=False)
+    with pytest.raises(rd.InputError) as info:
+        viewer.draw_path(points)
+    assert info.value.argument == "points"
+    # the bound itself: MAX_INPUT, or less where the page's float32 holds less
+    bound = min(rd.checks.MAX_INPUT, float(np.finfo(np.float32).max))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow to infinity in the page
+        viewer.draw_path([[0.0, 0.0, 0.0], [bound, 0.0, 0.0]])
+    with pytest.raises(rd.InputError, match="magnitude <="):
+        viewer.draw_path([[0.0, 0.0, 0.0], [2 * bound, 0.0, 0.0]])

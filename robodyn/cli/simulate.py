@@ -39,6 +39,7 @@ from robodyn.limits import Limits
 from robodyn.manipulator import Manipulator
 from robodyn.sensor import MAX_DELAY, Sensor
 from robodyn.simulation import Trajectory, simulate
+from robodyn.simulation.simulate import step_count
 from robodyn.sweep import MAX_BITS, check_delay, encoder_resolution
 from robodyn.trajectory import default_goal
 from robodyn.viz.plotting import check_image_path
@@ -187,8 +188,9 @@ def simulate_and_report(args: argparse.Namespace) -> int:
         system = actuated(arm, load_spec(motors, arm.joint_names))
     limits, sensor = realism(args, system)
     control_dt = args.control_dt
-    if sensor is not None and control_dt is None:
-        control_dt = args.dt  # a sensor needs sampled control
+    if sensor is not None and control_dt is None:  # a sensor needs sampled control: every
+        step = check_time(args.dt, "--dt")  # step the run takes (dt shortened to divide it)
+        control_dt = args.duration / step_count(args.duration, step)
     if sensor is not None:  # a delay as long as the run shows the controller only q0
         sample = check_time(control_dt, "--dt" if args.control_dt is None else "--control-dt")
         if sample <= args.duration:  # else the run refuses the period itself

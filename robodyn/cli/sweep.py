@@ -81,7 +81,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
 def run(args: argparse.Namespace) -> int:
     from robodyn.loading import load
     from robodyn.simulation.simulate import step_count
-    from robodyn.sweep import SAMPLE, check_controller, check_delay, robustness, sweep
+    from robodyn.sweep import check_controller, check_delay, robustness, sample_period, sweep
     from robodyn.viz.plotting import check_image_path
 
     require_modules(args, "dask.distributed", "pandas", plot="matplotlib")
@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     args.encoder_bits = integers(args.encoder_bits, "--encoder-bits", 1, MAX_BITS)
     args.delay = integers(args.delay, "--delay", 0, MAX_DELAY)
     for delay in args.delay or ():
-        check_delay(delay, args.duration, SAMPLE, flag="--")
+        check_delay(delay, args.duration, sample_period(args.duration), flag="--")
     load(args.arm)  # a bad name fails here, not in every worker
     table = sweep(robustness, grid(args), client=args.scheduler, progress=sys.stderr.isatty())
     if "rms_error" not in table:

@@ -25,8 +25,15 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from robodyn.checks import as_float_array, check_arm, check_bool, check_path, check_scalar
-from robodyn.errors import RobodynError
+from robodyn.checks import (
+    MAX_INPUT,
+    as_float_array,
+    check_arm,
+    check_bool,
+    check_path,
+    check_scalar,
+)
+from robodyn.errors import InputError, RobodynError
 from robodyn.urdf import captured_stderr, parser_reason, without_source_paths
 from robodyn.viz.page import write_page
 from robodyn.viz.scene import SceneWindow, import_meshcat
@@ -41,6 +48,10 @@ if TYPE_CHECKING:
 FPS = 30
 #: Most frames of one animation or playback (an hour at 30 fps).
 MAX_FRAMES = 108_000
+#: The playback speeds ``play`` and ``save_html`` take (times faster than real time).
+MIN_SPEED, MAX_SPEED = 1e-3, 1e3
+#: Largest coordinate [m] of a drawn path: MAX_INPUT, or the page's float32 range if less.
+MAX_POSITION = min(MAX_INPUT, float(np.finfo(np.float32).max))
 TRAIL_COLOR = 0xE07020
 TARGET_COLOR = 0x2080E0
 
@@ -181,13 +192,30 @@ class Viewer:
         target path of a task-space controller), as scene node ``<arm>/<name>``.
 
         Raises:
-            RobodynError: points not of shape (N, 3) with N >= 2, or not finite.
+            InputError: points not of shape (N, 3) with N >= 2, or not finite and within
+                MAX_POSITION.
         """
         import meshcat.geometry as g
 
         path = as_float_array(points, "points")
-        if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2 or not np.isfinite(path).all():
-            raise RobodynError(f"points must be finite, of shape (N, 3), N >= 2; got {path.shape}")
+        if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
+            raise InputError(
+                f"points must be of shape (N, 3), N >= 2; got shape {path.shape}",
+                argument="points",
+                expected="shape (N, 3), N >= 2",
+                got=f"shape {path.shape}",
+            )
+        inside = (np.abs(path) <= MAX_POSITION).all(axis=1)  # NaN is not
+        if not inside.all():
+            k = int(np.argmin(inside))
+            point = np.array2string(path[k], precision=4)
+            raise InputError(
+                f"points must be finite positions [m] of magnitude <= {MAX_POSITION:g}; point {k} "
+                f"is {point}",
+                argument="points",
+                expected=f"finite, |x| <= {MAX_POSITION:g}",
+                got=f"points[{k}] = {point}",
+            )
         if not isinstance(name, str) or not name or "/" in name:
             raise RobodynError(f"name must be a non-empty str without '/', got {name!r:.40}")
         if isinstance(color, bool) or not isinstance(color, int) or not 0 <= color <= 0xFFFFFF:
@@ -264,14 +292,30 @@ class Viewer:
     def _frames(self, traj: Trajectory, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """Times (from 0) and joint positions at FPS frames per second of playback."""
         check_trajectory(self.arm, traj)
-        speed = check_scalar(speed, "speed", minimum=1e-3, maximum=1e3)
+        speed = check_scalar(speed, "speed", minimum=MIN_SPEED, maximum=MAX_SPEED)
         t = np.asarray(traj.t, dtype=float) - traj.t[0]
+        if not np.isfinite(t).all():
+            raise InputError(
+                f"traj.t must hold finite times to play, got {traj.t[~np.isfinite(t)][0]!r} "
+                f"(from t = {traj.t[0]:g} s)",
+                argument="traj.t",
+                expected="finite times [s]",
+                got=repr(traj.t[~np.isfinite(t)][0]),
+            )
         frames = t[-1] / speed * FPS
         if not frames <= MAX_FRAMES:
-            raise RobodynError(
+            needed = t[-1] * FPS / MAX_FRAMES  # finite: t[-1] is, and FPS / MAX_FRAMES < 1
+            advice = (
+                f"pass a larger speed (e.g. speed={math.ceil(needed)})"
+                if needed <= MAX_SPEED
+                else f"even at speed {MAX_SPEED:g} it takes more: play a part of it"
+            )
+            raise InputError(
                 f"playing {t[-1]:.6g} s at speed {speed:g} takes {frames:.3g} frames at {FPS} "
-                f"fps; at most {MAX_FRAMES}: pass a larger speed (e.g. speed="
-                f"{math.ceil(t[-1] * FPS / MAX_FRAMES)})"
+                f"fps; at most {MAX_FRAMES}: {advice}",
+                argument="traj.t",
+                expected=f"at most {MAX_FRAMES} frames: duration / speed <= {MAX_FRAMES / FPS:g} s",
+                got=f"{t[-1]:.6g} s at speed {speed:g}",
             )
         # frames every 1/FPS s of playback; the last one shows the end
         count = int(math.ceil(frames - 1e-9)) + 1 if len(t) > 1 else 1
