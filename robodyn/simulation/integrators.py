@@ -32,8 +32,9 @@ Samples = tuple[Array, Array, Array, Array]
 class Events(Protocol):
     """What splits steps at events (joint stops: :class:`robodyn.simulation.stops.Stops`)."""
 
-    def pending(self, after: Array) -> bool:
-        """Whether the step that ended at ``after`` needs :meth:`resolve` (a quick test)."""
+    def pending(self, after: Array, before: Array | None = None, h: float = 0.0) -> bool:
+        """Whether the step h from ``before`` that ended at ``after`` needs :meth:`resolve`
+        (a quick test: it may have passed an event inside the step)."""
         ...
 
     def resolve(
@@ -164,7 +165,7 @@ def rk4(
         XD.append(k1)
         U.append(u)  # a new array per law call (closed_loop copies what a user's law refills)
         after = advance(t, x, u, h, k1)
-        if events is not None and events.pending(after):
+        if events is not None and events.pending(after, x, h):
 
             def step(t0: float, x0: Array, h0: float, held: Array = u) -> Array:
                 x0 = _frozen(np.array(x0))

@@ -1,26 +1,17 @@
-"""Joint stops and torque limits in a run: :class:`Limited` (the system with the limits
-applied) and :class:`Stops` (the impacts, located inside the integrator's steps).
+"""Joint stops in a run: :class:`Stops` finds the impacts inside the integrator's steps, solves
+them as contacts and keeps which joints rest on their stops (which
+:class:`~robodyn.simulation.limited.Limited` then holds there, pushing, never pulling).
 
-Torque limits: the applied torque is the command clipped to +-effort.
-
-Stops: a joint j at a stop is held there by a reaction lambda_j (a torque on that joint only),
-the smallest that keeps it from moving into the stop: with a0 = FD(q, qd, tau) the free
-accelerations and A the set of resting joints, M qdd = M a0 + sum_A e_j lambda_j with
-qdd_A = 0, i.e. lambda_A = -(Minv_AA)^-1 a0_A, qdd = a0 + Minv[:, A] lambda_A (the other
-joints feel the reaction through the inertia matrix). A stop pushes, never pulls: a joint whose
-lambda would pull (the net torque draws it away) is left out of A for that evaluation, so it
-accelerates off the stop, and once it has left the joint is free again (with RK4 at the end
-of the step; with solve_ivp at a terminal event, the reaction that would hold it falling
-through zero).
-
-An impact: when a free joint passes a stop during a step, the crossing time is located inside
-the step (a cubic Hermite guess from both ends' q and qd, refined by regula falsi on the
-integrator's own sub-steps; solve_ivp's terminal events), the run is stepped to it, and an
-impulse through M acts: with J
-the rows of the joints hitting (and those resting), qd+ = qd- + Minv J^T Lambda such that
-J qd+ = -e J qd- for the joints hitting (0 for those resting), the least change of kinetic
-energy that does so (the kinetic energy lost is (1 - e^2) times the part in the stop's
-direction, 1/2 (J qd-)^T (J Minv J^T)^-1 (J qd-); all of it for one uncoupled joint). A
+An impact: when a free joint passes a stop during a step (beyond it at the end, or out and
+back within the step), the crossing time is located inside the step (the first entry of the
+cubic Hermite of q from both ends' q and qd, refined by regula falsi on the integrator's own
+sub-steps; solve_ivp's terminal events), the run is stepped to it, and the stops' impulses act
+on every joint on a stop that approaches or rests there, as one complementarity problem
+(:func:`~robodyn.simulation.contacts.impulse`): each stop pushes, never pulls, a resting
+joint may be knocked off its stop, and the kinetic energy never rises for a restitution
+e <= 1 (it keeps it for e = 1 and one contact). If the impulses drive a joint leaving its
+stop into it, that is the next impact, solved the same way (passes capped: then what still
+bounces rests). A joint with no velocity left rests on its stop; the others are free. A
 rebound too slow to leave the stop for a whole step (flight time 2 e |qd-| / |qdd| < dt) rests
 there instead, so a bouncing joint comes to rest in finitely many impacts.
 """
@@ -29,14 +20,14 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from robodyn.errors import InputError, RobodynWarning
-from robodyn.limits import Limits
+from robodyn.simulation.contacts import impulse
+from robodyn.simulation.limited import Limited
 
 Array = NDArray[np.float64]
 Step = Callable[[float, Array, float], Array]  # (t, x, h) -> the state after a step h
@@ -47,161 +38,24 @@ MAX_EVENTS = 16
 _UNLOADED = 1e-9
 #: Relative position tolerance of a located impact.
 _TOLERANCE = 1e-12
+#: The most a cubic Hermite on [0, 1] strays beyond its end values, per unit of end slope
+#: (max of s (1 - s)^2 on [0, 1]).
+_REACH = 4.0 / 27.0
+#: Impulse passes of one impact with the restitution (as many again with none).
+_PASSES = 8
 
 
-def _resting(Minv: Array, a0: Array, side: Array) -> tuple[Array, Array]:
-    """(qdd, lambda), shapes (n,), of one state: the accelerations with the joints of
-    ``side`` (-1 at the lower stop, +1 at the upper, 0 free) held where pushed into their
-    stops, and the stops' reactions (0 for the joints not held)."""
-    active = np.flatnonzero(side)
-    lam = np.zeros(len(a0))
-    if len(active) == 1:  # one joint at a stop (the common case): scalars
-        j = int(active[0])
-        push = -a0[j] / Minv[j, j]
-        if side[j] * push > 0.0:  # it would have to pull: the joint leaves
-            return a0, lam
-        lam[j] = push
-        qdd = a0 + Minv[:, j] * push
-        qdd[j] = 0.0
-        return qdd, lam
-    while active.size:
-        block = Minv[np.ix_(active, active)]
-        push = -np.linalg.solve(block, a0[active])
-        pulling = side[active] * push  # > 0: the stop would have to pull
-        worst = int(np.argmax(pulling))
-        if pulling[worst] <= 0.0:
-            lam[active] = push
-            qdd = a0 + Minv[:, active] @ push
-            qdd[active] = 0.0
-            return qdd, lam
-        active = np.delete(active, worst)
-    return a0, lam
+class _Crossing(NamedTuple):
+    """Where a joint first passes a stop in a step: ``row``, ``joint``, ``sign`` (+1 its upper
+    stop, -1 its lower), ``s`` (the fraction of the step, the Hermite's root), and a bracket
+    [inside, outside] of fractions with the Hermite inside and beyond the stop."""
 
-
-class Limited:
-    """A system (an arm's, a plant's, or stacked runs') with :class:`~robodyn.limits.Limits`
-    applied: the same state and input; ``side`` (shape (n,), or (B, n) for a batch) says
-    which joints rest on a stop (-1 lower, +1 upper, 0 free), set by :class:`Stops`.
-
-    Args:
-        system: an ArmSystem, PlantSystem or Rows.
-        limits: the limits (their joint count checked here).
-        rows: B for a batch (``system`` a Rows), None for one run.
-    """
-
-    def __init__(self, system: Any, limits: Limits, rows: int | None = None) -> None:
-        self.system = system
-        self.name, self.n = system.name, system.n
-        self.may_stop = getattr(system, "may_stop", True)
-        self.state_size, self.input_size = system.state_size, system.input_size
-        one = getattr(system, "one", system)  # a batch's Rows: the system of one run
-        plant = getattr(one, "plant", None)
-        self.lower, self.upper, self.effort = limits.check(self.n, plant=plant is not None)
-        self.restitution = limits.restitution
-        self.clips = bool(np.isfinite(self.effort).any())
-        self.stops = limits.has_stops
-        self.mechanics = one.arm
-        _check_radii(self.mechanics, self.lower)
-        self._data = one.arm.create_data()  # its own: M^-1 while the run's system computes
-        self._below = np.tril_indices(self.n, -1)
-        self.rows = rows
-        self.side = np.zeros((rows, self.n) if rows is not None else self.n, dtype=np.int8)
-        #: whether a joint rests on a stop now (kept by :meth:`sides_changed`)
-        self.holding = [False]
-        f = system.derivative
-        low, high = -self.effort, self.effort
-        clip, holding = self.clips, self.holding
-        last: list[Any] = [None, None]  # the last input's values and its clipped form
-
-        def derivative(t: float, x: Array, u: Array) -> Array:
-            if clip:
-                if u.ndim == 1:  # a held input is clipped once per step, not per stage:
-                    key = u.tobytes()  # by its values (a controller may refill one array)
-                    if key != last[0]:
-                        last[0], last[1] = key, np.minimum(np.maximum(u, low), high)
-                    u = last[1]
-                else:
-                    u = np.minimum(np.maximum(u, low), high)
-            xd: Array = f(t, x, u)
-            if holding[0]:
-                xd = self._held(x, xd)
-            return xd
-
-        self.derivative = derivative
-
-    def sides_changed(self) -> None:
-        """Note that ``side`` changed (a joint came to rest on a stop or left it)."""
-        self.holding[0] = bool(self.side.any())
-
-    def applied(self, U: Array) -> Array:
-        """The torques applied for commands U (any shape ending in n): clipped to +-effort."""
-        return np.minimum(np.maximum(U, -self.effort), self.effort) if self.clips else U
-
-    def inverse_inertia(self, q: Array) -> Array:
-        """M(q)^-1, shape (n, n), of the mechanics (with a plant's reflected inertias):
-        Pinocchio's computeMinverse (its upper triangle, mirrored)."""
-        mechanics = self.mechanics
-        upper = np.array(
-            pin.computeMinverse(
-                mechanics.model, self._data, mechanics.joints.to_config(np.array(q, dtype=float))
-            ),
-            dtype=np.float64,
-        )
-        below = self._below
-        upper[below] = upper.T[below]  # the lower triangle Pinocchio leaves unset
-        return upper
-
-    def _held(self, x: Array, xd: Array) -> Array:
-        n = self.n
-        xd = np.array(xd)
-        if self.rows is None:
-            qdd, _ = _resting(self.inverse_inertia(x[:n]), xd[n : 2 * n], self.side)
-            xd[n : 2 * n] = qdd
-            return xd
-        for r in np.flatnonzero(self.side.any(axis=1)):
-            qdd, _ = _resting(self.inverse_inertia(x[r, :n]), xd[r, n : 2 * n], self.side[r])
-            xd[r, n : 2 * n] = qdd
-        return xd
-
-    def reaction(self, t: float, x: Array, u: Array, side: Array) -> Array:
-        """The stops' reactions lambda, shape (n,), at one state x with command u and resting
-        joints ``side`` (as recorded for that sample)."""
-        if not side.any():
-            return np.zeros(self.n)
-        return _resting(*self._free(t, x, u), side)[1]
-
-    def needed_reaction(self, t: float, x: Array, u: Array, side: Array) -> Array:
-        """The reactions, shape (n,), that would hold every joint of ``side`` at one state x
-        with command u, signs unchecked: a stop that would have to pull shows as a reaction
-        of the wrong sign (where :meth:`reaction` has the joint leave)."""
-        active = np.flatnonzero(side)
-        out = np.zeros(self.n)
-        if active.size:
-            Minv, a0 = self._free(t, x, u)
-            out[active] = -np.linalg.solve(Minv[np.ix_(active, active)], a0[active])
-        return out
-
-    def _free(self, t: float, x: Array, u: Array) -> tuple[Array, Array]:
-        """(M^-1 (n, n), the free accelerations a0 (n,)) at one state x under command u."""
-        n = self.n
-        if self.rows is None:
-            a0 = np.asarray(self.system.derivative(t, x, self.applied(u)))[n : 2 * n]
-        else:  # the batch's system takes rows
-            rows = self.system.derivative(t, x[None, :], self.applied(u[None, :]))
-            a0 = np.asarray(rows)[0, n : 2 * n]
-        return self.inverse_inertia(x[:n]), a0
-
-    def stop_reason(self, t: float, x: Array) -> str | None:
-        return self.system.stop_reason(t, x)  # type: ignore[no-any-return]
-
-    def failure(self, t: float, x: Array) -> str:
-        return self.system.failure(t, x)  # type: ignore[no-any-return]
-
-    def energy(self, X: Array) -> Array:
-        return self.system.energy(X)  # type: ignore[no-any-return]
-
-    def outside(self, X: Array) -> Any:
-        return self.system.outside(X)
+    row: int
+    joint: int
+    sign: float
+    s: float
+    inside: float
+    outside: float
 
 
 class Stops:
@@ -229,17 +83,32 @@ class Stops:
         self._near_lower = self.lower + _slack(self.lower)
         self._near_upper = self.upper - _slack(self.upper)
 
-    def pending(self, after: Array) -> bool:
-        """Whether the step that ended at ``after`` needs :meth:`resolve`: a joint rests on
-        a stop (it may leave it), or a free joint passed one (a quick test, in Python
-        floats: numpy on six entries costs four times as much)."""
+    def pending(self, after: Array, before: Array | None = None, h: float = 0.0) -> bool:
+        """Whether the step h [s] from ``before`` to ``after`` needs :meth:`resolve`: a joint
+        rests on a stop (it may leave it), or a free joint came near enough to one that its
+        motion may have passed it (a quick test, in Python floats for one run: numpy on six
+        entries costs four times as much); without ``before``, only whether one ends beyond."""
         if self.limited.holding[0]:
             return True
         if after.ndim == 2:
-            return bool(self.crossed(after).any())
-        q = after[: self.n].tolist()
+            if before is None:
+                return bool(self.crossed(after).any())
+            n = self.n
+            q0, q1 = before[:, :n], after[:, :n]
+            reach = _REACH * h * (np.abs(before[:, n : 2 * n]) + np.abs(after[:, n : 2 * n]))
+            out = (np.maximum(q0, q1) + reach > self.upper) | (
+                np.minimum(q0, q1) - reach < self.lower
+            )
+            return bool(out.any())
+        n = self.n
+        end = after[: 2 * n].tolist()
+        if before is None:
+            return any(not low <= end[j] <= high for j, low, high in self._bounded)
+        start = before[: 2 * n].tolist()
         for j, low, high in self._bounded:
-            if not low <= q[j] <= high:
+            a, b = start[j], end[j]
+            reach = _REACH * h * (abs(start[n + j]) + abs(end[n + j]))
+            if (a if a > b else b) + reach > high or (b if a > b else a) - reach < low:
                 return True
         return False
 
@@ -290,19 +159,18 @@ class Stops:
         X0, X1 = np.atleast_2d(x), np.atleast_2d(after)
         side = self.limited.side.reshape(len(X1), -1)
         changed = self._release(X1, side)
-        hits = self.crossed(X1)
-        if not hits.any():
+        first = self._first_crossing(X0, X1, h)
+        if first is None:
             if changed:
                 self._record(round((t + h) / self.dt))
             return after
         t0, rest = t, h
         for _ in range(MAX_EVENTS * len(X1)):  # per run: a batch's rows may all hit
-            fraction, row, joint = self._earliest(X0, X1, hits, rest)
-            s = self._refine(t0, X0, X1, rest, fraction, row, joint, step, one)
+            s = self._refine(t0, X0, X1, rest, first, step, one)
+            row, joint, sign = first.row, first.joint, first.sign
             Xe = np.array(np.atleast_2d(step(t0, X0[0] if one else X0, s * rest)))
             te = t0 + s * rest
-            bound = self.lower[joint] if X1[row, joint] < self.lower[joint] else self.upper[joint]
-            Xe[row, joint] = bound
+            Xe[row, joint] = self.upper[joint] if sign > 0 else self.lower[joint]
             beyond = self.crossed(Xe)
             beyond[row, joint] = True
             for r in np.flatnonzero(beyond.any(axis=1)):
@@ -313,8 +181,8 @@ class Stops:
                 break
             X1 = np.array(np.atleast_2d(step(t0, X0[0] if one else X0, rest)))
             self._release(X1, side)
-            hits = self.crossed(X1)
-            if not hits.any():
+            first = self._first_crossing(X0, X1, rest)
+            if first is None:
                 break
         else:  # too many impacts in one step: the joints still beyond rest at their stops
             self._overflowed(t)
@@ -408,50 +276,56 @@ class Stops:
         self.limited.sides_changed()
         return True
 
-    def _earliest(self, X0: Array, X1: Array, hits: Array, h: float) -> tuple[float, int, int]:
-        """(fraction of the step, row, joint) of the first crossing among ``hits``: the
-        smallest root in [0, 1] of the cubic Hermite of q between both ends."""
-        n, best = self.n, (2.0, 0, 0)
-        for r, j in np.argwhere(hits):
-            bound = self.lower[j] if X1[r, j] < self.lower[j] else self.upper[j]
-            q0, q1 = X0[r, j] - bound, X1[r, j] - bound
-            m0, m1 = X0[r, n + j] * h, X1[r, n + j] * h
-            cubic = [2 * q0 + m0 - 2 * q1 + m1, -3 * q0 - 2 * m0 + 3 * q1 - m1, m0, q0]
-            roots = np.roots(cubic) if np.any(cubic[:3]) else np.array([])
-            real = [z.real for z in roots if abs(z.imag) < 1e-9 and -1e-9 <= z.real <= 1 + 1e-9]
-            s = min(real) if real else q0 / (q0 - q1)  # linear when the cubic has no root
-            if s < best[0]:
-                best = (float(min(max(s, 0.0), 1.0)), int(r), int(j))
+    def _first_crossing(self, X0: Array, X1: Array, h: float) -> _Crossing | None:
+        """The first free joint to pass a stop in the step h [s] from states X0 to X1 (B, S):
+        where the cubic Hermite of its q (from both ends' q and qd) first enters the stop,
+        beyond at the end or out and back within the step; None if none does."""
+        n, tol = self.n, _TOLERANCE
+        q0, q1 = X0[:, :n], X1[:, :n]
+        v0, v1 = X0[:, n : 2 * n] * h, X1[:, n : 2 * n] * h
+        reach = _REACH * (np.abs(v0) + np.abs(v1))  # how far the Hermite strays from its ends
+        free = self.limited.side.reshape(len(X1), -1) == 0
+        best: _Crossing | None = None
+        for sign, bound in ((1.0, self.upper), (-1.0, self.lower)):
+            g0, g1 = sign * (q0 - bound), sign * (q1 - bound)  # > 0: beyond the stop
+            near = free & (np.maximum(g0, g1) + reach > 0.0)
+            for r, j in np.argwhere(near):
+                scale = tol * max(1.0, abs(float(bound[j])))
+                found = _entry(
+                    float(g0[r, j]), float(g1[r, j]), sign * v0[r, j], sign * v1[r, j], scale
+                )
+                if found is not None and (best is None or found[0] < best.s):
+                    best = _Crossing(int(r), int(j), sign, *found)
         return best
 
     def _refine(
-        self,
-        t0: float,
-        X0: Array,
-        X1: Array,
-        h: float,
-        s: float,
-        row: int,
-        joint: int,
-        step: Step,
-        one: bool,
+        self, t0: float, X0: Array, X1: Array, h: float, c: _Crossing, step: Step, one: bool
     ) -> float:
-        """The fraction of the step at which the integrator's own sub-step puts q[joint] of
-        ``row`` on its stop (regula falsi with the Illinois rule, from the guess s)."""
-        bound = self.lower[joint] if X1[row, joint] < self.lower[joint] else self.upper[joint]
+        """The fraction of the step h at which the integrator's own sub-step puts the joint of
+        crossing c on its stop (regula falsi with the Illinois rule in the bracket the Hermite
+        gives, from its root)."""
+        row, joint = c.row, c.joint
+        bound = self.upper[joint] if c.sign > 0 else self.lower[joint]
         tol = _TOLERANCE * max(1.0, abs(bound))
-        a, fa = 0.0, X0[row, joint] - bound
-        b, fb = 1.0, X1[row, joint] - bound
-        if fa == 0.0:
-            return 0.0
-        for _ in range(8):
-            if not 0.0 < s < 1.0:
-                s = 0.5 * (a + b)
+
+        def beyond(s: float) -> float:  # > 0 beyond the stop after the sub-step s h
             xs = np.atleast_2d(step(t0, X0[0] if one else X0, s * h))
-            fs = xs[row, joint] - bound
+            return float(c.sign * (xs[row, joint] - bound))
+
+        a, b, s = c.inside, c.outside, c.s
+        fa = float(c.sign * (X0[row, joint] - bound)) if a == 0.0 else beyond(a)
+        fb = float(c.sign * (X1[row, joint] - bound)) if b == 1.0 else beyond(b)
+        if fa == 0.0:
+            return a
+        if fa > 0.0 or fb <= 0.0:  # the sub-steps disagree with the Hermite: take its root
+            return s
+        for _ in range(8):
+            if not a < s < b:
+                s = 0.5 * (a + b)
+            fs = beyond(s)
             if abs(fs) <= tol:
                 return s
-            if (fs > 0) == (fa > 0):
+            if fs < 0.0:
                 a, fa = s, fs
                 fb *= 0.5
             else:
@@ -470,7 +344,9 @@ class Stops:
         one: bool = True,
         e: float | None = None,
     ) -> Array:
-        """Row r of X after the impulse of joints ``hits`` on their stops (see the module)."""
+        """Row r of X after the impulses of joints ``hits`` meeting their stops, with every
+        joint on a stop a contact (see :mod:`robodyn.simulation.contacts`): the joints that
+        end with no velocity rest there, the others are free."""
         n, side = self.n, self.limited.side.reshape(len(X), -1)[r]
         x = np.array(X[r])
         q, v = x[:n], x[n : 2 * n]
@@ -478,28 +354,30 @@ class Stops:
         for j in hits:
             into_lower = abs(q[j] - self.lower[j]) <= abs(q[j] - self.upper[j])
             q[j] = self.lower[j] if into_lower else self.upper[j]
-        direction = np.where(q <= self.lower, -1, 1)  # which stop each joint is at
-        Minv = self.limited.inverse_inertia(q)
-        resting = [int(j) for j in np.flatnonzero(side)]
-        if e > 0.0:
+        direction = np.where(q == self.upper, 1, np.where(q == self.lower, -1, 0))
+        on = np.flatnonzero(direction)  # the joints on a stop (hits, resting, just left)
+        away = -direction[on].astype(np.float64)  # +1 at a lower stop
+        restitution = np.full(len(on), e)
+        if e > 0.0:  # a rebound too slow to leave the stop for a step rests there instead
             given = np.array(X[0] if one else X)  # a copy: the rate may freeze its input
             a = np.atleast_2d(rate(t, given))[r, n : 2 * n]
-            for j in hits:
-                into = direction[j] * a[j] > 0.0  # the free motion presses it into the stop
-                if into and 2 * e * abs(v[j]) < abs(a[j]) * self.dt:
-                    resting.append(int(j))
-        else:
-            resting += [int(j) for j in hits]
-        bouncing = [int(j) for j in hits if int(j) not in resting]
-        rows = resting + bouncing
-        target = np.concatenate([np.zeros(len(resting)), -e * v[bouncing]])
-        J = np.zeros((len(rows), n))
-        J[np.arange(len(rows)), rows] = 1.0
-        impulse = np.linalg.solve(J @ Minv @ J.T, target - J @ v)
-        v += Minv @ J.T @ impulse
-        for j in resting:
-            v[j] = 0.0
-            side[j] = direction[j]
+            slow = (away * a[on] < 0.0) & (2 * e * np.abs(v[on]) < np.abs(a[on]) * self.dt)
+            restitution[slow & np.isin(on, hits)] = 0.0
+        Minv = self.limited.inverse_inertia(q)
+        for passes in range(2 * _PASSES):  # an impulse may drive a joint leaving a stop in
+            speed = away * v[on]
+            tiny = _TOLERANCE * max(1.0, float(np.max(np.abs(speed))))
+            if passes and not (speed < -tiny).any():
+                break
+            if passes == _PASSES:  # too many passes: what still bounces rests
+                restitution[:] = 0.0
+            contact = speed <= (tiny if passes else 0.0)
+            v, _ = impulse(Minv, v, on[contact], away[contact], restitution[contact])
+        speed = away * v[on]
+        tiny = _TOLERANCE * max(1.0, float(np.max(np.abs(speed))))
+        staying = speed <= tiny
+        v[on[staying]] = 0.0
+        side[on] = np.where(staying, direction[on], 0)
         self.limited.sides_changed()
         x[:n], x[n : 2 * n] = q, v
         return x
@@ -533,23 +411,6 @@ class Stops:
         return out if len(shape) == 1 else np.swapaxes(out, 0, 1)
 
 
-def _check_radii(arm: Any, lower: Array) -> None:
-    """Refuse a lower stop at or below 0 on a radius joint: the model ends at r = 0 (a
-    radius must stay > 0), so the run would stop there before such a stop could act."""
-    names = list(arm.joint_names)
-    for name in arm.radius_joints:
-        j = names.index(name)
-        if np.isfinite(lower[j]) and not lower[j] > 0.0:
-            raise InputError(
-                f"Limits.lower[{j}] = {lower[j]:g} is a stop of the radius {name!r}, which "
-                "must stay > 0 (the model ends at r = 0): put the stop above 0, or give "
-                "-inf for none",
-                argument="lower",
-                expected=f"lower[{j}] > 0 or -inf",
-                got=f"{lower[j]:g}",
-            )
-
-
 def _slack(bound: Array) -> Array:
     """1e-9 relative to each finite stop (1e-9 absolute below 1): an event's tolerance."""
     return 1e-9 * np.maximum(1.0, np.abs(np.where(np.isfinite(bound), bound, 0.0)))
@@ -573,3 +434,25 @@ def _event(
     function.joint = joint  # type: ignore[attr-defined]
     function.departure = departure  # type: ignore[attr-defined]
     return function
+
+
+def _entry(
+    g0: float, g1: float, m0: float, m1: float, tol: float
+) -> tuple[float, float, float] | None:
+    """(s, inside, outside) where the cubic Hermite g on [0, 1] with g(0) = g0, g(1) = g1,
+    g'(0) = m0, g'(1) = m1 first goes above 0 (by more than tol, or at all at the end), with
+    fractions before it (g <= 0) and after it (g > 0); None if it never does."""
+    c3 = 2.0 * g0 + m0 - 2.0 * g1 + m1
+    c2 = -3.0 * g0 - 2.0 * m0 + 3.0 * g1 - m1
+    if g1 <= 0.0 and max(g0, g1) + _REACH * (abs(m0) + abs(m1)) <= tol:
+        return None
+    roots = np.roots([c3, c2, m0, g0]) if c3 or c2 or m0 else np.zeros(0)
+    inner = sorted(z.real for z in roots if abs(z.imag) < 1e-9 and 0.0 < z.real < 1.0)
+    points = [0.0, *inner, 1.0]
+    for k in range(len(points) - 1):
+        lo, hi = points[k], points[k + 1]
+        mid = 0.5 * (lo + hi)
+        if ((c3 * mid + c2) * mid + m0) * mid + g0 > tol or (hi == 1.0 and g1 > 0.0):
+            inside = 0.0 if k == 0 else 0.5 * (points[k - 1] + lo)
+            return lo, inside, 1.0 if hi == 1.0 and g1 > 0.0 else mid
+    return None
