@@ -1,9 +1,10 @@
 """The control schemes' building blocks: the Slotine-Li reference regressor Y(q, qd, qd_r, qdd_r)
 against the regressor W(q, qd, qdd) it is built from, on the same states (issue 17's target:
-at most 5 regressor calls' worth per call); and the cost of a simulated step under each control
-scheme against computed torque (elbow and ur5, RK4 at 1 ms, control at every stage).
+at most 5 regressor calls' worth per call); the cost of a simulated step under each control
+scheme against computed torque (elbow and ur5, RK4 at 1 ms, control at every stage); and a PID
+on ur5 (2 s at 1 ms) continuous and sampled against the same run without a controller.
 
-Run: python benchmarks/bench_control.py [--number N]
+Run: python benchmarks/bench_control.py [--number N] [--pid]  (--pid: the PID table only)
 """
 
 import argparse
@@ -24,9 +25,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--number", type=int, default=2000)
     parser.add_argument("--rounds", type=int, default=7)
+    parser.add_argument("--pid", action="store_true", help="the PID table only")
     args = parser.parse_args()
     print(environment())
     print()
+    if args.pid:
+        pid_table(args.rounds)
+        return
     print("| robot | regressor W [us] | reference regressor Y [us] | Y / W (target <= 5) |")
     print("|---|---:|---:|---:|")
     for name in ("elbow", "ur5", "panda"):
@@ -47,6 +52,8 @@ def main() -> None:
         print(f"| {name} | {W:.1f} | {Y:.1f} | {Y / W:.2f} |")
     print()
     step_table(args.rounds)
+    print()
+    pid_table(args.rounds)
 
 
 def step_table(rounds: int, seconds: float = 0.2) -> None:
@@ -80,6 +87,31 @@ def step_table(rounds: int, seconds: float = 0.2) -> None:
             f"| {name} | {med['ct']:.1f} | {med['passivity']:.1f} | {med['slotine-li']:.1f} | "
             f"{med['robust']:.1f} | {ratios} |"
         )
+
+
+def pid_table(rounds: int, seconds: float = 2.0) -> None:
+    """us per RK4 step (1 ms) of ur5 held at a set point by a PID, continuous (its state
+    integrated at every stage) and sampled every step, and without a controller; interleaved,
+    medians, ratios to the run without a controller."""
+    arm = rd.load("ur5")
+    q_ref, q0 = np.full(arm.n, 0.3), np.zeros(arm.n)
+    laws = {
+        "none": None,
+        "continuous": rd.control.PID(arm, q_ref, 100.0, 50.0, 20.0),
+        "sampled": rd.control.PID(arm, q_ref, 100.0, 50.0, 20.0, period=1e-3),
+    }
+    steps = round(seconds / 1e-3)
+    times: dict[str, list[float]] = {k: [] for k in laws}
+    for _ in range(rounds):
+        for key, law in laws.items():
+            start = time.perf_counter()
+            rd.simulate(arm, q0, q0, seconds, dt=1e-3, controller=law)
+            times[key].append((time.perf_counter() - start) / steps * 1e6)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    print("| ur5, 2 s at 1 ms, RK4 | us per step | ratio to no controller |")
+    print("|---|---:|---:|")
+    for key in laws:
+        print(f"| PID {key} | {med[key]:.1f} | {med[key] / med['none']:.2f} |")
 
 
 if __name__ == "__main__":

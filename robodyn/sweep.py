@@ -396,6 +396,8 @@ def robustness(
     actual = nominal.with_payload(payload)
     q0, q1 = default_goal(nominal)
     reference = rd.trajectory.quintic(q0, q1, 0.75 * duration)
+    sampled = encoder_bits is not None or delay is not None
+    period = sample_period(duration) if sampled else None  # a law with memory steps by it
     law: Any
     if controller == "computed-torque":
         law = rd.control.ComputedTorque(nominal, reference, Kp, Kv)
@@ -408,7 +410,7 @@ def robustness(
         if controller == "passivity":
             law = rd.control.PassivityBased(nominal, reference, Lambda, Kd)
         elif controller == "slotine-li":
-            law = rd.control.SlotineLi(nominal, reference, Lambda, Kd, gamma)
+            law = rd.control.SlotineLi(nominal, reference, Lambda, Kd, gamma, period=period)
         else:
             rho = float(np.linalg.norm(nominal.G(q1)))
             law = rd.control.Robust(
@@ -417,12 +419,10 @@ def robustness(
     sensor, control_dt = None, None
     if delay is not None:
         delay = check_delay(delay, duration, sample_period(duration))
-    if encoder_bits is not None or delay is not None:
+    if sampled:
         resolution = None if encoder_bits is None else encoder_resolution(nominal, encoder_bits)
-        control_dt = sample_period(duration)
+        control_dt = period
         sensor = rd.Sensor(resolution, delay=delay or 0)
-        if isinstance(law, rd.control.Controller) and law.state_size:
-            law.period = control_dt  # its sampled update steps by its own period
     bounds = rd.Limits.from_arm(nominal) if check_bool(limits, "limits") else None
     traj = rd.simulate(
         actual,

@@ -260,7 +260,7 @@ def test_slotine_li_with_projection_keeps_its_masses_physical_while_it_tracks(
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"Lambda": np.nan}, "Lambda must be a finite"),
+        ({"Lambda": np.nan}, "Lambda must be finite; got"),
         ({"Kd": -1.0}, "Kd must be >= 0"),
         ({"Kd": [1.0, 2.0, 3.0]}, r"Kd must be .* shape \(2,\)"),
         ({"Gamma": np.nan}, "Gamma must be a finite"),

@@ -57,7 +57,7 @@ def test_computed_torque_makes_the_closed_loop_linear(arm, rng):
     [
         (dict(Kp=[1.0, 2.0, 3.0]), r"Kp must be a finite scalar, shape \(2,\)"),
         (dict(Kv=-1.0), "Kv must be >= 0"),
-        (dict(Kp=np.nan), "Kp must be a finite"),
+        (dict(Kp=np.nan), "Kp must be finite; got"),
         (dict(q_ref=[0.0]), r"q_ref has shape \(1,\), expected \(2,\)"),
     ],
 )

@@ -287,7 +287,7 @@ def test_bad_controller_declarations_are_refused_up_front(elbow: rd.Manipulator)
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"Ki": np.nan}, "Ki must be a finite scalar"),
+        ({"Ki": np.nan}, "Ki must be finite; got"),
         ({"Ki": -1.0}, "Ki must be >= 0"),
         ({"integral_limit": 0.0}, "integral_limit must be > 0"),
         ({"integral_limit": [1.0, 2.0, 3.0]}, "integral_limit must be a finite scalar"),
@@ -394,3 +394,28 @@ def test_a_controller_with_an_arm_refuses_states_of_another_joint_count():
         law.initial_state(np.zeros(3), np.zeros(3))
     with pytest.raises(rd.InputError, match="2 joints"):
         law.output(0.0, np.zeros(3), np.zeros(3), np.zeros(2))
+
+
+class _CountingReference:
+    def __init__(self, reference):
+        self.reference, self.calls = reference, 0
+
+    def __call__(self, t):
+        self.calls += 1
+        return self.reference(t)
+
+
+@pytest.mark.parametrize("limit", [None, 0.02])
+def test_pid_evaluate_is_output_and_derivative_from_one_reference_call(
+    elbow: rd.Manipulator, limit: float | None
+) -> None:
+    reference = _CountingReference(rd.trajectory.sinusoid([0.3, -0.2], [0.4, 0.5], [0.5, 0.8]))
+    pid = rd.control.PID(elbow, reference, 100.0, 50.0, 20.0, integral_limit=limit)
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q, qd, z = rng.normal(size=2), rng.normal(size=2), rng.uniform(-0.03, 0.03, 2)
+        reference.calls = 0
+        u, zdot = pid.evaluate(0.4, q, qd, z)
+        assert reference.calls == 1
+        np.testing.assert_array_equal(u, pid.output(0.4, q, qd, z))
+        np.testing.assert_array_equal(zdot, pid.derivative(0.4, q, qd, z))

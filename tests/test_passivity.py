@@ -110,7 +110,7 @@ def test_passivity_based_stacked_states_answer_as_each_row(elbow, reference):
 @pytest.mark.parametrize(
     ("Lambda", "Kd", "match"),
     [
-        (np.nan, 1.0, "Lambda must be a finite"),
+        (np.nan, 1.0, "Lambda must be finite; got"),
         (1.0, -2.0, "Kd must be >= 0"),
         ([1.0, 2.0, 3.0], 1.0, r"Lambda must be .* shape \(2,\)"),
         (1.0, [[1.0, 2.0, 3.0]], r"Kd must be .*got shape \(1, 3\)"),

@@ -190,3 +190,30 @@ def test_current_loop_refuses_a_sampled_torque_law_with_memory(inductive, refere
     pid = rd.control.PID(nominal, [0.1, 0.2], 5.0, 1.0, 1.0, period=1e-3)
     with pytest.raises(rd.InputError, match=r"CurrentLoop is continuous.*PID.*period = 0.001"):
         rd.control.CurrentLoop(nominal, pid)
+
+
+class _Digital(rd.control.Controller):
+    """A stateless digital torque law: sampled every 10 ms, no memory."""
+
+    period = 0.01
+
+    def output(self, t, q, qd, z, **kwargs):
+        return 30.0 * (np.array([0.4, -0.3]) - q) - 5.0 * qd + np.sin(40.0 * t)
+
+
+class _DigitalSensing(_Digital):
+    uses_actuator_state = True  # it reads the currents
+
+
+def test_voltage_of_a_stateless_digital_law_keeps_its_period_and_actuator_state_use(nominal):
+    law = rd.control.Voltage(nominal, _DigitalSensing())
+    assert law.period == 0.01 and law.uses_actuator_state is True and law.state_size == 0
+    assert rd.control.Voltage(nominal, _Digital()).uses_actuator_state is False
+
+
+def test_voltage_of_a_stateless_digital_law_holds_its_inputs_between_samples(nominal):
+    law = rd.control.Voltage(nominal, _Digital())
+    traj = rd.simulate(nominal, [0.1, 0.2], [0.0, 0.0], 0.1, dt=1e-3, controller=law)
+    held = traj.u[:-1].reshape(10, 10, 2)  # ten samples of 10 ms, 1 ms steps
+    np.testing.assert_array_equal(held, np.broadcast_to(held[:, :1], held.shape))
+    assert np.abs(np.diff(held[:, 0], axis=0)).max() > 0.1  # it moves from sample to sample

@@ -28,8 +28,6 @@ from robodyn.cli.common import (
 )
 from robodyn.control import (
     CONTROLLERS,
-    Controller,
-    SlotineLi,
     TaskSpaceComputedTorque,
     Voltage,
     demo_controller,
@@ -195,10 +193,10 @@ def simulate_and_report(args: argparse.Namespace) -> int:
         sample = check_time(control_dt, "--dt" if args.control_dt is None else "--control-dt")
         if sample <= args.duration:  # else the run refuses the period itself
             check_delay(sensor.delay, args.duration, sample, flag="--")
-    controller, reference, what = demo_controller(system, args.controller, q0, q1, args.duration)
+    controller, reference, what = demo_controller(
+        system, args.controller, q0, q1, args.duration, period=control_dt
+    )
     law = controller
-    if control_dt is not None and isinstance(law, Controller) and law.state_size:
-        law.period = control_dt  # its sampled update steps by its own period
     if isinstance(system, Plant) and controller is not None:
         controller, what = Voltage(system, controller), f"{what}, in volts ({system!r})"
     simulated = system
@@ -245,7 +243,7 @@ def simulate_and_report(args: argparse.Namespace) -> int:
     if reference is not None:
         error = np.abs(reference(float(traj.t[-1]))[0] - traj.q[-1]).max()
         print(f"{'tracking error':<16}= {error:.3g} (final max |q_d - q|)")
-    if isinstance(law, SlotineLi):
+    if args.controller == "slotine-li":
         estimate = float(law.payload_mass(traj.controller_state[-1]))
         print(f"{'estimated mass':<16}= {estimate:.4g} kg of payload (true {payload:g} kg)")
     print(f"{'energy':<16}= {traj.energy[0]:.6g} J -> {traj.energy[-1]:.6g} J")
@@ -264,7 +262,8 @@ def simulate_and_report(args: argparse.Namespace) -> int:
     if args.plot is not None:
         print(f"wrote {traj.plot(args.plot, reference, currents)}")
     if args.html is not None:
-        write_arm_page(arm, args.html, traj, target_path(controller, traj))
+        tracker = law if args.controller == "task-space" else None
+        write_arm_page(arm, args.html, traj, target_path(tracker, traj))
     return EXIT_OK
 
 
@@ -369,10 +368,12 @@ def impacts(traj: Trajectory, limits: Limits) -> NDArray[np.int64]:
     return (at_lower | at_upper).sum(axis=0)  # type: ignore[no-any-return]
 
 
-def target_path(controller: object, traj: Trajectory) -> np.ndarray | None:
+def target_path(
+    controller: TaskSpaceComputedTorque | None, traj: Trajectory
+) -> np.ndarray | None:
     """The tool's target positions (N, 3) at the times of ``traj`` for a task-space controller
-    (coordinates it does not track follow the tool), for the page; None for other controllers."""
-    if not isinstance(controller, TaskSpaceComputedTorque):
+    (coordinates it does not track follow the tool), for the page; None without one."""
+    if controller is None:
         return None
     target, arm = controller.target, controller.arm
     points = np.array([arm.frame_pose(q, controller.frame)[:3, 3] for q in traj.q])

@@ -17,17 +17,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import as_float_array, check_arm, check_bool, check_scalar, checked_vector
-from robodyn.control.base import (
-    Array,
-    Controller,
-    as_reference,
-    checked_memory,
-    checked_protocol,
-    gain,
-    joint_states,
-)
-from robodyn.control.passivity import (
+from robodyn.checks import as_float_array, check_bool, check_scalar, checked_vector
+from robodyn.control.base import Array, check_period, checked_memory, checked_protocol, joint_states
+from robodyn.control.sliding import (
+    SlidingLaw,
     finite_result,
     inertia_matrix,
     quadratic,
@@ -45,7 +38,7 @@ if TYPE_CHECKING:
 _BODY, _JOINT = 10, 3
 
 
-class SlotineLi(Controller):
+class SlotineLi(SlidingLaw):
     """Slotine-Li adaptive control (see the module). Its state is theta_hat, shape (p,), named
     by ``arm.parameter_names()``, starting at ``arm.parameters()`` of the arm it was built on
     (the nominal model) or at ``estimate``.
@@ -68,6 +61,8 @@ class SlotineLi(Controller):
             definite, [theta^2 / (N m rad)] per entry (each theta in its own units).
         estimate: the initial theta_hat, shape (p,); None: ``arm.parameters()``.
         projection: keep the estimate physically consistent (see above).
+        period: None (continuous: theta_hat' integrated with the arm) or the sample period
+            [s] of a digital law (the estimate steps by forward Euler at the samples).
     """
 
     def __init__(
@@ -80,12 +75,10 @@ class SlotineLi(Controller):
         estimate: ArrayLike | None = None,
         *,
         projection: bool = False,
+        period: float | None = None,
     ) -> None:
-        check_arm(arm, "SlotineLi", plants=True)
-        self.arm = arm
-        self.reference = as_reference(reference, arm.n)
-        self.Lambda = gain(Lambda, "Lambda", arm.n)
-        self.Kd = gain(Kd, "Kd", arm.n)
+        super().__init__(arm, reference, Lambda, Kd)
+        self.period = check_period(period)
         self.state_names = arm.parameter_names()
         self.state_size = p = len(self.state_names)
         self.Gamma = _adaptation_gain(Gamma, p)
@@ -114,6 +107,9 @@ class SlotineLi(Controller):
 
     def evaluate(self, t: float, q: Any, qd: Any, z: Any, **kwargs: Any) -> tuple[Array, Array]:
         """(tau, theta_hat'), shapes (n,) and (p,) (or (B, n) and (B, p)), from one Y."""
+        return self._both(t, q, qd, z)
+
+    def _both(self, t: float, q: Any, qd: Any, z: Any) -> tuple[Array, Array]:
         q, qd, _, qd_r, qdd_r, s = sliding(self, t, q, qd)
         z = checked_memory(self, z, q)
         Y = self.arm.reference_regressor(q, qd, qd_r, qdd_r)
@@ -129,11 +125,11 @@ class SlotineLi(Controller):
 
     def output(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """tau = Y theta_hat - Kd s, shape (n,) or (B, n)."""
-        return self.evaluate(t, q, qd, z)[0]
+        return self._both(t, q, qd, z)[0]
 
     def derivative(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """theta_hat' = -Gamma Y^T s, shape (p,) or (B, p)."""
-        return self.evaluate(t, q, qd, z)[1]
+        return self._both(t, q, qd, z)[1]
 
     def update(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """theta_hat at the next sample of a sampled run, z + period theta_hat' (forward Euler),
@@ -141,18 +137,18 @@ class SlotineLi(Controller):
 
         Raises:
             InputError: ``period`` is None (a run's ``control_dt`` does not reach the update:
-                set ``controller.period = control_dt``), or bad states or z.
+                build it with ``period=control_dt``), or bad states or z.
         """
         if self.period is None:
             raise InputError(
                 "SlotineLi sampled (control_dt=) updates its estimate by z + period "
                 "theta_hat', and its period is None: the estimate would stay at its start; "
-                "set controller.period = control_dt (the sample period [s])",
+                "build it with its sample period: SlotineLi(..., period=control_dt)",
                 argument="period",
                 expected="the sample period [s]",
                 got="None",
             )
-        zdot = self.evaluate(t, q, qd, z)[1]  # z checked there
+        zdot = self._both(t, q, qd, z)[1]  # z checked there
         return np.asarray(np.asarray(z, dtype=np.float64) + self.period * zdot, dtype=np.float64)
 
     def consistent(self, theta: Any) -> Array:

@@ -44,17 +44,38 @@ class Controller:
     digitally once it has a ``period``). A controller whose ``uses_actuator_state`` is True
     also receives ``s=``, the plant's actuator states (shape (k,)), in all three.
 
+    Every hook a run uses is declared here with its default; a subclass declares its own as
+    class attributes (``period = 0.01``, ``state_size = 1`` in its body) or sets them in its
+    ``__init__`` (a period is given at construction, never patched on afterwards).
+
     Attributes:
         state_size: entries of z (0: none).
-        state_names: one name per entry of z.
+        state_names: one name per entry of z (empty: "z0", "z1", ...).
         period: None (continuous) or the sample period [s], a whole multiple of the step.
         uses_actuator_state: whether output/derivative/update receive ``s=``.
+        takes_rows: True: its methods take stacked rows q, qd (B, n), z (B, state_size) in a
+            batch and answer each row as they answer it alone; False: a batch calls it per row.
     """
 
     state_size: int = 0
     state_names: list[str] = []
     period: float | None = None
     uses_actuator_state: bool = False
+    takes_rows: bool = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """A subclass that redefines ``output`` or ``derivative`` but not ``evaluate`` gets
+        the default ``evaluate`` (its own two methods), not an ancestor's shortcut."""
+        super().__init_subclass__(**kwargs)
+        own = vars(cls)
+        if ("output" in own or "derivative" in own) and "evaluate" not in own:
+            cls.evaluate = Controller.evaluate  # type: ignore[method-assign]
+
+    def evaluate(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> tuple[Any, Any]:
+        """(tau, zdot): the output and the state's derivative together, what a run asks at
+        every stage of a continuous controller; by default ``output`` and ``derivative``. A law
+        whose two share work (a reference, a regressor) computes it once here."""
+        return self.output(t, q, qd, z, **kwargs), self.derivative(t, q, qd, z, **kwargs)
 
     def initial_state(self, q0: Array, qd0: Array) -> Array:
         """z0, shape (state_size,), at the start (q0, qd0, shape (n,)); zeros by default."""
@@ -69,9 +90,9 @@ class Controller:
         return self(t, q, qd)
 
     def derivative(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
-        """zdot, shape (state_size,), of a continuous state; zeros by default."""
-        checked_protocol(self, t, q, qd, z)
-        return np.zeros(self.state_size)
+        """zdot, shape (state_size,) (or (B, state_size) for stacked rows), of a continuous
+        state; zeros by default."""
+        return np.zeros(checked_protocol(self, t, q, qd, z).shape)
 
     def update(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """z at the next sample, shape (state_size,); by default z + period * derivative."""
@@ -95,29 +116,34 @@ class Layout:
 
     Attributes:
         size: entries of its state z; names: one name per entry; period: None (continuous)
-            or its sample period [s]; uses_actuator_state: whether it receives ``s=``.
+            or its sample period [s]; uses_actuator_state: whether it receives ``s=``;
+        takes_rows: whether a batch gives it stacked rows (B, n) (False: one row per call).
     """
 
     size: int
     names: list[str]
     period: float | None
     uses_actuator_state: bool
+    takes_rows: bool = False
 
 
 def controller_layout(controller: Any) -> Layout:
     """The checked layout of a controller: a plain callable ``(t, q, qd) -> tau`` has no state;
     a :class:`Controller` has ``state_size`` (an integer >= 0), ``state_names`` (a list or
     tuple of as many distinct non-empty str; empty: "z0", "z1", ...), ``period`` (None or a
-    time > 0) and ``uses_actuator_state`` (a bool), and its methods take the protocol's
-    arguments.
+    time > 0), ``uses_actuator_state`` and ``takes_rows`` (bools), and its methods take the
+    protocol's arguments. A plain callable may carry ``takes_rows`` (``f.takes_rows = True``);
+    this is the one place such an optional attribute is read.
 
     Raises:
         InputError: anything else, naming the controller's class and the attribute.
     """
     if not isinstance(controller, Controller):
         check_callable(controller, "controller", "(t, q, qd) -> u or an rd.control.Controller", 3)
-        return Layout(0, [], None, False)
+        rows = check_bool(getattr(controller, "takes_rows", False), "controller.takes_rows")
+        return Layout(0, [], None, False, rows)
     kind = type(controller).__name__
+    rows = check_bool(controller.takes_rows, f"{kind}.takes_rows")
     size = controller.state_size
     integer = isinstance(size, (int, np.integer)) and not isinstance(size, (bool, np.bool_))
     if not (integer and 0 <= size <= 10**6):  # a float (even 2.0) is no size: np.zeros needs int
@@ -170,12 +196,13 @@ def controller_layout(controller: Any) -> Layout:
                 expected=f"{method}({arguments})",
                 got=f"{kind}.{method} of another signature",
             )
-    return Layout(size, names, period, uses_s)
+    return Layout(size, names, period, uses_s, rows)
 
 
 def checked_protocol(controller: Any, t: Any, q: Any, qd: Any, z: Any = None) -> Array:
-    """z, shape (state_size,), given with (t, q, qd) to a controller's protocol method: t a
-    finite time [s], q and qd finite numbers, z finite of the controller's size (None: no z).
+    """z, shape (state_size,) (or (B, state_size) with stacked q (B, n)), given with (t, q, qd)
+    to a controller's protocol method: t a finite time [s], q and qd finite numbers, z finite
+    of the controller's size (None: no z).
 
     Raises:
         InputError: anything else.
@@ -197,6 +224,8 @@ def checked_protocol(controller: Any, t: Any, q: Any, qd: Any, z: Any = None) ->
         )
     if z is None:
         return _EMPTY
+    if q.ndim == 2:  # stacked rows: z (B, state_size)
+        return checked_memory(controller, z, q)
     name = f"z (the state of {type(controller).__name__})"
     return checked_vector(z, name, controller.state_size)
 
@@ -211,19 +240,29 @@ def check_period(period: Any) -> float | None:
 
 
 def gain(value: ArrayLike, name: str, n: int | None) -> Array:
+    """A gain >= 0: a scalar (spread to (n,)), shape (n,), or (B, n) per run of a batch.
+
+    Raises:
+        InputError: another shape, NaN or infinity (said as such), or a negative entry.
+    """
     gain = as_float_array(value, name, ndmin=1)
     if gain.shape == (1,) and n is not None:
         gain = np.full(n, gain[0])
     per_run = gain.ndim == 2 and n is not None and gain.shape[1] == n  # (B, n): one row per run
-    if (
-        not per_run and (gain.ndim != 1 or (n is not None and gain.shape != (n,)))
-    ) or not np.isfinite(gain).all():
+    if not per_run and (gain.ndim != 1 or (n is not None and gain.shape != (n,))):
         raise InputError(
             f"{name} must be a finite scalar, shape ({n},), or (B, {n}) for per-run gains of "
             f"simulate_batch; got shape {gain.shape}",
             argument=name,
             expected=f"scalar, ({n},) or (B, {n})",
             got=f"shape {gain.shape}",
+        )
+    if not np.isfinite(gain).all():
+        raise InputError(
+            f"{name} must be finite; got {gain.tolist()!s:.80} (NaN or infinity)",
+            argument=name,
+            expected="finite values",
+            got=str(gain.tolist())[:80],
         )
     if (gain < 0).any():
         raise InputError(

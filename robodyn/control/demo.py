@@ -8,7 +8,7 @@ import numpy as np
 
 from robodyn.checks import check_arm, check_time
 from robodyn.control.adaptive import SlotineLi
-from robodyn.control.base import Array
+from robodyn.control.base import Array, check_period
 from robodyn.control.joint import PD, ComputedTorque, PDGravity
 from robodyn.control.passivity import PassivityBased
 from robodyn.control.robust import Robust
@@ -30,7 +30,7 @@ CONTROLLERS = (
 
 
 def demo_controller(
-    arm: Any, kind: str, q0: Array, q1: Array, duration: float
+    arm: Any, kind: str, q0: Array, q1: Array, duration: float, *, period: float | None = None
 ) -> tuple[Any, Reference | None, str]:
     """(controller, joint reference or None, description) of a demonstration run from q0 to q1
     (shape (n,)) over ``duration`` [s]: computed torque (Kp = 100, Kv = 20: critically damped
@@ -41,10 +41,13 @@ def demo_controller(
     Slotine-Li or robust control (Lambda = 10 1/s, Kd = 20 M(q1)'s diagonal: s decays at about
     20 1/s; Slotine-Li's Gamma = 10, the robust bound rho = ||G(q1)|| with a boundary layer of
     0.1 rad/s) tracking the quintic; or no control. Every law uses the model ``arm``.
+    ``period`` (None, or the run's control sample [s]) is given to the law with memory
+    (Slotine-Li's estimate steps by it); the others are sampled by the run's control_dt.
 
     Raises:
         InputError: arm is no arm or plant, kind none of CONTROLLERS, q0 or q1 no finite
-            vector of shape (n,), duration no time >= 1 ns; each checked whatever the kind.
+            vector of shape (n,), duration no time >= 1 ns, period neither None nor a time;
+            each checked whatever the kind.
     """
     check_arm(arm, "demo_controller", plants=True)
     if not isinstance(kind, str) or kind not in CONTROLLERS:
@@ -56,6 +59,7 @@ def demo_controller(
         )
     q0, q1 = arm.joints.vector(q0, "q0"), arm.joints.vector(q1, "q1")
     duration = check_time(duration, "duration")
+    period = check_period(period)
     if kind == "computed-torque":
         reference = quintic(q0, q1, 0.75 * duration)
         controller = ComputedTorque(arm, reference, Kp=100.0, Kv=20.0)
@@ -71,7 +75,8 @@ def demo_controller(
         if kind == "passivity":
             law, what = PassivityBased(arm, reference, Lambda, Kd), "passivity-based control"
         elif kind == "slotine-li":
-            law, what = SlotineLi(arm, reference, Lambda, Kd, 10.0), "Slotine-Li adaptive control"
+            law = SlotineLi(arm, reference, Lambda, Kd, 10.0, period=period)
+            what = "Slotine-Li adaptive control"
         else:
             rho = float(np.linalg.norm(arm.G(q1)))
             law = Robust(arm, reference, Lambda, Kd, rho, boundary_layer=0.1)

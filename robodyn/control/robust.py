@@ -44,15 +44,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robodyn.checks import as_float_array, check_arm, check_callable, check_scalar
-from robodyn.control.base import (
-    Array,
-    Controller,
-    as_reference,
-    checked_memory,
-    checked_protocol,
-    gain,
-)
-from robodyn.control.passivity import (
+from robodyn.control.base import Array, checked_memory, checked_protocol
+from robodyn.control.sliding import (
+    SlidingLaw,
     finite_result,
     inertia_matrix,
     quadratic,
@@ -102,7 +96,7 @@ class BoundCheck:
         )
 
 
-class Robust(Controller):
+class Robust(SlidingLaw):
     """The saturation-type robust law with a boundary layer (see the module for the law and its
     ultimate bound): tau = Y(q, qd, qd_r, qdd_r) theta_0 - Kd s - rho sat(s / epsilon).
 
@@ -132,12 +126,7 @@ class Robust(Controller):
         *,
         boundary_layer: float = 0.01,
     ) -> None:
-        check_arm(arm, "Robust", plants=True)
-        n = arm.n
-        self.arm = arm
-        self.reference = as_reference(reference, n)
-        self.Lambda = _positive_gain(Lambda, "Lambda", n)
-        self.Kd = _positive_gain(Kd, "Kd", n)
+        super().__init__(arm, reference, Lambda, Kd, positive=True)
         self.rho: float | None = None
         self.rho_function: Bound | None = None
         if callable(bound):
@@ -386,17 +375,3 @@ class Robust(Controller):
                 got=f"shape {value.shape}",
             )
         return value
-
-
-def _positive_gain(value: ArrayLike, name: str, n: int) -> Array:
-    """A gain of :func:`~robodyn.control.base.gain`, (n,), every entry > 0."""
-    checked = gain(value, name, n)
-    if checked.shape != (n,) or not (checked > 0).all():
-        raise InputError(
-            f"{name} must be > 0 per joint (scalar or shape ({n},)) for the ultimate bound, "
-            f"got {checked.tolist()}",
-            argument=name,
-            expected=f"> 0, scalar or ({n},)",
-            got=str(checked.tolist())[:80],
-        )
-    return checked

@@ -9,7 +9,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robodyn.checks import as_float_array, check_arm, check_scalar, rigid_transform
-from robodyn.control.base import Array, finite_states_error, gain, joint_states, probe_reference
+from robodyn.control.base import (
+    Array,
+    Controller,
+    finite_states_error,
+    gain,
+    joint_states,
+    probe_reference,
+)
 from robodyn.errors import InputError
 from robodyn.trajectory import Hold
 
@@ -67,8 +74,11 @@ class _TaskTarget:
         return e[rows], velocity[rows], acceleration[rows]
 
 
-class _TaskController:
-    """What the task-space controllers share: the arm, the frame, the target and the gains."""
+class _TaskController(Controller):
+    """What the task-space controllers share: the arm, the frame, the target and the gains.
+    Stateless Controllers; stacked states (B, n) are answered row by row (``takes_rows``)."""
+
+    takes_rows = True
 
     def __init__(
         self,

@@ -26,10 +26,11 @@ class Voltage(Controller):
     """Actuator inputs that produce the joint torques of a torque law on a plant:
     u = per_torque tau_a + per_rate qd per actuator, tau_a = torque_controller(t, q, qd).
 
-    A torque law with memory (a :class:`Controller` with ``state_size > 0``, e.g.
-    ``SlotineLi``) keeps it: the Voltage then has its state_size, state_names, period and
-    uses_actuator_state, delegates initial_state, derivative, update (and evaluate) to it, and
-    its output is the inversion of the law's output (called as ``(t, q, qd)``: at z0).
+    A torque law that is a :class:`Controller` keeps its declarations: the Voltage has its
+    state_size, state_names, period, uses_actuator_state and takes_rows (a stateless digital
+    law stays sampled), delegates initial_state, derivative, update and evaluate to it, and
+    its output is the inversion of the law's output (called as ``(t, q, qd)``: at z0). A
+    plain callable law takes rows when it carries ``takes_rows = True``.
 
     The torque law works in the plant's mechanical terms (``ComputedTorque(plant, ...)``: M with
     the reflected inertias, F with the actuators' damping). For a motor with L = 0 this inverts
@@ -87,11 +88,11 @@ class Voltage(Controller):
         self.per_rate = np.array([i.per_rate for i in self.inversions])
         n = plant.n
         self._check = vector_check(n, lambda tau, name: checked_vector(tau, name, n))
-        if isinstance(torque_controller, Controller):
-            layout = controller_layout(torque_controller)
-            if layout.size:  # its memory becomes this controller's
-                self.state_size, self.state_names = layout.size, layout.names
-                self.period, self.uses_actuator_state = layout.period, layout.uses_actuator_state
+        layout = controller_layout(torque_controller)
+        self._law = torque_controller if isinstance(torque_controller, Controller) else None
+        self.state_size, self.state_names = layout.size, layout.names
+        self.period, self.uses_actuator_state = layout.period, layout.uses_actuator_state
+        self.takes_rows = layout.takes_rows
 
     def torques(self, t: float, q: Array, qd: Array) -> Array:
         """tau_a = torque_controller(t, q, qd), checked: float64, shape (n,), finite.
@@ -167,38 +168,36 @@ class Voltage(Controller):
 
     def initial_state(self, q0: Array, qd0: Array) -> Array:
         """The torque law's z0, shape (state_size,)."""
-        if not self.state_size:
+        if self._law is None:
             return super().initial_state(q0, qd0)
-        return self.torque_controller.initial_state(q0, qd0)  # type: ignore[no-any-return]
+        return self._law.initial_state(q0, qd0)
 
     def output(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """u of the torque law's output at state z, shape (n,) or (B, n)."""
-        if not self.state_size:
+        if self._law is None:
             return self(t, q, qd)
-        return self._inputs(t, q, qd, self.torque_controller.output(t, q, qd, z, **kwargs))
+        return self._inputs(t, q, qd, self._law.output(t, q, qd, z, **kwargs))
 
     def derivative(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """The torque law's zdot, shape (state_size,) or (B, state_size)."""
-        if not self.state_size:
+        if self._law is None:
             return super().derivative(t, q, qd, z, **kwargs)
-        return self.torque_controller.derivative(t, q, qd, z, **kwargs)  # type: ignore[no-any-return]
+        return self._law.derivative(t, q, qd, z, **kwargs)
 
     def update(self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any) -> Array:
         """The torque law's next sampled state, shape (state_size,) or (B, state_size)."""
-        if not self.state_size:
+        if self._law is None:
             return super().update(t, q, qd, z, **kwargs)
-        return self.torque_controller.update(t, q, qd, z, **kwargs)  # type: ignore[no-any-return]
+        return self._law.update(t, q, qd, z, **kwargs)
 
     def evaluate(
         self, t: float, q: Array, qd: Array, z: Array, **kwargs: Any
     ) -> tuple[Array, Array]:
-        """(u, zdot) of one evaluation of the torque law (its own ``evaluate`` when it has
-        one: one regressor per stage for SlotineLi)."""
-        law = self.torque_controller
-        both = getattr(law, "evaluate", None)
-        if both is None:
-            return self.output(t, q, qd, z, **kwargs), self.derivative(t, q, qd, z, **kwargs)
-        tau, zdot = both(t, q, qd, z, **kwargs)
+        """(u, zdot) of one evaluation of the torque law (its ``evaluate``: one regressor per
+        stage for SlotineLi)."""
+        if self._law is None:
+            return super().evaluate(t, q, qd, z, **kwargs)
+        tau, zdot = self._law.evaluate(t, q, qd, z, **kwargs)
         return self._inputs(t, q, qd, tau), zdot
 
 
@@ -237,6 +236,7 @@ class CurrentLoop(Controller):
     """
 
     uses_actuator_state = True
+    takes_rows = False  # its loops index one row's actuator states
 
     def __init__(
         self, plant: Any, torque_controller: Any, gain: float = 20.0, integral_gain: float = 0.0
@@ -290,12 +290,7 @@ class CurrentLoop(Controller):
         if k:
             law, memory = self.torque_controller, z[:k]
             kwargs = {"s": s} if self.voltage.uses_actuator_state else {}
-            both = getattr(law, "evaluate", None)
-            if both is not None:
-                tau, zdot = both(t, q, qd, memory, **kwargs)
-            else:
-                tau = law.output(t, q, qd, memory, **kwargs)
-                zdot = law.derivative(t, q, qd, memory, **kwargs)
+            tau, zdot = law.evaluate(t, q, qd, memory, **kwargs)
             tau, zdot = self.voltage._checked_torques(t, q, qd, tau), np.asarray(zdot, dtype=float)
         else:
             tau, zdot = self.voltage.torques(t, q, qd), _NONE
