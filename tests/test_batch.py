@@ -71,8 +71,22 @@ def test_a_controller_row_that_turns_nan_fails_that_run_only():
             U[1] = np.nan
         return U
 
+    law.takes_rows = True  # it answers stacked rows: U[1] is run 1's row
     batch = rd.simulate_batch(arm, np.zeros((3, 2)) + 0.2, np.zeros((3, 2)), 0.1, controller=law)
     assert list(batch.failed) == [1] and "controller" in batch.failed[1][1]
+
+    def one(t, q, qd):  # written for one state: called per row
+        return np.full(2, np.nan) if t > 0.05 and q[0] > 0.25 else np.zeros(2)
+
+    Q0 = np.array([[0.2, 0.0], [0.3, 0.0], [0.2, 0.1]])
+    batch = rd.simulate_batch(arm, Q0, np.zeros((3, 2)), 0.1, controller=one)
+    assert list(batch.failed) == [1] and "controller returned" in batch.failed[1][1]
+
+
+def _rows(law):
+    """``law`` declared to take stacked rows."""
+    law.takes_rows = True
+    return law
 
 
 def test_batches_save_and_load(tmp_path):
@@ -91,7 +105,7 @@ def test_batches_save_and_load(tmp_path):
         (dict(Q0=np.zeros((3, 3))), r"Q0 has shape \(3, 3\)"),
         (dict(QD0=np.zeros((2, 2))), r"QD0 has shape \(2, 2\), expected shape \(3, 2\)"),
         (dict(controller="pd"), "controller must be a callable"),
-        (dict(controller=lambda t, Q, QD: np.zeros(2)), r"controller returned shape \(2,\)"),
+        (dict(controller=_rows(lambda t, Q, QD: np.zeros(2))), r"output has shape \(2,\)"),
         (dict(duration=0.0), "duration must be"),
     ],
 )
@@ -100,6 +114,13 @@ def test_bad_batch_arguments_are_input_errors(kwargs, match):
     args.update(kwargs)
     with pytest.raises(rd.InputError, match=match):
         rd.simulate_batch(rd.arms.elbow(), **args)
+
+
+def test_a_per_row_controller_failing_every_run_at_the_start_is_an_error():
+    with pytest.raises(rd.SimulationError, match=r"controller returned shape \(3,\)"):
+        rd.simulate_batch(
+            rd.arms.elbow(), np.zeros((3, 2)), np.zeros((3, 2)), 0.01, lambda t, q, qd: np.zeros(3)
+        )
 
 
 def test_per_run_gains_and_task_space_controllers_run_in_a_batch():
@@ -133,15 +154,25 @@ def test_per_run_gains_and_task_space_controllers_run_in_a_batch():
 def test_a_controller_that_raises_on_one_run_fails_that_run_only():
     arm = rd.arms.elbow()
 
-    def law(t, Q, QD):
-        if Q.ndim == 2 and t > 0.02:
-            raise rd.InputError("this block is bad", argument="q", expected="", got="")
-        if Q.ndim == 1 and Q[0] > 0.45:
+    @_rows
+    def law(t, Q, QD):  # stacked: a block holding a far run is refused, then each row alone
+        if t > 0.02 and (Q[:, 0] > 0.45).any():
             raise rd.InputError("run too far", argument="q", expected="", got="")
         return np.zeros_like(Q)
 
-    batch = rd.simulate_batch(arm, [[0.1, 0.0], [0.5, 0.0]], np.zeros((2, 2)), 0.05, controller=law)
+    Q0 = [[0.1, 0.0], [0.5, 0.0]]
+    batch = rd.simulate_batch(arm, Q0, np.zeros((2, 2)), 0.05, controller=law)
     assert list(batch.failed) == [1] and "run too far" in batch.failed[1][1]
+
+    def one(t, q, qd):  # per row: refused from the start for the far run only
+        if q[0] > 0.45:
+            raise rd.InputError("run too far", argument="q", expected="", got="")
+        return np.zeros(2)
+
+    batch = rd.simulate_batch(arm, Q0, np.zeros((2, 2)), 0.05, controller=one)
+    assert list(batch.failed) == [1] and batch.failed[1][0] == 0.0
+    with pytest.raises(rd.InputError, match="run too far"):  # every run refused: an error
+        rd.simulate_batch(arm, [[0.5, 0.0], [0.6, 0.0]], np.zeros((2, 2)), 0.05, controller=one)
 
 
 # --- one integrator: the batch's edges (issue 16) ---------------------------------------------

@@ -228,6 +228,8 @@ def test_a_failed_row_stops_alone_and_the_others_keep_their_single_runs(cylindri
             tau[0] = np.nan  # run 0 (resting on its stop by then) fails
         return tau
 
+    controller.takes_rows = True  # stacked: tau[0] is run 0's row
+
     batch = rd.simulate_batch(arm, Q0, QD0, DURATION, 1e-3, controller, limits=limits)
     assert list(batch.failed) == [0] and "NaN" in batch.failed[0][1]
     stopped = batch.t > batch.failed[0][0]

@@ -1,12 +1,14 @@
 """A controller wired to a system for the integrators: :func:`close_loop`.
 
-A plain callable ``controller(t, q, qd) -> u`` becomes the input law ``law(t, x) -> u``. A
-:class:`~robodyn.control.Controller` with a state z of k entries extends the state to
-x = [x_plant; z] (shape (state_size + k,), or (B, state_size + k) for a batch): a continuous one
-(``period=None``) by an input [u; zdot] that :class:`ClosedLoop` integrates with the plant at
-every integrator stage; a sampled one by ``update(t, x)``, which the integrators call at the
-sample times (its zdot is zero between samples). Every output is checked at every call; a bad
-one stops the run (a SimulationError naming the time), or in a batch only that run.
+The controller's declared layout (:func:`robodyn.control.base.controller_layout`) says all the
+run needs: its state z (k entries, appended to the model's state x = [q; qd; s; z]), its period
+(None: evaluated at every integrator stage; a number: sampled and held), whether it reads the
+actuator states s, and whether it takes stacked rows. The law ``law(t, x) -> [u; zdot]``
+evaluates a continuous controller once per stage (``evaluate``: output and state rate
+together); a sampled one gives its output at the samples (zdot = 0) and ``update(t, x)`` moves
+z there. In a batch a controller is called per row unless it declares ``takes_rows``; a run
+whose controller refuses its state or returns NaN stops alone. Every output is checked at every
+call; a bad one stops the run (a SimulationError naming the time), or in a batch only that run.
 """
 
 from __future__ import annotations
@@ -19,16 +21,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import as_float_array, checked_vector, vector_check
-from robodyn.control.base import controller_layout
+from robodyn.checks import MAX_INPUT, as_float_array, checked_vector, vector_check
+from robodyn.control.base import Layout, controller_layout
 from robodyn.errors import InputError, RobodynError, SimulationError
 from robodyn.simulation.integrators import Law, Update
-from robodyn.simulation.system import System
+from robodyn.simulation.system import ClosedLoop
 
 Array = NDArray[np.float64]
 
 
-#: zdot of a sampled controller (its state changes at the samples only)
+#: zdot of a sampled controller (its state moves at the samples only)
 _SAMPLED = object()
 
 
@@ -37,45 +39,16 @@ def _frozen(x: Array) -> Array:
     return x
 
 
-class ClosedLoop:
-    """A system with a controller's state appended: x = [x_plant; z], u = [u_plant; zdot].
-
-    Attributes:
-        system: the plant's system; k: entries of z.
-    """
-
-    def __init__(self, system: Any, k: int) -> None:
-        self.system, self.k = system, k
-        self.name, self.n = system.name, system.n
-        self.may_stop = getattr(system, "may_stop", True)
-        self.size = system.state_size  # entries of x_plant
-        self.state_size = system.state_size + k
-        self.input_size = system.input_size + k
-        S, m, f = self.size, system.input_size, system.derivative
-        concatenate = np.concatenate
-
-        def derivative(t: float, x: Array, u: Array) -> Array:
-            return concatenate((f(t, x[..., :S], u[..., :m]), u[..., m:]), axis=-1)
-
-        self.derivative = derivative
-
-    def stop_reason(self, t: float, x: Array) -> str | None:
-        return self.system.stop_reason(t, x[: self.size])  # type: ignore[no-any-return]
-
-    def failure(self, t: float, x: Array) -> str:
-        return self.system.failure(t, x[: self.size])  # type: ignore[no-any-return]
-
-
 @dataclass
 class Loop:
     """What :func:`close_loop` gives the integrators.
 
     Attributes:
-        system: the system to integrate (a :class:`ClosedLoop` when the controller has state).
-        law: ``law(t, x) -> u``; update: the sampled state's update, or None.
+        system: the system to integrate (its state ends in the controller's).
+        law: ``law(t, x) -> [u; zdot]``; update: the sampled state's update, or None.
         hold: integrator steps per control sample, None for continuous control.
         x0: the initial state, the controller's appended.
-        m: entries of the plant's input u (the rest of the law's output is zdot).
+        m: entries of the model's input u (the rest of the law's output is zdot).
         state_names: the controller's state names (k of them).
     """
 
@@ -88,11 +61,39 @@ class Loop:
     state_names: list[str]
 
 
-def controller_period(controller: Any, control_dt: float | None, dt: float) -> float | None:
+class Runs:
+    """Which runs of a batch of B still go on, and why the others stopped."""
+
+    def __init__(self, B: int) -> None:
+        self.B = B
+        self.alive = np.ones(B, dtype=bool)
+        self.failed: dict[int, tuple[float, str]] = {}
+
+    def fail(self, b: int, t: float, reason: str) -> None:
+        if self.alive[b]:
+            self.alive[b] = False
+            self.failed[b] = (t, reason)
+
+    def guard(self, system: Any) -> Callable[[float, Array, Array], Array]:
+        """The integrator's check of each step: runs that diverge or leave the model stop and
+        keep their state before the step."""
+
+        def guard(t: float, X: Array, after: Array) -> Array:
+            finite: Any = (np.abs(after) <= MAX_INPUT).all(axis=1)
+            bad = (~finite | system.outside(after)) & self.alive
+            for b in np.flatnonzero(bad):
+                reason = system.stop_reason(t, after[b]) if finite[b] else None
+                self.fail(int(b), t, reason or system.failure(t, X[b]))
+            return np.where(self.alive[:, None], after, X)
+
+        return guard
+
+
+def controller_period(controller: Any, control_dt: float | None) -> float | None:
     """The sample period of a run: the controller's own ``period`` or ``control_dt``.
 
     Raises:
-        InputError: both are set and differ, or a continuous controller state is sampled.
+        InputError: both are set and differ.
     """
     own = controller_layout(controller).period if controller is not None else None
     if own is not None and control_dt is not None and abs(own - control_dt) > 1e-12 * own:
@@ -107,25 +108,20 @@ def controller_period(controller: Any, control_dt: float | None, dt: float) -> f
 
 
 def close_loop(
-    system: System,
-    controller: Any,
-    x0: Array,
-    hold: int | None,
-    *,
-    batch: Any = None,
+    system: Any, controller: Any, x0: Array, hold: int | None, runs: Runs | None = None
 ) -> Loop:
-    """Wire ``controller`` (None, a callable, or a Controller) to ``system`` from x0 (the
-    plant's state, (state_size,) or (B, state_size) with ``batch``, the runs' bookkeeping).
+    """Wire ``controller`` (None, a callable, or a Controller) to the model's ``system`` from
+    x0, the model's state ((state_size,), or (B, state_size) with ``runs``, a batch's
+    bookkeeping); a controller's state is appended (:class:`ClosedLoop`).
 
     Raises:
         InputError: a controller that is not callable, a bad initial state, a controller of
-            actuator states on a system without them.
+            actuator states on a bare arm, a state without a period sampled by control_dt.
     """
-    n, S, m, name = system.n, system.state_size, system.input_size, system.name
+    n, m, name, S = system.n, system.input_size, system.name, system.state_size
     layout = controller_layout(controller) if controller is not None else None
-    k = layout.size if layout else 0
-    uses_s = bool(layout and layout.uses_actuator_state)
-    if uses_s and S == 2 * n:
+    k = layout.size if layout is not None else 0
+    if layout is not None and layout.uses_actuator_state and not system.actuated:
         raise InputError(
             f"{type(controller).__name__} reads the actuator states (uses_actuator_state), but "
             f"{name} is a bare arm: run it on a plant (rd.actuated)",
@@ -133,241 +129,275 @@ def close_loop(
             expected="a plant",
             got="an arm",
         )
-    if k == 0 and not uses_s:  # no memory: the plain law (a Controller's __call__)
-        law = batch.law(controller, m) if batch is not None else controller_law(controller, m, name)
-        return Loop(system, law, None, hold, x0, m, [])
-    names = layout.names if layout else []
     if hold is not None and k and layout is not None and layout.period is None:
-        name = type(controller).__name__
+        kind = type(controller).__name__
         raise InputError(
-            f"{name} has a state of its own and no period: sampled by control_dt alone, its "
+            f"{kind} has a state of its own and no period: sampled by control_dt alone, its "
             f"update (z + period * zdot) would never move z. Give the controller its period "
-            f"(e.g. {name}(..., period=control_dt), or set controller.period) and leave "
-            "control_dt out, or run it continuously (control_dt=None)",
+            f"({kind}(..., period=control_dt)) and leave control_dt out, or run it "
+            "continuously (control_dt=None)",
             argument="control_dt",
             expected="None, with a controller that has state and no period",
             got="a number",
         )
     z0 = _initial_states(controller, x0, n, k)
-    loop_system = ClosedLoop(system, k) if k else system
-    evaluate = _evaluator(controller, n, S, uses_s, sampled=hold is not None)
-    stacking = Stacking() if batch is not None else None
-    checked = _checked(evaluate, m, k, name, stacking, n=n)
-    law = batch.rows(checked, m + k) if batch is not None else checked
+    wiring = _Wiring(controller, layout, n, S, m, name, hold is not None)
+    one = wiring.law()
+    law = one if runs is None else _rows(wiring, one, m + k, runs, stacked=wiring.stacked_law)
     update = None
     if hold is not None and k:
-        step = _updater(controller, n, S, uses_s)
-        step = _checked_update(step, k, name, stacking, n=n)
-        update = batch.rows_update(step, S, k) if batch is not None else step
-    return Loop(loop_system, law, update, hold, np.concatenate([x0, z0], axis=-1), m, names)
+        step = wiring.update()
+        update = step if runs is None else _rows_update(wiring, step, S, runs)
+    x0 = np.concatenate([x0, z0], axis=-1)
+    loop_system = ClosedLoop(system, k) if k else system
+    return Loop(loop_system, law, update, hold, x0, m, layout.names if layout is not None else [])
 
 
 def _initial_states(controller: Any, x0: Array, n: int, k: int) -> Array:
     """z0 of every run: (k,) or (B, k)."""
+    if not k:
+        return np.zeros(x0.shape[:-1] + (0,))
     rows = x0 if x0.ndim == 2 else x0[None, :]
+    kind = type(controller).__name__
     Z = []
     for x in rows:
-        z0 = controller.initial_state(x[:n].copy(), x[n : 2 * n].copy())
-        z = as_float_array(z0, f"{type(controller).__name__}.initial_state's z0")
-        if z.shape != (k,) or not np.isfinite(z).all():
+        z = as_float_array(controller.initial_state(x[:n].copy(), x[n : 2 * n].copy()), kind)
+        if z.shape != (k,) or not (np.abs(z) <= MAX_INPUT).all():
+            got = f"shape {z.shape}" if z.shape != (k,) else "NaN, infinity or |z| > 1e50"
             raise InputError(
-                f"{type(controller).__name__}.initial_state gave shape {z.shape}; expected a "
-                f"finite vector of shape ({k},) (its state_size)",
+                f"{kind}.initial_state gave {got}; expected finite values (magnitude <= "
+                f"{MAX_INPUT:g}) of shape ({k},) (its state_size)",
                 argument="controller",
-                expected=f"shape ({k},)",
-                got=f"shape {z.shape}",
+                expected=f"finite, shape ({k},)",
+                got=got,
             )
         Z.append(z)
     return np.array(Z) if x0.ndim == 2 else Z[0]
 
 
-def _evaluator(
-    controller: Any, n: int, S: int, uses_s: bool, sampled: bool
-) -> Callable[[float, Array], tuple[Any, Any]]:
-    """(t, x) -> (u, zdot) of a Controller on x = [q; qd; s; z] (zdot _SAMPLED if sampled)."""
-    output, derivative = controller.output, controller.derivative
-    both = getattr(controller, "evaluate", None)
+class _Wiring:
+    """The calls of one controller on states x = [q; qd; s; z] (one run), checked."""
 
-    def evaluate(t: float, x: Array) -> tuple[Any, Any]:
-        q, qd, z = x[..., :n], x[..., n : 2 * n], x[..., S:]
-        kwargs = {"s": x[..., 2 * n : S]} if uses_s else {}
-        if sampled:
-            return output(t, q, qd, z, **kwargs), _SAMPLED
-        if both is not None:
-            return both(t, q, qd, z, **kwargs)  # type: ignore[no-any-return]
-        return output(t, q, qd, z, **kwargs), derivative(t, q, qd, z, **kwargs)
+    def __init__(
+        self,
+        controller: Any,
+        layout: Layout | None,
+        n: int,
+        S: int,
+        m: int,
+        name: str,
+        sampled: bool,
+    ) -> None:
+        self.controller, self.n, self.S, self.m = controller, n, S, m
+        self.name, self.sampled = name, sampled
+        self.k = layout.size if layout is not None else 0
+        self.uses_s = layout is not None and layout.uses_actuator_state
+        #: whether the batch calls the controller on stacked rows (its declaration)
+        self.takes_rows = layout.takes_rows if layout is not None else True
+        self.memory = bool(self.k or self.uses_s)
 
-    return evaluate
+    def _arguments(self, x: Array) -> tuple[tuple[Array, ...], dict[str, Array]]:
+        n, S = self.n, self.S
+        kwargs = {"s": x[..., 2 * n : S]} if self.uses_s else {}
+        return (x[..., :n], x[..., n : 2 * n], x[..., S:]), kwargs
+
+    def raw(self, t: float, x: Array) -> tuple[Any, Any]:
+        """(u, zdot or _SAMPLED for a sampled state) at x, unchecked; x one state or rows."""
+        controller = self.controller
+        if not self.memory:
+            return controller(t, x[..., : self.n], x[..., self.n : 2 * self.n]), _SAMPLED
+        (q, qd, z), kwargs = self._arguments(x)
+        if self.sampled:
+            return controller.output(t, q, qd, z, **kwargs), _SAMPLED
+        return controller.evaluate(t, q, qd, z, **kwargs)  # type: ignore[no-any-return]
+
+    def law(self) -> Law:
+        """``law(t, x) -> [u; zdot]`` of one state, each part checked."""
+        n, m, k, name = self.n, self.m, self.k, self.name
+        if self.controller is None:
+            zero = np.zeros(m)
+            zero.flags.writeable = False
+            return lambda t, x: zero
+        u_check = vector_check(m, lambda u, what: checked_vector(u, what, m))
+        raw, zeros, concatenate = self.raw, np.zeros(k), np.concatenate
+        if not self.memory:
+
+            def plain(t: float, x: Array) -> Array:
+                u = raw(t, x)[0]
+                try:
+                    return u_check(u, "controller output")
+                except InputError as err:
+                    raise _bad_output(name, n, t, x, "", u, err, f"({m},)") from err
+
+            return plain
+
+        def law(t: float, x: Array) -> Array:
+            u, zdot = raw(t, x)
+            try:
+                u = u_check(u, "controller output")
+            except InputError as err:
+                raise _bad_output(name, n, t, x, "output", u, err, f"({m},)") from err
+            if zdot is _SAMPLED:
+                zdot = zeros
+            else:
+                try:
+                    zdot = checked_vector(zdot, "controller derivative", k)
+                except InputError as err:
+                    raise _bad_output(name, n, t, x, "derivative", zdot, err, f"({k},)") from err
+            return concatenate((u, zdot))
+
+        return law
+
+    def stacked_law(self, t: float, X: Array) -> Array:
+        """[U, Zdot] (B, m + k) of rows X, the controller called once on them (takes_rows)."""
+        B = len(X)
+        if self.controller is None:
+            return np.zeros((B, self.m))
+        u, zdot = self.raw(t, X)
+        U = _as_rows(u, B, self.m, "output", t)
+        if not self.k:
+            return U
+        Zd = (
+            np.zeros((B, self.k))
+            if zdot is _SAMPLED
+            else _as_rows(zdot, B, self.k, "derivative", t)
+        )
+        return np.concatenate((U, Zd), axis=1)
+
+    def update(self) -> Update:
+        """``update(t, x) -> x`` of one state, z replaced by the controller's update."""
+        n, k, name = self.n, self.k, self.name
+        step = self.controller.update
+
+        def update(t: float, x: Array) -> Array:
+            (q, qd, z), kwargs = self._arguments(x)
+            z_next = step(t, q, qd, z, **kwargs)
+            try:
+                z_next = checked_vector(z_next, "controller update", k)
+            except InputError as err:
+                raise _bad_output(name, n, t, x, "update", z_next, err, f"({k},)") from err
+            return _frozen(np.concatenate((x[:-k], z_next)))
+
+        return update
+
+    def stacked_update(self, t: float, X: Array) -> Array:
+        """Z (B, k) after the update of rows X, the controller called once on them."""
+        (Q, QD, Z), kwargs = self._arguments(X)
+        return _as_rows(self.controller.update(t, Q, QD, Z, **kwargs), len(X), self.k, "update", t)
 
 
-def _updater(controller: Any, n: int, S: int, uses_s: bool) -> Callable[[float, Array], Any]:
-    update = controller.update
+def _rows(
+    wiring: _Wiring, one: Law, width: int, runs: Runs, stacked: Callable[[float, Array], Array]
+) -> Law:
+    """The law of a batch's rows (B, ...) -> (B, width): one stacked call where the controller
+    takes rows, else one call per live row. A run whose controller refuses its state (a
+    RobodynError) or returns NaN stops; its row gets zeros."""
+    B = runs.B
 
-    def step(t: float, x: Array) -> Any:
-        q, qd, z = x[..., :n], x[..., n : 2 * n], x[..., S:]
-        kwargs = {"s": x[..., 2 * n : S]} if uses_s else {}
-        return update(t, q, qd, z, **kwargs)
+    def per_row(t: float, X: Array, rows: Any) -> Array:
+        out = np.zeros((B, width))
+        errors: list[RobodynError] = []
+        for b in map(int, rows):
+            try:
+                out[b] = one(t, X[b])
+            except SimulationError as err:  # a bad output: this run stops
+                errors.append(err)
+                runs.fail(b, t, str(err))
+            except RobodynError as err:
+                errors.append(err)
+                runs.fail(b, t, f"the controller refused the state: {err}")
+        if t == 0.0 and errors and len(errors) == len(rows):
+            raise errors[0]  # every run failed at the start: the controller is wrong
+        return out
 
-    return step
+    if not wiring.takes_rows:
+
+        def each(t: float, X: Array) -> Array:
+            return per_row(t, X, np.flatnonzero(runs.alive))
+
+        return each
+
+    def together(t: float, X: Array) -> Array:
+        try:
+            out = stacked(t, X)
+        except SimulationError:
+            raise
+        except RobodynError:
+            if t == 0.0:
+                raise
+            out = np.zeros((B, width))
+            for b in map(int, np.flatnonzero(runs.alive)):
+                try:
+                    out[b] = stacked(t, X[b : b + 1])[0]
+                except RobodynError as err:
+                    runs.fail(b, t, f"the controller refused the state: {err}")
+        bad = ~np.isfinite(out).all(axis=1) & runs.alive
+        for b in np.flatnonzero(bad):
+            runs.fail(int(b), t, "the controller returned NaN or infinity")
+        return np.where(runs.alive[:, None], out, 0.0)
+
+    return together
 
 
-def _bad_output(
-    name: str, n: int, t: float, x: Array, what: str, got: str, shape: str
-) -> SimulationError:
-    return SimulationError(
-        f"simulation of {name} stopped at t = {t:.6g} s: the controller's {what} was {got}; "
-        f"expected finite values of shape {shape}",
-        t=t,
-        q=np.array(x[:n]),
-        qd=np.array(x[n : 2 * n]),
-    )
+def _rows_update(wiring: _Wiring, one: Update, size: int, runs: Runs) -> Update:
+    """A sampled controller's update of a batch's rows: stacked where it takes rows, else per
+    live row; stopped runs (and runs whose update fails) keep their state."""
+    k = wiring.k
+
+    def update(t: float, X: Array) -> Array:
+        out = np.array(X)
+        alive = np.flatnonzero(runs.alive)
+        if wiring.takes_rows:
+            try:
+                Z = wiring.stacked_update(t, X)
+            except RobodynError:
+                if t == 0.0:
+                    raise
+                Z = None
+            if Z is not None:
+                good = np.isfinite(Z).all(axis=1)
+                for b in np.flatnonzero(~good & runs.alive):
+                    runs.fail(int(b), t, "the controller's update returned NaN or infinity")
+                live = runs.alive
+                out[live, -k:] = Z[live]
+                return _frozen(out)
+        for b in map(int, alive):
+            try:
+                out[b] = one(t, X[b])
+            except RobodynError as err:
+                if t == 0.0 and not isinstance(err, SimulationError):
+                    raise
+                runs.fail(b, t, f"the controller's update failed: {err}")
+        return _frozen(out)
+
+    return update
 
 
-def _as_rows(value: Any, width: int, what: str) -> Array:
+def _as_rows(value: Any, B: int, width: int, what: str, t: float) -> Array:
     out = np.asarray(value, dtype=np.float64)
-    if out.ndim != 2 or out.shape[1] != width:
+    if out.shape != (B, width):
         raise InputError(
-            f"the controller's {what} has shape {out.shape}; expected (B, {width})",
+            f"the controller's {what} has shape {out.shape} at t = {t:g} s on stacked rows; "
+            f"expected ({B}, {width}) (it declares takes_rows)",
             argument="controller",
-            expected=f"(B, {width})",
+            expected=f"shape ({B}, {width})",
             got=f"shape {out.shape}",
         )
     return out
 
 
-class Stacking:
-    """Whether a controller with memory answers stacked states (B, ...) as it answers each row
-    alone: decided once, at the first call of a batch, by comparing both; a controller written
-    for one state (or one that stacks differently) then runs row by row, one that answers only
-    stacked (per-run gains (B, n)) stacked."""
-
-    def __init__(self) -> None:
-        self.stacks: bool | None = None
-
-    def decide(
-        self, together: Callable[[Array], Array], alone: Callable[[Array], Array], X: Array
-    ) -> None:
-        try:
-            stacked = np.asarray(together(X), dtype=np.float64)
-        except (RobodynError, TypeError, ValueError, IndexError):
-            self.stacks = False
-            return
-        try:
-            rows = np.array([alone(x) for x in X])
-        except RobodynError:  # built for this batch (per-run gains): its rows are the stack's
-            self.stacks = True
-            return
-        self.stacks = stacked.shape == rows.shape and bool(
-            np.allclose(stacked, rows, rtol=1e-9, atol=1e-12, equal_nan=True)
-        )
-
-
-def _checked(
-    evaluate: Callable[[float, Array], tuple[Any, Any]],
-    m: int,
-    k: int,
-    name: str,
-    stacking: Stacking | None,
-    n: int,
-) -> Law:
-    """law(t, x) -> [u; zdot], each part checked (zeros for zdot of a sampled state); with
-    ``stacking`` (a batch) on blocks X (B, ...), stacked or row by row as it decides."""
-    u_check = vector_check(m, lambda u, what: checked_vector(u, what, m))
-    zeros = np.zeros(k)
-
-    def law(t: float, x: Array) -> Array:
-        u, zdot = evaluate(t, x)
-        try:
-            u = u_check(u, "controller output")
-        except InputError as err:
-            raise _bad_output(name, n, t, x, "output", _got(u, err), f"({m},)") from err
-        if zdot is _SAMPLED:
-            zdot = zeros
-        else:
-            try:
-                zdot = checked_vector(zdot, "controller derivative", k)
-            except InputError as err:
-                raise _bad_output(name, n, t, x, "derivative", _got(zdot, err), f"({k},)") from err
-        return np.concatenate((u, zdot))
-
-    if stacking is None:
-        return law
-
-    def together(t: float, X: Array) -> Array:
-        u, zdot = evaluate(t, X)
-        U = _as_rows(u, m, "output")
-        Zd = np.zeros((len(X), k)) if zdot is _SAMPLED else _as_rows(zdot, k, "derivative")
-        return np.concatenate((U, Zd), axis=1)
-
-    def rows_law(t: float, X: Array) -> Array:
-        if stacking.stacks is None:
-            stacking.decide(lambda X: together(t, X), lambda x: law(t, x), X)
-        if stacking.stacks:
-            return together(t, X)
-        return np.array([law(t, x) for x in X]).reshape(len(X), m + k)
-
-    return rows_law
-
-
-def _checked_update(
-    step: Callable[[float, Array], Any], k: int, name: str, stacking: Stacking | None, n: int
-) -> Any:
-    """update(t, x) -> x with z replaced by the controller's update, checked; with
-    ``stacking`` on blocks, stacked or row by row as the law decided."""
-
-    def update(t: float, x: Array) -> Array:
-        z = step(t, x)
-        try:
-            z = checked_vector(z, "controller update", k)
-        except InputError as err:
-            raise _bad_output(name, n, t, x, "update", _got(z, err), f"({k},)") from err
-        return _frozen(np.concatenate((x[:-k], z)))
-
-    if stacking is None:
-        return update
-
-    def rows_update(t: float, X: Array) -> Array:
-        if stacking.stacks is not False:
-            Z = _as_rows(step(t, X), k, "update")
-            return np.concatenate((X[:, :-k], Z), axis=1)
-        return np.array([update(t, x) for x in X])
-
-    return rows_update
-
-
-def _got(value: Any, err: InputError) -> str:
-    return "None" if value is None else str(err.got)
-
-
-def controller_law(controller: Any, m: int, name: str) -> Law:
-    """The input law ``law(t, x) -> u`` of ``controller(t, q, qd) -> u`` (shape (m,)), with
-    q = x[:n] and qd = x[n:2n] read-only views; every output is checked (a float64 array of
-    shape (m,) passes in ~0.2 us), and a bad one raises SimulationError naming the time."""
-    if controller is None:
-        zero = np.zeros(m)
-        zero.flags.writeable = False
-        return lambda t, x: zero
-    n = m
-    output = vector_check(m, lambda u, what: checked_vector(u, what, m))
-    # robodyn's own controllers return a new array per call; a user's may refill one array,
-    # which the integrator keeps for each sample: theirs are copied
-    own = type(controller).__module__.startswith("robodyn.")
-
-    def law(t: float, x: Array) -> Array:
-        u = controller(t, x[:n], x[n : 2 * n])
-        try:
-            checked = output(u, "controller output")
-            return checked if own else checked.copy()
-        except InputError as err:
-            raise SimulationError(
-                f"simulation of {name} stopped at t = {t:.6g} s: the controller returned "
-                f"{_got(u, err)}; expected finite torques of shape ({m},)",
-                t=t,
-                q=np.array(x[:n]),
-                qd=np.array(x[n : 2 * n]),
-            ) from err
-
-    return law
+def _bad_output(
+    name: str, n: int, t: float, x: Array, what: str, value: Any, err: InputError, shape: str
+) -> SimulationError:
+    got = "None" if value is None else str(err.got)
+    said = f"the controller's {what} was {got}" if what else f"the controller returned {got}"
+    return SimulationError(
+        f"simulation of {name} stopped at t = {t:.6g} s: {said}; "
+        f"expected finite values of shape {shape}",
+        t=t,
+        q=np.array(x[:n]),
+        qd=np.array(x[n : 2 * n]),
+    )
 
 
 def started(loop: Loop, stops: Any) -> Loop:

@@ -163,7 +163,7 @@ def rk4(
             x = start
         k1 = f(t, x, u)
         XD.append(k1)
-        U.append(u)  # a new array per law call (closed_loop copies what a user's law refills)
+        U.append(u.copy())  # a user's law may refill one array
         after = advance(t, x, u, h, k1)
         if events is not None and events.pending(after, x, h):
 
