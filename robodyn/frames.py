@@ -1,0 +1,67 @@
+"""The frames of a loaded arm: their names and Pinocchio indices, and which of them move.
+
+Frames are the Pinocchio model's frames (one per link and per joint of the URDF, by name);
+``frame=None`` is the tool: the model's last frame (the textbook arms' ``tool``, ur5's
+``tool0``).
+"""
+
+from __future__ import annotations
+
+import difflib
+from typing import TYPE_CHECKING
+
+from robodyn.errors import InputError
+
+if TYPE_CHECKING:
+    from robodyn.manipulator import Manipulator
+
+
+def frame_name(arm: Manipulator, fid: int) -> str:
+    """The name of the frame of index fid."""
+    return str(arm.model.frames[fid].name)
+
+
+def frame_names(arm: Manipulator) -> list[str]:
+    """Names of the model's frames, in Pinocchio's order (``"universe"`` first)."""
+    return [str(frame.name) for frame in arm.model.frames]
+
+
+def frame_id(arm: Manipulator, frame: str | None) -> int:
+    """Pinocchio's index of ``frame`` (None: the tool, the model's last frame).
+
+    Raises:
+        InputError: no frame of that name (the message lists close matches).
+    """
+    model = arm.model
+    if frame is None:
+        return int(model.nframes - 1)
+    if isinstance(frame, str) and model.existFrame(frame):
+        return int(model.getFrameId(frame))
+    names = frame_names(arm)
+    close = difflib.get_close_matches(str(frame), names, n=3, cutoff=0.5)
+    hint = f"did you mean {', '.join(map(repr, close))}? " if close else ""
+    raise InputError(
+        f"{arm.name} has no frame {frame!r}: {hint}arm.frames lists its {len(names)} frames "
+        f"(frame=None is the tool, {names[-1]!r})",
+        argument="frame",
+        expected="a name of arm.frames, or None",
+        got=repr(frame)[:60],
+    )
+
+
+def require_moving_frame(arm: Manipulator, fid: int, what: str) -> None:
+    """Refuse, for ``what``, the frame of index fid when no joint moves it (it is fixed to the
+    base: ``"universe"``, the base link).
+
+    Raises:
+        InputError: the frame's parent joint is the universe.
+    """
+    if arm.model.frames[fid].parentJoint == 0:
+        name, tool = frame_name(arm, fid), frame_name(arm, arm.model.nframes - 1)
+        raise InputError(
+            f"frame {name!r} of {arm.name} moves with no joint (it is fixed to the base): {what} "
+            f"needs a frame that the joints move, e.g. the tool {tool!r}",
+            argument="frame",
+            expected="a frame moved by the joints",
+            got=repr(name),
+        )
