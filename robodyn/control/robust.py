@@ -57,7 +57,7 @@ from robodyn.errors import InputError
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
-    from robodyn.simulation.record import Trajectory
+    from robodyn.simulation import Trajectory
 
 Bound = Callable[[float, Array, Array], float]
 

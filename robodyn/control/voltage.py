@@ -103,10 +103,7 @@ class Voltage(Controller):
         tau = self.torque_controller(t, q, qd)
         if getattr(q, "ndim", 1) == 2:  # stacked runs (a batch): one row of torques per run
             return self._inputs_rows(t, q, qd, tau)
-        try:
-            return self._check(tau, "torque law output")
-        except InputError as err:
-            raise self._bad_torques(t, q, qd, tau, err) from err
+        return self._checked_torques(t, q, qd, tau)
 
     def _inputs_rows(self, t: float, q: Any, qd: Any, tau: Any) -> Array:
         """Stacked torques (B, n) of stacked states q (B, n), checked row by row."""
@@ -154,9 +151,10 @@ class Voltage(Controller):
             SimulationError: anything else (it names the time).
         """
         try:
-            return self._check(tau, "torque law output")
+            checked: Array = self._check(tau, "torque law output")
         except InputError as err:
             raise self._bad_torques(t, q, qd, tau, err) from err
+        return checked
 
     def _inputs(self, t: float, q: Array, qd: Array, tau: Any) -> Array:
         """u of the torque law's output tau, shape (n,) or stacked (B, n) (q, qd as the law
