@@ -1,5 +1,6 @@
 """Argument checks shared across robodyn: joint vectors (the fast path of every dynamics
-call), scalars, times, integers, paths to write.
+call), scalars, times, integers, paths to write, "must be an rd.X", finite blocks, distinct
+names. A raise site names the argument and the value; the helper writes the sentence.
 
 Every number robodyn takes is finite and of magnitude at most :data:`MAX_INPUT`: the dynamics
 are polynomials of degree at most four in the joint positions, velocities and accelerations
@@ -14,12 +15,12 @@ import numbers
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.errors import InputError, RobodynError
+from robodyn.errors import InputError, PathError
 
 #: Largest norm of a joint vector and largest magnitude of a scalar robodyn accepts.
 MAX_INPUT = 1e50
@@ -29,9 +30,109 @@ _hypot = math.hypot
 _INF = math.inf
 
 
-def vector_check(
-    n: int, slow: Callable[[Any, str], NDArray[np.float64]]
-) -> Callable[[Any, str], NDArray[np.float64]]:
+def refused(name: str, expected: str, got: str, message: str | None = None) -> InputError:
+    """The InputError for argument ``name``: ``message``, by default
+    "{name} must be {expected}, got {got}", with ``argument``, ``expected`` and ``got`` kept.
+
+    Args:
+        got: what came, as text (``shown(value)``, ``f"shape {x.shape}"``, a type's name).
+    """
+    text = f"{name} must be {expected}, got {got}" if message is None else message
+    return InputError(text, argument=name, expected=expected, got=got)
+
+
+def shown(value: Any, width: int = 60) -> str:
+    """``repr(value)``, cut at ``width`` characters (for the ``got`` of a message)."""
+    return repr(value)[:width]
+
+
+def shape_refused(name: str, expected: str, shape: tuple[int, ...]) -> InputError:
+    """The InputError "{name} has shape {shape}, expected {expected}"."""
+    got = f"shape {shape}"
+    return refused(name, expected, got, f"{name} has {got}, expected {expected}")
+
+
+def check_instance(
+    value: Any,
+    kind: type | tuple[type, ...],
+    name: str,
+    expected: str,
+    needs: str | None = None,
+) -> Any:
+    """``value`` if it is an instance of ``kind``: "must be an rd.X".
+
+    Args:
+        expected: the kind as the user knows it, e.g. ``"an rd.actuators.Actuator"``.
+        needs: the sentence instead of "{name} must be {expected}", e.g. ``"simulate needs an
+            arm (an rd.Manipulator from rd.load)"``; ", got {type}" follows either.
+
+    Raises:
+        InputError: "{name} must be {expected}, got {type of value}".
+    """
+    if not isinstance(value, kind):
+        got = type(value).__name__
+        raise refused(name, expected, got, None if needs is None else f"{needs}, got {got}")
+    return value
+
+
+def check_names(value: Any, name: str) -> list[str]:
+    """``value`` as a list of distinct, non-empty str names.
+
+    Raises:
+        InputError: not a list or tuple of str, an empty name, or a name given twice (named).
+    """
+    names = list(value) if isinstance(value, (list, tuple)) else None
+    if names is None or not all(isinstance(v, str) and v for v in names):
+        raise refused(name, "a list of non-empty str names", shown(value))
+    twice = sorted({v for v in names if names.count(v) > 1})
+    if twice:
+        raise refused(
+            name,
+            "distinct names",
+            ", ".join(twice),
+            f"{name} names {', '.join(repr(v) for v in twice)} more than once: expected "
+            "distinct names",
+        )
+    return names
+
+
+def check_block(
+    value: Any, name: str, width: int, rows: int | None = None, bound: float = MAX_INPUT
+) -> NDArray[np.float64]:
+    """``value`` as a float64 block of shape (N, width) (N = ``rows`` if given), every entry
+    finite and of magnitude <= ``bound``; a bad row is named by its index.
+
+    Raises:
+        InputError: another shape, or a row holding NaN, infinity or a value beyond bound.
+    """
+    block = as_float_array(value, name)
+    expected = f"shape ({'N' if rows is None else rows}, {width})"
+    if block.ndim != 2 or block.shape[1] != width or (rows is not None and len(block) != rows):
+        raise shape_refused(name, expected, block.shape)
+    bad = np.flatnonzero(~(np.abs(block) <= bound).all(axis=1))
+    if len(bad):
+        row = int(bad[0])
+        raise refused(
+            name,
+            f"finite rows of magnitude <= {bound:g}",
+            f"row {row}",
+            f"{name} row {row} holds NaN, infinity or a value beyond {bound:.3g}: "
+            f"{np.array2string(block[row], precision=4)} ({len(bad)} bad "
+            f"row{'s' if len(bad) > 1 else ''} of {len(block)})",
+        )
+    return block
+
+
+def check_positive(value: Any, name: str, what: str = "number") -> float:
+    """``value`` as a finite float > 0 (a gain, a mass, a time constant): :func:`check_scalar`.
+
+    Raises:
+        InputError: not a finite number > 0.
+    """
+    return check_scalar(value, name, minimum=0.0, strict=True, what=what)
+
+
+def vector_check(n: int, slow: Callable[[Any, str], Any]) -> Callable[[Any, str], Any]:
     """A check ``vector(x, name)`` for joint vectors of shape (n,), with a fast path.
 
     A float64 array of shape (n,) whose norm is at most MAX_INPUT (so finite) passes uncopied
@@ -40,12 +141,12 @@ def vector_check(
     ``slow(x, name)``, which converts it or raises.
     """
 
-    def vector(x: Any, name: str) -> NDArray[np.float64]:
+    def vector(x: Any, name: str) -> Any:
         try:
             # len first: a stacked block (N, n) skips the list of all its values
             if x.dtype is _F64 and len(x) == n:
                 if _hypot(*x.tolist()) <= MAX_INPUT:  # TypeError for a 2-D block's rows
-                    return x  # type: ignore[no-any-return]
+                    return x
         except (AttributeError, TypeError):
             pass
         return slow(x, name)
@@ -62,19 +163,11 @@ def checked_vector(x: Any, name: str, n: int) -> NDArray[np.float64]:
     """
     value = as_float_array(x, name)
     if value.shape != (n,):
-        raise InputError(
-            f"{name} has shape {value.shape}, expected ({n},)",
-            argument=name,
-            expected=f"shape ({n},)",
-            got=f"shape {value.shape}",
-        )
+        raise shape_refused(name, f"({n},)", value.shape)
     if not _hypot(*value.tolist()) <= MAX_INPUT:
-        raise InputError(
-            f"{name} holds NaN, infinity or values beyond {MAX_INPUT:g}",
-            argument=name,
-            expected=f"finite, norm <= {MAX_INPUT:g}",
-            got=np.array2string(value, precision=4),
-        )
+        got = np.array2string(value, precision=4)
+        message = f"{name} holds NaN, infinity or values beyond {MAX_INPUT:g}"
+        raise refused(name, f"finite, norm <= {MAX_INPUT:g}", got, message)
     return value
 
 
@@ -115,12 +208,7 @@ def check_scalar(
         or not abs(x) <= maximum
         or (minimum is not None and (x <= minimum if strict else x < minimum))
     ):
-        raise InputError(
-            f"{name} must be a finite {what}{bound}, got {value!r}",
-            argument=name,
-            expected=f"finite {what}{bound}",
-            got=repr(value),
-        )
+        raise refused(name, f"a finite {what}{bound}", repr(value))
     return x
 
 
@@ -138,19 +226,13 @@ def as_float_array(value: Any, name: str, ndmin: int = 0) -> np.ndarray:
             raise TypeError(raw.dtype)  # None (NumPy reads NaN), strings ("2" reads 2.0), ...
         return raw.astype(np.float64)
     except OverflowError as err:
-        raise InputError(
-            f"{name} holds a number too large for a float (beyond 1.8e308), got {value!r:.60}",
-            argument=name,
-            expected="real numbers",
-            got=repr(value)[:60],
-        ) from err
+        message = (
+            f"{name} holds a number too large for a float (beyond 1.8e308), got {shown(value)}"
+        )
+        raise refused(name, "real numbers", shown(value), message) from err
     except (TypeError, ValueError) as err:
-        raise InputError(
-            f"{name} must hold real numbers, got {value!r:.60}",
-            argument=name,
-            expected="real numbers",
-            got=repr(value)[:60],
-        ) from err
+        message = f"{name} must hold real numbers, got {shown(value)}"
+        raise refused(name, "real numbers", shown(value), message) from err
 
 
 def _holds_bool(value: Any) -> bool:
@@ -175,12 +257,7 @@ def check_int(value: Any, name: str, minimum: int = 0, maximum: int = 2**63 - 1)
     if isinstance(value, float) and value.is_integer():
         ok, value = True, int(value)
     if not ok or not minimum <= int(value) <= maximum:
-        raise InputError(
-            f"{name} must be an integer in [{minimum}, {maximum}], got {value!r:.60}",
-            argument=name,
-            expected=f"integer in [{minimum}, {maximum}]",
-            got=repr(value)[:60],
-        )
+        raise refused(name, f"an integer in [{minimum}, {maximum}]", shown(value))
     return int(value)
 
 
@@ -202,15 +279,15 @@ def check_writable(path: Path) -> None:
     """Refuse, before any work, a path whose folder is missing or read-only, or a folder.
 
     Raises:
-        RobodynError: the path cannot be written.
+        PathError: the path cannot be written (``.path``, ``.reason``).
     """
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
-        raise RobodynError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
+        raise PathError(path, f"folder {str(folder)!r} does not exist")
     if path.is_dir():
-        raise RobodynError(f"cannot write {str(path)!r}: it is a folder")
+        raise PathError(path, "it is a folder")
     if not os.access(folder, os.W_OK):
-        raise RobodynError(f"cannot write {str(path)!r}: folder {str(folder)!r} is not writable")
+        raise PathError(path, f"folder {str(folder)!r} is not writable")
 
 
 def check_path(value: Any, name: str) -> Path:
@@ -219,21 +296,11 @@ def check_path(value: Any, name: str) -> Path:
     Raises:
         InputError: not a str or path, empty, or holding a NUL byte.
     """
-    if not isinstance(value, (str, os.PathLike)):
-        raise InputError(
-            f"{name} must be a path (str or pathlib.Path), got {type(value).__name__}",
-            argument=name,
-            expected="str or pathlib.Path",
-            got=type(value).__name__,
-        )
+    check_instance(value, (str, os.PathLike), name, "a path (str or pathlib.Path)")
     text = os.fspath(value)
     if not isinstance(text, str) or not text or "\x00" in text:
-        raise InputError(
-            f"{name} {text!r:.80} is not a usable path (empty, bytes or holding a NUL byte)",
-            argument=name,
-            expected="a non-empty path without NUL bytes",
-            got=repr(text)[:80],
-        )
+        message = f"{name} {text!r:.80} is not a usable path (empty, bytes or holding a NUL byte)"
+        raise refused(name, "a non-empty path without NUL bytes", shown(text, 80), message)
     return Path(text)
 
 
@@ -244,13 +311,19 @@ def require_joints(arm: Any, what: str) -> None:
         InputError: arm.n == 0 (an InputError is a RobodynError).
     """
     if arm.n == 0:
-        raise InputError(
+        message = (
             f"{what} needs moving joints, and {arm.name} has none (every joint of its URDF is "
-            "fixed): expected an arm with at least one revolute, continuous or prismatic joint",
-            argument="arm",
-            expected="an arm with n >= 1 joints",
-            got=f"{arm.name} with n = 0",
+            "fixed): expected an arm with at least one revolute, continuous or prismatic joint"
         )
+        raise refused("arm", "an arm with n >= 1 joints", f"{arm.name} with n = 0", message)
+
+
+class ModelKind:
+    """The base of robodyn's model kinds, on which :func:`check_arm` dispatches without
+    importing them: ``rd.Manipulator``, and ``rd.actuators.Plant`` (``actuated = True``)."""
+
+    #: True for a model with actuators (a plant from ``rd.actuated``).
+    actuated: ClassVar[bool] = False
 
 
 def check_arm(arm: Any, what: str, plants: bool = False) -> None:
@@ -260,17 +333,13 @@ def check_arm(arm: Any, what: str, plants: bool = False) -> None:
     Raises:
         InputError: arm is neither.
     """
-    from robodyn.actuators.plant import Plant
-    from robodyn.manipulator import Manipulator
-
-    if not isinstance(arm, (Manipulator, Plant) if plants else Manipulator):
-        raise InputError(
-            f"{what} needs an arm (an rd.Manipulator from rd.load or rd.arms"
-            f"{', or a plant from rd.actuated' if plants else ''}), got {type(arm).__name__}",
-            argument="arm",
-            expected="rd.Manipulator",
-            got=type(arm).__name__,
-        )
+    needs = (
+        f"{what} needs an arm (an rd.Manipulator from rd.load or rd.arms"
+        f"{', or a plant from rd.actuated' if plants else ''})"
+    )
+    if not isinstance(arm, ModelKind) or (arm.actuated and not plants):
+        got = type(arm).__name__
+        raise refused("arm", "rd.Manipulator", got, f"{needs}, got {got}")
 
 
 def check_bool(value: Any, name: str) -> bool:
@@ -280,12 +349,7 @@ def check_bool(value: Any, name: str) -> bool:
         InputError: anything else.
     """
     if not isinstance(value, (bool, np.bool_)):
-        raise InputError(
-            f"{name} must be True or False, got {value!r:.60}",
-            argument=name,
-            expected="True or False",
-            got=repr(value)[:60],
-        )
+        raise refused(name, "True or False", shown(value))
     return bool(value)
 
 
@@ -308,7 +372,7 @@ def rigid_transform(T: Any, name: str) -> NDArray[np.float64]:
     expected = "a 4 x 4 rigid transform [[R, p], [0, 0, 0, 1]], R a rotation"
 
     def refuse(message: str, got: str) -> InputError:
-        return InputError(f"{name}{message}", argument=name, expected=expected, got=got)
+        return refused(name, expected, got, f"{name}{message}")
 
     if value.shape != (4, 4):
         raise refuse(
@@ -375,20 +439,13 @@ def check_callable(value: Any, name: str, signature: str, arguments: int | None 
         InputError: not callable, or not callable with ``arguments`` positional arguments.
     """
     if not callable(value):
-        raise InputError(
-            f"{name} must be a callable {signature}, got {type(value).__name__}",
-            argument=name,
-            expected=f"callable {signature}",
-            got=type(value).__name__,
-        )
+        raise refused(name, f"a callable {signature}", type(value).__name__)
     if arguments is not None and not takes_arguments(value, arguments):
-        raise InputError(
+        message = (
             f"{name} must be a callable {signature}, taking {arguments} positional "
-            f"argument{'s' if arguments != 1 else ''}; {_signature_of(value)} does not",
-            argument=name,
-            expected=f"callable {signature}",
-            got=_signature_of(value),
+            f"argument{'s' if arguments != 1 else ''}; {_signature_of(value)} does not"
         )
+        raise refused(name, f"a callable {signature}", _signature_of(value), message)
     return value
 
 

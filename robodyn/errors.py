@@ -8,10 +8,31 @@ as attributes so that callers can react without parsing text.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
 
 class RobodynError(ValueError):
-    """Base of every error robodyn raises for a bad model or a bad argument."""
+    """Base of every error robodyn raises for a bad model or a bad argument.
+
+    The keyword values given are kept as attributes, so that callers can react without
+    parsing text: ``RobodynError("...", t=0.5).t == 0.5``; subclasses declare theirs.
+    """
+
+    def __init__(self, message: str = "", **values: object) -> None:
+        super().__init__(message)
+        self.__dict__.update(values)
+
+    def __reduce__(self) -> Any:
+        """Pickle with the attributes (an error raised in a worker process reaches its caller
+        whole)."""
+        return _rebuilt, (type(self), str(self), dict(self.__dict__))
+
+
+def _rebuilt(kind: type[RobodynError], message: str, values: dict[str, object]) -> RobodynError:
+    error = kind.__new__(kind)
+    RobodynError.__init__(error, message, **values)
+    return error
 
 
 class RobodynWarning(UserWarning):
@@ -25,9 +46,10 @@ class URDFError(RobodynError):
         element: the URDF element at fault, e.g. ``"joint 'elbow'"``, or None for the whole file.
     """
 
+    element: str | None
+
     def __init__(self, message: str, element: str | None = None) -> None:
-        super().__init__(message)
-        self.element = element
+        super().__init__(message, element=element)
 
 
 class InertiaError(URDFError):
@@ -81,11 +103,12 @@ class InputError(RobodynError):
         got: what came, e.g. ``"shape (5,)"``.
     """
 
+    argument: str
+    expected: str
+    got: str
+
     def __init__(self, message: str, argument: str, expected: str, got: str) -> None:
-        super().__init__(message)
-        self.argument = argument
-        self.expected = expected
-        self.got = got
+        super().__init__(message, argument=argument, expected=expected, got=got)
 
 
 class SingularInertiaError(RobodynError):
@@ -95,9 +118,10 @@ class SingularInertiaError(RobodynError):
         q: the joint positions at which M is singular, shape (n,).
     """
 
+    q: object
+
     def __init__(self, message: str, q: object) -> None:
-        super().__init__(message)
-        self.q = q
+        super().__init__(message, q=q)
 
     @classmethod
     def at(cls, robot: str, q: object) -> SingularInertiaError:
@@ -122,11 +146,12 @@ class SimulationError(RobodynError):
         qd: joint velocities there, shape (n,).
     """
 
+    t: float
+    q: object
+    qd: object
+
     def __init__(self, message: str, t: float, q: object, qd: object) -> None:
-        super().__init__(message)
-        self.t = t
-        self.q = q
-        self.qd = qd
+        super().__init__(message, t=t, q=q, qd=qd)
 
 
 class SingularJacobianError(RobodynError):
@@ -138,10 +163,11 @@ class SingularJacobianError(RobodynError):
         smallest_singular_value: J's smallest singular value there.
     """
 
+    q: object
+    smallest_singular_value: float
+
     def __init__(self, message: str, q: object, smallest_singular_value: float) -> None:
-        super().__init__(message)
-        self.q = q
-        self.smallest_singular_value = smallest_singular_value
+        super().__init__(message, q=q, smallest_singular_value=smallest_singular_value)
 
 
 class InverseKinematicsError(RobodynError):
@@ -152,10 +178,11 @@ class InverseKinematicsError(RobodynError):
         residual: the norm of their error ([m] and [rad]).
     """
 
+    q: object
+    residual: float
+
     def __init__(self, message: str, q: object, residual: float) -> None:
-        super().__init__(message)
-        self.q = q
-        self.residual = residual
+        super().__init__(message, q=q, residual=residual)
 
 
 class MissingDependencyError(RobodynError):
@@ -166,6 +193,23 @@ class MissingDependencyError(RobodynError):
         extra: the robodyn extra that installs it (``pip install "robodyn[<extra>]"``).
     """
 
+    module: str
+    extra: str
+
     def __init__(self, message: str, module: str, extra: str) -> None:
-        super().__init__(message)
-        self.module, self.extra = module, extra
+        super().__init__(message, module=module, extra=extra)
+
+
+class PathError(RobodynError):
+    """A path robodyn was asked to write cannot be written.
+
+    Attributes:
+        path: the path.
+        reason: why, e.g. ``"it is a folder"``.
+    """
+
+    path: Path
+    reason: str
+
+    def __init__(self, path: Path, reason: str) -> None:
+        super().__init__(f"cannot write {str(path)!r}: {reason}", path=path, reason=reason)

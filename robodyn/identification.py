@@ -50,8 +50,11 @@ def parameters(arm: Manipulator) -> NDArray[np.float64]:
     return np.concatenate([*inertial, joint.ravel()]).astype(float)
 
 
-def regressor(arm: Manipulator, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> NDArray[np.float64]:
-    """W(q, qd, qdd), shape (n, 13 n), with ``W @ parameters(arm) == inverse_dynamics``.
+def regressor(
+    arm: Manipulator, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, data: pin.Data | None = None
+) -> NDArray[np.float64]:
+    """W(q, qd, qdd), shape (n, 13 n), with ``W @ parameters(arm) == inverse_dynamics``,
+    computed in ``data`` (default: the arm's own Data).
 
     Args:
         q: joint positions, shape (n,), [rad] or [m].
@@ -64,7 +67,8 @@ def regressor(arm: Manipulator, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> 
     qdd = arm.joints.vector(qdd, "qdd")
     n = arm.n
     # eigenpy hands a (1, 10) matrix back as shape (10,)
-    inertial = pin.computeJointTorqueRegressor(arm.model, arm.data, config, qd, qdd).reshape(n, -1)
+    data = arm.data if data is None else data
+    inertial = pin.computeJointTorqueRegressor(arm.model, data, config, qd, qdd).reshape(n, -1)
     joint = np.zeros((n, n, len(JOINT_PARAMETER_NAMES)))
     rows = np.arange(n)
     joint[rows, rows, 0] = qd
@@ -74,11 +78,17 @@ def regressor(arm: Manipulator, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> 
 
 
 def reference_regressor(
-    arm: Manipulator, q: ArrayLike, qd: ArrayLike, qd_r: ArrayLike, qdd_r: ArrayLike
+    arm: Manipulator,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qd_r: ArrayLike,
+    qdd_r: ArrayLike,
+    data: pin.Data | None = None,
 ) -> NDArray[np.float64]:
     """Y(q, qd, qd_r, qdd_r), shape (n, 13 n), the Slotine-Li regressor:
     ``Y @ parameters(arm) == M(q) qdd_r + C(q, qd) qd_r + G(q) + F(qd)``, C the Christoffel
-    Coriolis matrix (``arm.C``); ``Y == regressor(q, qd, qdd_r)`` when qd_r = qd.
+    Coriolis matrix (``arm.C``); ``Y == regressor(q, qd, qdd_r)`` when qd_r = qd. Computed in
+    ``data`` (default: the arm's own Data).
 
     Three of Pinocchio's torque regressors: C(q, a) b is symmetric in a and b for the
     Christoffel C, so polarizing the quadratic velocity term c(v) = C(q, v) v gives
@@ -95,7 +105,7 @@ def reference_regressor(
     qd, qd_r, qdd_r = (
         arm.joints.vector(v, name) for v, name in ((qd, "qd"), (qd_r, "qd_r"), (qdd_r, "qdd_r"))
     )
-    n, model, data = arm.n, arm.model, arm.data
+    n, model, data = arm.n, arm.model, arm.data if data is None else data
     torque_regressor = pin.computeJointTorqueRegressor
     e, zero = qd_r - qd, np.zeros(n)
     inertial = torque_regressor(model, data, config, qd, qdd_r).reshape(n, -1)

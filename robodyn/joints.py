@@ -11,8 +11,9 @@ A JointSpace never changes after construction: it is safe to share between threa
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -27,24 +28,6 @@ Matrix = NDArray[np.float64]
 
 _F64 = np.dtype(np.float64)
 _hypot = math.hypot
-
-
-class Stacked(InputError):
-    """Raised by a joint-vector check given a block of N states, shape (N, n) (already
-    checked: :attr:`rows`), on its slow path only: the one dispatch of stacked rows
-    (``robodyn.stacked.rows``, the decorator of the methods that take them) catches it;
-    anywhere else it reaches the user as an InputError saying stacks are not taken there.
-    """
-
-    def __init__(self, rows: NDArray[np.float64], name: str) -> None:
-        super().__init__(
-            f"{name} has shape {rows.shape}: stacked states (N, n) are not taken here; pass one "
-            f"state of shape ({rows.shape[1]},)",
-            argument=name,
-            expected=f"shape ({rows.shape[1]},)",
-            got=f"shape {rows.shape}",
-        )
-        self.rows = rows
 
 
 class JointSpace:
@@ -96,22 +79,44 @@ class JointSpace:
         #: zeros of shape (n,), read-only (a zero velocity or acceleration to pass Pinocchio)
         self.zeros = np.zeros(self.n)
         self.zeros.setflags(write=False)
-        #: ``vector(x, name)``: x as a float64 array of shape (n,), finite, |x| <= MAX_INPUT.
-        self.vector = vector_check(self.n, self._checked)
+        #: ``vector(x, name)``: x as a float64 array of shape (n,), finite, |x| <= MAX_INPUT;
+        #: a block of states (N, n) is an InputError saying stacks are not taken there.
+        self.vector: Callable[[Any, str], Vector] = vector_check(
+            self.n, functools.partial(self._checked, width=1)
+        )
         #: ``state(x, name)``: a state x = [q; qd] as a float64 array of shape (2n,), checked.
-        self.state = vector_check(2 * self.n, self._checked_state)
+        self.state: Callable[[Any, str], Vector] = vector_check(
+            2 * self.n, functools.partial(self._checked, width=2)
+        )
         #: ``config(q, name)``: checked q as Pinocchio's configuration (q itself when nq == n).
-        self.config = self.vector if self.identity_map else self._config_via_map
+        self.config: Callable[[Any, str], Vector] = (
+            self.vector if self.identity_map else self._config_via_map
+        )
+        # The one decision between one state and stacked rows: the same checks, answering None
+        # for a block (N, n) with N >= 1 (not yet checked: robodyn.stacked checks the rows).
+        #: ``single(x, name)``: :attr:`vector`, or None for stacked rows (N, n).
+        self.single: Callable[[Any, str], Vector | None] = vector_check(
+            self.n, functools.partial(self._checked, width=1, rows=True)
+        )
+        #: ``single_state(x, name)``: :attr:`state`, or None for stacked rows (N, 2n).
+        self.single_state: Callable[[Any, str], Vector | None] = vector_check(
+            2 * self.n, functools.partial(self._checked, width=2, rows=True)
+        )
+        #: ``single_config(q, name)``: :attr:`config`, or None for stacked rows (N, n).
+        self.single_config: Callable[[Any, str], Vector | None] = (
+            self.single if self.identity_map else self._single_config_via_map
+        )
 
     # --- checks ------------------------------------------------------------------------------
 
-    def vectors(
+    def singles(
         self, a: Any, b: Any, c: Any, names: tuple[str, str, str]
-    ) -> tuple[Vector, Vector, Vector]:
-        """Three checked vectors of shape (n,) at once (inverse and forward dynamics).
+    ) -> tuple[Vector, Vector, Vector] | None:
+        """Three checked vectors of shape (n,) at once (inverse and forward dynamics), or None
+        when one of them is stacked rows (N, n) (see :attr:`single`).
 
         The fast path takes float64 arrays of shape (n,) uncopied; anything else goes through
-        :meth:`vector`, which converts it or raises :class:`InputError`.
+        :attr:`single`, which converts it or raises :class:`InputError`.
         """
         try:
             if a.dtype is _F64 and b.dtype is _F64 and c.dtype is _F64:
@@ -127,23 +132,53 @@ class JointSpace:
                     return a, b, c
         except (AttributeError, TypeError):
             pass
-        vector = self.vector
-        return vector(a, names[0]), vector(b, names[1]), vector(c, names[2])
+        return self._each((a, b, c), names, self.single)  # type: ignore[no-any-return]
 
-    def _checked(self, x: Any, name: str) -> Vector:
-        """The slow path of :attr:`vector`: convert, or raise saying what is wrong."""
-        return self._checked_size(x, name, 1)
+    def vectors(
+        self, a: Any, b: Any, c: Any, names: tuple[str, str, str]
+    ) -> tuple[Vector, Vector, Vector]:
+        """:meth:`singles` for one state only: stacked rows are an InputError."""
+        checked = self.singles(a, b, c, names)
+        if checked is None:
+            return self._each((a, b, c), names, self.vector)  # type: ignore[no-any-return]
+        return checked
 
-    def _checked_state(self, x: Any, name: str) -> Vector:
-        """The slow path of :attr:`state`."""
-        return self._checked_size(x, name, 2)
+    def all_single(self, values: Sequence[Any], names: Sequence[str]) -> tuple[Vector, ...] | None:
+        """Each value checked by :attr:`single`, in turn: the checked vectors, or None at the
+        first that is stacked rows (N, n)."""
+        return self._each(values, names, self.single)  # type: ignore[no-any-return]
 
-    def _checked_size(self, x: Any, name: str, width: int) -> Vector:
-        """x as a checked float64 vector of shape (width * n,); Stacked for a block of them."""
+    @staticmethod
+    def _each(values: Any, names: Any, check: Any) -> Any:
+        """``check`` of each value in turn; None at the first that is stacked rows."""
+        checked = []
+        for value, name in zip(values, names):
+            vector = check(value, name)
+            if vector is None:
+                return None
+            checked.append(vector)
+        return tuple(checked)
+
+    def _checked(self, x: Any, name: str, width: int, rows: bool = False) -> Vector | None:
+        """The slow path of the checks: x as a checked float64 vector of shape (width * n,);
+        for a block of them, None (``rows``) or an InputError saying stacks are not taken.
+
+        Raises:
+            InputError: anything else, saying what came and what is valid.
+        """
         x = as_float_array(x, name)
         size = width * self.n
         if x.ndim == 2 and x.shape[1] == size and len(x):
-            raise Stacked(self.rows(x, name, width=width), name)
+            if rows:
+                return None
+            block = self.rows(x, name, width=width)  # a bad row is named first
+            raise InputError(
+                f"{name} has shape {block.shape}: stacked states (N, n) are not taken here; "
+                f"pass one state of shape ({size},)",
+                argument=name,
+                expected=f"shape ({size},)",
+                got=f"shape {block.shape}",
+            )
         if x.ndim == 2 and x.shape[1] == size:
             raise self.input_error(
                 name, f"shape ({size},), or stacked rows (N, {size}) with N >= 1", "no rows"
@@ -217,6 +252,11 @@ class JointSpace:
         """Checked q as Pinocchio's configuration, shape (nq,); ``config`` where some joint is
         continuous."""
         return self.to_config(self.vector(q, name))
+
+    def _single_config_via_map(self, q: Any, name: str) -> Vector | None:
+        """``single_config`` where some joint is continuous."""
+        single = self.single(q, name)
+        return None if single is None else self.to_config(single)
 
     def to_config(self, q: Vector) -> Vector:
         """Pinocchio's configuration, shape (nq,), for an already checked q, shape (n,): a

@@ -1,0 +1,113 @@
+"""Pinocchio's model of an arm description: the URDF built by Pinocchio, its parser's errors
+in our words, then gravity, joint dynamics and payloads set from the
+:class:`~robodyn.description.ArmDescription` (the one place a model is changed, before
+anything computes on it)."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from robodyn.checks import check_path, refused
+from robodyn.description import ArmDescription
+from robodyn.errors import URDFError
+from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
+
+
+def parsed(urdf: str | bytes | ParsedURDF, source: str, validate_inertia: bool) -> ParsedURDF:
+    """The validated URDF of ``urdf`` (text, or already a ParsedURDF)."""
+    if isinstance(urdf, ParsedURDF):
+        return urdf
+    return parse_urdf(urdf, source, validate_inertia=validate_inertia)
+
+
+def build_model(parsed: ParsedURDF, source: str) -> pin.Model:
+    """Pinocchio's fixed-base model of a validated URDF, its parser's errors in our words.
+
+    urdfdom reports some faults (a number it cannot read) on stderr and builds the model
+    anyway, with that value zero: any error it prints refuses the model, except about visual
+    or collision geometry, which dynamics never use (the viewer reports those).
+
+    Raises:
+        URDFError: Pinocchio cannot build it.
+    """
+    failure: Exception | None = None
+    with captured_stderr() as stderr:
+        try:
+            model = pin.buildModelFromXML(parsed.xml)
+        except (RuntimeError, ValueError) as err:
+            failure = err
+    complaint = parser_reason(stderr.getvalue())
+    if failure is None and (not complaint or _geometry_only(complaint)):
+        return model
+    reason = complaint or "its URDF parser rejected the model"
+    raise URDFError(
+        f"{source}: Pinocchio cannot build robot {parsed.name!r}: {reason}"
+    ) from failure
+
+
+def check_payload_frames(description: ArmDescription, model: pin.Model) -> None:
+    """Refuse a payload whose frame the model lacks or that is welded to the world.
+
+    Raises:
+        InputError: such a payload (the message lists the model's frames).
+    """
+    for payload in description.payloads:  # the fields are the description's own check
+        frame = payload.frame
+        if frame is not None and not model.existFrame(frame):
+            message = (
+                f"a payload's frame: {description.name} has no frame {frame!r}; valid: "
+                f"{', '.join(f.name for f in model.frames)}"
+            )
+            raise refused("payloads", "frames of the model", repr(frame), message)
+        fid = model.nframes - 1 if frame is None else model.getFrameId(frame)
+        if model.frames[fid].parentJoint == 0:
+            got = f"{frame!r} (welded to the world)"
+            message = (
+                f"a payload's frame {frame!r} is welded to the world: it adds nothing to "
+                "the dynamics; expected a frame that moves"
+            )
+            raise refused("payloads", "a frame that moves", got, message)
+
+
+def configure(model: pin.Model, description: ArmDescription) -> None:
+    """Set ``model``'s name, gravity (along the world's -z), armature (on M's diagonal),
+    damping, friction and payload inertias from ``description``."""
+    model.name = description.name
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -description.gravity]), np.zeros(3))
+    model.armature = np.array(description.armature, dtype=np.float64)
+    model.damping = np.array(description.damping, dtype=np.float64)
+    model.friction = np.array(description.friction, dtype=np.float64)
+    for payload in description.payloads:
+        # the tool (None) is the model's last frame; a name is checked by check_payload_frames
+        fid = model.nframes - 1 if payload.frame is None else model.getFrameId(payload.frame)
+        frame = model.frames[fid]
+        # the point mass, in its joint's axes (frame.placement: frame in its joint's axes)
+        com = frame.placement.act(np.array(payload.com, dtype=np.float64))
+        inertia = pin.Inertia(payload.mass, com, np.zeros((3, 3)))
+        model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + inertia
+
+
+def _geometry_only(complaint: str) -> bool:
+    """True when each of urdfdom's complaints ends in a visual or collision element."""
+    ends = [part for part in complaint.split("; ") if part.startswith("Could not parse")]
+    return bool(ends) and all(" visual element" in e or " collision element" in e for e in ends)
+
+
+def package_dirs(value: Any) -> tuple[os.PathLike[str], ...]:
+    """The folders ``package://`` URIs resolve against: a sequence of paths (not one str).
+
+    Raises:
+        InputError: anything else.
+    """
+    if isinstance(value, (str, bytes, os.PathLike)) or not isinstance(value, (list, tuple)):
+        raise refused(
+            "package_dirs",
+            "a list or tuple of str or pathlib.Path",
+            type(value).__name__,
+            f"package_dirs must be a list of folders, got {type(value).__name__}",
+        )
+    return tuple(check_path(d, "package_dirs entry") for d in value)
