@@ -1,9 +1,8 @@
-"""Same shape everywhere: a Plant offers what a Manipulator offers with the same signatures,
-forwards every argument, and takes stacked rows alike."""
+"""A plant is the Manipulator of its mechanical part: the arm's methods with the actuators'
+inertia and damping, stacked rows alike; and its own actuator members, checked and unchecked."""
 
 from __future__ import annotations
 
-import inspect
 import math
 
 import numpy as np
@@ -13,51 +12,72 @@ import robodyn as rd
 from robodyn.actuators import DCMotor, Plant
 
 MOTOR = dict(Km=0.05, Kb=0.05, R=2.0, Jm=2e-5, Bm=1e-5, gear=10.0)
-#: Manipulator members a plant does not offer, and why
-NOT_OFFERED = {
-    "state_space": "a plant's state has the actuator states too: Plant.dynamics(x, u)",
-    "data": "the mechanical part's own Data (plant.equivalent.data)",
-    "parsed_urdf": "the arm's (plant.arm.parsed_urdf)",
-    "description": "the arm's (plant.arm.description)",
-    "from_description": "build the arm from its description, then rd.actuated(arm, actuators)",
-}
-
-
-def _public(cls: type) -> list[str]:
-    return [name for name in vars(cls) if not name.startswith("_")]
 
 
 def _plant() -> Plant:
     return rd.actuated(rd.arms.elbow(), [DCMotor(**MOTOR, L=1e-3), DCMotor(**MOTOR)])
 
 
-@pytest.mark.parametrize("name", _public(rd.Manipulator))
-def test_a_plant_offers_each_manipulator_member_with_the_same_signature(name):
-    member = inspect.getattr_static(rd.Manipulator, name)
-    if name in NOT_OFFERED:
-        return
-    assert hasattr(Plant, name), f"Plant lacks {name}"
-    if not callable(member) or isinstance(member, property):
-        assert isinstance(inspect.getattr_static(Plant, name), property) or hasattr(_plant(), name)
-        return
-    arm_parameters = list(inspect.signature(getattr(rd.Manipulator, name)).parameters.values())
-    plant_parameters = list(inspect.signature(getattr(Plant, name)).parameters.values())
-    # the Manipulator's parameters first, alike (names, kinds, defaults); a plant may add
-    # keyword-only ones (linearize's z0)
-    assert plant_parameters[: len(arm_parameters)] == arm_parameters
-    assert all(p.kind is p.KEYWORD_ONLY for p in plant_parameters[len(arm_parameters) :])
+def test_a_plant_is_the_manipulator_of_its_mechanical_part(rng):
+    """M gains the reflected rotor inertias gear^2 Jm on its diagonal, F the motors' damping
+    (gear^2 Bm, plus the back-EMF gear^2 Km Kb / R without inductance); the rest is the arm's."""
+    plant, arm = _plant(), rd.arms.elbow()
+    g, Km, Kb, R = MOTOR["gear"], MOTOR["Km"], MOTOR["Kb"], MOTOR["R"]
+    reflected = g**2 * MOTOR["Jm"]
+    damping = g**2 * MOTOR["Bm"] + np.array([0.0, g**2 * Km * Kb / R])
+    q, qd, qdd = rng.normal(size=(3, 2))
+    assert isinstance(plant, rd.Manipulator) and plant.arm.n == plant.n == 2
+    np.testing.assert_allclose(plant.M(q), arm.M(q) + reflected * np.eye(2), rtol=1e-12)
+    np.testing.assert_allclose(plant.F(qd), arm.F(qd) + damping * qd, rtol=1e-12)
+    np.testing.assert_allclose(plant.G(q), arm.G(q), rtol=1e-12)
+    np.testing.assert_allclose(plant.V(q, qd), arm.V(q, qd), rtol=1e-12)
+    tau = plant.M(q) @ qdd + plant.V(q, qd) + plant.F(qd) + plant.G(q)
+    np.testing.assert_allclose(plant.inverse_dynamics(q, qd, qdd), tau, rtol=1e-10)
+    np.testing.assert_allclose(plant.forward_dynamics(q, qd, tau), qdd, rtol=1e-9, atol=1e-12)
+    mechanics = plant.mechanics
+    assert type(mechanics) is rd.Manipulator
+    rebuilt = rd.Manipulator.from_description(plant.description)
+    np.testing.assert_allclose(rebuilt.M(q), plant.M(q), rtol=1e-12)
+    np.testing.assert_allclose(mechanics.F(qd), plant.F(qd), rtol=1e-12)
+    assert not hasattr(plant, "equivalent") and not hasattr(plant, "inviscid")
 
 
-def test_task_space_forwards_expressed_in():
+def test_a_plants_variants_are_plants_with_the_same_actuators(rng):
     plant = _plant()
-    arm = plant.equivalent
-    T_wc = np.eye(4)
-    T_wc[:3, :3] = [[0, 0, 1], [0, 1, 0], [-1, 0, 0]]  # a camera turned 90 deg about y
-    q, qd = np.array([0.3, 0.5]), np.array([0.1, -0.2])
-    ts = plant.task_space(q, qd, expressed_in=T_wc)
-    expected = arm.task_space(q, qd, expressed_in=T_wc)
-    np.testing.assert_allclose(ts.J, expected.J)
-    assert not np.allclose(ts.J, plant.task_space(q, qd).J)
+    q, qd = rng.normal(size=(2, 2))
+    damped = plant.with_joint_dynamics(damping=[0.5, 0.0])
+    assert isinstance(damped, Plant) and damped.actuators == plant.actuators
+    np.testing.assert_allclose(damped.arm.damping, [0.5, 0.0])
+    np.testing.assert_allclose(damped.F(qd), plant.F(qd) + np.array([0.5, 0.0]) * qd)
+    np.testing.assert_allclose(damped.M(q), plant.M(q), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda p: rd.actuated(p, [None, None]),
+        lambda p: rd.identify(
+            p, np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((3, 2))
+        ),
+        lambda p: rd.symbolic.derive(p),
+        lambda p: rd.control.TaskSpaceComputedTorque(
+            p, rd.trajectory.pose_quintic(np.eye(4), np.eye(4), 1.0), 1.0, 1.0
+        ),
+    ],
+)
+def test_where_a_bare_arm_is_needed_a_plant_is_refused(call):
+    with pytest.raises(rd.InputError, match="needs an arm"):
+        call(_plant())
+
+
+def test_a_plant_refuses_the_arm_members_its_actuators_make_wrong():
+    plant = _plant()
+    with pytest.raises(rd.RobodynError, match=r"x = \[q; qd; z\].*plant.dynamics"):
+        plant.state_space(np.zeros(4))
+    with pytest.raises(rd.RobodynError, match="rd.actuated"):
+        Plant.from_description(plant.description)
+    f, g = plant.mechanics.state_space(np.zeros(4))  # the mechanical part's, in torques
+    np.testing.assert_allclose(g[2:], np.linalg.inv(plant.M([0, 0])), rtol=1e-12)
 
 
 @pytest.mark.parametrize(

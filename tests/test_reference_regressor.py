@@ -81,7 +81,7 @@ def test_a_plant_counts_its_reflected_inertia_and_damping() -> None:
     arm = rd.load("elbow")
     motor = rd.actuators.DCMotor(Km=0.5, Kb=0.5, R=1.0, Jm=1e-3, Bm=1e-3, gear=10.0)
     plant = rd.actuated(arm.with_payload(1.0), [motor, motor])
-    q, qd, qd_r, qdd_r = _state(plant.equivalent, 4)
+    q, qd, qd_r, qdd_r = _state(plant.mechanics, 4)
     Y = plant.reference_regressor(q, qd, qd_r, qdd_r)
     expected = plant.M(q) @ qdd_r + plant.C(q, qd) @ qd_r + plant.G(q) + plant.F(qd)
     np.testing.assert_allclose(Y @ plant.parameters(), expected, atol=1e-10)

@@ -15,6 +15,12 @@ With only L = 0 motors and bare joints this is the Lagrange-Euler form with the 
 input, ``tau_a = input_matrix @ v``, and every property of Table 2.3-1 still holds
 (``rd.check_properties(plant)``).
 
+A plant *is* that mechanical part: :class:`Plant` is the :class:`~robodyn.Manipulator` of it,
+so every dynamics, kinematics and identification method of an arm is a plant's too, the same
+method (signatures, docstrings, stacked rows), in joint-torque terms tau_a. The plant adds what
+the actuators change: its state equation, linearization, energies and powers, the actuator
+states and inputs.
+
 The state is x = [q; qd; z] with z the actuator states in joint order
 (``actuator_state_names``: ``"theta1.i"`` [A], ``"h.p"`` [Pa], ``"h.valve"``, the
 ``state_names`` of each actuator after its joint's name), the input u has one entry per joint
@@ -23,37 +29,26 @@ The state is x = [q; qd; z] with z the actuator states in joint order
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.actuators.base import (
-    Actuator,
-    actuator_kernels,
-    checked_holding,
-    checked_inversion,
-)
-from robodyn.checks import (
-    MAX_INPUT,
-    as_float_array,
-    check_arm,
-    check_bool,
-    check_scalar,
-    checked_vector,
-)
+from robodyn.actuators.bank import ActuatorBank
+from robodyn.actuators.base import Actuator, checked_inversion
+from robodyn.actuators.validation import checked_actuators
+from robodyn.checks import MAX_INPUT, as_float_array, check_arm, checked_vector
 from robodyn.errors import InputError, RobodynError
+from robodyn.manipulator import Manipulator
 
 if TYPE_CHECKING:
-    import pinocchio as pin
-
-    from robodyn.manipulator import Manipulator
-    from robodyn.taskspace import TaskSpace
+    from robodyn.description import ArmDescription
+    from robodyn.simulation.drive import PlantDrive
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
+_BOUND = f"{MAX_INPUT:.0e}".replace("+", "")  # 1e50
 
 
 def actuated(arm: Manipulator, actuators: Sequence[Actuator | None]) -> Plant:
@@ -62,142 +57,24 @@ def actuated(arm: Manipulator, actuators: Sequence[Actuator | None]) -> Plant:
     for a joint that takes its torque directly).
 
     Raises:
-        InputError: not an arm, a list of the wrong length, an entry that is no Actuator, or
-            an actuator whose attributes or methods give bad values at rest.
+        InputError: not an arm (a plant is not: actuate its ``arm``), a list of the wrong
+            length, an entry that is no Actuator, or an actuator whose attributes or methods
+            give bad values at rest.
     """
     return Plant(arm, actuators)
 
 
-def _checked_actuator(joint: str, actuator: Any) -> Actuator | None:
-    """``actuator`` (or None), its attributes checked and its methods tried once at rest."""
-    if actuator is None:
-        return None
-    if not isinstance(actuator, Actuator):
-        raise InputError(
-            f"the actuator of joint {joint} must be an rd.actuators.Actuator (a DCMotor, a "
-            f"Hydraulic, a subclass of yours) or None, got {type(actuator).__name__}",
-            argument="actuators",
-            expected="Actuator | None",
-            got=type(actuator).__name__,
-        )
-    what = f"the actuator of joint {joint} ({type(actuator).__name__})"
-    names = actuator.state_names
-    if not isinstance(names, tuple) or not all(isinstance(s, str) and s for s in names):
-        raise InputError(
-            f"{what}: state_names must be a tuple of non-empty names, got {names!r:.60}",
-            argument="state_names",
-            expected="tuple[str, ...]",
-            got=repr(names)[:60],
-        )
-    k = len(names)
-    units = actuator.state_units
-    if len(set(names)) != k or not isinstance(units, tuple) or len(units) != k:
-        raise InputError(
-            f"{what}: state_names must be distinct, with one entry of state_units each; got "
-            f"{names!r:.60} and {units!r:.60}",
-            argument="state_names",
-            expected="distinct names, one unit each",
-            got=repr(names)[:60],
-        )
-    if not isinstance(actuator.input_name, str) or not actuator.input_name:
-        raise InputError(
-            f"{what}: input_name must be a non-empty str, got {actuator.input_name!r:.60}",
-            argument="input_name",
-            expected="str",
-            got=repr(actuator.input_name)[:60],
-        )
-    check_scalar(actuator.reflected_inertia, f"{what}: reflected_inertia", minimum=0.0)
-    check_scalar(actuator.damping, f"{what}: damping", minimum=0.0)
-    weights = actuator.energy_weights
-    if weights is not None:
-        w = as_float_array(weights, f"{what}: energy_weights")
-        if w.shape != (k,) or not np.isfinite(w).all() or (w < 0).any():
-            raise InputError(
-                f"{what}: energy_weights must be None or {k} finite values >= 0, got "
-                f"{weights!r:.60}",
-                argument="energy_weights",
-                expected=f"None or shape ({k},), >= 0",
-                got=repr(weights)[:60],
-            )
-    z, unchecked = np.zeros(k), actuator_kernels(actuator)  # its own messages, not the base's
-    try:
-        torque = unchecked.torque(0.0, z.copy(), 0.0)
-        rate = as_float_array(unchecked.derivative(0.0, z.copy(), 0.0), f"{what}: derivative")
-        energy = unchecked.stored_energy(z.copy())
-    except (TypeError, ValueError, ArithmeticError, IndexError, NotImplementedError) as err:
-        if isinstance(err, RobodynError):
-            raise
-        raise InputError(
-            f"{what} fails at rest (qd = 0, z = 0, u = 0): {type(err).__name__}: {err}",
-            argument="actuators",
-            expected="torque, derivative and stored_energy defined",
-            got=type(err).__name__,
-        ) from err
-    check_scalar(torque, f"{what}: torque(...) at rest", maximum=np.inf)
-    # the energy its states hold: >= 0 (a spring, an inductor, oil under pressure)
-    check_scalar(energy, f"{what}: stored_energy(...) at rest", minimum=0.0, maximum=np.inf)
-    if rate.shape != (k,) or not np.isfinite(rate).all():
-        raise InputError(
-            f"{what}: derivative(qd, z, u) must return {k} finite values (one per state "
-            f"{names}), got shape {rate.shape} at rest",
-            argument="derivative",
-            expected=f"shape ({k},)",
-            got=f"shape {rate.shape}",
-        )
-    if check_bool(actuator.is_linear, f"{what}: is_linear"):
-        _check_linear(what, unchecked, k, np.append(torque, rate))
-    return actuator
-
-
-def _check_linear(what: str, unchecked: Any, k: int, at_rest: Vector) -> None:
-    """Refuse an actuator that says it is linear (``is_linear``) but whose torque and derivative
-    are not: the plant would simulate it by its slopes at rest, a silent wrong result. Linear
-    means zero at rest and additive: f(a + b) = f(a) + f(b) at two points (qd, z, u)."""
-    a = (0.3, np.linspace(0.2, 0.9, k), -0.4)
-    b = (-0.7, np.linspace(0.6, -0.5, k), 1.1)
-    both = (a[0] + b[0], a[1] + b[1], a[2] + b[2])
-
-    def f(qd: float, z: Vector, u: float) -> Vector:
-        torque = unchecked.torque(qd, z.copy(), u)
-        return np.append(torque, np.asarray(unchecked.derivative(qd, z.copy(), u), dtype=float))
-
-    try:
-        fa, fb, fab = f(*a), f(*b), f(*both)
-    except (TypeError, ValueError, ArithmeticError, IndexError):
-        fa = fb = fab = np.full(k + 1, np.nan)
-    scale = float(np.abs(np.concatenate([fa, fb])).max()) if np.isfinite(fa + fb).all() else 0.0
-    tolerance = 1e-9 * scale
-    if not (
-        np.isfinite(fab).all()
-        and np.abs(at_rest).max() <= tolerance
-        and np.abs(fab - fa - fb).max() <= tolerance
-    ):
-        raise InputError(
-            f"{what} says is_linear = True, but its torque and derivative are not linear in "
-            f"(qd, z, u) (zero at rest and additive, checked at two points): the plant would "
-            "simulate it by its slopes at rest. Return False from is_linear (the default)",
-            argument="is_linear",
-            expected="torque and derivative linear in (qd, z, u)",
-            got="a nonlinear or affine actuator",
-        )
-
-
-def _ndim(value: Any) -> int:
-    """np.ndim, and 1 for ragged nesting (which the vector checks then name)."""
-    try:
-        return int(np.ndim(value))
-    except ValueError:
-        return 1
-
-
-class Plant:
-    """An arm with actuators (see the module). Its dynamics and kinematics methods are the
-    Manipulator's, with the same signatures, in joint-torque terms of the mechanical part (so
-    stacked rows work alike); :meth:`dynamics` is the whole state equation.
+class Plant(Manipulator):
+    """An arm with actuators (see the module): the Manipulator of its mechanical part, whose
+    methods (M, V, C, G, F, inverse and forward dynamics, energies, regressors, kinematics,
+    task space) it inherits unchanged, with the actuators' state equation on top
+    (:meth:`dynamics`).
 
     Attributes:
-        arm: the bare arm.
-        equivalent: the mechanical part as a Manipulator (reflected inertias, actuator damping).
+        arm: the bare arm given to :func:`actuated`.
+        mechanics: the mechanical part (reflected inertias as armature, the actuators' damping
+            in the joints') as a plain Manipulator, on the plant's own model and Data
+            (``plant.description`` describes it too).
         actuators: one entry per joint (None: a bare joint).
         n: joints; k: actuator states; state_size: 2 n + k; input_size: n.
         input_names, actuator_state_names: as in the module.
@@ -205,253 +82,42 @@ class Plant:
             declares such a form, else None (then :meth:`actuator_energy` asks each one).
     """
 
+    #: a model with actuators (robodyn.checks.ModelKind): refused where a bare arm is needed
+    actuated: ClassVar[bool] = True
+
     def __init__(self, arm: Manipulator, actuators: Sequence[Actuator | None]) -> None:
         check_arm(arm, "actuated")
-        entries = list(actuators) if isinstance(actuators, (list, tuple)) else None
-        if entries is None or len(entries) != arm.n:
-            raise InputError(
-                f"actuators must be a list of {arm.n} entries, one per joint of {arm.name} "
-                f"({', '.join(arm.joint_names)}), each an rd.actuators.Actuator (DCMotor, "
-                f"Hydraulic, ...) or None; got {actuators!r:.80}",
-                argument="actuators",
-                expected=f"list of {arm.n}",
-                got=repr(actuators)[:80],
-            )
-        entries = [_checked_actuator(j, a) for j, a in zip(arm.joint_names, entries)]
-        self.arm = arm
-        self.actuators: tuple[Actuator | None, ...] = tuple(entries)
-        self.n = arm.n
-        self.name = arm.name
-        reflected = np.array([float(a.reflected_inertia) if a else 0.0 for a in entries])
-        self._actuator_damping = np.array([float(a.damping) if a else 0.0 for a in entries])
-        self.equivalent = arm.with_joint_dynamics(
-            armature=arm.armature + reflected, damping=arm.damping + self._actuator_damping
+        bank = ActuatorBank(arm.joint_names, checked_actuators(arm, actuators))
+        mechanics = arm.with_joint_dynamics(
+            armature=arm.armature + bank.reflected, damping=arm.damping + bank.damping
         )
-        self.input_names = [
-            f"{joint}.{a.input_name if a else 'tau'}" for joint, a in zip(arm.joint_names, entries)
-        ]
-        self.actuator_state_names: list[str] = []
-        self._slices: list[slice] = []
-        for joint, a in zip(arm.joint_names, entries):
-            start = len(self.actuator_state_names)
-            self.actuator_state_names += [f"{joint}.{s}" for s in (a.state_names if a else ())]
-            self._slices.append(slice(start, len(self.actuator_state_names)))
-        self.k = len(self.actuator_state_names)
+        vars(self).update(vars(mechanics))  # the plant computes as its mechanical part
+        self.arm = arm
+        self.mechanics = mechanics
+        self.actuators: tuple[Actuator | None, ...] = bank.actuators
+        self.k = bank.k
         self.state_size = 2 * self.n + self.k
         self.input_size = self.n
-        self._driven = [(j, a, s) for j, (a, s) in enumerate(zip(entries, self._slices)) if a]
-        #: per driven joint: its index, its actuator's protocol without the checks (the
-        #: plant checks qd, z, u once per call; the simulation steps through these), its slice
-        self._kernels = [(j, actuator_kernels(a), s) for j, a, s in self._driven]
-        # Linear actuators: tau_a and zdot are matrices times (qd, z, u), taken once from the
-        # actuators' own equations (the simulation's fast path).
-        self._linear: tuple[Matrix, ...] | None = None
-        if all(a is None or a.is_linear for a in entries):
-            zeros = (np.zeros(self.n), np.zeros(self.k), np.zeros(self.n))
-            torque = self._actuator_jacobians(self._each_torque, *zeros)
-            rate = self._actuator_jacobians(self._each_derivative, *zeros)
-            self._linear = (*torque, *rate)
-        self.energy_weights: Vector | None = np.zeros(self.k)
-        for a, sl in zip(entries, self._slices):
-            if a is not None and a.energy_weights is None:
-                self.energy_weights = None
-                break
-            if a is not None:
-                self.energy_weights[sl] = np.asarray(a.energy_weights, dtype=np.float64)
-        self._frictionless: Manipulator | None = None
+        self.input_names = bank.input_names
+        self.actuator_state_names = bank.state_names
+        self.energy_weights = bank.energy_weights
+        self._bank = bank
 
-    # --- the mechanical part: the Manipulator's interface, same signatures --------------------
+    # --- what differs from the Manipulator it is ---------------------------------------------
 
-    @property
-    def joint_names(self) -> list[str]:
-        return self.arm.joint_names
+    @classmethod
+    def from_description(cls, description: ArmDescription) -> Manipulator:
+        """Refused: a description holds no actuators.
 
-    @property
-    def joint_types(self) -> list[str]:
-        return self.arm.joint_types
-
-    @property
-    def position_limits(self) -> tuple[Vector, Vector]:
-        return self.arm.position_limits
-
-    @property
-    def radius_joints(self) -> list[str]:
-        return self.arm.radius_joints
-
-    @property
-    def gravity(self) -> Vector:
-        return self.arm.gravity
-
-    @property
-    def armature(self) -> Vector:
-        """The joints' armature with the actuators' reflected inertias, shape (n,)."""
-        return self.equivalent.armature
-
-    @property
-    def damping(self) -> Vector:
-        """The joints' viscous friction with the actuators' damping, shape (n,)."""
-        return self.equivalent.damping
-
-    @property
-    def friction(self) -> Vector:
-        return self.equivalent.friction
-
-    @property
-    def joints(self) -> Any:
-        return self.equivalent.joints
-
-    @property
-    def model(self) -> pin.Model:
-        """The mechanical part's pinocchio.Model."""
-        return self.equivalent.model
-
-    @property
-    def frames(self) -> list[str]:
-        return self.equivalent.frames
-
-    @property
-    def body_names(self) -> list[str]:
-        return self.equivalent.body_names
-
-    @property
-    def urdf(self) -> str:
-        return self.arm.urdf
-
-    @property
-    def package_dirs(self) -> list[Any]:
-        return self.arm.package_dirs
-
-    @property
-    def payloads(self) -> Any:
-        """The arm's payloads (see Manipulator.with_payload)."""
-        return self.arm.payloads
-
-    def M(self, q: ArrayLike) -> Matrix:
-        """M(q) + diag(reflected inertias), shape (n, n) (stacked: (N, n, n))."""
-        return self.equivalent.M(q)
-
-    def V(self, q: ArrayLike, qd: ArrayLike) -> Vector:
-        return self.equivalent.V(q, qd)
-
-    def C(self, q: ArrayLike, qd: ArrayLike) -> Matrix:
-        return self.equivalent.C(q, qd)
-
-    def G(self, q: ArrayLike) -> Vector:
-        return self.equivalent.G(q)
-
-    def F(self, qd: ArrayLike) -> Vector:
-        """The arm's friction plus the actuators' damping: gear^2 Bm qd, plus
-        gear^2 Km Kb / R qd for L = 0 motors."""
-        return self.equivalent.F(qd)
-
-    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Vector:
-        """tau_a = plant.M qdd + V + plant.F + G, shape (n,): what the actuators must add."""
-        return self.equivalent.inverse_dynamics(q, qd, qdd)
-
-    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> Vector:
-        """qdd of the mechanical part under actuator torques tau_a, shape (n,)."""
-        return self.equivalent.forward_dynamics(q, qd, tau)
-
-    def acceleration_function(
-        self, data: pin.Data | None = None
-    ) -> Callable[[Vector, Vector, Vector], Vector]:
-        return self.equivalent.acceleration_function(data)
-
-    def create_data(self) -> pin.Data:
-        return self.equivalent.create_data()
-
-    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> Any:
-        """The arm's and the rotors' kinetic energy, [J] (a float; (N,) for stacked rows)."""
-        return self.equivalent.kinetic_energy(q, qd)
-
-    def potential_energy(self, q: ArrayLike) -> Any:
-        """[J] (a float; (N,) for stacked rows)."""
-        return self.equivalent.potential_energy(q)
-
-    def momentum(self, q: ArrayLike, qd: ArrayLike) -> Vector:
-        return self.equivalent.momentum(q, qd)
-
-    def hamiltonian(self, q: ArrayLike, p: ArrayLike) -> float:
-        return self.equivalent.hamiltonian(q, p)
-
-    def hamiltonian_dynamics(
-        self, q: ArrayLike, p: ArrayLike, tau: ArrayLike
-    ) -> tuple[Vector, Vector]:
-        return self.equivalent.hamiltonian_dynamics(q, p, tau)
-
-    def parameters(self) -> Vector:
-        return self.equivalent.parameters()
-
-    def parameter_names(self) -> list[str]:
-        return self.equivalent.parameter_names()
-
-    def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Matrix:
-        return self.equivalent.regressor(q, qd, qdd)
-
-    def reference_regressor(
-        self, q: ArrayLike, qd: ArrayLike, qd_r: ArrayLike, qdd_r: ArrayLike
-    ) -> Matrix:
-        """The mechanical part's Y (see Manipulator.reference_regressor): the reflected
-        inertias are armature parameters, the actuators' damping viscous friction."""
-        return self.equivalent.reference_regressor(q, qd, qd_r, qdd_r)
-
-    def frame_index(self, frame: str | None) -> int:
-        return self.equivalent.frame_index(frame)
-
-    def frame_pose(self, q: ArrayLike, frame: str | None = None) -> Matrix:
-        return self.equivalent.frame_pose(q, frame)
-
-    def jacobian(self, q: ArrayLike, frame: str | None = None) -> Matrix:
-        return self.equivalent.jacobian(q, frame)
-
-    def jacobian_dot_qd(self, q: ArrayLike, qd: ArrayLike, frame: str | None = None) -> Vector:
-        return self.equivalent.jacobian_dot_qd(q, qd, frame)
-
-    def manipulability(self, q: ArrayLike, frame: str | None = None, axes: Any = None) -> Any:
-        """sqrt(det(J J^T)) (a float; (N,) for stacked states)."""
-        return self.equivalent.manipulability(q, frame, axes)
-
-    def task_axes(self, frame: str | None = None) -> list[str]:
-        return self.equivalent.task_axes(frame)
-
-    def task_space(
-        self,
-        q: ArrayLike,
-        qd: ArrayLike,
-        frame: str | None = None,
-        axes: Any = None,
-        *,
-        expressed_in: ArrayLike | None = None,
-    ) -> TaskSpace:
-        """The task-space dynamics of the mechanical part (see Manipulator.task_space)."""
-        return self.equivalent.task_space(q, qd, frame, axes, expressed_in=expressed_in)
-
-    def inverse_kinematics(
-        self,
-        T: ArrayLike,
-        q0: ArrayLike | None = None,
-        frame: str | None = None,
-        *,
-        tolerance: float = 1e-10,
-        max_iterations: int = 500,
-        restarts: int = 20,
-        follow: bool = False,
-    ) -> Vector:
-        return self.equivalent.inverse_kinematics(
-            T,
-            q0,
-            frame,
-            tolerance=tolerance,
-            max_iterations=max_iterations,
-            restarts=restarts,
-            follow=follow,
+        Raises:
+            RobodynError: always; ``Manipulator.from_description(plant.description)`` is a
+                plant's mechanical part, ``rd.actuated(arm, actuators)`` builds a plant.
+        """
+        raise RobodynError(
+            "Plant.from_description: a description holds no actuators; build a plant with "
+            "rd.actuated(arm, actuators) (Manipulator.from_description(plant.description) is "
+            "its mechanical part)"
         )
-
-    def to_pinocchio(self, q: ArrayLike) -> Vector:
-        return self.equivalent.to_pinocchio(q)
-
-    def from_pinocchio(self, config: ArrayLike) -> Vector:
-        return self.equivalent.from_pinocchio(config)
 
     def with_payload(
         self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0), frame: str | None = None
@@ -471,137 +137,19 @@ class Plant:
         arm = self.arm.with_joint_dynamics(armature=armature, damping=damping, friction=friction)
         return Plant(arm, self.actuators)
 
-    @property
-    def input_matrix(self) -> Matrix:
-        """B, shape (n, n), with plant.M qdd + V + plant.F + G = B u: 1 / per_torque of each
-        actuator's :meth:`~robodyn.actuators.base.Actuator.inversion` (gear Km / R for a motor
-        without inductance), 1 for bare joints.
+    def state_space(self, x: ArrayLike) -> tuple[Vector, Matrix]:
+        """Refused: a plant's state has the actuator states too, and its inputs need not enter
+        affinely.
 
         Raises:
-            RobodynError: some actuator has a state (inductance, a cylinder) or no inversion:
-                its input acts through a state, not directly.
+            RobodynError: always; use :meth:`dynamics` (x = [q; qd; z]), :meth:`linearize`, or
+                ``plant.mechanics.state_space`` for the mechanical part under joint torques.
         """
-        gains = np.ones(self.n)
-        stateful = []
-        for j, a, s in self._driven:
-            inversion = checked_inversion(a)
-            if s.stop > s.start or inversion is None or inversion.per_rate != 0:
-                stateful.append(self.joint_names[j])
-            else:
-                gains[j] = 1.0 / inversion.per_torque
-        if stateful:
-            raise RobodynError(
-                f"the plant has actuator states at {', '.join(stateful)}: their inputs act "
-                "through the states (use dynamics(x, u) or linearize); input_matrix needs every "
-                "actuator to be a motor with L = 0 (or one whose torque is its input times a "
-                "gain) or a bare joint"
-            )
-        return np.diag(gains)
-
-    # --- actuators ------------------------------------------------------------------------------
-
-    def linear_actuators(self) -> Matrix | None:
-        """K, shape (n + k, 2n + k), with [tau_a; zdot] = K [qd; z; u] when every actuator is
-        linear (``is_linear``), else None."""
-        if self._linear is None:
-            return None
-        T_qd, T_z, T_u, D_qd, D_z, D_u = self._linear
-        return np.block([[T_qd, T_z, T_u], [D_qd, D_z, D_u]])
-
-    def actuator_torques(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> Vector:
-        """tau_a, shape (n,), [N m] or [N]: what the actuators add to the mechanical part at
-        joint velocities qd (n,), actuator states z (k,) and inputs u (n,) (their damping is
-        in plant.F).
-
-        Raises:
-            InputError: qd, z, u not finite of those shapes.
-            RobodynError: an actuator's torque is not finite there.
-        """
-        return self._finite("actuator_torques", self._torques(*self._sample(qd, z, u)))
-
-    def joint_torques(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> Vector:
-        """The torques the actuators apply at the joints, shape (n,), [N m] or [N]: tau_a
-        less their damping (for a motor gear Km i - gear^2 Bm qd), at qd (n,), z (k,), u (n,).
-
-        Raises:
-            InputError: qd, z, u not finite of those shapes.
-            RobodynError: an actuator's torque is not finite there.
-        """
-        qd, z, u = self._sample(qd, z, u)
-        return self._finite("joint_torques", self._torques(qd, z, u) - self._actuator_damping * qd)
-
-    def joint_torques_of(self, QD: ArrayLike, Z: ArrayLike, U: ArrayLike) -> Matrix:
-        """:meth:`joint_torques` at every sample: QD (N, n), Z (N, k), U (N, n) -> (N, n).
-
-        Raises:
-            InputError: QD, Z, U not finite blocks of those shapes with the same N.
-            RobodynError: an actuator's torque is not finite there.
-        """
-        QD, Z, U = self._samples("joint_torques_of", QD=QD, Z=Z, U=U)
-        return self._finite("joint_torques_of", self._joint_torques_of(QD, Z, U))
-
-    def actuator_derivative(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> Vector:
-        """zdot, shape (k,), at joint velocities qd (n,), states z (k,), inputs u (n,).
-
-        Raises:
-            InputError: qd, z, u not finite of those shapes.
-            RobodynError: an actuator's derivative is not finite there.
-        """
-        return self._finite("actuator_derivative", self._derivative(*self._sample(qd, z, u)))
-
-    # the unchecked per-step forms (see plant_kernels)
-
-    def _torques(self, qd: Vector, z: Vector, u: Vector) -> Vector:
-        if self._linear is not None:
-            T_qd, T_z, T_u = self._linear[:3]
-            return np.asarray(T_qd @ qd + T_z @ z + T_u @ u, dtype=np.float64)
-        return self._each_torque(qd, z, u)
-
-    def _each_torque(self, qd: Vector, z: Vector, u: Vector) -> Vector:
-        tau = np.array(u, dtype=np.float64)
-        damping = self._actuator_damping
-        for j, unchecked, s in self._kernels:
-            rate = float(qd[j])
-            tau[j] = unchecked.torque(rate, z[s].copy(), float(u[j])) + damping[j] * rate
-        return tau
-
-    def _joint_torques_of(self, QD: Matrix, Z: Matrix, U: Matrix) -> Matrix:
-        K = self.linear_actuators()
-        if K is None:
-            tau = [self._torques(*sample) for sample in zip(QD, Z, U)]
-            return np.array(tau).reshape(QD.shape) - self._actuator_damping * QD
-        tau = np.hstack([QD, Z, U]) @ K[: self.n].T
-        return np.asarray(tau - self._actuator_damping * QD, dtype=np.float64)
-
-    def _derivative(self, qd: Vector, z: Vector, u: Vector) -> Vector:
-        if self._linear is not None:
-            D_qd, D_z, D_u = self._linear[3:]
-            return np.asarray(D_qd @ qd + D_z @ z + D_u @ u, dtype=np.float64)
-        return self._each_derivative(qd, z, u)
-
-    def _each_derivative(self, qd: Vector, z: Vector, u: Vector) -> Vector:
-        zdot = np.empty(self.k)
-        for j, unchecked, s in self._kernels:
-            if s.stop > s.start:
-                zdot[s] = unchecked.derivative(float(qd[j]), z[s].copy(), float(u[j]))
-        return zdot
-
-    def dynamics(self, x: ArrayLike, u: ArrayLike) -> Vector:
-        """xdot for x = [q; qd; z] (shape (2n + k,)) and inputs u (shape (n,)); stacked rows
-        X (N, 2n + k) and U (N, n) give (N, 2n + k).
-
-        Raises:
-            InputError: x or u of the wrong shape, or not finite.
-            SingularInertiaError: M(q) is singular.
-        """
-        rows = self._stacked(x, u)
-        if rows is not None:
-            return np.array([self.dynamics(*row) for row in zip(*rows)]).reshape(rows[0].shape)
-        x, u = self._state(x), self._input(u)
-        n = self.n
-        q, qd, z = x[:n], x[n : 2 * n], x[2 * n :]
-        qdd = self.equivalent.forward_dynamics(q, qd, self._torques(qd, z, u))
-        return np.concatenate([qd, qdd, self._derivative(qd, z, u)])
+        raise RobodynError(
+            f"{self.name}: a plant's state is x = [q; qd; z] (z: {self.k} actuator states): "
+            "use plant.dynamics(x, u) or plant.linearize(q0); plant.mechanics.state_space(x) "
+            "is the mechanical part's under the joint torques tau_a"
+        )
 
     def linearize(
         self,
@@ -616,18 +164,17 @@ class Plant:
         actuators' by central differences of their equations (exact for linear ones). z0
         defaults to the actuator states that hold the arm at rest against gravity, u0 to the
         inputs that keep them there (:meth:`holding`)."""
-        n, k = self.n, self.k
-        q0 = self.equivalent.joints.vector(q0, "q0")
-        qd0 = np.zeros(n) if qd0 is None else self.equivalent.joints.vector(qd0, "qd0")
+        n, k, bank = self.n, self.k, self._bank
+        q0 = self.joints.vector(q0, "q0")
+        qd0 = np.zeros(n) if qd0 is None else self.joints.vector(qd0, "qd0")
         if z0 is None or u0 is None:
             z_hold, u_hold = self.holding(q0)
-        z0 = z_hold if z0 is None else self._vector(z0, k, "z0")
-        u0 = u_hold if u0 is None else self._input(u0)
-        tau0 = self._torques(qd0, z0, u0)
-        A_arm, B_arm = self.equivalent.linearize(q0, qd0, tau0)  # B_arm = [0; M^-1]
+        z0 = z_hold if z0 is None else checked_vector(z0, "z0", k)
+        u0 = u_hold if u0 is None else checked_vector(u0, "u", n)
+        A_arm, B_arm = super().linearize(q0, qd0, bank.torques(qd0, z0, u0))  # B = [0; M^-1]
         Minv = B_arm[n:]
-        dtau_dqd, dtau_dz, dtau_du = self._actuator_jacobians(self._torques, qd0, z0, u0)
-        dz_dqd, dz_dz, dz_du = self._actuator_jacobians(self._derivative, qd0, z0, u0)
+        dtau_dqd, dtau_dz, dtau_du = bank.jacobians(bank.torques, qd0, z0, u0)
+        dz_dqd, dz_dz, dz_du = bank.jacobians(bank.derivative, qd0, z0, u0)
         A = np.zeros((2 * n + k, 2 * n + k))
         A[: 2 * n, : 2 * n] = A_arm
         A[n : 2 * n, n : 2 * n] += Minv @ dtau_dqd
@@ -636,6 +183,36 @@ class Plant:
         A[2 * n :, 2 * n :] = dz_dz
         B = np.vstack([np.zeros((n, n)), Minv @ dtau_du, dz_du])
         return A, B
+
+    def drive(self) -> PlantDrive:
+        """What this plant supplies to a run (:mod:`robodyn.simulation.drive`): its actuators'
+        torques, state rates and stored energy."""
+        from robodyn.simulation.drive import PlantDrive
+
+        return PlantDrive(self)
+
+    def __repr__(self) -> str:
+        kinds = ", ".join(type(a).__name__ if a else "torque" for a in self.actuators)
+        return f"Plant({self.name!r}: {kinds})"
+
+    # --- the state equation ------------------------------------------------------------------
+
+    def dynamics(self, x: ArrayLike, u: ArrayLike) -> Vector:
+        """xdot for x = [q; qd; z] (shape (2n + k,)) and inputs u (shape (n,)); stacked rows
+        X (N, 2n + k) and U (N, n) give (N, 2n + k).
+
+        Raises:
+            InputError: x or u of the wrong shape, or not finite.
+            SingularInertiaError: M(q) is singular.
+        """
+        rows = self._stacked(x, u)
+        if rows is not None:
+            return np.array([self.dynamics(*row) for row in zip(*rows)]).reshape(rows[0].shape)
+        x, u = self._state(x), checked_vector(u, "u", self.n)
+        n, bank = self.n, self._bank
+        q, qd, z = x[:n], x[n : 2 * n], x[2 * n :]
+        qdd = self.forward_dynamics(q, qd, bank.torques(qd, z, u))
+        return np.concatenate([qd, qdd, bank.derivative(qd, z, u)])
 
     def holding(self, q: ArrayLike) -> tuple[Vector, Vector]:
         """(z, u), shapes (k,) and (n,), that hold the arm at rest at q against gravity: each
@@ -647,11 +224,8 @@ class Plant:
             RobodynError: an actuator cannot hold its joint's gravity torque there (no state
                 holds it, or it needs a non-finite state or input).
         """
-        G = self.equivalent.G(self.equivalent.joints.vector(q, "q"))  # one state
-        z, u = np.zeros(self.k), G.copy()
-        for j, a, s in self._driven:
-            state, u[j] = checked_holding(a, float(G[j]))
-            z[s] = state
+        G = self.G(self.joints.vector(q, "q"))  # one state
+        z, u = self._bank.holding(G)
         if not (np.isfinite(z).all() and np.isfinite(u).all()):
             raise RobodynError(
                 f"{self.name} cannot be held at q = {np.asarray(q).tolist()}: holding its "
@@ -659,6 +233,93 @@ class Plant:
                 f"{u.tolist()}, not all finite"
             )
         return z, u
+
+    @property
+    def input_matrix(self) -> Matrix:
+        """B, shape (n, n), with plant.M qdd + V + plant.F + G = B u: 1 / per_torque of each
+        actuator's :meth:`~robodyn.actuators.base.Actuator.inversion` (gear Km / R for a motor
+        without inductance), 1 for bare joints.
+
+        Raises:
+            RobodynError: some actuator has a state (inductance, a cylinder) or no inversion:
+                its input acts through a state, not directly.
+        """
+        gains = np.ones(self.n)
+        stateful = []
+        for j, a, _, s in self._bank.driven:
+            inversion = checked_inversion(a)
+            if s.stop > s.start or inversion is None or inversion.per_rate != 0:
+                stateful.append(self.joint_names[j])
+            else:
+                gains[j] = 1.0 / inversion.per_torque
+        if stateful:
+            raise RobodynError(
+                f"the plant has actuator states at {', '.join(stateful)}: their inputs act "
+                "through the states (use dynamics(x, u) or linearize); input_matrix needs every "
+                "actuator to be a motor with L = 0 (or one whose torque is its input times a "
+                "gain) or a bare joint"
+            )
+        return np.diag(gains)
+
+    @property
+    def state_slices(self) -> list[slice]:
+        """Per joint, the slice of z that holds its actuator's states (empty for none)."""
+        return list(self._bank.slices)
+
+    @property
+    def state_units(self) -> list[str]:
+        """The unit of each actuator state (its actuator's ``state_units``: "A", "Pa", ...)."""
+        return [unit for a in self.actuators if a for unit in a.state_units]
+
+    # --- the actuators, checked ----------------------------------------------------------------
+
+    def linear_actuators(self) -> Matrix | None:
+        """K, shape (n + k, 2n + k), with [tau_a; zdot] = K [qd; z; u] when every actuator is
+        linear (``is_linear``), else None."""
+        return self._bank.matrix()
+
+    def actuator_torques(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> Vector:
+        """tau_a, shape (n,), [N m] or [N]: what the actuators add to the mechanical part at
+        joint velocities qd (n,), actuator states z (k,) and inputs u (n,) (their damping is
+        in plant.F).
+
+        Raises:
+            InputError: qd, z, u not finite of those shapes.
+            RobodynError: an actuator's torque is not finite there.
+        """
+        return self._finite("actuator_torques", self._bank.torques(*self._sample(qd, z, u)))
+
+    def joint_torques(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> Vector:
+        """The torques the actuators apply at the joints, shape (n,), [N m] or [N]: tau_a
+        less their damping (for a motor gear Km i - gear^2 Bm qd), at qd (n,), z (k,), u (n,).
+
+        Raises:
+            InputError: qd, z, u not finite of those shapes.
+            RobodynError: an actuator's torque is not finite there.
+        """
+        qd, z, u = self._sample(qd, z, u)
+        tau = self._bank.torques(qd, z, u) - self._bank.damping * qd
+        return self._finite("joint_torques", tau)
+
+    def joint_torques_of(self, QD: ArrayLike, Z: ArrayLike, U: ArrayLike) -> Matrix:
+        """:meth:`joint_torques` at every sample: QD (N, n), Z (N, k), U (N, n) -> (N, n).
+
+        Raises:
+            InputError: QD, Z, U not finite blocks of those shapes with the same N.
+            RobodynError: an actuator's torque is not finite there.
+        """
+        QD, Z, U = self._samples("joint_torques_of", QD=QD, Z=Z, U=U)
+        return self._finite("joint_torques_of", self._bank.joint_torques_of(QD, Z, U))
+
+    def actuator_derivative(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> Vector:
+        """zdot, shape (k,), at joint velocities qd (n,), states z (k,), inputs u (n,).
+
+        Raises:
+            InputError: qd, z, u not finite of those shapes.
+            RobodynError: an actuator's derivative is not finite there.
+        """
+        zdot = self._bank.derivative(*self._sample(qd, z, u))
+        return self._finite("actuator_derivative", zdot)
 
     def motor_currents(self, QD: ArrayLike, Z: ArrayLike, U: ArrayLike) -> tuple[list[str], Matrix]:
         """(names, currents): the armature current [A] of every actuator that has one
@@ -668,28 +329,16 @@ class Plant:
         Raises:
             InputError: QD, Z, U not finite blocks of those shapes with the same N.
         """
-        QD, Z, U = self._samples("motor_currents", QD=QD, Z=Z, U=U)
-        zeros = np.zeros(self.k)
-        names, columns = [], []
-        for j, unchecked, s in self._kernels:
-            if unchecked.current(0.0, zeros[s].copy(), 0.0) is None:
-                continue
-            names.append(f"{self.joint_names[j]}.i")
-            current = [
-                unchecked.current(float(qd[j]), z[s].copy(), float(u[j]))
-                for qd, z, u in zip(QD, Z, U)
-            ]
-            columns.append([math.nan if i is None else float(i) for i in current])
-        currents = np.array(columns, dtype=np.float64).T.reshape(len(QD), len(names))
+        names, currents = self._bank.currents(*self._samples("motor_currents", QD=QD, Z=Z, U=U))
         return names, self._finite("motor_currents", currents)
 
-    # --- energy --------------------------------------------------------------------------------
+    # --- energy and power ------------------------------------------------------------------------
 
     def actuator_energy(self, z: ArrayLike) -> float:
         """Energy stored in the actuators, [J]: the sum of their ``stored_energy`` (L i^2 / 2
         per inductance, C p^2 / 2 per cylinder)."""
-        z = self._vector(z, self.k, "z")
-        return float(self._finite("actuator_energy", self._energies(z[None, :]))[0])
+        z = checked_vector(z, "z", self.k)
+        return float(self._finite("actuator_energy", self._bank.energies(z[None, :]))[0])
 
     def actuator_energies(self, Z: ArrayLike) -> Vector:
         """:meth:`actuator_energy` of every row of Z, shape (N, k) -> (N,), [J] (one product
@@ -700,40 +349,19 @@ class Plant:
             RobodynError: an actuator's stored energy is not finite there.
         """
         (Z,) = self._samples("actuator_energies", Z=Z)
-        return self._finite("actuator_energies", self._energies(Z))
-
-    def _energies(self, Z: Matrix) -> Vector:
-        if self.energy_weights is not None:
-            return np.asarray(0.5 * (Z * Z) @ self.energy_weights, dtype=np.float64)
-        stored = np.zeros(len(Z))
-        for _, unchecked, s in self._kernels:
-            if s.stop > s.start:
-                stored += [float(unchecked.stored_energy(z[s].copy())) for z in Z]
-        return stored
-
-    @property
-    def inviscid(self) -> Manipulator:
-        """The mechanical part without its viscous damping (which :meth:`linear_actuators`'
-        users fold into their matrix), made once."""
-        if self._frictionless is None:
-            self._frictionless = self.equivalent.with_joint_dynamics(damping=np.zeros(self.n))
-        return self._frictionless
+        return self._finite("actuator_energies", self._bank.energies(Z))
 
     def energy(self, x: ArrayLike) -> Any:
         """T + P of arm and rotors plus the actuators' stored energy, [J] (a float; (N,) for
         stacked states X (N, 2n + k))."""
         rows = self._stacked(x)
-        if rows is not None:
-            X, n = rows[0], self.n
-            mechanical = self.equivalent.kinetic_energy(X[:, :n], X[:, n : 2 * n])
-            mechanical = mechanical + self.equivalent.potential_energy(X[:, :n])
-            return np.asarray(mechanical + self._energies(X[:, 2 * n :]))
-        x = self._state(x)
+        X = rows[0] if rows is not None else self._state(x)[None, :]
         n = self.n
-        q, qd = x[:n], x[n : 2 * n]
-        mechanical = float(self.equivalent.kinetic_energy(q, qd))
-        mechanical += float(self.equivalent.potential_energy(q))
-        return mechanical + self.actuator_energy(x[2 * n :])
+        Q, QD = X[:, :n], X[:, n : 2 * n]
+        stored = self._finite("energy", self._bank.energies(X[:, 2 * n :]))
+        if rows is not None:
+            return np.asarray(self.kinetic_energy(Q, QD) + self.potential_energy(Q) + stored)
+        return float(self.kinetic_energy(Q[0], QD[0]) + self.potential_energy(Q[0]) + stored[0])
 
     def power(self, x: ArrayLike, u: ArrayLike) -> tuple[float, float]:
         """(power delivered into the actuators [W]: v i, p flow_gain x_v, each actuator's
@@ -745,15 +373,10 @@ class Plant:
         if rows is not None:
             powers = np.array([self.power(*row) for row in zip(*rows)]).reshape(-1, 2)
             return powers[:, 0], powers[:, 1]  # type: ignore[return-value]
-        x, u = self._state(x), self._input(u)
-        n = self.n
-        qd, z = x[n : 2 * n], x[2 * n :]
-        bare = [j for j, a in enumerate(self.actuators) if a is None]
-        delivered, lost = float(u[bare] @ qd[bare]), float(qd @ self.arm.F(qd))
-        for j, unchecked, s in self._kernels:
-            rate, state, v = float(qd[j]), z[s].copy(), float(u[j])
-            delivered += float(unchecked.input_power(rate, state, v))
-            lost += float(unchecked.power_loss(rate, state, v))
+        x, u = self._state(x), checked_vector(u, "u", self.n)
+        qd, z = x[self.n : 2 * self.n], x[2 * self.n :]
+        delivered, lost = self._bank.powers(qd, z, u)
+        lost += float(qd @ self.arm.F(qd))
         if not np.isfinite([delivered, lost]).all():
             raise RobodynError(
                 f"power: the actuators' powers are not finite at x = {x.tolist()}, u = "
@@ -763,7 +386,7 @@ class Plant:
 
     # --- checks --------------------------------------------------------------------------------
 
-    def _stacked(self, x: ArrayLike, u: ArrayLike | None = None) -> tuple[Matrix, ...] | None:
+    def _stacked(self, x: ArrayLike, u: ArrayLike | None = None) -> list[Matrix] | None:
         """None for one state x (and input u); for stacked rows the checked blocks X (N, 2n + k)
         (and U (N, n), the same N).
 
@@ -772,56 +395,25 @@ class Plant:
         """
         if _ndim(x) != 2 and (u is None or _ndim(u) != 2):
             return None
-        blocks: list[Matrix] = []
-        for name, value, width in (("x", x, self.state_size), ("u", u, self.n)):
-            if name == "u" and u is None:
-                break
-            block = as_float_array(value, name)
-            N = len(blocks[0]) if blocks else (len(block) if block.ndim == 2 else -1)
-            if block.shape != (N, width) or not (np.abs(block) <= MAX_INPUT).all():
-                raise InputError(
-                    f"stacked {name} must be a finite block of shape (N, {width}) with entries "
-                    f"of magnitude <= {MAX_INPUT:g}"
-                    f"{f' with N = {N} (the rows of x)' if blocks else ''}, or one state of "
-                    f"shape ({width},); got {_what(block, (N, width))}",
-                    argument=name,
-                    expected=f"shape ({width},) or (N, {width})",
-                    got=_what(block, (N, width)),
-                )
-            blocks.append(block)
-        return tuple(blocks)
+        named = {"x": x} if u is None else {"x": x, "u": u}
+        return _blocks("stacked", {"x": self.state_size, "u": self.n}, named, one_row=False)
 
-    def _samples(self, method: str, **blocks: ArrayLike) -> list[Matrix]:
+    def _samples(self, method: str, **named: ArrayLike) -> list[Matrix]:
         """The blocks of samples QD (N, n), Z (N, k), U (N, n) given to ``method`` (by name,
-        in that order), as float64 arrays; one sample may come as a vector.
-
-        Raises:
-            InputError: a block not finite (or beyond MAX_INPUT), of another width or N.
-        """
-        widths = {"QD": self.n, "Z": self.k, "U": self.n}
-        checked: list[Matrix] = []
-        for name, value in blocks.items():
-            width = widths[name]
-            block = as_float_array(value, name)
-            if block.ndim == 1 and block.shape == (width,):
-                block = block[None, :]
-            rows = len(checked[0]) if checked else (len(block) if block.ndim == 2 else -1)
-            shaped = block.ndim == 2 and block.shape == (rows, width)
-            if not (shaped and (np.abs(block) <= MAX_INPUT).all()):
-                raise InputError(
-                    f"{method}: {name} must be a finite block of shape (N, {width}) "
-                    f"(N samples{f', N = {rows}' if checked else ''}), values of magnitude "
-                    f"<= {MAX_INPUT:g}; got shape {block.shape}",
-                    argument=name,
-                    expected=f"finite, shape (N, {width})",
-                    got=f"shape {block.shape}",
-                )
-            checked.append(block)
-        return checked
+        in that order); one sample may come as a vector."""
+        return _blocks(method, {"QD": self.n, "Z": self.k, "U": self.n}, named, one_row=True)
 
     def _sample(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> tuple[Vector, Vector, Vector]:
         """One sample (qd (n,), z (k,), u (n,)), checked."""
-        return self._vector(qd, self.n, "qd"), self._vector(z, self.k, "z"), self._input(u)
+        n = self.n
+        return (
+            checked_vector(qd, "qd", n),
+            checked_vector(z, "z", self.k),
+            checked_vector(u, "u", n),
+        )
+
+    def _state(self, x: ArrayLike) -> Vector:
+        return checked_vector(x, "x", self.state_size)
 
     def _finite(self, method: str, value: Vector) -> Vector:
         """``value``, when it is finite.
@@ -836,45 +428,46 @@ class Plant:
             )
         return value
 
-    def _state(self, x: ArrayLike) -> Vector:
-        return self._vector(x, self.state_size, "x")
 
-    def _input(self, u: ArrayLike) -> Vector:
-        return self._vector(u, self.n, "u")
+def _ndim(value: Any) -> int:
+    """np.ndim, and 1 for ragged nesting (which the vector checks then name)."""
+    try:
+        return int(np.ndim(value))
+    except ValueError:
+        return 1
 
-    def _vector(self, value: ArrayLike, size: int, name: str) -> Vector:
-        return checked_vector(value, name, size)
 
-    def _actuator_jacobians(
-        self, f: Any, qd: Vector, z: Vector, u: Vector
-    ) -> tuple[Matrix, Matrix, Matrix]:
-        """df/dqd, df/dz, df/du of an actuator function, by central differences (exact to
-        rounding for linear actuators)."""
-        size = len(f(qd, z, u))
-        columns = []
-        for index, point in enumerate((qd, z, u)):
-            block = []
-            for i, e in enumerate(np.eye(len(point))):
-                h = 1e-3 * (1.0 + abs(point[i]))  # relative: pressures are ~1e6 Pa
-                up, down = [qd, z, u], [qd, z, u]
-                up[index], down[index] = point + h * e, point - h * e
-                block.append((f(*up) - f(*down)) / (2 * h))
-            columns.append(np.array(block).T.reshape(size, len(point)))
-        return columns[0], columns[1], columns[2]
+def _blocks(
+    method: str, widths: dict[str, int], named: dict[str, ArrayLike], one_row: bool
+) -> list[Matrix]:
+    """The blocks ``named`` (name -> value, widths[name] columns each, the same number N of
+    rows), as float64 arrays; with ``one_row`` a vector of the width is one row.
 
-    def __repr__(self) -> str:
-        kinds = ", ".join(type(a).__name__ if a else "torque" for a in self.actuators)
-        return f"Plant({self.name!r}: {kinds})"
-
-    @property
-    def state_slices(self) -> list[slice]:
-        """Per joint, the slice of z that holds its actuator's states (empty for none)."""
-        return list(self._slices)
-
-    @property
-    def state_units(self) -> list[str]:
-        """The unit of each actuator state (its actuator's ``state_units``: "A", "Pa", ...)."""
-        return [unit for a in self.actuators if a for unit in a.state_units]
+    Raises:
+        InputError: a block not finite (or beyond MAX_INPUT), of another width or N.
+    """
+    checked: list[Matrix] = []
+    for name, value in named.items():
+        width, block = widths[name], as_float_array(value, name)
+        if one_row and block.shape == (width,):
+            block = block[None, :]
+        rows = len(checked[0]) if checked else (len(block) if block.ndim == 2 else -1)
+        if block.shape == (rows, width) and (np.abs(block) <= MAX_INPUT).all():
+            checked.append(block)
+            continue
+        same = f" with N = {rows} (the rows of {next(iter(named))})" if checked else ""
+        alone = "" if one_row else f", or one state of shape ({width},)"
+        got = f"shape {block.shape}"
+        if block.shape == (rows, width):
+            got = f"NaN, infinity or an entry beyond {_BOUND}"
+        raise InputError(
+            f"{method}: {name} must be a finite block of shape (N, {width}){same}, entries of "
+            f"magnitude <= {_BOUND}{alone}; got {got}",
+            argument=name,
+            expected=f"finite, shape (N, {width})",
+            got=got,
+        )
+    return checked
 
 
 class PlantKernels(NamedTuple):
@@ -895,11 +488,5 @@ def plant_kernels(plant: Plant) -> PlantKernels:
     :meth:`Plant.joint_torques_of` and :meth:`Plant.actuator_energies`: robodyn's internal
     interface for the simulation (robodyn.simulation), which hands them float64 arrays of the
     right shapes and checks the state itself. They return NaN where the model breaks down."""
-    return PlantKernels(plant._torques, plant._derivative, plant._joint_torques_of, plant._energies)
-
-
-def _what(block: Matrix, shape: tuple[int, int]) -> str:
-    """What is wrong with a stacked block: its shape, or its values."""
-    if block.shape != shape:
-        return f"shape {block.shape}"
-    return "NaN, infinity or an entry beyond 1e50"
+    bank = plant._bank
+    return PlantKernels(bank.torques, bank.derivative, bank.joint_torques_of, bank.energies)
