@@ -1,42 +1,39 @@
-"""Read and validate URDF text before Pinocchio sees it; name the robots of example-robot-data.
+"""Read and validate URDF text before Pinocchio sees it: the document and its tree.
 
 The XML is parsed with lxml, with entities, DTDs and network access off. Validation checks what a
 dynamics model needs: unique link and joint names, joints naming links that exist, one tree with
-one root, supported joint types, finite numbers, non-negative masses and physical inertias
-(positive semi-definite, principal moments obeying the triangle inequality; point masses with zero
-inertia are fine). Geometry is not loaded: dynamics needs no meshes.
+one root, supported joint types, finite numbers (:mod:`robodyn.urdf_numbers`), non-negative
+masses and physical inertias (:mod:`robodyn.urdf_inertia`). Geometry is not loaded: dynamics
+needs no meshes. The names this module once held beside the reading (the inertia check,
+Pinocchio's C++ messages, example-robot-data's robots) are re-exported from here.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import re
-import tempfile
-import threading
 import warnings
 from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
-import numpy as np
 from lxml import etree
 
-from robodyn.errors import InertiaError, RobodynWarning, URDFError
+from robodyn.cpp_messages import captured_stderr as captured_stderr
+from robodyn.cpp_messages import parser_reason as parser_reason
+from robodyn.cpp_messages import without_source_paths as without_source_paths
+from robodyn.errors import RobodynWarning, URDFError
+from robodyn.example_robots import example_robot_names as example_robot_names
+from robodyn.example_robots import example_robot_path as example_robot_path
+from robodyn.urdf_inertia import INERTIA_ATOL as INERTIA_ATOL
+from robodyn.urdf_inertia import INERTIA_RTOL as INERTIA_RTOL
+from robodyn.urdf_inertia import check_inertia as check_inertia
+from robodyn.urdf_inertia import check_inertial, inertia_errors
+from robodyn.urdf_numbers import MAX_MAGNITUDE as MAX_MAGNITUDE
+from robodyn.urdf_numbers import check_origin, floats, number
 
 #: Joint types robodyn models, each with its number of degrees of freedom.
 SUPPORTED_JOINT_TYPES = {"revolute": 1, "continuous": 1, "prismatic": 1, "fixed": 0}
 #: URDF joint types that exist but make no fixed-base manipulator.
 UNSUPPORTED_JOINT_TYPES = ("floating", "planar")
-#: Tolerances of the inertia checks: relative (URDFs print inertias to a few digits) and
-#: absolute, in [kg m^2] (moments below it are rounding noise).
-INERTIA_RTOL = 1e-6
-INERTIA_ATOL = 1e-9
-#: Largest magnitude of a URDF number robodyn accepts ([m], [kg], [kg m^2], ...): beyond it,
-#: products in the dynamics could overflow to infinity.
-MAX_MAGNITUDE = 1e9
 #: Most links and most moving joints robodyn loads. Pinocchio's URDF parser recurses once per
 #: link and overflows the C stack (a crash) near 4000 links in a chain; its Data holds a 6 x n
 #: matrix per joint (``Data.Fcrb``, the CRBA's force sets), so memory grows with n^3 (measured:
@@ -48,11 +45,6 @@ MAX_JOINTS = 128
 #: prismatic joint that is a radius: the model ends where it reaches 0). Other readers ignore
 #: them.
 ROBODYN_NAMESPACE = "urn:robodyn"
-_ESCAPE = "; pass validate_inertia=False to load it anyway"
-# A number as urdfdom reads it (C++ istringstream in the classic locale): optional leading
-# white space, ASCII digits, nothing after. Python's float() also reads "1 ", "1_0", "inf" and
-# full-width digits, which urdfdom refuses (and then builds the link with mass 0).
-_NUMBER = re.compile(r"[ \t\n\v\f\r]*[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
 
 _PARSER = etree.XMLParser(
     resolve_entities=False,
@@ -176,13 +168,11 @@ def parse_urdf(
     for link, el in link_elements.items():
         inertial = el.find("inertial")
         if inertial is not None:
-            fault = _check_inertial(
-                inertial, link, physical=validate_inertia and link not in welded
-            )
+            fault = check_inertial(inertial, link, physical=validate_inertia and link not in welded)
             if fault is not None:
                 faults.append(fault)
     if faults:
-        raise _inertia_errors(faults, source)
+        raise inertia_errors(faults, source)
     mimics = [el.get("name") for el in joint_elements if el.find("mimic") is not None]
     if mimics:
         warnings.warn(
@@ -214,52 +204,8 @@ def _radius_joints(root: etree._Element, joints: tuple[JointSpec, ...]) -> tuple
     return tuple(names)
 
 
-def _inertia_errors(faults: list[tuple[str, str, object, bool]], source: str) -> InertiaError:
-    """One InertiaError naming every bad link (link, reason, value, escapable)."""
-    escapable = all(fault[3] for fault in faults)
-    reasons = "; ".join(f"link '{link}': {reason}" for link, reason, _, _ in faults)
-    count = f"{len(faults)} links have" if len(faults) > 1 else "a link has"
-    error = InertiaError(
-        f"{source}: {count} non-physical mass or inertia: {reasons}{_ESCAPE if escapable else ''}",
-        faults[0][0],
-        faults[0][2],
-    )
-    error.links = [fault[0] for fault in faults]
-    error.escapable = escapable
-    return error
-
-
 def _entities(root: etree._Element) -> Iterator[object]:
     return (node for node in root.iter() if isinstance(node, etree._Entity))
-
-
-def _floats(el: etree._Element, attr: str, count: int, where: str, default: str) -> list[float]:
-    """Parse ``count`` finite floats of magnitude <= MAX_MAGNITUDE from attribute ``attr``."""
-    raw = el.get(attr, default)
-    # urdfdom splits vectors at spaces only; a scalar is one number
-    tokens = [tok for tok in raw.split(" ") if tok] if count > 1 else [raw]
-    values = [float(tok) for tok in tokens] if all(map(_NUMBER.match, tokens)) else []
-    if len(values) != count or not all(abs(v) <= MAX_MAGNITUDE for v in values):  # NaN fails
-        raise URDFError(
-            f"{where}: <{el.tag} {attr}={raw!r}> expected {count} finite number"
-            f"{'s' if count > 1 else ''} of magnitude <= {MAX_MAGNITUDE:g}",
-            element=where,
-        )
-    return values
-
-
-def _float(el: etree._Element, attr: str, where: str, default: str | None = None) -> float:
-    raw = el.get(attr, default)
-    if raw is None:
-        raise URDFError(f"{where}: <{el.tag}> has no {attr} attribute", element=where)
-    return _floats(el, attr, 1, where, raw)[0]
-
-
-def _check_origin(parent: etree._Element, where: str) -> None:
-    origin = parent.find("origin")
-    if origin is not None:
-        _floats(origin, "xyz", 3, where, "0 0 0")
-        _floats(origin, "rpy", 3, where, "0 0 0")
 
 
 def _link_elements(root: etree._Element) -> dict[str, etree._Element]:
@@ -274,80 +220,6 @@ def _link_elements(root: etree._Element) -> dict[str, etree._Element]:
     if not links:
         raise URDFError("the URDF defines no <link>: a robot needs at least one")
     return links
-
-
-def _check_inertial(
-    inertial: etree._Element, link: str, physical: bool
-) -> tuple[str, str, object, bool] | None:
-    """Check one link's <inertial>; returns (link, reason, value, escapable) when its mass or
-    inertia is not physical (the caller names every such link at once)."""
-    where = f"link '{link}'"
-    _check_origin(inertial, where)
-    mass_el = inertial.find("mass")
-    if mass_el is None:
-        raise URDFError(f"{where}: <inertial> has no <mass value=...>", element=where)
-    raw = mass_el.get("value")
-    if raw is None or not _NUMBER.match(raw):
-        return (
-            link,
-            f"<mass value={raw!r}> is not a number as URDF parsers read it; expected a "
-            "decimal number such as 1.5 or 2e-3, with no trailing space or other text (a "
-            "parser would read it as 0)",
-            raw,
-            False,
-        )
-    mass = float(raw)
-    if not 0.0 <= mass <= MAX_MAGNITUDE:
-        return (
-            link,
-            f"mass {raw!r} is not physical; expected a mass >= 0 [kg] (at most {MAX_MAGNITUDE:g})",
-            raw,
-            False,
-        )
-    inertia_el = inertial.find("inertia")
-    if inertia_el is None:
-        raise URDFError(f"{where}: <inertial> has no <inertia ixx=... izz=...>", element=where)
-    ixx, ixy, ixz, iyy, iyz, izz = (
-        _float(inertia_el, attr, where) for attr in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    )
-    if physical:
-        inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-        try:
-            check_inertia(inertia, link)
-        except InertiaError as err:
-            return link, str(err).removeprefix(f"{where}: ").removesuffix(_ESCAPE), inertia, True
-    return None
-
-
-def check_inertia(inertia: np.ndarray, link: str) -> None:
-    """Check that a 3x3 rotational inertia [kg m^2] is physical.
-
-    Raises:
-        InertiaError: not positive semi-definite, or principal moments breaking the triangle
-            inequality (I1 + I2 >= I3), beyond a relative tolerance of ``INERTIA_RTOL``.
-    """
-    moments = np.linalg.eigvalsh(inertia)  # ascending
-    tol = max(INERTIA_RTOL * float(np.abs(moments).max()), INERTIA_ATOL)
-    where = f"link '{link}'"
-    if moments[0] < -tol:
-        raise InertiaError(
-            f"{where}: inertia is not positive semi-definite (principal moments "
-            f"{_fmt(moments)} kg m^2); expected all >= 0{_ESCAPE}",
-            link,
-            inertia,
-        )
-    if moments[0] + moments[1] < moments[2] - tol:
-        raise InertiaError(
-            f"{where}: inertia breaks the triangle inequality (principal moments "
-            f"{_fmt(moments)} kg m^2, {moments[0]:.6g} + {moments[1]:.6g} < {moments[2]:.6g}); "
-            f"no rigid body has it{_ESCAPE}",
-            link,
-            inertia,
-        )
-
-
-def _fmt(values: np.ndarray) -> str:
-    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
 
 
 def _read_joint(el: etree._Element, links: list[str]) -> JointSpec:
@@ -382,11 +254,11 @@ def _read_joint(el: etree._Element, links: list[str]) -> JointSpec:
         ends[end] = link
     if ends["parent"] == ends["child"]:
         raise URDFError(f"{where} connects link {ends['child']!r} to itself", element=where)
-    _check_origin(el, where)
+    check_origin(el, where)
     if jtype != "fixed":
         axis_el = el.find("axis")
         if axis_el is not None:
-            axis = _floats(axis_el, "xyz", 3, where, "1 0 0")
+            axis = floats(axis_el, "xyz", 3, where, "1 0 0")
             if math.hypot(*axis) < 1e-12:
                 raise URDFError(f"{where}: axis {axis} has zero length", element=where)
     limit = el.find("limit")
@@ -395,21 +267,21 @@ def _read_joint(el: etree._Element, links: list[str]) -> JointSpec:
             raise URDFError(
                 f"{where} is {jtype} but has no <limit lower upper effort velocity>", element=where
             )
-        lower = _float(limit, "lower", where, "0")
-        upper = _float(limit, "upper", where, "0")
+        lower = number(limit, "lower", where, "0")
+        upper = number(limit, "upper", where, "0")
         if lower > upper:
             raise URDFError(
                 f"{where}: limit lower={lower:g} is above upper={upper:g}", element=where
             )
     if limit is not None:
         for attr in ("effort", "velocity"):
-            if _float(limit, attr, where) < 0.0:
+            if number(limit, attr, where) < 0.0:
                 raise URDFError(f"{where}: limit {attr} must be >= 0", element=where)
     damping = friction = 0.0
     dynamics = el.find("dynamics")
     if dynamics is not None:
-        damping = _float(dynamics, "damping", where, "0")
-        friction = _float(dynamics, "friction", where, "0")
+        damping = number(dynamics, "damping", where, "0")
+        friction = number(dynamics, "friction", where, "0")
         if damping < 0.0 or friction < 0.0:
             raise URDFError(
                 f"{where}: <dynamics damping={damping:g} friction={friction:g}> must both be "
@@ -467,93 +339,3 @@ def _welded_to(root_link: str, joints: tuple[JointSpec, ...]) -> set[str]:
                 welded.add(joint.child)
                 grew = True
     return welded
-
-
-# --- Pinocchio's URDF parser (urdfdom) prints its errors to file descriptor 2 ---------------
-
-_CPP_LOCATION = re.compile(r"\s*at line \d+ in \S+")
-
-
-class _Captured:
-    def __init__(self) -> None:
-        self.text = ""
-
-    def getvalue(self) -> str:
-        return self.text
-
-
-_STDERR_LOCK = threading.Lock()
-
-
-@contextmanager
-def captured_stderr() -> Iterator[_Captured]:
-    """Collect what C++ code writes to file descriptor 2 (urdfdom prints its errors there).
-
-    File descriptor 2 belongs to the whole process: one capture at a time (a lock), so that
-    threads loading robots at once each restore it.
-    """
-    captured = _Captured()
-    with _STDERR_LOCK, tempfile.TemporaryFile(mode="w+b") as sink:
-        saved = os.dup(2)
-        os.dup2(sink.fileno(), 2)
-        try:
-            yield captured
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            sink.seek(0)
-            captured.text = sink.read().decode("utf-8", errors="replace")
-
-
-_SOURCE_PATH = re.compile(r"\s*(?:at line \d+ in |in )?\S*\.(?:cpp|hpp|hxx|cxx|cc|h)\b(?::\d+)?")
-
-
-_CPP_CONTEXT = ("From file:", "in function:", "at line:")
-
-
-def without_source_paths(text: str) -> str:
-    """``text`` (a C++ exception's message) on one line, without the C++ source file, function
-    and line that Pinocchio and coal put before the message itself."""
-    lines = [line.strip() for line in text.splitlines()]
-    kept = [line.removeprefix("message:") for line in lines if not line.startswith(_CPP_CONTEXT)]
-    return " ".join(_SOURCE_PATH.sub("", " ".join(kept)).split()).strip(" :")
-
-
-def parser_reason(text: str) -> str:
-    """urdfdom's error lines without its C++ source locations."""
-    lines = (_CPP_LOCATION.sub("", line).strip() for line in text.splitlines())
-    return "; ".join(line.removeprefix("Error:").strip() for line in lines if line)
-
-
-# --- example-robot-data ------------------------------------------------------------------------
-
-
-def example_robot_names() -> list[str]:
-    """Names of the URDF robots of the installed example-robot-data, sorted."""
-    return sorted(_example_robot_loaders())
-
-
-def example_robot_path(name: str) -> Path:
-    """Path of the URDF file of example-robot-data's robot ``name``.
-
-    Raises:
-        KeyError: example-robot-data has no URDF robot of that name.
-    """
-    loader = _example_robot_loaders()[name]
-    from example_robot_data.utils import getModelPath
-
-    subpath = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
-    model_dir = loader.model_path or getModelPath(subpath)
-    return Path(model_dir, subpath)
-
-
-def _example_robot_loaders() -> dict[str, Any]:
-    try:
-        from example_robot_data.robots_loader import ROBOTS
-    except ImportError:  # pragma: no cover - a declared dependency
-        return {}
-    return {
-        name: loader
-        for name, loader in ROBOTS.items()
-        if getattr(loader, "urdf_filename", "") and not getattr(loader, "sdf_filename", "")
-    }

@@ -33,8 +33,8 @@ from robodyn.checks import (
     check_path,
     check_scalar,
 )
+from robodyn.cpp_messages import captured_stderr, parser_reason, without_source_paths
 from robodyn.errors import InputError, RobodynError
-from robodyn.urdf import captured_stderr, parser_reason, without_source_paths
 from robodyn.viz.page import write_page
 from robodyn.viz.scene import SceneWindow, import_meshcat
 from robodyn.viz.server import start_server, stop_server
