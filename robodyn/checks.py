@@ -105,7 +105,8 @@ def check_block(
     Raises:
         InputError: another shape, or a row holding NaN, infinity or a value beyond bound.
     """
-    block = as_float_array(value, name)
+    floats = isinstance(value, np.ndarray) and value.dtype == np.float64
+    block = value if floats else as_float_array(value, name)
     expected = f"shape ({'N' if rows is None else rows}, {width})"
     if block.ndim != 2 or block.shape[1] != width or (rows is not None and len(block) != rows):
         raise shape_refused(name, expected, block.shape)
@@ -114,7 +115,7 @@ def check_block(
         row = int(bad[0])
         raise refused(
             name,
-            f"finite rows of magnitude <= {bound:g}",
+            "finite rows",
             f"row {row}",
             f"{name} row {row} holds NaN, infinity or a value beyond {bound:.3g}: "
             f"{np.array2string(block[row], precision=4)} ({len(bad)} bad "

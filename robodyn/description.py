@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from robodyn.checks import MAX_INPUT, as_float_array, check_path, check_scalar
+from robodyn.checks import MAX_INPUT, as_float_array, check_path, check_scalar, refused, shown
 from robodyn.errors import InputError
 from robodyn.urdf import SUPPORTED_JOINT_TYPES, ParsedURDF
 
@@ -53,7 +53,7 @@ class Payload:
             _floats(self.com, "com", 3, "a finite position of shape (3,)", None, MAX_PAYLOAD),
         )
         if self.frame is not None and not isinstance(self.frame, str):
-            raise _refused("frame", "a frame's name or None (the tool)", self.frame)
+            raise refused("frame", "a frame's name or None (the tool)", shown(self.frame))
 
 
 @dataclass(frozen=True)
@@ -92,10 +92,10 @@ class ArmDescription:
                 values that are not n finite numbers >= 0.
         """
         if not isinstance(self.urdf, ParsedURDF):
-            raise _refused("urdf", "a validated URDF (robodyn.urdf.parse_urdf)", self.urdf)
+            raise refused("urdf", "a validated URDF (robodyn.urdf.parse_urdf)", shown(self.urdf))
         for key in ("name", "source"):
             if not isinstance(getattr(self, key), str):
-                raise _refused(key, "a str", getattr(self, key))
+                raise refused(key, "a str", shown(getattr(self, key)))
         _set(self, "gravity", check_scalar(self.gravity, "gravity", minimum=0.0))
         n = sum(SUPPORTED_JOINT_TYPES[joint.type] for joint in self.urdf.joints)
         for key in ("armature", "damping", "friction"):
@@ -108,26 +108,17 @@ class ArmDescription:
         if not isinstance(payloads, (tuple, list)) or not all(
             isinstance(p, Payload) for p in payloads
         ):
-            raise _refused("payloads", "a tuple of description.Payload", payloads)
+            raise refused("payloads", "a tuple of description.Payload", shown(payloads))
         _set(self, "payloads", tuple(payloads))
         dirs = self.package_dirs
         if not isinstance(dirs, (tuple, list)):
-            raise _refused("package_dirs", "a tuple of folders (str or pathlib.Path)", dirs)
+            raise refused("package_dirs", "a tuple of folders (str or pathlib.Path)", shown(dirs))
         _set(self, "package_dirs", tuple(check_path(d, "package_dirs entry") for d in dirs))
 
 
 def _set(description: Any, key: str, value: Any) -> None:
     """Set a field of a frozen dataclass from its __post_init__."""
     object.__setattr__(description, key, value)
-
-
-def _refused(key: str, expected: str, value: Any) -> InputError:
-    return InputError(
-        f"{key} must be {expected}, got {value!r:.60}",
-        argument=key,
-        expected=expected,
-        got=repr(value)[:60],
-    )
 
 
 def _floats(
@@ -140,16 +131,16 @@ def _floats(
         InputError: anything else, saying what was expected.
     """
     if isinstance(value, (str, bytes, os.PathLike)):
-        raise _refused(key, expected, value)
+        raise refused(key, expected, shown(value))
     try:
         array = as_float_array(value, key)
     except InputError:
-        raise _refused(key, expected, value) from None
+        raise refused(key, expected, shown(value)) from None
     if (
         array.shape != (size,)
         or not np.isfinite(array).all()
         or (array.size and np.abs(array).max() > maximum)
         or (minimum is not None and (array < minimum).any())
     ):
-        raise _refused(key, expected, value)
+        raise refused(key, expected, shown(value))
     return tuple(float(x) for x in array)

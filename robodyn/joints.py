@@ -6,6 +6,9 @@ a continuous joint as (cos, sin), so its configuration vector has ``nq >= n`` en
 :class:`JointSpace` converts. It is robodyn's internal interface for every module that takes
 joint vectors (statespace, simulation, identification, the CLI, the viewer).
 
+It also makes the one decision between one state and stacked rows (N, n): its ``single``
+checks answer None for a block, which the Manipulator's methods hand to robodyn.stacked.
+
 A JointSpace never changes after construction: it is safe to share between threads.
 """
 
@@ -20,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from robodyn.checks import MAX_INPUT, as_float_array, vector_check
+from robodyn.checks import MAX_INPUT, as_float_array, check_block, refused, vector_check
 from robodyn.errors import InputError
 
 Vector = NDArray[np.float64]
@@ -172,13 +175,11 @@ class JointSpace:
             if rows:
                 return None
             block = self.rows(x, name, width=width)  # a bad row is named first
-            raise InputError(
+            message = (
                 f"{name} has shape {block.shape}: stacked states (N, n) are not taken here; "
-                f"pass one state of shape ({size},)",
-                argument=name,
-                expected=f"shape ({size},)",
-                got=f"shape {block.shape}",
+                f"pass one state of shape ({size},)"
             )
+            raise refused(name, f"shape ({size},)", f"shape {block.shape}", message)
         if x.ndim == 2 and x.shape[1] == size:
             raise self.input_error(
                 name, f"shape ({size},), or stacked rows (N, {size}) with N >= 1", "no rows"
@@ -188,23 +189,19 @@ class JointSpace:
             raise self.input_error(name, expected, f"shape {x.shape}")
         if not np.isfinite(x).all():
             bad = [self.names[i % self.n] for i in np.flatnonzero(~np.isfinite(x))]
-            raise InputError(
+            message = (
                 f"{name} holds NaN or infinity at joint{'s' if len(bad) > 1 else ''} "
-                f"{', '.join(bad)}; expected finite numbers",
-                argument=name,
-                expected="finite numbers",
-                got=np.array2string(x, precision=4),
+                f"{', '.join(bad)}; expected finite numbers"
             )
+            raise refused(name, "finite numbers", np.array2string(x, precision=4), message)
         if _hypot(*x.tolist()) > MAX_INPUT:
             bad = [self.names[i % self.n] for i in np.flatnonzero(np.abs(x) > MAX_INPUT / 10.0)]
-            raise InputError(
-                f"{name} = {np.array2string(x, precision=4)} is too large "
-                f"(at {', '.join(bad) or 'several joints'}): expected a vector of norm <= "
-                f"{MAX_INPUT:g}; beyond it the dynamics overflow",
-                argument=name,
-                expected=f"norm <= {MAX_INPUT:g}",
-                got=np.array2string(x, precision=4),
+            got = np.array2string(x, precision=4)
+            message = (
+                f"{name} = {got} is too large (at {', '.join(bad) or 'several joints'}): "
+                f"expected a vector of norm <= {MAX_INPUT:g}; beyond it the dynamics overflow"
             )
+            raise refused(name, f"norm <= {MAX_INPUT:g}", got, message)
         return np.asarray(x, dtype=np.float64)
 
     def rows(self, x: Any, name: str, count: int | None = None, width: int = 1) -> Matrix:
@@ -223,28 +220,14 @@ class JointSpace:
         if block.ndim != 2 or block.shape[1] != size or (count is not None and len(block) != count):
             raise self.input_error(name, f"shape {expected}", f"shape {block.shape}")
         # each entry within MAX_INPUT / sqrt(n) keeps each row's norm within MAX_INPUT
-        bad = np.flatnonzero(~(np.abs(block) <= MAX_INPUT / np.sqrt(self.n)).all(axis=1))
-        if len(bad):
-            row = int(bad[0])
-            raise InputError(
-                f"{name} row {row} holds NaN, infinity or a value beyond "
-                f"{MAX_INPUT / np.sqrt(self.n):.3g}: {np.array2string(block[row], precision=4)} "
-                f"({len(bad)} bad row{'s' if len(bad) > 1 else ''} of {len(block)})",
-                argument=name,
-                expected="finite rows",
-                got=f"row {row}",
-            )
+        check_block(block, name, size, bound=MAX_INPUT / np.sqrt(self.n))  # names a bad row
         return np.ascontiguousarray(block)
 
     def input_error(self, name: str, expected: str, got: str) -> InputError:
         """An InputError for argument ``name``, naming the robot and its joints."""
         joints = ", ".join(self.names[:8]) + (", ..." if self.n > 8 else "")
-        return InputError(
-            f"{name} has {got}, expected {expected} for {self.robot} (joints: {joints})",
-            argument=name,
-            expected=expected,
-            got=got,
-        )
+        message = f"{name} has {got}, expected {expected} for {self.robot} (joints: {joints})"
+        return refused(name, expected, got, message)
 
     # --- the map -----------------------------------------------------------------------------
 

@@ -46,3 +46,79 @@ def test_check_scalar_refuses_complex_numbers_even_without_an_imaginary_part(val
 
     with pytest.raises(rd.InputError, match="must be a finite number"):
         check_scalar(value, "damping")
+
+
+def test_check_arm_takes_a_plant_only_where_plants_are_taken():
+    from robodyn.checks import ModelKind, check_arm
+
+    elbow = rd.arms.elbow()
+    plant = rd.actuated(elbow, [rd.actuators.DCMotor(Km=0.1, Kb=0.1, R=1.0), None])
+    assert isinstance(elbow, ModelKind) and not elbow.actuated and plant.actuated
+    check_arm(elbow, "x")
+    check_arm(plant, "x", plants=True)
+    with pytest.raises(rd.InputError, match="x needs an arm .*, got Plant") as info:
+        check_arm(plant, "x")
+    assert (info.value.argument, info.value.got) == ("arm", "Plant")
+    with pytest.raises(rd.InputError, match="or a plant from rd.actuated\\), got str"):
+        check_arm("elbow", "x", plants=True)
+
+
+def test_checks_import_nothing_above_errors():
+    import ast
+    import inspect
+
+    import robodyn.checks
+
+    tree = ast.parse(inspect.getsource(robodyn.checks))
+    imported = {
+        node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module
+    }
+    assert {m for m in imported if m.startswith("robodyn")} == {"robodyn.errors"}
+
+
+def test_the_sentence_helpers_keep_what_came():
+    from robodyn.checks import check_block, check_instance, check_names, check_positive
+
+    with pytest.raises(rd.InputError, match="motor must be an rd.actuators.Actuator, got int"):
+        check_instance(3, rd.actuators.Actuator, "motor", "an rd.actuators.Actuator")
+    with pytest.raises(rd.InputError, match="names names 'a' more than once") as info:
+        check_names(["a", "b", "a"], "names")
+    assert info.value.got == "a"
+    assert check_names(("a", "b"), "names") == ["a", "b"]
+    with pytest.raises(rd.InputError, match="names must be a list of non-empty str names"):
+        check_names(["a", ""], "names")
+    block = check_block([[1.0, 2.0], [3.0, 4.0]], "X", 2)
+    assert block.shape == (2, 2) and block.dtype == np.float64
+    with pytest.raises(rd.InputError, match="X row 1 holds NaN, infinity"):
+        check_block([[1.0, 2.0], [np.nan, 4.0]], "X", 2)
+    with pytest.raises(rd.InputError, match=r"X has shape \(2, 2\), expected shape \(3, 2\)"):
+        check_block(block, "X", 2, rows=3)
+    assert check_positive(2, "Kp") == 2.0
+    for bad in (0.0, -1.0, np.nan, "1"):
+        with pytest.raises(rd.InputError, match="Kp must be a finite number > 0"):
+            check_positive(bad, "Kp")
+
+
+def test_an_unwritable_path_is_a_path_error_keeping_the_path(tmp_path):
+    from robodyn.checks import check_writable
+    from robodyn.errors import PathError
+
+    with pytest.raises(PathError, match="cannot write .*: it is a folder") as info:
+        check_writable(tmp_path)
+    assert info.value.path == tmp_path and info.value.reason == "it is a folder"
+    assert isinstance(info.value, rd.RobodynError)
+
+
+def test_errors_keep_their_values_as_attributes_and_pickle_whole():
+    import pickle
+
+    error = rd.RobodynError("the run stopped", t=0.5, q=[1.0])
+    assert (error.t, error.q, str(error)) == (0.5, [1.0], "the run stopped")
+    for original in (
+        error,
+        rd.InputError("q is bad", argument="q", expected="shape (2,)", got="shape (3,)"),
+        rd.SimulationError("diverged", t=1.0, q=[0.0], qd=[1.0]),
+    ):
+        copy = pickle.loads(pickle.dumps(original))
+        assert type(copy) is type(original) and str(copy) == str(original)
+        assert vars(copy) == vars(original)

@@ -350,3 +350,30 @@ def test_a_one_joint_arm_keeps_matrix_shapes():
     assert arm.V(q, q).shape == arm.G(q).shape == arm.F(q).shape == (1,)
     assert arm.regressor(q, q, q).shape == (1, 13)
     np.testing.assert_allclose(arm.M(q), [[0.25]])
+
+
+@pytest.mark.parametrize(
+    ("damping", "coulomb"),
+    [
+        ([0.0, 0.0], [0.0, 0.0]),
+        ([0.3, 0.0], [0.0, 0.0]),
+        ([0.0, 0.0], [0.0, 0.2]),
+        ([0.3, 0.1], [0.5, 0.2]),
+    ],
+)
+def test_friction_is_viscous_plus_coulomb_in_f_id_fd_and_rows(damping, coulomb, rng):
+    """F = damping qd + coulomb sign(qd), and what ID adds to the frictionless arm's torque."""
+    plain = rd.arms.elbow()
+    arm = plain.with_joint_dynamics(damping=damping, friction=coulomb)
+    Q, QD, QDD = (rng.uniform(-1, 1, (5, 2)) for _ in range(3))
+    QD[0, 1] = 0.0  # sign(0) = 0
+    expected = np.array(damping) * QD + np.array(coulomb) * np.sign(QD)
+    np.testing.assert_array_equal(arm.F(QD), expected)
+    for q, qd, qdd, F in zip(Q, QD, QDD, expected):
+        np.testing.assert_array_equal(arm.F(qd), F)
+        tau = arm.inverse_dynamics(q, qd, qdd)
+        np.testing.assert_allclose(tau - plain.inverse_dynamics(q, qd, qdd), F, atol=1e-12)
+        np.testing.assert_allclose(arm.forward_dynamics(q, qd, tau), qdd, atol=1e-9)
+    np.testing.assert_allclose(
+        arm.inverse_dynamics(Q, QD, QDD) - plain.inverse_dynamics(Q, QD, QDD), expected, atol=1e-12
+    )

@@ -188,3 +188,57 @@ def test_a_stack_without_rows_says_n_must_be_at_least_one():
     for call in (arm.G, lambda Q: arm.M(Q), lambda Q: arm.inverse_dynamics(Q, Q, Q)):
         with pytest.raises(rd.InputError, match="N >= 1"):
             call(np.zeros((0, 6)))
+
+
+def test_stacked_calls_never_compute_in_the_arms_own_data(rng):
+    """Rows compute in the arm's pools (a Data of their own): the arm's Data keeps the last
+    single call's results."""
+    arm = rd.load("ur5")
+    Q, QD, QDD = _blocks(arm, rng)
+    M = arm.M(Q[0])
+    held = arm.data.M.copy()
+    for call in (
+        lambda: arm.M(Q),
+        lambda: arm.C(Q, QD),
+        lambda: arm.kinetic_energy(Q, QD),
+        lambda: arm.jacobian(Q),
+        lambda: arm.frame_pose(Q),
+        lambda: arm.regressor(Q, QD, QDD),
+        lambda: arm.hamiltonian(Q, QD),
+    ):
+        call()
+        np.testing.assert_array_equal(arm.data.M, held)
+    np.testing.assert_array_equal(arm.M(Q[0]), M)
+
+
+def test_each_arm_owns_its_pools():
+    elbow, other = rd.arms.elbow(), rd.arms.elbow(m2=2.0)
+    assert elbow.pools is elbow.pools and elbow.pools is not other.pools
+    assert elbow.pools.data is not elbow.data
+    Q = np.array([[0.1, 0.2], [0.3, 0.4]])
+    assert not np.allclose(elbow.G(Q), other.G(Q))  # each answers with its own model
+    import robodyn.stacked as stacked
+
+    assert not hasattr(stacked, "_POOLS")
+
+
+def test_one_state_and_rows_are_decided_by_the_single_check():
+    elbow = rd.arms.elbow()
+    q = np.array([0.1, 0.2])
+    assert elbow.joints.single(q, "q") is q
+    assert elbow.joints.single(np.zeros((3, 2)), "q") is None
+    assert elbow.joints.singles(q, np.zeros((3, 2)), q, ("q", "qd", "qdd")) is None
+    with pytest.raises(rd.InputError, match="q has shape \\(3, 2\\): stacked states"):
+        elbow.joints.vector(np.zeros((3, 2)), "q")
+
+
+def test_stacked_hamiltonian_forms_and_state_space_name_a_singular_row():
+    polar = rd.arms.polar()
+    Q = np.array([[0.3, 1.0], [0.3, 0.0]])
+    for call in (
+        lambda: polar.hamiltonian(Q, np.ones((2, 2))),
+        lambda: polar.hamiltonian_dynamics(Q, np.ones((2, 2)), np.zeros((2, 2))),
+        lambda: polar.state_space(np.hstack([Q, np.zeros((2, 2))])),
+    ):
+        with pytest.raises(rd.SingularInertiaError, match="row 1: M\\(q\\) of polar is singular"):
+            call()
