@@ -9,19 +9,25 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 
 class RobodynError(ValueError):
     """Base of every error robodyn raises for a bad model or a bad argument.
 
-    The keyword values given are kept as attributes, so that callers can react without
-    parsing text: ``RobodynError("...", t=0.5).t == 0.5``; subclasses declare theirs.
+    The values given are kept as attributes, so that callers can react without parsing text:
+    ``RobodynError("...", t=0.5).t == 0.5``. A subclass names its values in :attr:`fields`,
+    which may then also come positionally after the message.
     """
 
-    def __init__(self, message: str = "", **values: object) -> None:
+    #: the names of the values a subclass keeps, in the order they may come positionally
+    fields: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, message: str = "", *values: object, **named: object) -> None:
+        if len(values) > len(self.fields):
+            raise TypeError(f"{type(self).__name__} keeps {self.fields}, got {len(values)} values")
         super().__init__(message)
-        self.__dict__.update(values)
+        self.__dict__.update(zip(self.fields, values), **named)
 
     def __reduce__(self) -> Any:
         """Pickle with the attributes (an error raised in a worker process reaches its caller
@@ -46,10 +52,8 @@ class URDFError(RobodynError):
         element: the URDF element at fault, e.g. ``"joint 'elbow'"``, or None for the whole file.
     """
 
-    element: str | None
-
-    def __init__(self, message: str, element: str | None = None) -> None:
-        super().__init__(message, element=element)
+    fields = ("element",)
+    element: str | None = None
 
 
 class InertiaError(URDFError):
@@ -103,12 +107,10 @@ class InputError(RobodynError):
         got: what came, e.g. ``"shape (5,)"``.
     """
 
+    fields = ("argument", "expected", "got")
     argument: str
     expected: str
     got: str
-
-    def __init__(self, message: str, argument: str, expected: str, got: str) -> None:
-        super().__init__(message, argument=argument, expected=expected, got=got)
 
 
 class SingularInertiaError(RobodynError):
@@ -118,10 +120,8 @@ class SingularInertiaError(RobodynError):
         q: the joint positions at which M is singular, shape (n,).
     """
 
+    fields = ("q",)
     q: object
-
-    def __init__(self, message: str, q: object) -> None:
-        super().__init__(message, q=q)
 
     @classmethod
     def at(cls, robot: str, q: object) -> SingularInertiaError:
@@ -146,12 +146,10 @@ class SimulationError(RobodynError):
         qd: joint velocities there, shape (n,).
     """
 
+    fields = ("t", "q", "qd")
     t: float
     q: object
     qd: object
-
-    def __init__(self, message: str, t: float, q: object, qd: object) -> None:
-        super().__init__(message, t=t, q=q, qd=qd)
 
 
 class SingularJacobianError(RobodynError):
@@ -163,11 +161,9 @@ class SingularJacobianError(RobodynError):
         smallest_singular_value: J's smallest singular value there.
     """
 
+    fields = ("q", "smallest_singular_value")
     q: object
     smallest_singular_value: float
-
-    def __init__(self, message: str, q: object, smallest_singular_value: float) -> None:
-        super().__init__(message, q=q, smallest_singular_value=smallest_singular_value)
 
 
 class InverseKinematicsError(RobodynError):
@@ -178,11 +174,9 @@ class InverseKinematicsError(RobodynError):
         residual: the norm of their error ([m] and [rad]).
     """
 
+    fields = ("q", "residual")
     q: object
     residual: float
-
-    def __init__(self, message: str, q: object, residual: float) -> None:
-        super().__init__(message, q=q, residual=residual)
 
 
 class MissingDependencyError(RobodynError):
@@ -193,11 +187,9 @@ class MissingDependencyError(RobodynError):
         extra: the robodyn extra that installs it (``pip install "robodyn[<extra>]"``).
     """
 
+    fields = ("module", "extra")
     module: str
     extra: str
-
-    def __init__(self, message: str, module: str, extra: str) -> None:
-        super().__init__(message, module=module, extra=extra)
 
 
 class PathError(RobodynError):

@@ -17,6 +17,7 @@ in each, or share the model and call :meth:`Manipulator.create_data` for code th
 Layout, one concept per file:
 
 - ``arm.py``: :class:`Manipulator`: construction, the description, the variants.
+- ``algorithms.py``: the Pinocchio algorithms the methods call, typed.
 - ``core.py``: the one owner of the model, its Data, the joint space and the stacked pools.
 - ``dynamics.py``: M, V, C, G, F, inverse and forward dynamics; the integrators' kernel.
 - ``forms.py``: energies, state-variable and Hamiltonian forms, regressors.

@@ -26,18 +26,17 @@ from robodyn import stacked
 from robodyn.checks import all_finite, refused
 from robodyn.errors import SingularInertiaError
 from robodyn.friction import friction_law
+from robodyn.manipulator.algorithms import aba as _aba
+from robodyn.manipulator.algorithms import coriolis_matrix as _coriolis
+from robodyn.manipulator.algorithms import crba as _crba
+from robodyn.manipulator.algorithms import generalized_gravity as _gravity
+from robodyn.manipulator.algorithms import non_linear_effects as _nle
+from robodyn.manipulator.algorithms import rnea as _rnea
 from robodyn.manipulator.core import ArmCore
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
-# Pinocchio's algorithms, typed (its bindings are not): each returns a fresh float64 array.
-_crba: Callable[..., Matrix] = pin.crba
-_nle: Callable[..., Vector] = pin.nonLinearEffects
-_gravity: Callable[..., Vector] = pin.computeGeneralizedGravity
-_coriolis: Callable[..., Matrix] = pin.computeCoriolisMatrix
-_rnea: Callable[..., Vector] = pin.rnea
-_aba: Callable[..., Vector] = pin.aba
 _Q, _QQD, _QD = ("q",), ("q", "qd"), ("qd",)
 _ID_NAMES = ("q", "qd", "qdd")
 _FD_NAMES = ("q", "qd", "tau")

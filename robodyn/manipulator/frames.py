@@ -4,25 +4,23 @@ inverse kinematics (robodyn.kinematics). Poses and Jacobians take one state or s
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn import kinematics, stacked, taskspace
 from robodyn.checks import require_joints
+from robodyn.manipulator.algorithms import WORLD as _WORLD
+from robodyn.manipulator.algorithms import classical_acceleration as _classical
+from robodyn.manipulator.algorithms import forward_kinematics as _kinematics
+from robodyn.manipulator.algorithms import frame_jacobian as _frame_jacobian
+from robodyn.manipulator.algorithms import frame_placement as _placement
 from robodyn.manipulator.core import ArmCore
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
 
-_kinematics: Callable[..., None] = pin.forwardKinematics
-_placement: Callable[..., Any] = pin.updateFramePlacement
-_frame_jacobian: Callable[..., Matrix] = pin.computeFrameJacobian
-_classical: Callable[..., Any] = pin.getFrameClassicalAcceleration
-_WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _Q, _QQD = ("q",), ("q", "qd")
 
 
