@@ -92,7 +92,9 @@ def test_rattling_between_close_stops_ends_at_rest_for_every_method(method) -> N
     arm = rd.arms.cylindrical(g=0.0)
     gap = 1e-6
     limits = rd.Limits(lower=[-np.inf, 0.5, 0.1], upper=[np.inf, 0.5 + gap, 1.5], restitution=1.0)
-    with pytest.warns(rd.RobodynWarning, match="more than 16 impacts in one step"):
+    from robodyn.simulation.stops import MAX_EVENTS
+
+    with pytest.warns(rd.RobodynWarning, match=f"more than {MAX_EVENTS} impacts in one step"):
         traj = rd.simulate(arm, [0, 0.5, 0.5], [0, 5.0, 0], 0.05, limits=limits, method=method)
     assert ((traj.q[:, 1] >= 0.5) & (traj.q[:, 1] <= 0.5 + gap)).all()
     assert traj.qd[-1, 1] == 0.0

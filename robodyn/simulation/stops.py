@@ -33,7 +33,9 @@ Array = NDArray[np.float64]
 Step = Callable[[float, Array, float], Array]  # (t, x, h) -> the state after a step h
 Rate = Callable[[float, Array], Array]  # (t, x) -> xdot with the step's input
 #: Most impacts handled inside one step (more: the joints concerned rest at their stops).
-MAX_EVENTS = 16
+#: Coupled joints on their stops knock each other off in bursts of impacts that shrink
+#: geometrically (up to ~50 in a 1 ms step of ur5 with four joints on stops).
+MAX_EVENTS = 64
 #: The reaction [N m or N] below which a resting joint counts as pulled off its stop.
 _UNLOADED = 1e-9
 #: Relative position tolerance of a located impact.
@@ -158,8 +160,9 @@ class Stops:
         one = x.ndim == 1
         X0, X1 = np.atleast_2d(x), np.atleast_2d(after)
         side = self.limited.side.reshape(len(X1), -1)
+        free = side == 0  # the joints free during the step (those held may leave at its end)
         changed = self._release(X1, side)
-        first = self._first_crossing(X0, X1, h)
+        first = self._first_crossing(X0, X1, h, free)
         if first is None:
             if changed:
                 self._record(round((t + h) / self.dt))
@@ -180,8 +183,9 @@ class Stops:
                 X1 = Xe
                 break
             X1 = np.array(np.atleast_2d(step(t0, X0[0] if one else X0, rest)))
+            free = side == 0
             self._release(X1, side)
-            first = self._first_crossing(X0, X1, rest)
+            first = self._first_crossing(X0, X1, rest, free)
             if first is None:
                 break
         else:  # too many impacts in one step: the joints still beyond rest at their stops
@@ -276,15 +280,15 @@ class Stops:
         self.limited.sides_changed()
         return True
 
-    def _first_crossing(self, X0: Array, X1: Array, h: float) -> _Crossing | None:
-        """The first free joint to pass a stop in the step h [s] from states X0 to X1 (B, S):
-        where the cubic Hermite of its q (from both ends' q and qd) first enters the stop,
-        beyond at the end or out and back within the step; None if none does."""
+    def _first_crossing(self, X0: Array, X1: Array, h: float, free: Array) -> _Crossing | None:
+        """The first joint free during the step (``free``, (B, n)) to pass a stop in the step h
+        [s] from states X0 to X1 (B, S): where the cubic Hermite of its q (from both ends' q
+        and qd) first enters the stop, beyond at the end or out and back within the step; None
+        if none does."""
         n, tol = self.n, _TOLERANCE
         q0, q1 = X0[:, :n], X1[:, :n]
         v0, v1 = X0[:, n : 2 * n] * h, X1[:, n : 2 * n] * h
         reach = _REACH * (np.abs(v0) + np.abs(v1))  # how far the Hermite strays from its ends
-        free = self.limited.side.reshape(len(X1), -1) == 0
         best: _Crossing | None = None
         for sign, bound in ((1.0, self.upper), (-1.0, self.lower)):
             g0, g1 = sign * (q0 - bound), sign * (q1 - bound)  # > 0: beyond the stop
@@ -390,7 +394,7 @@ class Stops:
         self._warned = True
         warnings.warn(
             f"{self.limited.name}: more than {MAX_EVENTS} impacts in one step of "
-            f"{self.dt:g} s near t = {t:g} s (a joint rattling between close stops): the "
+            f"{self.dt:g} s near t = {t:g} s (joints rattling on their stops): the "
             "joints concerned rest at their stops from there, losing their kinetic energy "
             "whatever the restitution; a smaller dt resolves more impacts",
             RobodynWarning,
