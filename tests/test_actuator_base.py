@@ -277,12 +277,32 @@ def _plant() -> rd.actuators.Plant:
 @pytest.mark.parametrize(
     ("QD", "Z", "U", "match"),
     [
-        (np.zeros((3, 2)), np.zeros((3, 1)), np.zeros((3, 3)), r"U must be .* \(N, 2\)"),
-        (np.zeros((3, 2)), np.zeros((4, 1)), np.zeros((3, 2)), r"Z must be .*N = 3"),
-        (np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((3, 2)), r"Z must be .* \(N, 1\)"),
-        (np.full((3, 2), np.nan), np.zeros((3, 1)), np.zeros((3, 2)), "QD must be a finite"),
+        (
+            np.zeros((3, 2)),
+            np.zeros((3, 1)),
+            np.zeros((3, 3)),
+            r"U has shape \(3, 3\), expected shape \(3, 2\)",
+        ),
+        (
+            np.zeros((3, 2)),
+            np.zeros((4, 1)),
+            np.zeros((3, 2)),
+            r"Z has shape \(4, 1\), expected shape \(3, 1\)",
+        ),
+        (
+            np.zeros((3, 2)),
+            np.zeros((3, 2)),
+            np.zeros((3, 2)),
+            r"Z has shape \(3, 2\), expected shape \(3, 1\)",
+        ),
+        (
+            np.full((3, 2), np.nan),
+            np.zeros((3, 1)),
+            np.zeros((3, 2)),
+            "motor_currents: QD row 0 holds NaN",
+        ),
         (np.zeros((3, 2)), np.zeros((3, 1)), [["a", "b"]] * 3, "U must hold real numbers"),
-        (np.zeros((2, 3, 2)), np.zeros((3, 1)), np.zeros((3, 2)), r"got shape \(2, 3, 2\)"),
+        (np.zeros((2, 3, 2)), np.zeros((3, 1)), np.zeros((3, 2)), r"QD has shape \(2, 3, 2\)"),
     ],
 )
 def test_motor_currents_checks_the_shapes_and_values_of_its_samples(QD, Z, U, match):

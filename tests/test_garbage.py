@@ -521,6 +521,7 @@ def _calls() -> dict[str, Call]:
             lambda *a: rd.Manipulator(_ELBOW.urdf, name=a[0], gravity=a[1], package_dirs=a[2]), 3
         ),
         "Manipulator.from_description": Call(rd.Manipulator.from_description, 1),
+        "Plant.from_description": Call(rd.actuators.Plant.from_description, 1),
         "Manipulator.from_description(fields)": Call(
             lambda g, a, p: rd.Manipulator.from_description(
                 dataclasses.replace(_ELBOW.description, gravity=g, armature=a, payloads=p)
@@ -748,6 +749,7 @@ NOT_FED = {
     "Plant.parameters": "no arguments",
     "Plant.parameter_names": "no arguments",
     "Plant.linear_actuators": "no arguments",
+    "Plant.drive": "no arguments",
     "TaskSpace.kinetic_energy": "no arguments",
     "Viewer.close": "no arguments",
     "Viewer.transforms": "no arguments",

@@ -139,10 +139,16 @@ def test_dynamics_energy_and_power_take_stacked_rows_as_the_rows_one_by_one(rng)
 @pytest.mark.parametrize(
     ("call", "match"),
     [
-        (lambda p: p.dynamics(np.zeros((3, 5)), np.zeros((4, 2))), r"with N = 3 .*\(4, 2\)"),
-        (lambda p: p.dynamics(np.zeros((3, 4)), np.zeros((3, 2))), r"x must be .*\(N, 5\)"),
-        (lambda p: p.energy(np.full((3, 5), np.nan)), "finite block"),
-        (lambda p: p.power(np.zeros(5), np.zeros((3, 2))), r"x must be .*got shape \(5,\)"),
+        (
+            lambda p: p.dynamics(np.zeros((3, 5)), np.zeros((4, 2))),
+            r"dynamics: u has shape \(4, 2\), expected shape \(3, 2\)",
+        ),
+        (
+            lambda p: p.dynamics(np.zeros((3, 4)), np.zeros((3, 2))),
+            r"dynamics: x has shape \(3, 4\), expected shape \(N, 5\)",
+        ),
+        (lambda p: p.energy(np.full((3, 5), np.nan)), "energy: x row 0 holds NaN"),
+        (lambda p: p.power(np.zeros(5), np.zeros((3, 2))), r"power: x has shape \(5,\)"),
         (lambda p: p.linearize(np.zeros((3, 2))), "stacked states .* are not taken here"),
         (lambda p: p.holding(np.zeros((3, 2))), "stacked states .* are not taken here"),
     ],
@@ -166,14 +172,14 @@ def test_plant_methods_say_which_stacked_rows_they_take(call, match):
         (lambda p: p.joint_torques(None, [0.0], [0, 0]), "qd must hold real numbers, got None"),
         (
             lambda p: p.joint_torques_of(np.zeros((3, 2)), np.zeros((2, 1)), np.zeros((3, 2))),
-            r"joint_torques_of: Z must be a finite block of shape \(N, 1\) .*N = 3",
+            r"joint_torques_of: Z has shape \(2, 1\), expected shape \(3, 1\)",
         ),
         (
             lambda p: p.joint_torques_of(np.zeros((3, 2)), np.zeros((3, 1)), [[np.nan] * 2] * 3),
-            "joint_torques_of: U must be a finite block",
+            "joint_torques_of: U row 0 holds NaN",
         ),
-        (lambda p: p.actuator_energies([[1.0, 2.0]]), r"actuator_energies: Z must .*\(1, 2\)"),
-        (lambda p: p.actuator_energies([[np.nan]]), "actuator_energies: Z must be a finite"),
+        (lambda p: p.actuator_energies([[1.0, 2.0]]), r"actuator_energies: Z has shape \(1, 2\)"),
+        (lambda p: p.actuator_energies([[np.nan]]), "actuator_energies: Z row 0 holds NaN"),
     ],
 )
 def test_the_plants_actuator_members_refuse_garbage_saying_what_came(call, match):
@@ -252,5 +258,5 @@ def test_stacked_states_beyond_1e50_are_refused_not_infinite_energy():
     plant = rd.actuated(rd.load("elbow"), [motor, None])
     X = np.zeros((3, plant.state_size))
     X[2, -1] = 1e300  # a current whose 1/2 L i^2 overflows
-    with pytest.raises(rd.InputError, match="beyond 1e50"):
+    with pytest.raises(rd.InputError, match=r"energy: x row 2 holds .* beyond 1e\+50"):
         plant.energy(X)

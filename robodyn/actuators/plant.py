@@ -38,8 +38,8 @@ from numpy.typing import ArrayLike, NDArray
 from robodyn.actuators.bank import ActuatorBank
 from robodyn.actuators.base import Actuator, checked_inversion
 from robodyn.actuators.validation import checked_actuators
-from robodyn.checks import MAX_INPUT, as_float_array, check_arm, checked_vector
-from robodyn.errors import InputError, RobodynError
+from robodyn.checks import as_float_array, check_arm, check_block, checked_vector
+from robodyn.errors import RobodynError
 from robodyn.manipulator import Manipulator
 
 if TYPE_CHECKING:
@@ -48,7 +48,6 @@ if TYPE_CHECKING:
 
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
-_BOUND = f"{MAX_INPUT:.0e}".replace("+", "")  # 1e50
 
 
 def actuated(arm: Manipulator, actuators: Sequence[Actuator | None]) -> Plant:
@@ -205,7 +204,7 @@ class Plant(Manipulator):
             InputError: x or u of the wrong shape, or not finite.
             SingularInertiaError: M(q) is singular.
         """
-        rows = self._stacked(x, u)
+        rows = self._stacked("dynamics", x, u)
         if rows is not None:
             return np.array([self.dynamics(*row) for row in zip(*rows)]).reshape(rows[0].shape)
         x, u = self._state(x), checked_vector(u, "u", self.n)
@@ -354,7 +353,7 @@ class Plant(Manipulator):
     def energy(self, x: ArrayLike) -> Any:
         """T + P of arm and rotors plus the actuators' stored energy, [J] (a float; (N,) for
         stacked states X (N, 2n + k))."""
-        rows = self._stacked(x)
+        rows = self._stacked("energy", x)
         X = rows[0] if rows is not None else self._state(x)[None, :]
         n = self.n
         Q, QD = X[:, :n], X[:, n : 2 * n]
@@ -369,7 +368,7 @@ class Plant(Manipulator):
         leakage (``power_loss``), and the joints' friction). Along any motion
         d(energy)/dt = delivered - dissipated. Stacked rows X (N, 2n + k), U (N, n) give two
         arrays (N,)."""
-        rows = self._stacked(x, u)
+        rows = self._stacked("power", x, u)
         if rows is not None:
             powers = np.array([self.power(*row) for row in zip(*rows)]).reshape(-1, 2)
             return powers[:, 0], powers[:, 1]  # type: ignore[return-value]
@@ -386,7 +385,9 @@ class Plant(Manipulator):
 
     # --- checks --------------------------------------------------------------------------------
 
-    def _stacked(self, x: ArrayLike, u: ArrayLike | None = None) -> list[Matrix] | None:
+    def _stacked(
+        self, method: str, x: ArrayLike, u: ArrayLike | None = None
+    ) -> list[Matrix] | None:
         """None for one state x (and input u); for stacked rows the checked blocks X (N, 2n + k)
         (and U (N, n), the same N).
 
@@ -396,7 +397,7 @@ class Plant(Manipulator):
         if _ndim(x) != 2 and (u is None or _ndim(u) != 2):
             return None
         named = {"x": x} if u is None else {"x": x, "u": u}
-        return _blocks("stacked", {"x": self.state_size, "u": self.n}, named, one_row=False)
+        return _blocks(method, {"x": self.state_size, "u": self.n}, named, one_row=False)
 
     def _samples(self, method: str, **named: ArrayLike) -> list[Matrix]:
         """The blocks of samples QD (N, n), Z (N, k), U (N, n) given to ``method`` (by name,
@@ -441,32 +442,19 @@ def _blocks(
     method: str, widths: dict[str, int], named: dict[str, ArrayLike], one_row: bool
 ) -> list[Matrix]:
     """The blocks ``named`` (name -> value, widths[name] columns each, the same number N of
-    rows), as float64 arrays; with ``one_row`` a vector of the width is one row.
+    rows) given to ``method``, as float64 arrays; with ``one_row`` a vector is one row.
 
     Raises:
         InputError: a block not finite (or beyond MAX_INPUT), of another width or N.
     """
     checked: list[Matrix] = []
     for name, value in named.items():
-        width, block = widths[name], as_float_array(value, name)
+        label, width = f"{method}: {name}", widths[name]
+        block = as_float_array(value, label)
         if one_row and block.shape == (width,):
             block = block[None, :]
-        rows = len(checked[0]) if checked else (len(block) if block.ndim == 2 else -1)
-        if block.shape == (rows, width) and (np.abs(block) <= MAX_INPUT).all():
-            checked.append(block)
-            continue
-        same = f" with N = {rows} (the rows of {next(iter(named))})" if checked else ""
-        alone = "" if one_row else f", or one state of shape ({width},)"
-        got = f"shape {block.shape}"
-        if block.shape == (rows, width):
-            got = f"NaN, infinity or an entry beyond {_BOUND}"
-        raise InputError(
-            f"{method}: {name} must be a finite block of shape (N, {width}){same}, entries of "
-            f"magnitude <= {_BOUND}{alone}; got {got}",
-            argument=name,
-            expected=f"finite, shape (N, {width})",
-            got=got,
-        )
+        rows = len(checked[0]) if checked else None
+        checked.append(check_block(block, label, width, rows))
     return checked
 
 

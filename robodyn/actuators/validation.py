@@ -12,7 +12,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robodyn.actuators.base import Actuator, actuator_kernels
-from robodyn.checks import as_float_array, check_bool, check_scalar
+from robodyn.checks import (
+    as_float_array,
+    check_bool,
+    check_instance,
+    check_scalar,
+    refused,
+    shown,
+)
 from robodyn.errors import InputError, RobodynError
 
 if TYPE_CHECKING:
@@ -24,16 +31,11 @@ Vector = NDArray[np.float64]
 def refusal(
     what: str, attribute: str, expected: str, got: Any, argument: str | None = None
 ) -> InputError:
-    """The InputError for ``what``'s ``attribute`` (the argument ``argument``, by default the
-    attribute), which should be ``expected`` and is ``got`` (a value, shown by its repr, or a
-    description that is already a str)."""
-    shown = got if isinstance(got, str) else repr(got)[:60]
-    return InputError(
-        f"{what}: {attribute} must be {expected}, got {shown}",
-        argument=argument or attribute,
-        expected=expected,
-        got=shown,
-    )
+    """The InputError "{what}: {attribute} must be {expected}, got {got}" for the argument
+    ``argument`` (by default the attribute); ``got`` a value (shown by its repr) or a str."""
+    text = got if isinstance(got, str) else shown(got)
+    message = f"{what}: {attribute} must be {expected}, got {text}"
+    return refused(argument or attribute, expected, text, message)
 
 
 def checked_actuators(arm: Manipulator, actuators: Any) -> list[Actuator | None]:
@@ -58,10 +60,9 @@ def _checked(joint: str, actuator: Any) -> Actuator | None:
     """``actuator`` (or None), its attributes checked and its methods tried once at rest."""
     if actuator is None:
         return None
-    if not isinstance(actuator, Actuator):
-        expected = "an rd.actuators.Actuator (a DCMotor, a Hydraulic, a subclass of yours) or None"
-        got = type(actuator).__name__
-        raise refusal("actuated", f"the actuator of joint {joint}", expected, got, "actuators")
+    expected = "an rd.actuators.Actuator (a DCMotor, a Hydraulic, a subclass of yours) or None"
+    needs = f"actuated: the actuator of joint {joint} must be {expected}"
+    check_instance(actuator, Actuator, "actuators", expected, needs)
     what = f"the actuator of joint {joint} ({type(actuator).__name__})"
     names, units = actuator.state_names, actuator.state_units
     if not isinstance(names, tuple) or not all(isinstance(s, str) and s for s in names):
