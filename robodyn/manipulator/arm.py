@@ -63,7 +63,9 @@ class Manipulator(Dynamics, Forms, Frames):
         package_dirs: Sequence[str | os.PathLike[str]] = (),
     ) -> None:
         if name is not None and not isinstance(name, str):
-            raise URDFError(f"name must be a str (the robot's name), got {type(name).__name__}")
+            got = type(name).__name__
+            message = f"name must be a str (the robot's name), got {got}"
+            raise URDFError(message, argument="name", got=got)
         g = check_scalar(gravity, "gravity", minimum=0.0)
         parsed = building.parsed(urdf, source, check_bool(validate_inertia, "validate_inertia"))
         model = building.build_model(parsed, source)

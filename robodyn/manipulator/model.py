@@ -44,9 +44,8 @@ def build_model(parsed: ParsedURDF, source: str) -> pin.Model:
     if failure is None and (not complaint or _geometry_only(complaint)):
         return model
     reason = complaint or "its URDF parser rejected the model"
-    raise URDFError(
-        f"{source}: Pinocchio cannot build robot {parsed.name!r}: {reason}"
-    ) from failure
+    message = f"{source}: Pinocchio cannot build robot {parsed.name!r}: {reason}"
+    raise URDFError(message, source=source, reason=reason) from failure
 
 
 def check_payload_frames(description: ArmDescription, model: pin.Model) -> None:
