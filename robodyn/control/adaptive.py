@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import as_float_array, check_bool, check_scalar, checked_vector
+from robodyn.checks import as_float_array, check_bool, check_scalar, checked_vector, refused
 from robodyn.control.base import Array, check_period, checked_memory, checked_protocol, joint_states
 from robodyn.control.sliding import (
     SlidingLaw,
@@ -27,7 +27,6 @@ from robodyn.control.sliding import (
     sliding,
     true_parameters,
 )
-from robodyn.errors import InputError
 
 if TYPE_CHECKING:
     from robodyn.actuators.plant import Plant
@@ -96,12 +95,12 @@ class SlotineLi(SlidingLaw):
         checked_protocol(self, 0.0, q0, qd0)
         q0, _ = joint_states(self, q0, qd0, self.arm.n)
         if q0.ndim != 1:
-            raise InputError(
+            raise refused(
+                "q0",
+                f"shape ({self.arm.n},)",
+                f"shape {q0.shape}",
                 f"SlotineLi.initial_state takes one start, q0 and qd0 of shape ({self.arm.n},);"
                 f" got shape {q0.shape}",
-                argument="q0",
-                expected=f"shape ({self.arm.n},)",
-                got=f"shape {q0.shape}",
             )
         return np.array(self.estimate, dtype=np.float64)
 
@@ -140,13 +139,13 @@ class SlotineLi(SlidingLaw):
                 build it with ``period=control_dt``), or bad states or z.
         """
         if self.period is None:
-            raise InputError(
+            raise refused(
+                "period",
+                "the sample period [s]",
+                "None",
                 "SlotineLi sampled (control_dt=) updates its estimate by z + period "
                 "theta_hat', and its period is None: the estimate would stay at its start; "
                 "build it with its sample period: SlotineLi(..., period=control_dt)",
-                argument="period",
-                expected="the sample period [s]",
-                got="None",
             )
         zdot = self._both(t, q, qd, z)[1]  # z checked there
         return np.asarray(np.asarray(z, dtype=np.float64) + self.period * zdot, dtype=np.float64)
@@ -176,12 +175,12 @@ class SlotineLi(SlidingLaw):
             InputError: parameters missing or not of shape (p,).
         """
         if parameters is None:
-            raise InputError(
+            raise refused(
+                "parameters",
+                f"shape ({self.state_size},)",
+                "None",
                 "SlotineLi.lyapunov needs the true parameters (parameters=plant.parameters(), "
                 f"shape ({self.state_size},)): its V measures the estimate's error",
-                argument="parameters",
-                expected=f"shape ({self.state_size},)",
-                got="None",
             )
         check_scalar(t, "t", what="time", maximum=1e9)
         theta = true_parameters(self.arm, parameters)
@@ -203,19 +202,19 @@ class SlotineLi(SlidingLaw):
         end: ``law.payload_mass(traj.controller_state[-1])``."""
         z = as_float_array(z, "z")
         if z.shape[-1:] != (self.state_size,) or z.ndim > 2:
-            raise InputError(
+            raise refused(
+                "z",
+                f"shape ({self.state_size},) or (B, {self.state_size})",
+                f"shape {z.shape}",
                 f"z must be theta_hat of shape ({self.state_size},) or (B, {self.state_size});"
                 f" got shape {z.shape}",
-                argument="z",
-                expected=f"shape ({self.state_size},) or (B, {self.state_size})",
-                got=f"shape {z.shape}",
             )
         if not np.isfinite(z).all():
-            raise InputError(
+            raise refused(
+                "z",
+                "finite values",
+                "NaN or infinity",
                 "z must be a finite theta_hat; got NaN or infinity",
-                argument="z",
-                expected="finite values",
-                got="NaN or infinity",
             )
         model = self.arm.model
         body = model.frames[self.arm.frame_index(None)].parentJoint - 1  # joint 0: the world
@@ -233,12 +232,12 @@ def _adaptation_gain(Gamma: ArrayLike, p: int) -> Array:
     if value.ndim == 0:
         value = np.full(p, float(value))
     if value.shape not in ((p,), (p, p)) or not np.isfinite(value).all():
-        raise InputError(
+        raise refused(
+            "Gamma",
+            f"scalar, ({p},) or ({p}, {p})",
+            f"shape {value.shape}",
             f"Gamma must be a finite scalar, shape ({p},) or ({p}, {p}); got shape {value.shape}"
             f"{'' if np.isfinite(value).all() else ' with NaN or infinity'}",
-            argument="Gamma",
-            expected=f"scalar, ({p},) or ({p}, {p})",
-            got=f"shape {value.shape}",
         )
     if value.ndim == 1:
         definite = bool((value > 0).all())
@@ -246,12 +245,12 @@ def _adaptation_gain(Gamma: ArrayLike, p: int) -> Array:
         symmetric = np.allclose(value, value.T, rtol=1e-12, atol=1e-12 * np.abs(value).max())
         definite = symmetric and bool((np.linalg.eigvalsh(value) > 0).all())
     if not definite:
-        raise InputError(
+        raise refused(
+            "Gamma",
+            "positive definite",
+            "not positive definite",
             "Gamma must be positive definite (a scalar > 0, entries > 0, or a symmetric "
             "matrix with eigenvalues > 0): the adaptation would diverge otherwise",
-            argument="Gamma",
-            expected="positive definite",
-            got="not positive definite",
         )
     return value
 

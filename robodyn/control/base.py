@@ -26,6 +26,7 @@ from robodyn.checks import (
     check_scalar,
     check_time,
     checked_vector,
+    refused,
     takes_arguments,
 )
 from robodyn.errors import InputError
@@ -147,40 +148,40 @@ def controller_layout(controller: Any) -> Layout:
     size = controller.state_size
     integer = isinstance(size, (int, np.integer)) and not isinstance(size, (bool, np.bool_))
     if not (integer and 0 <= size <= 10**6):  # a float (even 2.0) is no size: np.zeros needs int
-        raise InputError(
+        raise refused(
+            "state_size",
+            "int in [0, 1000000]",
+            repr(size)[:40],
             f"{kind}.state_size must be an integer in [0, 1000000], got {size!r:.40}",
-            argument="state_size",
-            expected="int in [0, 1000000]",
-            got=repr(size)[:40],
         )
     uses_s = check_bool(controller.uses_actuator_state, f"{kind}.uses_actuator_state")
     period = controller.period
     period = None if period is None else check_time(period, f"{kind}.period")
     names = controller.state_names
     if not isinstance(names, (list, tuple)) or not all(isinstance(x, str) and x for x in names):
-        raise InputError(
+        raise refused(
+            "state_names",
+            f"list of {size} str",
+            repr(names)[:60],
             f"{kind}.state_names must be a list of {size} non-empty str, got {names!r:.60}",
-            argument="state_names",
-            expected=f"list of {size} str",
-            got=repr(names)[:60],
         )
     names = list(names) or [f"z{i}" for i in range(size)]
     if len(names) != size or len(set(names)) != size:
-        raise InputError(
+        raise refused(
+            "state_names",
+            f"{size} distinct names",
+            repr(names)[:80],
             f"{kind}.state_names has {len(names)} names for state_size = {size}; expected "
             f"{size} distinct names, one per entry of its state, got {names!r:.80}",
-            argument="state_names",
-            expected=f"{size} distinct names",
-            got=repr(names)[:80],
         )
     cls = type(controller)
     if cls.output is Controller.output and cls.__call__ is Controller.__call__:
-        raise InputError(
+        raise refused(
+            "controller",
+            "output() defined",
+            f"{kind} without output()",
             f"{kind} defines no output(self, t, q, qd, z, **kwargs): a Controller needs one "
             "(or, without state, __call__(self, t, q, qd))",
-            argument="controller",
-            expected="output() defined",
-            got=f"{kind} without output()",
         )
     keywords = {"s": None} if uses_s else {}
     methods = [("initial_state", 2, {}), ("output", 4, keywords)]
@@ -190,11 +191,11 @@ def controller_layout(controller: Any) -> Layout:
         if (size or method == "output") and not takes_arguments(
             getattr(controller, method), count, **extra
         ):
-            raise InputError(
+            raise refused(
+                "controller",
+                f"{method}({arguments})",
+                f"{kind}.{method} of another signature",
                 f"{kind}.{method} must take ({arguments}); its signature does not",
-                argument="controller",
-                expected=f"{method}({arguments})",
-                got=f"{kind}.{method} of another signature",
             )
     return Layout(size, names, period, uses_s, rows)
 
@@ -214,13 +215,13 @@ def checked_protocol(controller: Any, t: Any, q: Any, qd: Any, z: Any = None) ->
     arm = getattr(controller, "arm", None)
     n = getattr(arm, "n", None)
     if n is not None and (q.shape[-1:] != (n,) or qd.shape != q.shape or q.ndim > 2):
-        raise InputError(
+        raise refused(
+            "q",
+            f"shape ({n},) or (B, {n})",
+            f"shapes {q.shape}, {qd.shape}",
             f"{type(controller).__name__} got q of shape {q.shape} and qd of shape {qd.shape}; "
             f"its arm {getattr(arm, 'name', '')} has {n} joints: one state ({n},) each, or "
             f"stacked (B, {n})",
-            argument="q",
-            expected=f"shape ({n},) or (B, {n})",
-            got=f"shapes {q.shape}, {qd.shape}",
         )
     if z is None:
         return _EMPTY
@@ -250,26 +251,26 @@ def gain(value: ArrayLike, name: str, n: int | None) -> Array:
         gain = np.full(n, gain[0])
     per_run = gain.ndim == 2 and n is not None and gain.shape[1] == n  # (B, n): one row per run
     if not per_run and (gain.ndim != 1 or (n is not None and gain.shape != (n,))):
-        raise InputError(
+        raise refused(
+            name,
+            f"scalar, ({n},) or (B, {n})",
+            f"shape {gain.shape}",
             f"{name} must be a finite scalar, shape ({n},), or (B, {n}) for per-run gains of "
             f"simulate_batch; got shape {gain.shape}",
-            argument=name,
-            expected=f"scalar, ({n},) or (B, {n})",
-            got=f"shape {gain.shape}",
         )
     if not np.isfinite(gain).all():
-        raise InputError(
+        raise refused(
+            name,
+            "finite values",
+            str(gain.tolist())[:80],
             f"{name} must be finite; got {gain.tolist()!s:.80} (NaN or infinity)",
-            argument=name,
-            expected="finite values",
-            got=str(gain.tolist())[:80],
         )
     if (gain < 0).any():
-        raise InputError(
+        raise refused(
+            name,
+            ">= 0",
+            str(gain.tolist()),
             f"{name} must be >= 0 (a negative gain destabilizes), got {gain.tolist()}",
-            argument=name,
-            expected=">= 0",
-            got=str(gain.tolist()),
         )
     return gain
 
@@ -281,11 +282,11 @@ def probe_reference(reference: Any, size: int | None, pose: bool = False) -> tup
     except (TypeError, ValueError) as err:
         values = ()
         if isinstance(err, ValueError) and not isinstance(err, InputError):
-            raise InputError(
+            raise refused(
+                "reference",
+                "(q_d, qd_d, qdd_d)",
+                type(err).__name__,
                 f"reference(0) failed: {err}",
-                argument="reference",
-                expected="(q_d, qd_d, qdd_d)",
-                got=type(err).__name__,
             ) from err
     shapes = [np.shape(v) for v in values] if len(values) == 3 else []
     first_ok = bool(shapes) and (
@@ -294,12 +295,12 @@ def probe_reference(reference: Any, size: int | None, pose: bool = False) -> tup
         else len(shapes[0]) == 1 and shapes[0][0] == (size or shapes[0][0])
     )
     if not first_ok:
-        raise InputError(
+        raise refused(
+            "reference",
+            "r(t) -> three arrays",
+            repr(values)[:80],
             "a reference must be a callable r(t) -> (q_d, qd_d, qdd_d) of arrays of shape "
             f"({size if size is not None else 'n'},) (or a set point); r(0) gave {values!r:.80}",
-            argument="reference",
-            expected="r(t) -> three arrays",
-            got=repr(values)[:80],
         )
     return values
 
@@ -310,11 +311,11 @@ def as_reference(target: Any, n: int | None) -> Reference:
         return target  # type: ignore[no-any-return]
     reference = Hold(target)
     if n is not None and reference.q.shape != (n,):
-        raise InputError(
+        raise refused(
+            "q_ref",
+            f"shape ({n},)",
+            f"shape {reference.q.shape}",
             f"q_ref has shape {reference.q.shape}, expected ({n},)",
-            argument="q_ref",
-            expected=f"shape ({n},)",
-            got=f"shape {reference.q.shape}",
         )
     return reference
 
@@ -324,11 +325,11 @@ def checked_state(x: Any, size: int, name: str, which: str = "q") -> Array:
     InputError."""
     value = as_float_array(x, which)
     if value.shape[-1:] != (size,) or value.ndim > 2:  # one state, or stacked (B, n)
-        raise InputError(
+        raise refused(
+            which,
+            f"shape ({size},)",
+            f"shape {value.shape}",
             f"{name} got {which} of shape {value.shape}; it was built for {size} joints",
-            argument=which,
-            expected=f"shape ({size},)",
-            got=f"shape {value.shape}",
         )
     return value
 
@@ -352,11 +353,11 @@ def joint_states(controller: Any, q: Any, qd: Any, size: int) -> tuple[Array, Ar
     name = type(controller).__name__
     q, qd = checked_state(q, size, name), checked_state(qd, size, name, "qd")
     if q.shape != qd.shape:
-        raise InputError(
+        raise refused(
+            "qd",
+            f"shape {q.shape}",
+            f"shape {qd.shape}",
             f"{name} got q of shape {q.shape} and qd of shape {qd.shape}; they must match",
-            argument="qd",
-            expected=f"shape {q.shape}",
-            got=f"shape {qd.shape}",
         )
     return q, qd
 
@@ -372,20 +373,20 @@ def checked_memory(controller: Any, z: Any, q: Array) -> Array:
     if not (isinstance(z, np.ndarray) and z.dtype == np.float64 and z.shape == shape):
         z = as_float_array(z, "z")
         if z.shape != shape:
-            raise InputError(
+            raise refused(
+                "z",
+                f"shape {shape}",
+                f"shape {z.shape}",
                 f"{type(controller).__name__} got z of shape {z.shape} with q of shape "
                 f"{q.shape}; expected {shape} (its state_size = {controller.state_size} per "
                 "state)",
-                argument="z",
-                expected=f"shape {shape}",
-                got=f"shape {z.shape}",
             )
     if not (all_finite(z) if z.ndim == 1 else np.isfinite(z).all()):
-        raise InputError(
+        raise refused(
+            "z",
+            "finite values",
+            "NaN or infinity",
             f"{type(controller).__name__} got z with NaN or infinity; expected finite values",
-            argument="z",
-            expected="finite values",
-            got="NaN or infinity",
         )
     return z  # type: ignore[no-any-return]
 
@@ -393,10 +394,10 @@ def checked_memory(controller: Any, z: Any, q: Array) -> Array:
 def finite_states_error(controller: Any, q: Any, qd: Any) -> InputError:
     """The error for a controller given NaN or infinity in q or qd."""
     which = "q" if not np.isfinite(q).all() else "qd"
-    return InputError(
+    return refused(
+        which,
+        "finite values",
+        "NaN or infinity",
         f"{type(controller).__name__} got {which} with NaN or infinity; expected finite "
         "joint states",
-        argument=which,
-        expected="finite values",
-        got="NaN or infinity",
     )

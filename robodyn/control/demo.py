@@ -6,14 +6,13 @@ from typing import Any
 
 import numpy as np
 
-from robodyn.checks import check_arm, check_time
+from robodyn.checks import check_arm, check_time, refused
 from robodyn.control.adaptive import SlotineLi
 from robodyn.control.base import Array, check_period
 from robodyn.control.joint import PD, ComputedTorque, PDGravity
 from robodyn.control.passivity import PassivityBased
 from robodyn.control.robust import Robust
 from robodyn.control.task import TaskSpaceComputedTorque
-from robodyn.errors import InputError
 from robodyn.trajectory import Reference, quintic
 
 #: The controllers of ``robodyn simulate --controller``.
@@ -51,11 +50,11 @@ def demo_controller(
     """
     check_arm(arm, "demo_controller", plants=True)
     if not isinstance(kind, str) or kind not in CONTROLLERS:
-        raise InputError(
+        raise refused(
+            "controller",
+            " | ".join(CONTROLLERS),
+            repr(kind)[:40],
             f"controller {kind!r:.40} is unknown; valid: {', '.join(CONTROLLERS)}",
-            argument="controller",
-            expected=" | ".join(CONTROLLERS),
-            got=repr(kind)[:40],
         )
     q0, q1 = arm.joints.vector(q0, "q0"), arm.joints.vector(q1, "q1")
     duration = check_time(duration, "duration")

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import all_finite, check_arm
+from robodyn.checks import all_finite, check_arm, refused
 from robodyn.control.base import (
     Array,
     Controller,
@@ -29,7 +29,6 @@ from robodyn.control.base import (
     gain,
     joint_states,
 )
-from robodyn.errors import InputError
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -106,10 +105,10 @@ class ComputedTorque(Controller):
             command = qdd_d + self.Kv * (qd_d - qd) + self.Kp * (q_d - q)
         except (TypeError, ValueError, OverflowError) as err:
             joint_states(self, q, qd, self.arm.n)  # names a bad q or qd
-            raise InputError(
+            raise refused(
+                "q",
+                "finite joint states",
+                type(err).__name__,
                 f"ComputedTorque cannot form its command from q and qd: {err}",
-                argument="q",
-                expected="finite joint states",
-                got=type(err).__name__,
             ) from err
         return self.arm.inverse_dynamics(q, qd, command)

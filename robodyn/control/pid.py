@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import all_finite, check_arm
+from robodyn.checks import all_finite, check_arm, refused
 from robodyn.control.base import (
     Array,
     Controller,
@@ -18,7 +18,6 @@ from robodyn.control.base import (
     gain,
     joint_states,
 )
-from robodyn.errors import InputError
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -72,11 +71,11 @@ class PID(Controller):
         if integral_limit is not None:
             self.limit = gain(integral_limit, "integral_limit", n)
             if not (self.limit > 0).all():
-                raise InputError(
+                raise refused(
+                    "integral_limit",
+                    "> 0 or None",
+                    str(self.limit.tolist()),
                     f"integral_limit must be > 0 (None: no limit), got {self.limit.tolist()}",
-                    argument="integral_limit",
-                    expected="> 0 or None",
-                    got=str(self.limit.tolist()),
                 )
         self.period = check_period(period)
         self.state_size = n

@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import as_float_array, check_arm, check_callable, check_scalar
+from robodyn.checks import as_float_array, check_arm, check_callable, check_scalar, refused
 from robodyn.control.base import Array, checked_memory, checked_protocol
 from robodyn.control.sliding import (
     SlidingLaw,
@@ -163,12 +163,12 @@ class Robust(SlidingLaw):
         try:
             return check_scalar(value, "bound(t, q, qd)", minimum=0.0, what="bound rho [N m]")
         except InputError as err:
-            raise InputError(
+            raise refused(
+                "bound",
+                "finite number >= 0",
+                repr(value)[:40],
                 f"the bound function gave {value!r:.40} at t = {t:g}; expected a finite "
                 "number >= 0 (rho [N m])",
-                argument="bound",
-                expected="finite number >= 0",
-                got=repr(value)[:40],
             ) from err
 
     def __call__(self, t: float, q: Array, qd: Array) -> Array:
@@ -227,21 +227,21 @@ class Robust(SlidingLaw):
 
         if self.rho is not None:
             if rho is not None:
-                raise InputError(
+                raise refused(
+                    "rho",
+                    "None",
+                    repr(rho)[:20],
                     f"rho = {rho!r:.20} given, but this controller's bound is the number "
                     f"{self.rho:g}; pass rho only for a function bound",
-                    argument="rho",
-                    expected="None",
-                    got=repr(rho)[:20],
                 )
             rho = self.rho
         elif rho is None:
-            raise InputError(
+            raise refused(
+                "rho",
+                "number >= 0",
+                "None",
                 "the controller's bound is a function of the state: pass rho=, its largest "
                 "value along the runs the ultimate bound is for",
-                argument="rho",
-                expected="number >= 0",
-                got="None",
             )
         rho = check_scalar(rho, "rho", minimum=0.0, what="bound rho [N m]")
         target = self.arm if plant is None else plant
@@ -275,12 +275,12 @@ class Robust(SlidingLaw):
         t, q, qd = (np.asarray(getattr(trajectory, k, None)) for k in ("t", "q", "qd"))
         n = self.arm.n
         if q.ndim != 2 or q.shape[1:] != (n,) or qd.shape != q.shape or t.shape != q.shape[:1]:
-            raise InputError(
+            raise refused(
+                "trajectory",
+                f"Trajectory of {n} joints",
+                f"q of shape {q.shape}",
                 f"trajectory must be an rd.Trajectory of {n} joints (t (N,), q and qd (N, "
                 f"{n})), got {type(trajectory).__name__} with q of shape {q.shape}",
-                argument="trajectory",
-                expected=f"Trajectory of {n} joints",
-                got=f"q of shape {q.shape}",
             )
         delta = theta - self.theta_0
         mismatch, rho = np.empty(len(t)), np.empty(len(t))
@@ -341,12 +341,12 @@ class Robust(SlidingLaw):
         check_arm(nominal, "Robust.bound_from", plants=True)
         check_arm(true, "Robust.bound_from", plants=True)
         if nominal.n != true.n:
-            raise InputError(
+            raise refused(
+                "true",
+                f"{nominal.n} joints",
+                f"{true.n} joints",
                 f"nominal has {nominal.n} joints and true has {true.n}; expected the same arm "
                 "with other parameters",
-                argument="true",
-                expected=f"{nominal.n} joints",
-                got=f"{true.n} joints",
             )
         speed = check_scalar(speed, "speed", minimum=0.0, what="speed [rad/s]")
         acceleration = check_scalar(
@@ -366,12 +366,12 @@ class Robust(SlidingLaw):
         shape = self.theta_0.shape
         value = as_float_array(parameters, "parameters")
         if value.shape != shape or not np.isfinite(value).all():
-            raise InputError(
+            raise refused(
+                "parameters",
+                f"finite, shape {shape}",
+                f"shape {value.shape}",
                 f"{name} must be finite numbers of shape {shape} (the layout of "
                 f"{self.arm.name}'s parameters()), got {type(parameters).__name__} of shape "
                 f"{value.shape}",
-                argument="parameters",
-                expected=f"finite, shape {shape}",
-                got=f"shape {value.shape}",
             )
         return value

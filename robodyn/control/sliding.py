@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import all_finite, as_float_array, check_arm, checked_vector
+from robodyn.checks import all_finite, as_float_array, check_arm, checked_vector, refused
 from robodyn.control.base import (
     Array,
     Controller,
@@ -64,12 +64,12 @@ def positive_gain(value: ArrayLike, name: str, n: int) -> Array:
     """
     checked = gain(value, name, n)
     if checked.shape != (n,) or not (checked > 0).all():
-        raise InputError(
+        raise refused(
+            name,
+            f"> 0, scalar or ({n},)",
+            str(checked.tolist())[:80],
             f"{name} must be > 0 per joint (scalar or shape ({n},)) for the ultimate bound, "
             f"got {checked.tolist()}",
-            argument=name,
-            expected=f"> 0, scalar or ({n},)",
-            got=str(checked.tolist())[:80],
         )
     return checked
 
@@ -108,24 +108,24 @@ def stacked_states(controller: Any, q: Any, qd: Any) -> tuple[Array, Array]:
     q, qd = joint_states(controller, q, qd, controller.arm.n)
     name = type(controller).__name__
     if q.ndim == 2 and not len(q):
-        raise InputError(
+        raise refused(
+            "q",
+            f"B >= 1 rows of {controller.arm.n}",
+            f"shape {q.shape}",
             f"{name} got stacked states with no rows, q of shape {q.shape}; expected one "
             f"state ({controller.arm.n},) or B >= 1 rows (B, {controller.arm.n})",
-            argument="q",
-            expected=f"B >= 1 rows of {controller.arm.n}",
-            got=f"shape {q.shape}",
         )
     for which in ("Lambda", "Kd"):
         value = getattr(controller, which)
         if value.ndim == 2 and (q.ndim != 2 or len(q) != len(value)):
-            raise InputError(
+            raise refused(
+                which,
+                f"q of shape ({len(value)}, {controller.arm.n})",
+                f"q of shape {q.shape}",
                 f"{name}'s {which} has shape {value.shape}: per-run gains, one row per run of "
                 f"rd.simulate_batch ({len(value)} runs), but q has shape {q.shape}; give "
                 f"{len(value)} stacked states, or a gain of shape ({controller.arm.n},) (a gain "
                 "matrix is not supported: give its diagonal)",
-                argument=which,
-                expected=f"q of shape ({len(value)}, {controller.arm.n})",
-                got=f"q of shape {q.shape}",
             )
     return q, qd
 
@@ -145,12 +145,12 @@ def reference_at(controller: Any, t: float) -> tuple[Array, Array, Array]:
                 return values
     shapes = [np.shape(v) for v in values] if isinstance(values, (tuple, list)) else []
     if len(shapes) != 3 or any(shape != (n,) for shape in shapes):
-        raise InputError(
+        raise refused(
+            "reference",
+            f"three vectors of shape ({n},)",
+            f"shapes {shapes}" if shapes else type(values).__name__,
             f"{type(controller).__name__}'s reference({_time(t)}) gave {values!r:.80}; expected "
             f"(q_d, qd_d, qdd_d), three vectors of shape ({n},)",
-            argument="reference",
-            expected=f"three vectors of shape ({n},)",
-            got=f"shapes {shapes}" if shapes else type(values).__name__,
         )
     q_d, qd_d, qdd_d = (as_float_array(v, "reference") for v in values)
     return q_d, qd_d, qdd_d
@@ -163,12 +163,12 @@ def nonfinite_error(controller: Any, t: float, q: Array, qd: Array, desired: Any
         return finite_states_error(controller, q, qd)
     given = dict(zip(("q_d", "qd_d", "qdd_d"), desired))
     which = next((k for k, v in given.items() if not np.isfinite(v).all()), "qdd_d")
-    return InputError(
+    return refused(
+        "reference",
+        "finite values",
+        f"{which} = {np.array2string(given[which], precision=4)}"[:80],
         f"{type(controller).__name__}'s reference({_time(t)}) gave {which} with NaN or "
         "infinity; expected finite values",
-        argument="reference",
-        expected="finite values",
-        got=f"{which} = {np.array2string(given[which], precision=4)}"[:80],
     )
 
 
@@ -189,12 +189,12 @@ def finite_result(controller: Any, t: float, value: Any, what: str) -> Array:
     """
     result: Array = np.asarray(value, dtype=np.float64)
     if not (all_finite(result) if result.ndim == 1 else bool(np.isfinite(result).all())):
-        raise InputError(
+        raise refused(
+            "controller",
+            f"a finite {what}",
+            "NaN or infinity",
             f"{type(controller).__name__}'s {what} at t = {_time(t)} overflowed to NaN or "
             "infinity from finite inputs: its gains, the state or the estimate are too large",
-            argument="controller",
-            expected=f"a finite {what}",
-            got="NaN or infinity",
         )
     return result
 

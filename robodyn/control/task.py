@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from robodyn.checks import as_float_array, check_arm, check_scalar, rigid_transform
+from robodyn.checks import as_float_array, check_arm, check_scalar, refused, rigid_transform
 from robodyn.control.base import (
     Array,
     Controller,
@@ -53,14 +53,14 @@ class _TaskTarget:
             first = probe_reference(self.reference, self.m)
         self.pose = np.shape(first[0]) == (4, 4)
         if not self.pose and (any(r >= 3 for r in self.rows) or np.shape(first[0]) != (self.m,)):
-            raise InputError(
+            raise refused(
+                "reference",
+                f"pose reference or shape ({self.m},)",
+                f"shape {np.shape(first[0])}",
                 f"the task reference gives shape {np.shape(first[0])}; axes "
                 f"{[kinematics.AXES[r] for r in self.rows]} need a pose reference "
                 "(rd.trajectory.pose_quintic, or a 4 x 4 pose) or, for translations only, a "
                 f"reference of shape ({self.m},)",
-                argument="reference",
-                expected=f"pose reference or shape ({self.m},)",
-                got=f"shape {np.shape(first[0])}",
             )
 
     def error(self, t: float, T: Array) -> tuple[Array, Array, Array]:

@@ -14,7 +14,14 @@ from typing import Any
 import numpy as np
 
 from robodyn.actuators.base import Inversion, checked_inversion
-from robodyn.checks import as_float_array, check_scalar, checked_vector, vector_check
+from robodyn.checks import (
+    as_float_array,
+    check_instance,
+    check_scalar,
+    checked_vector,
+    refused,
+    vector_check,
+)
 from robodyn.control.base import Array, Controller, checked_protocol, controller_layout
 from robodyn.errors import InputError, SimulationError
 
@@ -52,19 +59,14 @@ class Voltage(Controller):
     def __init__(self, plant: Any, torque_controller: Any) -> None:
         from robodyn.actuators import Plant
 
-        if not isinstance(plant, Plant):
-            raise InputError(
-                f"{type(self).__name__} needs a plant (rd.actuated), got {type(plant).__name__}",
-                argument="plant",
-                expected="rd.actuators.Plant",
-                got=type(plant).__name__,
-            )
+        needs = f"{type(self).__name__} needs a plant (rd.actuated)"
+        check_instance(plant, Plant, "plant", "rd.actuators.Plant", needs=needs)
         if not callable(torque_controller):
-            raise InputError(
+            raise refused(
+                "torque_controller",
+                "callable",
+                type(torque_controller).__name__,
                 "torque_controller must be a callable (t, q, qd) -> tau",
-                argument="torque_controller",
-                expected="callable",
-                got=type(torque_controller).__name__,
             )
         inversions = [checked_inversion(a) if a else _BARE for a in plant.actuators]
         bad = [
@@ -73,13 +75,13 @@ class Voltage(Controller):
             if inversion is None
         ]
         if bad:
-            raise InputError(
+            raise refused(
+                "plant",
+                "actuators whose inversion() is not None, or bare joints",
+                ", ".join(bad),
                 f"{type(self).__name__} needs actuators that can be inverted (a torque from "
                 f"the input); the actuators of joints {', '.join(bad)} have no inversion "
                 "(command them with a controller of your own)",
-                argument="plant",
-                expected="actuators whose inversion() is not None, or bare joints",
-                got=", ".join(bad),
             )
         self.plant, self.torque_controller = plant, torque_controller
         self.inversions: list[Inversion] = [i for i in inversions if i is not None]
@@ -241,13 +243,13 @@ class CurrentLoop(Controller):
     ) -> None:
         self.voltage = voltage = Voltage(plant, torque_controller)
         if voltage.state_size and voltage.period is not None:
-            raise InputError(
+            raise refused(
+                "torque_controller",
+                "a law without memory or a continuous one",
+                f"period = {voltage.period:g}",
                 f"{type(self).__name__} is continuous; the torque law "
                 f"{type(torque_controller).__name__} has memory sampled at period = "
                 f"{voltage.period:g} s (give it period=None, or use Voltage for a digital law)",
-                argument="torque_controller",
-                expected="a law without memory or a continuous one",
-                got=f"period = {voltage.period:g}",
             )
         self._memory = voltage.state_size  # the law's state, first in z
         self.plant, self.torque_controller = plant, torque_controller
@@ -331,11 +333,11 @@ class CurrentLoop(Controller):
         voltage is at its limit and the error pushes it further (anti-windup)."""
         s = kwargs.get("s")
         if s is None:
-            raise InputError(
+            raise refused(
+                "s",
+                f"shape ({self.plant.k},)",
+                "None",
                 f"{type(self).__name__}.derivative needs s=, the plant's actuator states",
-                argument="s",
-                expected=f"shape ({self.plant.k},)",
-                got="None",
             )
         if not self.state_size:
             return checked_protocol(self, t, q, qd, z)
