@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 from typing import TYPE_CHECKING
 
-from robodyn.errors import InputError
+from robodyn.checks import refused, shown
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -40,12 +40,12 @@ def frame_id(arm: Manipulator, frame: str | None) -> int:
     names = frame_names(arm)
     close = difflib.get_close_matches(str(frame), names, n=3, cutoff=0.5)
     hint = f"did you mean {', '.join(map(repr, close))}? " if close else ""
-    raise InputError(
+    raise refused(
+        "frame",
+        "a name of arm.frames, or None",
+        shown(frame),
         f"{arm.name} has no frame {frame!r}: {hint}arm.frames lists its {len(names)} frames "
         f"(frame=None is the tool, {names[-1]!r})",
-        argument="frame",
-        expected="a name of arm.frames, or None",
-        got=repr(frame)[:60],
     )
 
 
@@ -58,10 +58,10 @@ def require_moving_frame(arm: Manipulator, fid: int, what: str) -> None:
     """
     if arm.model.frames[fid].parentJoint == 0:
         name, tool = frame_name(arm, fid), frame_name(arm, arm.model.nframes - 1)
-        raise InputError(
+        raise refused(
+            "frame",
+            "a frame moved by the joints",
+            repr(name),
             f"frame {name!r} of {arm.name} moves with no joint (it is fixed to the base): {what} "
             f"needs a frame that the joints move, e.g. the tool {tool!r}",
-            argument="frame",
-            expected="a frame moved by the joints",
-            got=repr(name),
         )

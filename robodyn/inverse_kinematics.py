@@ -23,10 +23,11 @@ from robodyn.checks import (
     check_int,
     check_scalar,
     checked_vector,
+    refused,
     require_joints,
     rigid_transform,
 )
-from robodyn.errors import InputError, InverseKinematicsError
+from robodyn.errors import InverseKinematicsError
 from robodyn.frames import frame_id, frame_name, require_moving_frame
 
 if TYPE_CHECKING:
@@ -96,11 +97,11 @@ def inverse_kinematics(
         start = problem.middle if q0 is None else problem.project(arm.joints.vector(q0, "q0"))
         return _attempts(problem, goal, start)
     if not goals:
-        raise InputError(
+        raise refused(
+            "target",
+            "N >= 1 rows",
+            f"shape {value.shape}",
             "target holds no row; stacked targets are (N, 4, 4) or (N, 3) with N >= 1",
-            argument="target",
-            expected="N >= 1 rows",
-            got=f"shape {value.shape}",
         )
     seeds = _seeds(arm, q0, len(goals), follow, problem.middle)
     out = np.empty((len(goals), arm.n))
@@ -132,12 +133,12 @@ def _seeds(arm: Manipulator, q0: ArrayLike | None, N: int, follow: bool, middle:
     if seeds.ndim == 2 and not follow:
         return arm.joints.rows(seeds, "q0", N)
     if seeds.ndim == 2:
-        raise InputError(
+        raise refused(
+            "q0",
+            f"shape ({arm.n},)",
+            f"shape {seeds.shape}",
             "follow=True seeds each row with the previous answer: give one seed q0 of shape "
             f"({arm.n},) for the first row, not {seeds.shape}",
-            argument="q0",
-            expected=f"shape ({arm.n},)",
-            got=f"shape {seeds.shape}",
         )
     return np.tile(arm.joints.vector(seeds, "q0"), (N, 1))
 
@@ -196,12 +197,12 @@ def _target(target: ArrayLike, name: str = "target") -> pin.SE3 | Vector:
         return pin.SE3(rigid_transform(value, name))
     if value.shape == (3,):
         return checked_vector(value, name, 3)
-    raise InputError(
+    raise refused(
+        "target",
+        "(4, 4) rigid transform, (3,) position, (N, 4, 4) or (N, 3)",
+        f"shape {value.shape}",
         f"{name} has shape {value.shape}, expected a 4 x 4 pose T_wf (world <- frame, shape "
         "(4, 4)) or a position of shape (3,) [m], or a stack of them, (N, 4, 4) or (N, 3)",
-        argument="target",
-        expected="(4, 4) rigid transform, (3,) position, (N, 4, 4) or (N, 3)",
-        got=f"shape {value.shape}",
     )
 
 

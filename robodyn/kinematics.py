@@ -24,8 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import require_joints
-from robodyn.errors import InputError
+from robodyn.checks import refused, require_joints, shown
 from robodyn.frames import frame_id as frame_id
 from robodyn.frames import frame_name as frame_name
 from robodyn.frames import frame_names as frame_names
@@ -65,19 +64,19 @@ def axis_indices(arm: Manipulator, axes: Any, frame: str | None) -> list[int]:
         return default_axes(arm, frame)
     names = [axes] if isinstance(axes, str) else axes
     if not isinstance(names, (list, tuple)) or not names:
-        raise InputError(
+        raise refused(
+            "axes",
+            f"names from {AXES}",
+            shown(axes),
             f"axes must be a list of names from {', '.join(AXES)}, got {axes!r:.60}",
-            argument="axes",
-            expected=f"names from {AXES}",
-            got=repr(axes)[:60],
         )
     bad = [a for a in names if a not in AXES]
     if bad or len(set(names)) != len(names):
-        raise InputError(
+        raise refused(
+            "axes",
+            f"distinct names from {AXES}",
+            shown(list(names)),
             f"axes {list(names)!r} must be distinct names from {', '.join(AXES)}",
-            argument="axes",
-            expected=f"distinct names from {AXES}",
-            got=repr(list(names))[:60],
         )
     return sorted(AXES.index(a) for a in names)
 
@@ -103,12 +102,12 @@ def default_axes(arm: Manipulator, frame: str | None) -> list[int]:
     moving = [i for i in range(6) if reach[i] > 1e-9 * max(1.0, reach.max())]
     if not any(i < 3 for i in moving):
         turns = [AXES[i] for i in moving]
-        raise InputError(
+        raise refused(
+            "axes",
+            f"axes among {turns}",
+            "None",
             f"frame {frame_name(arm, fid)!r} of {arm.name} never translates (its origin stays on "
             f"the joint axes), so it has no default task axes: pass axes={turns!r}",
-            argument="axes",
-            expected=f"axes among {turns}",
-            got="None",
         )
     return [i for i in moving if i < 3]
 

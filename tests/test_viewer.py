@@ -497,5 +497,5 @@ def test_draw_path_refuses_points_beyond_the_input_bound(elbow_motion, points):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no overflow to infinity in the page
         viewer.draw_path([[0.0, 0.0, 0.0], [bound, 0.0, 0.0]])
-    with pytest.raises(rd.InputError, match="magnitude <="):
+    with pytest.raises(rd.InputError, match="beyond"):
         viewer.draw_path([[0.0, 0.0, 0.0], [2 * bound, 0.0, 0.0]])

@@ -27,14 +27,16 @@ from numpy.typing import ArrayLike
 
 from robodyn.checks import (
     MAX_INPUT,
-    as_float_array,
     check_arm,
+    check_block,
     check_bool,
     check_path,
     check_scalar,
+    refused,
+    shape_refused,
 )
 from robodyn.cpp_messages import captured_stderr, parser_reason, without_source_paths
-from robodyn.errors import InputError, RobodynError
+from robodyn.errors import RobodynError
 from robodyn.viz.page import write_page
 from robodyn.viz.scene import SceneWindow, import_meshcat
 from robodyn.viz.server import start_server, stop_server
@@ -197,25 +199,9 @@ class Viewer:
         """
         import meshcat.geometry as g
 
-        path = as_float_array(points, "points")
-        if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
-            raise InputError(
-                f"points must be of shape (N, 3), N >= 2; got shape {path.shape}",
-                argument="points",
-                expected="shape (N, 3), N >= 2",
-                got=f"shape {path.shape}",
-            )
-        inside = (np.abs(path) <= MAX_POSITION).all(axis=1)  # NaN is not
-        if not inside.all():
-            k = int(np.argmin(inside))
-            point = np.array2string(path[k], precision=4)
-            raise InputError(
-                f"points must be finite positions [m] of magnitude <= {MAX_POSITION:g}; point {k} "
-                f"is {point}",
-                argument="points",
-                expected=f"finite, |x| <= {MAX_POSITION:g}",
-                got=f"points[{k}] = {point}",
-            )
+        path = check_block(points, "points", 3, bound=MAX_POSITION)
+        if len(path) < 2:
+            raise shape_refused("points", "shape (N, 3), N >= 2", path.shape)
         if not isinstance(name, str) or not name or "/" in name:
             raise RobodynError(f"name must be a non-empty str without '/', got {name!r:.40}")
         if isinstance(color, bool) or not isinstance(color, int) or not 0 <= color <= 0xFFFFFF:
@@ -295,13 +281,8 @@ class Viewer:
         speed = check_scalar(speed, "speed", minimum=MIN_SPEED, maximum=MAX_SPEED)
         t = np.asarray(traj.t, dtype=float) - traj.t[0]
         if not np.isfinite(t).all():
-            raise InputError(
-                f"traj.t must hold finite times to play, got {traj.t[~np.isfinite(t)][0]!r} "
-                f"(from t = {traj.t[0]:g} s)",
-                argument="traj.t",
-                expected="finite times [s]",
-                got=repr(traj.t[~np.isfinite(t)][0]),
-            )
+            bad = repr(traj.t[~np.isfinite(t)][0])
+            raise refused("traj.t", "finite times [s] to play", bad)
         frames = t[-1] / speed * FPS
         if not frames <= MAX_FRAMES:
             needed = t[-1] * FPS / MAX_FRAMES  # finite: t[-1] is, and FPS / MAX_FRAMES < 1
@@ -310,12 +291,12 @@ class Viewer:
                 if needed <= MAX_SPEED
                 else f"even at speed {MAX_SPEED:g} it takes more: play a part of it"
             )
-            raise InputError(
+            raise refused(
+                "traj.t",
+                f"at most {MAX_FRAMES} frames: duration / speed <= {MAX_FRAMES / FPS:g} s",
+                f"{t[-1]:.6g} s at speed {speed:g}",
                 f"playing {t[-1]:.6g} s at speed {speed:g} takes {frames:.3g} frames at {FPS} "
                 f"fps; at most {MAX_FRAMES}: {advice}",
-                argument="traj.t",
-                expected=f"at most {MAX_FRAMES} frames: duration / speed <= {MAX_FRAMES / FPS:g} s",
-                got=f"{t[-1]:.6g} s at speed {speed:g}",
             )
         # frames every 1/FPS s of playback; the last one shows the end
         count = int(math.ceil(frames - 1e-9)) + 1 if len(t) > 1 else 1
