@@ -32,7 +32,7 @@ Samples = tuple[Array, Array, Array, Array]
 class Events(Protocol):
     """What splits steps at events (joint stops: :class:`robodyn.simulation.stops.Stops`)."""
 
-    def pending(self, after: Array, before: Array | None = None, h: float = 0.0) -> bool:
+    def pending(self, after: Array, before: Array, h: float) -> bool:
         """Whether the step h from ``before`` that ended at ``after`` needs :meth:`resolve`
         (a quick test: it may have passed an event inside the step)."""
         ...

@@ -20,13 +20,14 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from robodyn.errors import InputError, RobodynWarning
 from robodyn.simulation.contacts import impulse
+from robodyn.simulation.crossing import REACH, Crossing, entry, falsi
 from robodyn.simulation.limited import Limited
 
 Array = NDArray[np.float64]
@@ -40,24 +41,8 @@ MAX_EVENTS = 64
 _UNLOADED = 1e-9
 #: Relative position tolerance of a located impact.
 _TOLERANCE = 1e-12
-#: The most a cubic Hermite on [0, 1] strays beyond its end values, per unit of end slope
-#: (max of s (1 - s)^2 on [0, 1]).
-_REACH = 4.0 / 27.0
 #: Impulse passes of one impact with the restitution (as many again with none).
 _PASSES = 8
-
-
-class _Crossing(NamedTuple):
-    """Where a joint first passes a stop in a step: ``row``, ``joint``, ``sign`` (+1 its upper
-    stop, -1 its lower), ``s`` (the fraction of the step, the Hermite's root), and a bracket
-    [inside, outside] of fractions with the Hermite inside and beyond the stop."""
-
-    row: int
-    joint: int
-    sign: float
-    s: float
-    inside: float
-    outside: float
 
 
 class Stops:
@@ -85,31 +70,23 @@ class Stops:
         self._near_lower = self.lower + _slack(self.lower)
         self._near_upper = self.upper - _slack(self.upper)
 
-    def pending(self, after: Array, before: Array | None = None, h: float = 0.0) -> bool:
+    def pending(self, after: Array, before: Array, h: float) -> bool:
         """Whether the step h [s] from ``before`` to ``after`` needs :meth:`resolve`: a joint
         rests on a stop (it may leave it), or a free joint came near enough to one that its
         motion may have passed it (a quick test, in Python floats for one run: numpy on six
-        entries costs four times as much); without ``before``, only whether one ends beyond."""
+        entries costs four times as much)."""
         if self.limited.holding[0]:
             return True
-        if after.ndim == 2:
-            if before is None:
-                return bool(self.crossed(after).any())
-            n = self.n
-            q0, q1 = before[:, :n], after[:, :n]
-            reach = _REACH * h * (np.abs(before[:, n : 2 * n]) + np.abs(after[:, n : 2 * n]))
-            out = (np.maximum(q0, q1) + reach > self.upper) | (
-                np.minimum(q0, q1) - reach < self.lower
-            )
-            return bool(out.any())
         n = self.n
-        end = after[: 2 * n].tolist()
-        if before is None:
-            return any(not low <= end[j] <= high for j, low, high in self._bounded)
-        start = before[: 2 * n].tolist()
+        if after.ndim == 2:
+            q0, q1 = before[:, :n], after[:, :n]
+            far = REACH * h * (np.abs(before[:, n : 2 * n]) + np.abs(after[:, n : 2 * n]))
+            top, bottom = np.maximum(q0, q1) + far, np.minimum(q0, q1) - far
+            return bool(((top > self.upper) | (bottom < self.lower)).any())
+        start, end = before[: 2 * n].tolist(), after[: 2 * n].tolist()
         for j, low, high in self._bounded:
             a, b = start[j], end[j]
-            reach = _REACH * h * (abs(start[n + j]) + abs(end[n + j]))
+            reach = REACH * h * (abs(start[n + j]) + abs(end[n + j]))
             if (a if a > b else b) + reach > high or (b if a > b else a) - reach < low:
                 return True
         return False
@@ -280,7 +257,9 @@ class Stops:
         self.limited.sides_changed()
         return True
 
-    def _first_crossing(self, X0: Array, X1: Array, h: float, free: Array) -> _Crossing | None:
+    def _first_crossing(
+        self, X0: Array, X1: Array, h: float, free: NDArray[np.bool_]
+    ) -> Crossing | None:
         """The first joint free during the step (``free``, (B, n)) to pass a stop in the step h
         [s] from states X0 to X1 (B, S): where the cubic Hermite of its q (from both ends' q
         and qd) first enters the stop, beyond at the end or out and back within the step; None
@@ -288,22 +267,22 @@ class Stops:
         n, tol = self.n, _TOLERANCE
         q0, q1 = X0[:, :n], X1[:, :n]
         v0, v1 = X0[:, n : 2 * n] * h, X1[:, n : 2 * n] * h
-        reach = _REACH * (np.abs(v0) + np.abs(v1))  # how far the Hermite strays from its ends
-        best: _Crossing | None = None
+        reach = REACH * (np.abs(v0) + np.abs(v1))  # how far the Hermite strays from its ends
+        best: Crossing | None = None
         for sign, bound in ((1.0, self.upper), (-1.0, self.lower)):
             g0, g1 = sign * (q0 - bound), sign * (q1 - bound)  # > 0: beyond the stop
-            near = free & (np.maximum(g0, g1) + reach > 0.0)
+            near = (np.maximum(g0, g1) + reach > 0.0) & free
             for r, j in np.argwhere(near):
                 scale = tol * max(1.0, abs(float(bound[j])))
-                found = _entry(
+                found = entry(
                     float(g0[r, j]), float(g1[r, j]), sign * v0[r, j], sign * v1[r, j], scale
                 )
                 if found is not None and (best is None or found[0] < best.s):
-                    best = _Crossing(int(r), int(j), sign, *found)
+                    best = Crossing(int(r), int(j), sign, *found)
         return best
 
     def _refine(
-        self, t0: float, X0: Array, X1: Array, h: float, c: _Crossing, step: Step, one: bool
+        self, t0: float, X0: Array, X1: Array, h: float, c: Crossing, step: Step, one: bool
     ) -> float:
         """The fraction of the step h at which the integrator's own sub-step puts the joint of
         crossing c on its stop (regula falsi with the Illinois rule in the bracket the Hermite
@@ -319,24 +298,7 @@ class Stops:
         a, b, s = c.inside, c.outside, c.s
         fa = float(c.sign * (X0[row, joint] - bound)) if a == 0.0 else beyond(a)
         fb = float(c.sign * (X1[row, joint] - bound)) if b == 1.0 else beyond(b)
-        if fa == 0.0:
-            return a
-        if fa > 0.0 or fb <= 0.0:  # the sub-steps disagree with the Hermite: take its root
-            return s
-        for _ in range(8):
-            if not a < s < b:
-                s = 0.5 * (a + b)
-            fs = beyond(s)
-            if abs(fs) <= tol:
-                return s
-            if fs < 0.0:
-                a, fa = s, fs
-                fb *= 0.5
-            else:
-                b, fb = s, fs
-                fa *= 0.5
-            s = (a * fb - b * fa) / (fb - fa)
-        return s
+        return falsi(beyond, a, b, s, fa, fb, tol)
 
     def _impact(
         self,
@@ -438,25 +400,3 @@ def _event(
     function.joint = joint  # type: ignore[attr-defined]
     function.departure = departure  # type: ignore[attr-defined]
     return function
-
-
-def _entry(
-    g0: float, g1: float, m0: float, m1: float, tol: float
-) -> tuple[float, float, float] | None:
-    """(s, inside, outside) where the cubic Hermite g on [0, 1] with g(0) = g0, g(1) = g1,
-    g'(0) = m0, g'(1) = m1 first goes above 0 (by more than tol, or at all at the end), with
-    fractions before it (g <= 0) and after it (g > 0); None if it never does."""
-    c3 = 2.0 * g0 + m0 - 2.0 * g1 + m1
-    c2 = -3.0 * g0 - 2.0 * m0 + 3.0 * g1 - m1
-    if g1 <= 0.0 and max(g0, g1) + _REACH * (abs(m0) + abs(m1)) <= tol:
-        return None
-    roots = np.roots([c3, c2, m0, g0]) if c3 or c2 or m0 else np.zeros(0)
-    inner = sorted(z.real for z in roots if abs(z.imag) < 1e-9 and 0.0 < z.real < 1.0)
-    points = [0.0, *inner, 1.0]
-    for k in range(len(points) - 1):
-        lo, hi = points[k], points[k + 1]
-        mid = 0.5 * (lo + hi)
-        if ((c3 * mid + c2) * mid + m0) * mid + g0 > tol or (hi == 1.0 and g1 > 0.0):
-            inside = 0.0 if k == 0 else 0.5 * (points[k - 1] + lo)
-            return lo, inside, 1.0 if hi == 1.0 and g1 > 0.0 else mid
-    return None
