@@ -119,7 +119,11 @@ def test_bad_batch_arguments_are_input_errors(kwargs, match):
 def test_a_per_row_controller_failing_every_run_at_the_start_is_an_error():
     with pytest.raises(rd.SimulationError, match=r"controller returned shape \(3,\)"):
         rd.simulate_batch(
-            rd.arms.elbow(), np.zeros((3, 2)), np.zeros((3, 2)), 0.01, lambda t, q, qd: np.zeros(3)
+            rd.arms.elbow(),
+            np.zeros((3, 2)),
+            np.zeros((3, 2)),
+            0.01,
+            controller=lambda t, q, qd: np.zeros(3),
         )
 
 

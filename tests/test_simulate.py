@@ -332,6 +332,7 @@ class _Oscillator:
     """x = [q; qd] of a unit harmonic oscillator, qdd = -q + u: a system that is no arm."""
 
     name, n, state_size, input_size = "oscillator", 1, 2, 1
+    plant_size, rows, may_stop, actuated = 2, None, False, False
 
     def derivative(self, t, x, u):
         return np.array([x[1], -x[0] + u[0]])

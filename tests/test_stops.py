@@ -74,6 +74,7 @@ def test_a_batch_finds_the_passage_within_a_step_in_each_row():
     arm, limits = _cart(), rd.Limits(lower=[-INF], upper=[STOP], restitution=0.5)
     speeds = np.array([[SPEED], [9.0], [5.0]])
     push = lambda t, Q, QD: np.full((len(Q), 1), FORCE)  # noqa: E731
+    push.takes_rows = True  # it answers stacked rows (B, 1)
     batch = rd.simulate_batch(arm, np.zeros((3, 1)), speeds, 3e-3, 1e-3, push, limits=limits)
     for b in range(3):
         single = rd.simulate(arm, [0.0], speeds[b], 3e-3, 1e-3, _push, limits=limits)

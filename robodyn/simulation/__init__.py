@@ -5,4 +5,12 @@ from robodyn.simulation.results import BatchTrajectory, Trajectory
 from robodyn.simulation.simulate import simulate
 from robodyn.simulation.system import ArmSystem, DrivenSystem, System
 
-__all__ = ["ArmSystem", "BatchTrajectory", "DrivenSystem", "System", "Trajectory", "simulate", "simulate_batch"]
+__all__ = [
+    "ArmSystem",
+    "BatchTrajectory",
+    "DrivenSystem",
+    "System",
+    "Trajectory",
+    "simulate",
+    "simulate_batch",
+]

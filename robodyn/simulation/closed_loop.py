@@ -225,7 +225,8 @@ class _Wiring:
             def plain(t: float, x: Array) -> Array:
                 u = raw(t, x)[0]
                 try:
-                    return u_check(u, "controller output")
+                    checked: Array = u_check(u, "controller output")
+                    return checked
                 except InputError as err:
                     raise _bad_output(name, n, t, x, "", u, err, f"({m},)") from err
 
@@ -332,8 +333,8 @@ def _rows(
                 except RobodynError as err:
                     runs.fail(b, t, f"the controller refused the state: {err}")
         bad = ~np.isfinite(out).all(axis=1) & runs.alive
-        for b in np.flatnonzero(bad):
-            runs.fail(int(b), t, "the controller returned NaN or infinity")
+        for row in np.flatnonzero(bad):
+            runs.fail(int(row), t, "the controller returned NaN or infinity")
         return np.where(runs.alive[:, None], out, 0.0)
 
     return together
@@ -356,8 +357,8 @@ def _rows_update(wiring: _Wiring, one: Update, size: int, runs: Runs) -> Update:
                 Z = None
             if Z is not None:
                 good = np.isfinite(Z).all(axis=1)
-                for b in np.flatnonzero(~good & runs.alive):
-                    runs.fail(int(b), t, "the controller's update returned NaN or infinity")
+                for row in np.flatnonzero(~good & runs.alive):
+                    runs.fail(int(row), t, "the controller's update returned NaN or infinity")
                 live = runs.alive
                 out[live, -k:] = Z[live]
                 return _frozen(out)

@@ -124,7 +124,4 @@ class PlantDrive(Drive):
         times = [a.electrical_time_constant() for a in self._plant.actuators if a is not None]
         constants = [c for c in times if c is not None]
         shortest = f"{min(constants):.3g} s here" if constants else "no motor has inductance"
-        return (
-            f"; stiff electrics need dt well below L / R ({shortest}) or "
-            'method="Radau"'
-        )
+        return f'; stiff electrics need dt well below L / R ({shortest}) or method="Radau"'

@@ -260,7 +260,6 @@ class Trajectory:
         return np.array(rows).reshape(len(self.t), n)
 
 
-
 @dataclass
 class BatchTrajectory:
     """B simulated runs sampled at common times ``t``. Made by hand, it is checked as
@@ -413,5 +412,3 @@ class BatchTrajectory:
         )
         out["failed"] = checked_failures(failed, reasons, out, where)
         return cls(**out)
-
-

@@ -3,10 +3,10 @@
 A system has a state x of ``state_size`` entries and an input u of ``input_size`` entries and
 answers ``xdot = derivative(t, x, u)``; after every step the integrator asks
 ``stop_reason(t, x)`` whether the state left the model. :class:`DrivenSystem` is that system for
-any model kind (its :class:`~robodyn.simulation.drive.Drive`), with a controller's own state
-x = [q; qd; s], u the model's inputs, xdot = [qd; FD(q, qd, tau + tau_d); sdot] (a
-controller's own state is appended by :class:`ClosedLoop`). One run takes x of shape (state_size,); a batch of B runs takes rows (B, state_size)
-(their forward dynamics one ``abaInParallel``), and a batch of one is stepped as one run.
+any model kind (its :class:`~robodyn.simulation.drive.Drive`): x = [q; qd; s], u the model's
+inputs, xdot = [qd; FD(q, qd, tau + tau_d); sdot]; :class:`ClosedLoop` appends a controller's
+own state. One run takes x of shape (state_size,); a batch of B runs takes rows (B,
+state_size) (their forward dynamics one ``abaInParallel``); a batch of one steps as one run.
 """
 
 from __future__ import annotations
