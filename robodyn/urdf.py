@@ -46,13 +46,8 @@ MAX_JOINTS = 128
 #: them.
 ROBODYN_NAMESPACE = "urn:robodyn"
 
-_PARSER = etree.XMLParser(
-    resolve_entities=False,
-    no_network=True,
-    load_dtd=False,
-    remove_comments=True,
-    remove_pis=True,
-    huge_tree=False,
+_PARSER = etree.XMLParser(  # and huge_tree=False, lxml's default
+    resolve_entities=False, no_network=True, load_dtd=False, remove_comments=True, remove_pis=True
 )
 
 

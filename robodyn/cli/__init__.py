@@ -1,4 +1,5 @@
-"""The ``robodyn`` command: one module per subcommand.
+"""The ``robodyn`` command: one module per subcommand (its docstring is its help, its
+``arguments(parser)`` its flags, its ``run(args)`` its work).
 
 Exit codes: 0 on success, 1 when a check fails, 2 on bad usage or bad input (the error's message
 on stderr, one line, no traceback), 141 when the reader of its output closed the pipe
@@ -22,16 +23,18 @@ from robodyn.cli import (
     check,
     derive,
     dynamics,
+    errata,
     listing,
     show,
     simulate,
     sweep,
     taskspace,
 )
-from robodyn.cli.common import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_INTERRUPTED
+from robodyn.cli.common import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, register
 from robodyn.errors import InertiaError, RobodynError
 
-_COMMANDS = (dynamics, check, simulate, show, taskspace, derive, sweep, bench, listing)
+#: The commands in the order ``robodyn -h`` lists them; each module's docstring gives its help.
+_COMMANDS = (dynamics, check, simulate, show, taskspace, derive, errata, sweep, bench, listing)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -100,5 +103,5 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"robodyn {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in _COMMANDS:
-        command.add_parser(commands)
+        register(commands, command)
     return parser

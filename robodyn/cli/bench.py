@@ -1,4 +1,8 @@
-"""robodyn bench: robodyn's dynamics timed against the raw Pinocchio calls."""
+"""robodyn bench: time robodyn's dynamics against the raw Pinocchio calls.
+
+Time M, V, C, G, ID, FD against the raw Pinocchio calls on the same model, interleaved, and
+print Markdown tables with the ratios.
+"""
 
 from __future__ import annotations
 
@@ -11,28 +15,21 @@ from robodyn.cli.common import EXIT_OK
 MAX_ROUNDS, MAX_NUMBER = 1000, 10_000_000
 
 
-def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Register the command."""
-    bench = commands.add_parser(
-        "bench",
-        help="time robodyn's dynamics against the raw Pinocchio calls",
-        description="Time M, V, C, G, ID, FD against the raw Pinocchio calls on the same "
-        "model, interleaved, and print Markdown tables with the ratios.",
-    )
-    bench.add_argument("--robots", nargs="+", default=["ur5", "panda"], metavar="ARM")
-    bench.add_argument(
+def arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of robodyn bench."""
+    parser.add_argument("--robots", nargs="+", default=["ur5", "panda"], metavar="ARM")
+    parser.add_argument(
         "--rounds",
         type=int,
         default=15,
         help=f"interleaved rounds (default 15, at most {MAX_ROUNDS})",
     )
-    bench.add_argument(
+    parser.add_argument(
         "--number",
         type=int,
         default=20000,
         help=f"calls per round (default 20000, at most {MAX_NUMBER})",
     )
-    bench.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

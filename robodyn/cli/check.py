@@ -1,4 +1,8 @@
-"""robodyn check ARM: the properties of the dynamics (Table 2.3-1) on random states."""
+"""robodyn check ARM: check the properties of the dynamics (Table 2.3-1) on random states.
+
+Check and quantify the properties of the arm's dynamics (the book's Table 2.3-1) on random
+states: exit 0 when every property holds, 1 when one fails.
+"""
 
 from __future__ import annotations
 
@@ -7,21 +11,14 @@ import argparse
 from robodyn.cli.common import EXIT_CHECK_FAILED, EXIT_OK, add_arm, load_arm
 
 
-def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Register the command."""
-    check = commands.add_parser(
-        "check",
-        help="check the properties of the dynamics (Table 2.3-1) on random states",
-        description="Check and quantify the properties of the arm's dynamics (the book's Table "
-        "2.3-1) on random states: exit 0 when every property holds, 1 when one fails.",
-    )
-    add_arm(check)
-    check.add_argument(
+def arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of robodyn check."""
+    add_arm(parser)
+    parser.add_argument(
         "--samples", type=int, default=500, metavar="N", help="random states to check (default 500)"
     )
-    check.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
-    check.add_argument("--json", action="store_true", help="print JSON for scripts")
-    check.set_defaults(run=run)
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    parser.add_argument("--json", action="store_true", help="print JSON for scripts")
 
 
 def run(args: argparse.Namespace) -> int:

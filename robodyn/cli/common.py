@@ -1,10 +1,12 @@
-"""What the commands share: the ARM argument, loading it, checking output paths and the
-optional modules a command needs (before its work), printing arrays, writing pages."""
+"""What the commands share: registering one (from its module's docstring, ``arguments`` and
+``run``), the ARM argument, loading it, checking output paths and the optional modules a
+command needs (before its work), printing arrays, writing pages."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,6 +24,20 @@ EXIT_BROKEN_PIPE = 141
 #: Ctrl-C: 128 + SIGINT.
 EXIT_INTERRUPTED = 130
 UNITS = {"prismatic": "m"}  # every other joint type is an angle in [rad]
+
+
+def register(commands: Any, module: ModuleType) -> None:
+    """Add the command ``module`` defines to ``commands`` (argparse's subparsers): its name,
+    help and description from the module's docstring (its first paragraph reads ``robodyn NAME
+    [USAGE]: help``, the paragraphs after it are the description), its flags from
+    ``module.arguments(parser)`` and its work from ``module.run(args) -> exit code``."""
+    summary, _, description = (module.__doc__ or "").strip().partition("\n\n")
+    usage, _, text = " ".join(summary.split()).partition(": ")
+    parser = commands.add_parser(
+        usage.split()[1], help=text.removesuffix("."), description=" ".join(description.split())
+    )
+    module.arguments(parser)
+    parser.set_defaults(run=module.run)
 
 
 def add_arm(parser: argparse.ArgumentParser) -> None:

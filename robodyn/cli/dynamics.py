@@ -1,4 +1,8 @@
-"""robodyn dynamics ARM --q ...: M, V, G (and C, F, tau) at one state."""
+"""robodyn dynamics ARM --q ...: print M, V, G (and C, F, tau) of an arm at a state.
+
+Print the terms of tau = M(q) qdd + V(q, qd) + F(qd) + G(q) at one state. C and F need --qd; tau
+needs --qdd (qd defaults to 0).
+"""
 
 from __future__ import annotations
 
@@ -10,16 +14,10 @@ import numpy as np
 from robodyn.cli.common import EXIT_OK, UNITS, add_arm, format_array, load_arm
 
 
-def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Register the command."""
-    dyn = commands.add_parser(
-        "dynamics",
-        help="print M, V, G (and C, F, tau) of an arm at a state",
-        description="Print the terms of tau = M(q) qdd + V(q, qd) + F(qd) + G(q) at one state. "
-        "C and F need --qd; tau needs --qdd (qd defaults to 0).",
-    )
-    add_arm(dyn)
-    dyn.add_argument(
+def arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of robodyn dynamics."""
+    add_arm(parser)
+    parser.add_argument(
         "--q",
         type=float,
         nargs="+",
@@ -27,22 +25,21 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         metavar="Q",
         help="joint positions, one per joint, [rad] or [m]",
     )
-    dyn.add_argument(
+    parser.add_argument(
         "--qd",
         type=float,
         nargs="+",
         metavar="QD",
         help="joint velocities, [rad/s] or [m/s] (default 0)",
     )
-    dyn.add_argument(
+    parser.add_argument(
         "--qdd",
         type=float,
         nargs="+",
         metavar="QDD",
         help="joint accelerations, [rad/s^2] or [m/s^2]; adds tau",
     )
-    dyn.add_argument("--json", action="store_true", help="print JSON for scripts")
-    dyn.set_defaults(run=run)
+    parser.add_argument("--json", action="store_true", help="print JSON for scripts")
 
 
 def run(args: argparse.Namespace) -> int:

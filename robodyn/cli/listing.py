@@ -1,4 +1,4 @@
-"""robodyn list: the robot names robodyn.load accepts."""
+"""robodyn list: list the robot names robodyn.load accepts."""
 
 from __future__ import annotations
 
@@ -7,10 +7,9 @@ import argparse
 from robodyn.cli.common import EXIT_OK
 
 
-def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Register the command."""
-    names = commands.add_parser("list", help="list the robot names robodyn.load accepts")
-    names.set_defaults(run=run)
+def arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of robodyn list."""
+    del parser  # none
 
 
 def run(args: argparse.Namespace) -> int:

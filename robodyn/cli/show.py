@@ -1,4 +1,8 @@
-"""robodyn show ARM: the arm or a saved trajectory in Meshcat, live or as a page."""
+"""robodyn show ARM: show an arm (or a saved trajectory) in Meshcat, live or as an HTML page.
+
+Show ARM in Meshcat: live in the browser (a server on 127.0.0.1 only, until Ctrl-C) or, with
+--html, as a self-contained page that works offline.
+"""
 
 from __future__ import annotations
 
@@ -16,20 +20,13 @@ from robodyn.cli.common import (
 )
 
 
-def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Register the command."""
-    show = commands.add_parser(
-        "show",
-        help="show an arm (or a saved trajectory) in Meshcat, live or as an HTML page",
-        description="Show ARM in Meshcat: live in the browser (a server on 127.0.0.1 only, "
-        "until Ctrl-C) or, with --html, as a self-contained page that works offline.",
-    )
-    add_arm(show)
-    show.add_argument("--q", type=float, nargs="+", metavar="Q", help="joint positions")
-    show.add_argument("--traj", metavar="RUN.npz", help="a trajectory saved by simulate --out")
-    show.add_argument("--html", metavar="OUT.html", help="write a page instead of serving")
-    show.add_argument("--open", action="store_true", help="open the live page in a browser")
-    show.set_defaults(run=run)
+def arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of robodyn show."""
+    add_arm(parser)
+    parser.add_argument("--q", type=float, nargs="+", metavar="Q", help="joint positions")
+    parser.add_argument("--traj", metavar="RUN.npz", help="a trajectory saved by simulate --out")
+    parser.add_argument("--html", metavar="OUT.html", help="write a page instead of serving")
+    parser.add_argument("--open", action="store_true", help="open the live page in a browser")
 
 
 def run(args: argparse.Namespace) -> int:

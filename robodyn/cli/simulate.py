@@ -1,4 +1,11 @@
-"""robodyn simulate ARM: a run under control, its summary, files, plot and page."""
+"""robodyn simulate ARM: simulate an arm under control (RK4 at 1 kHz by default).
+
+Simulate ARM from q0 under a controller: computed torque tracking a quintic from q0 to q1
+(default), passivity-based, Slotine-Li adaptive or robust control tracking it, PD or PD plus
+gravity regulating to q1, or free motion (none). With --payload the simulated arm carries a
+payload the controller does not know. Prints a summary; --out, --csv and --plot write the
+trajectory.
+"""
 
 from __future__ import annotations
 
@@ -46,69 +53,60 @@ from robodyn.viz.plotting import check_image_path
 MAX_PAYLOAD = 1e9
 
 
-def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Register the command."""
-    sim = commands.add_parser(
-        "simulate",
-        help="simulate an arm under control (RK4 at 1 kHz by default)",
-        description="Simulate ARM from q0 under a controller: computed torque tracking a "
-        "quintic from q0 to q1 (default), passivity-based, Slotine-Li adaptive or robust "
-        "control tracking it, PD or PD plus gravity regulating to q1, or free motion (none). "
-        "With --payload the simulated arm carries a payload the controller does not know. "
-        "Prints a summary; --out, --csv and --plot write the trajectory.",
-    )
-    add_arm(sim)
-    sim.add_argument(
+def arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of robodyn simulate."""
+    add_arm(parser)
+    parser.add_argument(
         "--duration", type=float, default=2.0, metavar="S", help="simulated time [s] (default 2)"
     )
-    sim.add_argument(
+    parser.add_argument(
         "--dt",
         type=float,
         default=1e-3,
         metavar="S",
         help="step and sample spacing [s] (default 0.001)",
     )
-    sim.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
-    sim.add_argument(
+    parser.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
+    parser.add_argument(
         "--payload",
         type=float,
         default=0.0,
         metavar="KG",
         help="the simulated arm carries KG at its tool, unknown to the controller (default 0)",
     )
-    sim.add_argument(
+    parser.add_argument(
         "--control-dt",
         type=float,
         default=None,
         metavar="S",
         help="sample and hold the control law every S seconds (default: continuous)",
     )
-    sim.add_argument(
+    parser.add_argument(
         "--method",
         default="rk4",
         help="rk4 (default) or a scipy solve_ivp method (RK45, DOP853, Radau, ...)",
     )
-    sim.add_argument(
+    parser.add_argument(
         "--q0",
         type=float,
         nargs="+",
         metavar="Q",
         help="initial joint positions (default: the middle of the limits, 0 for angles)",
     )
-    sim.add_argument(
+    parser.add_argument(
         "--q1",
         type=float,
         nargs="+",
         metavar="Q",
         help="goal joint positions (default: q0 plus a quarter of each range, at most 1 rad)",
     )
-    sim.add_argument(
+    parser.add_argument(
         "--motors",
         metavar="SPEC.toml",
         help="drive the joints with actuators from a spec file (DC motors, hydraulics; see the "
         "README): the controller's torques become voltages",
     )
-    real = sim.add_argument_group(
+    real = parser.add_argument_group(
         "realistic runs",
         "the URDF's joint stops and effort limits, and a sensor between the arm and the "
         "controller (any sensor flag samples the control law: every --dt unless --control-dt)",
@@ -133,16 +131,17 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     real.add_argument("--delay", metavar="K", help="the controller sees q K samples old")
     real.add_argument("--seed", metavar="N", help="with --noise: the noise's seed (default 0)")
-    sim.add_argument("--out", metavar="RUN.npz", help="write the trajectory (.npz)")
-    sim.add_argument("--csv", metavar="RUN.csv", help="write the trajectory as CSV")
-    sim.add_argument("--plot", metavar="RUN.png", help="plot q, tau and energy to a PNG")
-    sim.add_argument(
+    parser.add_argument("--out", metavar="RUN.npz", help="write the trajectory (.npz)")
+    parser.add_argument("--csv", metavar="RUN.csv", help="write the trajectory as CSV")
+    parser.add_argument("--plot", metavar="RUN.png", help="plot q, tau and energy to a PNG")
+    parser.add_argument(
         "--html",
         metavar="RUN.html",
         help="write the motion as a self-contained Meshcat page (opens offline)",
     )
-    sim.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
-    sim.set_defaults(run=run)
+    parser.add_argument(
+        "--no-progress", dest="progress", action="store_false", help="no progress bar"
+    )
 
 
 @contextlib.contextmanager
@@ -368,9 +367,7 @@ def impacts(traj: Trajectory, limits: Limits) -> NDArray[np.int64]:
     return (at_lower | at_upper).sum(axis=0)  # type: ignore[no-any-return]
 
 
-def target_path(
-    controller: TaskSpaceComputedTorque | None, traj: Trajectory
-) -> np.ndarray | None:
+def target_path(controller: TaskSpaceComputedTorque | None, traj: Trajectory) -> np.ndarray | None:
     """The tool's target positions (N, 3) at the times of ``traj`` for a task-space controller
     (coordinates it does not track follow the tool), for the page; None without one."""
     if controller is None:

@@ -1,4 +1,10 @@
-"""robodyn sweep ARM: a robustness study on Dask (gains x payloads), as a table and a heat map."""
+"""robodyn sweep ARM: tracking error and peak torque over gains x payloads [x encoder bits x
+delays] (Dask).
+
+Simulate ARM under a controller designed on the nominal arm while the simulated arm carries a
+payload at its tool, for every combination of Kp, Kv and payload (and, given, encoder bits and
+sensor delay), on a Dask cluster (local processes by default); print the table.
+"""
 
 from __future__ import annotations
 
@@ -23,19 +29,10 @@ MAX_PAYLOAD = 1e9
 FLOOR = 1e-16
 
 
-def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Register the command."""
-    sweep = commands.add_parser(
-        "sweep",
-        help="tracking error and peak torque over gains x payloads [x encoder bits x delays] "
-        "(Dask)",
-        description="Simulate ARM under a controller designed on the nominal arm while the "
-        "simulated arm carries a payload at its tool, for every combination of Kp, Kv and "
-        "payload (and, given, encoder bits and sensor delay), on a Dask cluster (local "
-        "processes by default); print the table.",
-    )
-    sweep.add_argument("arm", metavar="ARM", help="a name rd.load takes")
-    sweep.add_argument(
+def arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of robodyn sweep."""
+    parser.add_argument("arm", metavar="ARM", help="a name rd.load takes")
+    parser.add_argument(
         "--controller",
         nargs="+",
         default=["computed-torque"],
@@ -43,39 +40,38 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         help=f"one or more of {', '.join(CONTROLLERS)}: their rows sit side by side per "
         "(Kp, Kv, payload)",
     )
-    sweep.add_argument("--Kp", type=float, nargs="+", default=[25.0, 100.0, 400.0])
-    sweep.add_argument("--Kv", type=float, nargs="+", default=[10.0, 20.0, 40.0])
-    sweep.add_argument("--payload", type=float, nargs="+", default=[0.0, 0.5, 1.0], help="[kg]")
-    sweep.add_argument(
+    parser.add_argument("--Kp", type=float, nargs="+", default=[25.0, 100.0, 400.0])
+    parser.add_argument("--Kv", type=float, nargs="+", default=[10.0, 20.0, 40.0])
+    parser.add_argument("--payload", type=float, nargs="+", default=[0.0, 0.5, 1.0], help="[kg]")
+    parser.add_argument(
         "--gamma",
         type=float,
         nargs="+",
         default=[10.0],
         help="Slotine-Li's adaptation gain (> 0), one or more",
     )
-    sweep.add_argument(
+    parser.add_argument(
         "--encoder-bits",
         nargs="+",
         metavar="B",
         help="encoders of B bits (integers in 1..32) in front of the controller, sampled at "
         "1 kHz: 2 pi / 2**B rad per step (a prismatic joint: its travel / 2**B)",
     )
-    sweep.add_argument(
+    parser.add_argument(
         "--delay",
         nargs="+",
         metavar="K",
         help="the controller sees q K samples (of 1 ms) old, integers >= 0; sampled at 1 kHz",
     )
-    sweep.add_argument(
+    parser.add_argument(
         "--limits",
         action="store_true",
         help="run under the URDF's joint stops and effort limits (adds the saturated share)",
     )
-    sweep.add_argument("--duration", type=float, default=2.0, help="simulated time per point [s]")
-    sweep.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)")
-    sweep.add_argument("--out", metavar="SWEEP.csv", help="write the table as CSV")
-    sweep.add_argument("--plot", metavar="SWEEP.png", help="heat maps of the RMS error")
-    sweep.set_defaults(run=run)
+    parser.add_argument("--duration", type=float, default=2.0, help="simulated time per point [s]")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)")
+    parser.add_argument("--out", metavar="SWEEP.csv", help="write the table as CSV")
+    parser.add_argument("--plot", metavar="SWEEP.png", help="heat maps of the RMS error")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,4 +1,10 @@
-"""robodyn taskspace ARM --q ...: a frame's pose, Jacobian and task-space dynamics at a state."""
+"""robodyn taskspace ARM --q ...: print a frame's pose, J, M_y, V_y, G_y and manipulability at a
+state.
+
+Print the task-space dynamics M_y ydd + V_y + F_y + G_y = f of a frame's coordinates (the book's
+section 2.5) at one state: the frame's pose, J (rows in world axes), M_y = (J M^-1 J^T)^-1, V_y,
+F_y, G_y and sqrt(det(J J^T)).
+"""
 
 from __future__ import annotations
 
@@ -10,26 +16,19 @@ import numpy as np
 from robodyn.cli.common import EXIT_OK, add_arm, format_array, load_arm
 
 
-def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Register the command."""
-    task = commands.add_parser(
-        "taskspace",
-        help="print a frame's pose, J, M_y, V_y, G_y and manipulability at a state",
-        description="Print the task-space dynamics M_y ydd + V_y + F_y + G_y = f of a frame's "
-        "coordinates (the book's section 2.5) at one state: the frame's pose, J (rows in world "
-        "axes), M_y = (J M^-1 J^T)^-1, V_y, F_y, G_y and sqrt(det(J J^T)).",
-    )
-    add_arm(task)
-    task.add_argument(
+def arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of robodyn taskspace."""
+    add_arm(parser)
+    parser.add_argument(
         "--q", type=float, nargs="+", required=True, metavar="Q", help="joint positions"
     )
-    task.add_argument(
+    parser.add_argument(
         "--qd", type=float, nargs="+", metavar="QD", help="joint velocities (default 0)"
     )
-    task.add_argument(
+    parser.add_argument(
         "--frame", default=None, help="a frame name (default: the tool, the last frame)"
     )
-    task.add_argument(
+    parser.add_argument(
         "--axes",
         nargs="+",
         default=None,
@@ -37,8 +36,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[ty
         help="task coordinates (default: all six when n >= 6, else the translations the frame "
         "moves along)",
     )
-    task.add_argument("--json", action="store_true", help="print JSON for scripts")
-    task.set_defaults(run=run)
+    parser.add_argument("--json", action="store_true", help="print JSON for scripts")
 
 
 def run(args: argparse.Namespace) -> int:
