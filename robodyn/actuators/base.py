@@ -31,7 +31,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import MAX_INPUT, as_float_array, check_scalar, checked_vector
+from robodyn.checks import MAX_INPUT, as_float_array, check_int, check_scalar, checked_vector
 from robodyn.errors import InputError, RobodynError
 
 Array = NDArray[np.float64]
@@ -72,24 +72,13 @@ class Inversion:
                 expected=f"magnitude in {bounds}",
                 got=repr(per_torque),
             )
-        state = self.state
-        if state is not None and (
-            isinstance(state, (bool, np.bool_))
-            or not isinstance(state, (int, np.integer))
-            or state < 0
-        ):
-            raise InputError(
-                "state must be an integer in [0, k) (the index of one of the actuator's k "
-                f"states) or None, got {state!r:.40}",
-                argument="state",
-                expected="None or an integer >= 0",
-                got=repr(state)[:40],
-            )
+        state = self.state  # the index of one of the actuator's k states (k: see the plant)
+        state = None if state is None else check_int(state, "state")
         limit = self.limit
         fields = {
             "per_torque": per_torque,
             "per_rate": check_scalar(self.per_rate, "per_rate"),
-            "state": None if state is None else int(state),
+            "state": state,
             "state_per_torque": check_scalar(self.state_per_torque, "state_per_torque"),
             "limit": None if limit is None else check_scalar(limit, "limit", 0.0, strict=True),
         }

@@ -36,15 +36,15 @@ class DCMotor(Actuator):
             to 0 or overflow.
     """
 
-    Km: float
-    Kb: float
-    R: float
-    L: float = 0.0
-    Jm: float = 0.0
-    Bm: float = 0.0
-    gear: float = 1.0
-    voltage_limit: float | None = None
-    current_limit: float | None = None
+    Km: float  #: torque constant [N m/A], > 0
+    Kb: float  #: back-EMF constant [V s/rad], >= 0
+    R: float  #: armature resistance [ohm], > 0
+    L: float = 0.0  #: armature inductance [H], >= 0 (0: the current follows the voltage)
+    Jm: float = 0.0  #: rotor inertia [kg m^2], >= 0
+    Bm: float = 0.0  #: rotor viscous friction [N m s/rad], >= 0
+    gear: float = 1.0  #: rotor turns per joint turn (or per meter), non-zero
+    voltage_limit: float | None = None  #: |v| saturates here [V]; None: no limit
+    current_limit: float | None = None  #: |i| stops growing here [A]; None: no limit
 
     def __post_init__(self) -> None:
         checked = {

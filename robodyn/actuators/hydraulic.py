@@ -35,14 +35,14 @@ class Hydraulic(Actuator):
             volume / (4 bulk_modulus), 1 / capacitance, ...) underflow to 0 or overflow.
     """
 
-    area: float
-    volume: float
-    bulk_modulus: float
-    flow_gain: float
-    pressure_gain: float = 0.0
-    leakage: float = 0.0
-    valve_time_constant: float = 0.0
-    opening_limit: float | None = None
+    area: float  #: piston area [m^2] (a rotary actuator: displacement [m^3/rad]), > 0
+    volume: float  #: oil volume of both chambers [m^3], > 0
+    bulk_modulus: float  #: the oil's stiffness [Pa], > 0
+    flow_gain: float  #: flow per unit valve opening [m^3/s], > 0
+    pressure_gain: float = 0.0  #: the valve's flow-pressure coefficient [m^3/(s Pa)], >= 0
+    leakage: float = 0.0  #: leakage across the piston [m^3/(s Pa)], >= 0
+    valve_time_constant: float = 0.0  #: the valve's first-order lag [s], >= 0 (0: none)
+    opening_limit: float | None = None  #: |u| saturates here; None: no limit
 
     def __post_init__(self) -> None:
         for name in ("area", "volume", "bulk_modulus", "flow_gain"):

@@ -56,13 +56,13 @@ def checked_actuators(arm: Manipulator, actuators: Any) -> list[Actuator | None]
     return [_checked(joint, a) for joint, a in zip(arm.joint_names, entries)]
 
 
-def _checked(joint: str, actuator: Any) -> Actuator | None:
-    """``actuator`` (or None), its attributes checked and its methods tried once at rest."""
-    if actuator is None:
+def _checked(joint: str, given: Any) -> Actuator | None:
+    """``given`` (or None), its attributes checked and its methods tried once at rest."""
+    if given is None:
         return None
     expected = "an rd.actuators.Actuator (a DCMotor, a Hydraulic, a subclass of yours) or None"
     needs = f"actuated: the actuator of joint {joint} must be {expected}"
-    check_instance(actuator, Actuator, "actuators", expected, needs)
+    actuator: Actuator = check_instance(given, Actuator, "actuators", expected, needs)
     what = f"the actuator of joint {joint} ({type(actuator).__name__})"
     names, units = actuator.state_names, actuator.state_units
     if not isinstance(names, tuple) or not all(isinstance(s, str) and s for s in names):
