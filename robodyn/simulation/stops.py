@@ -83,8 +83,18 @@ class Stops:
             far = REACH * h * (np.abs(before[:, n : 2 * n]) + np.abs(after[:, n : 2 * n]))
             top, bottom = np.maximum(q0, q1) + far, np.minimum(q0, q1) - far
             return bool(((top > self.upper) | (bottom < self.lower)).any())
+        return self._near(before, after, h, None)
+
+    def _near(self, before: Array, after: Array, h: float, free: Any) -> bool:
+        """Whether a joint of one run (free during the step if ``free``, (n,) bool, is given)
+        came near enough to a stop in the step h [s] from ``before`` to ``after`` that the
+        cubic Hermite of its q may pass it (in Python floats)."""
+        n = self.n
         start, end = before[: 2 * n].tolist(), after[: 2 * n].tolist()
+        loose = None if free is None else free.tolist()
         for j, low, high in self._bounded:
+            if loose is not None and not loose[j]:
+                continue
             a, b = start[j], end[j]
             reach = REACH * h * (abs(start[n + j]) + abs(end[n + j]))
             if (a if a > b else b) + reach > high or (b if a > b else a) - reach < low:
@@ -265,6 +275,8 @@ class Stops:
         and qd) first enters the stop, beyond at the end or out and back within the step; None
         if none does."""
         n, tol = self.n, _TOLERANCE
+        if len(X0) == 1 and not self._near(X0[0], X1[0], h, free[0]):
+            return None
         q0, q1 = X0[:, :n], X1[:, :n]
         v0, v1 = X0[:, n : 2 * n] * h, X1[:, n : 2 * n] * h
         reach = REACH * (np.abs(v0) + np.abs(v1))  # how far the Hermite strays from its ends
