@@ -215,7 +215,8 @@ class Actuator:
                 break
         raise RobodynError(
             f"{type(self).__name__} has no state holding a torque of {tau:.6g} at rest "
-            "(Newton's method did not converge); define holding(tau) for it"
+            "(Newton's method did not converge); define holding(tau) for it",
+            tau=tau,
         )
 
     def __repr__(self) -> str:

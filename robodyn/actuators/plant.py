@@ -37,8 +37,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from robodyn.actuators.bank import ActuatorBank
 from robodyn.actuators.base import Actuator, checked_inversion
-from robodyn.actuators.validation import checked_actuators
-from robodyn.checks import as_float_array, check_arm, check_block, checked_vector
+from robodyn.actuators.validation import checked_actuators, ndim, sample_blocks
+from robodyn.checks import check_arm, checked_vector
 from robodyn.errors import RobodynError
 from robodyn.manipulator import Manipulator
 
@@ -229,7 +229,11 @@ class Plant(Manipulator):
             raise RobodynError(
                 f"{self.name} cannot be held at q = {np.asarray(q).tolist()}: holding its "
                 f"gravity torques G = {G.tolist()} needs states {z.tolist()} and inputs "
-                f"{u.tolist()}, not all finite"
+                f"{u.tolist()}, not all finite",
+                q=np.asarray(q),
+                G=G,
+                z=z,
+                u=u,
             )
         return z, u
 
@@ -256,7 +260,8 @@ class Plant(Manipulator):
                 f"the plant has actuator states at {', '.join(stateful)}: their inputs act "
                 "through the states (use dynamics(x, u) or linearize); input_matrix needs every "
                 "actuator to be a motor with L = 0 (or one whose torque is its input times a "
-                "gain) or a bare joint"
+                "gain) or a bare joint",
+                joints=stateful,
             )
         return np.diag(gains)
 
@@ -379,7 +384,9 @@ class Plant(Manipulator):
         if not np.isfinite([delivered, lost]).all():
             raise RobodynError(
                 f"power: the actuators' powers are not finite at x = {x.tolist()}, u = "
-                f"{u.tolist()} (an actuator's model breaks down there)"
+                f"{u.tolist()} (an actuator's model breaks down there)",
+                x=x,
+                u=u,
             )
         return delivered, lost
 
@@ -394,15 +401,15 @@ class Plant(Manipulator):
         Raises:
             InputError: blocks of other widths or row counts, or not finite.
         """
-        if _ndim(x) != 2 and (u is None or _ndim(u) != 2):
+        if ndim(x) != 2 and (u is None or ndim(u) != 2):
             return None
         named = {"x": x} if u is None else {"x": x, "u": u}
-        return _blocks(method, {"x": self.state_size, "u": self.n}, named, one_row=False)
+        return sample_blocks(method, {"x": self.state_size, "u": self.n}, named, one_row=False)
 
     def _samples(self, method: str, **named: ArrayLike) -> list[Matrix]:
         """The blocks of samples QD (N, n), Z (N, k), U (N, n) given to ``method`` (by name,
         in that order); one sample may come as a vector."""
-        return _blocks(method, {"QD": self.n, "Z": self.k, "U": self.n}, named, one_row=True)
+        return sample_blocks(method, {"QD": self.n, "Z": self.k, "U": self.n}, named, one_row=True)
 
     def _sample(self, qd: ArrayLike, z: ArrayLike, u: ArrayLike) -> tuple[Vector, Vector, Vector]:
         """One sample (qd (n,), z (k,), u (n,)), checked."""
@@ -425,37 +432,11 @@ class Plant(Manipulator):
         if not np.isfinite(value).all():
             raise RobodynError(
                 f"{method} of {self.name} is not finite there: an actuator's model breaks "
-                f"down at that sample (got {np.asarray(value).tolist()!r:.80})"
+                f"down at that sample (got {np.asarray(value).tolist()!r:.80})",
+                method=method,
+                value=value,
             )
         return value
-
-
-def _ndim(value: Any) -> int:
-    """np.ndim, and 1 for ragged nesting (which the vector checks then name)."""
-    try:
-        return int(np.ndim(value))
-    except ValueError:
-        return 1
-
-
-def _blocks(
-    method: str, widths: dict[str, int], named: dict[str, ArrayLike], one_row: bool
-) -> list[Matrix]:
-    """The blocks ``named`` (name -> value, widths[name] columns each, the same number N of
-    rows) given to ``method``, as float64 arrays; with ``one_row`` a vector is one row.
-
-    Raises:
-        InputError: a block not finite (or beyond MAX_INPUT), of another width or N.
-    """
-    checked: list[Matrix] = []
-    for name, value in named.items():
-        label, width = f"{method}: {name}", widths[name]
-        block = as_float_array(value, label)
-        if one_row and block.shape == (width,):
-            block = block[None, :]
-        rows = len(checked[0]) if checked else None
-        checked.append(check_block(block, label, width, rows))
-    return checked
 
 
 class PlantKernels(NamedTuple):

@@ -1,7 +1,8 @@
-"""What :func:`robodyn.actuated` checks of the actuators it is given, once, before the plant
-steps through them unchecked: one entry per joint, each None or an
+"""What a plant checks of what it is given: the actuators :func:`robodyn.actuated` takes, once,
+before the plant steps through them unchecked (one entry per joint, each None or an
 :class:`~robodyn.actuators.base.Actuator` whose declarations are consistent and whose methods
-give finite values at rest (and are linear when it says so).
+give finite values at rest, and are linear when it says so), and the blocks of samples or
+stacked states its methods take (:func:`sample_blocks`).
 """
 
 from __future__ import annotations
@@ -9,11 +10,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from robodyn.actuators.base import Actuator, actuator_kernels
 from robodyn.checks import (
     as_float_array,
+    check_block,
     check_bool,
     check_instance,
     check_scalar,
@@ -26,6 +28,7 @@ if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
 
 Vector = NDArray[np.float64]
+Matrix = NDArray[np.float64]
 
 
 def refusal(
@@ -150,3 +153,31 @@ def _check_linear(what: str, actuator: Actuator, k: int, at_rest: Vector) -> Non
             expected="torque and derivative linear in (qd, z, u)",
             got="a nonlinear or affine actuator",
         )
+
+
+def ndim(value: Any) -> int:
+    """np.ndim, and 1 for ragged nesting (which the vector checks then name)."""
+    try:
+        return int(np.ndim(value))
+    except ValueError:
+        return 1
+
+
+def sample_blocks(
+    method: str, widths: dict[str, int], named: dict[str, ArrayLike], one_row: bool
+) -> list[Matrix]:
+    """The blocks ``named`` (name -> value, widths[name] columns each, the same number N of
+    rows) given to ``method``, as float64 arrays; with ``one_row`` a vector is one row.
+
+    Raises:
+        InputError: a block not finite (or beyond MAX_INPUT), of another width or N.
+    """
+    checked: list[Matrix] = []
+    for name, value in named.items():
+        label, width = f"{method}: {name}", widths[name]
+        block = as_float_array(value, label)
+        if one_row and block.shape == (width,):
+            block = block[None, :]
+        rows = len(checked[0]) if checked else None
+        checked.append(check_block(block, label, width, rows))
+    return checked
