@@ -9,8 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import MAX_INPUT, as_float_array, check_callable, check_time
-from robodyn.errors import InputError
+from robodyn.checks import MAX_INPUT, as_float_array, check_callable, check_time, refused
 from robodyn.simulation.system import Disturbance
 
 Array = NDArray[np.float64]
@@ -31,11 +30,11 @@ def actuator_states(drive: Any, value: ArrayLike | None, runs: int, batch: bool)
     if value is None:
         return np.zeros((runs, k))
     if not drive.actuated:
-        raise InputError(
+        raise refused(
+            "actuator_state0",
+            "None",
+            type(value).__name__,
             "actuator_state0 is for actuated plants (rd.actuated); this is a bare arm",
-            argument="actuator_state0",
-            expected="None",
-            got=type(value).__name__,
         )
     z = as_float_array(value, "actuator_state0")
     shapes = [(k,), (runs, k)] if batch else [(k,)]
@@ -43,12 +42,12 @@ def actuator_states(drive: Any, value: ArrayLike | None, runs: int, batch: bool)
     names = ", ".join(drive.state_names) or "the plant has no actuator states"
     if z.shape not in shapes or not (np.abs(z) <= MAX_INPUT).all():
         got = f"shape {z.shape}" if z.shape not in shapes else "NaN, infinity or |z| > 1e50"
-        raise InputError(
+        raise refused(
+            "actuator_state0",
+            f"shape {valid}",
+            got,
             f"actuator_state0 must be finite (magnitude <= {MAX_INPUT:g}), of shape {valid} "
             f"({names}); got {got}",
-            argument="actuator_state0",
-            expected=f"shape {valid}",
-            got=got,
         )
     return z if z.ndim == 2 else np.tile(z, (runs, 1))
 
@@ -60,21 +59,21 @@ def step_count(duration: float, dt: float) -> int:
         InputError: more than MAX_STEPS steps, or a step longer than the duration.
     """
     if dt > duration:
-        raise InputError(
+        raise refused(
+            "dt",
+            f"dt <= {duration:g} s",
+            f"{dt:g} s",
             f"dt = {dt:g} s is longer than the duration {duration:g} s: a run takes at least one "
             "full step; give dt <= duration",
-            argument="dt",
-            expected=f"dt <= {duration:g} s",
-            got=f"{dt:g} s",
         )
     ratio = duration / dt
     if not ratio <= MAX_STEPS:
-        raise InputError(
+        raise refused(
+            "dt",
+            f"duration / dt <= {MAX_STEPS:.0e}",
+            f"{ratio:.3g}",
             f"duration / dt = {ratio:.3g} steps; one run takes at most {MAX_STEPS:.0e}: "
             "use a larger dt or a shorter duration",
-            argument="dt",
-            expected=f"duration / dt <= {MAX_STEPS:.0e}",
-            got=f"{ratio:.3g}",
         )
     return max(1, math.ceil(ratio - 1e-9))
 
@@ -91,21 +90,21 @@ def hold_steps(control_dt: float | None, dt: float, steps: int) -> int | None:
         return None
     period = check_time(control_dt, "control_dt")
     if period > steps * dt * (1 + 1e-9):
-        raise InputError(
+        raise refused(
+            "control_dt",
+            f"<= {steps * dt:g} s",
+            f"{period:g} s",
             f"the control period {period:g} s is longer than the run ({steps * dt:g} s): the "
             "control would be sampled once and held; give a period <= the duration",
-            argument="control_dt",
-            expected=f"<= {steps * dt:g} s",
-            got=f"{period:g} s",
         )
     ratio = period / dt
     steps = round(ratio)
     if steps < 1 or abs(ratio - steps) > 1e-6 * ratio:
-        raise InputError(
+        raise refused(
+            "control_dt",
+            f"k * {dt:g} s",
+            f"{period:g} s",
             f"control_dt = {period:g} s must be a whole multiple of the step dt = {dt:g} s",
-            argument="control_dt",
-            expected=f"k * {dt:g} s",
-            got=f"{period:g} s",
         )
     return steps
 
@@ -132,12 +131,12 @@ def checked_disturbance(
         tau_d = as_float_array(disturbance(t), "disturbance")
         if tau_d.shape not in shapes or not np.isfinite(tau_d).all():
             got = f"shape {tau_d.shape}" if tau_d.shape not in shapes else "NaN or infinity"
-            raise InputError(
+            raise refused(
+                "disturbance",
+                f"t -> finite, shape {valid}",
+                got,
                 f"disturbance({t:g}) returned {got} ({np.array2string(tau_d, precision=4)!s:.60});"
                 f" expected finite torques of shape {valid}",
-                argument="disturbance",
-                expected=f"t -> finite, shape {valid}",
-                got=got,
             )
         return tau_d
 

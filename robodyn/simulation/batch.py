@@ -17,8 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from numpy.typing import ArrayLike
 
-from robodyn.checks import check_arm
-from robodyn.errors import InputError
+from robodyn.checks import check_arm, refused
 from robodyn.simulation.results import BatchTrajectory
 from robodyn.simulation.run import run
 from robodyn.simulation.system import Disturbance
@@ -72,11 +71,11 @@ def simulate_batch(
     Q = arm.joints.rows(Q0, "Q0")
     QD = arm.joints.rows(QD0, "QD0", len(Q))
     if len(Q) == 0:
-        raise InputError(
+        raise refused(
+            "Q0",
+            "shape (B, n), B >= 1",
+            "shape (0, n)",
             "Q0 holds no run; a batch needs at least one row (B >= 1)",
-            argument="Q0",
-            expected="shape (B, n), B >= 1",
-            got="shape (0, n)",
         )
     batch = run(
         arm,

@@ -21,7 +21,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import MAX_INPUT, as_float_array, checked_vector, vector_check
+from robodyn.checks import (
+    MAX_INPUT,
+    as_float_array,
+    check_instance,
+    checked_vector,
+    refused,
+    vector_check,
+)
 from robodyn.control.base import Layout, controller_layout
 from robodyn.errors import InputError, RobodynError, SimulationError
 from robodyn.simulation.integrators import Law, Update
@@ -97,12 +104,12 @@ def controller_period(controller: Any, control_dt: float | None) -> float | None
     """
     own = controller_layout(controller).period if controller is not None else None
     if own is not None and control_dt is not None and abs(own - control_dt) > 1e-12 * own:
-        raise InputError(
+        raise refused(
+            "control_dt",
+            f"None or {own:g}",
+            f"{control_dt:g}",
             f"control_dt = {control_dt:g} s differs from the controller's period = {own:g} s; "
             "give one of them",
-            argument="control_dt",
-            expected=f"None or {own:g}",
-            got=f"{control_dt:g}",
         )
     return own if own is not None else control_dt
 
@@ -122,23 +129,23 @@ def close_loop(
     layout = controller_layout(controller) if controller is not None else None
     k = layout.size if layout is not None else 0
     if layout is not None and layout.uses_actuator_state and not system.actuated:
-        raise InputError(
+        raise refused(
+            "controller",
+            "a plant",
+            "an arm",
             f"{type(controller).__name__} reads the actuator states (uses_actuator_state), but "
             f"{name} is a bare arm: run it on a plant (rd.actuated)",
-            argument="controller",
-            expected="a plant",
-            got="an arm",
         )
     if hold is not None and k and layout is not None and layout.period is None:
         kind = type(controller).__name__
-        raise InputError(
+        raise refused(
+            "control_dt",
+            "None, with a controller that has state and no period",
+            "a number",
             f"{kind} has a state of its own and no period: sampled by control_dt alone, its "
             f"update (z + period * zdot) would never move z. Give the controller its period "
             f"({kind}(..., period=control_dt)) and leave control_dt out, or run it "
             "continuously (control_dt=None)",
-            argument="control_dt",
-            expected="None, with a controller that has state and no period",
-            got="a number",
         )
     z0 = _initial_states(controller, x0, n, k)
     wiring = _Wiring(controller, layout, n, S, m, name, hold is not None)
@@ -164,12 +171,12 @@ def _initial_states(controller: Any, x0: Array, n: int, k: int) -> Array:
         z = as_float_array(controller.initial_state(x[:n].copy(), x[n : 2 * n].copy()), kind)
         if z.shape != (k,) or not (np.abs(z) <= MAX_INPUT).all():
             got = f"shape {z.shape}" if z.shape != (k,) else "NaN, infinity or |z| > 1e50"
-            raise InputError(
+            raise refused(
+                "controller",
+                f"finite, shape ({k},)",
+                got,
                 f"{kind}.initial_state gave {got}; expected finite values (magnitude <= "
                 f"{MAX_INPUT:g}) of shape ({k},) (its state_size)",
-                argument="controller",
-                expected=f"finite, shape ({k},)",
-                got=got,
             )
         Z.append(z)
     return np.array(Z) if x0.ndim == 2 else Z[0]
@@ -219,6 +226,7 @@ class _Wiring:
             zero.flags.writeable = False
             return lambda t, x: zero
         u_check = vector_check(m, lambda u, what: checked_vector(u, what, m))
+        z_check = vector_check(k, lambda z, what: checked_vector(z, what, k))
         raw, zeros, concatenate = self.raw, np.zeros(k), np.concatenate
         if not self.memory:
 
@@ -232,20 +240,30 @@ class _Wiring:
 
             return plain
 
-        def law(t: float, x: Array) -> Array:
-            u, zdot = raw(t, x)
+        def checked(t: float, x: Array, u: Any, zdot: Any) -> Array:
             try:
                 u = u_check(u, "controller output")
             except InputError as err:
                 raise _bad_output(name, n, t, x, "output", u, err, f"({m},)") from err
             if zdot is _SAMPLED:
-                zdot = zeros
-            else:
-                try:
-                    zdot = checked_vector(zdot, "controller derivative", k)
-                except InputError as err:
-                    raise _bad_output(name, n, t, x, "derivative", zdot, err, f"({k},)") from err
+                return concatenate((u, zeros))
+            try:
+                zdot = z_check(zdot, "controller derivative")
+            except InputError as err:
+                raise _bad_output(name, n, t, x, "derivative", zdot, err, f"({k},)") from err
             return concatenate((u, zdot))
+
+        if not self.sampled and not self.uses_s:  # the common continuous law, inlined
+            evaluate, n2, S = self.controller.evaluate, 2 * n, self.S
+
+            def continuous(t: float, x: Array) -> Array:
+                u, zdot = evaluate(t, x[:n], x[n:n2], x[S:])
+                return checked(t, x, u, zdot)
+
+            return continuous
+
+        def law(t: float, x: Array) -> Array:
+            return checked(t, x, *raw(t, x))
 
         return law
 
@@ -377,12 +395,12 @@ def _rows_update(wiring: _Wiring, one: Update, size: int, runs: Runs) -> Update:
 def _as_rows(value: Any, B: int, width: int, what: str, t: float) -> Array:
     out = np.asarray(value, dtype=np.float64)
     if out.shape != (B, width):
-        raise InputError(
+        raise refused(
+            "controller",
+            f"shape ({B}, {width})",
+            f"shape {out.shape}",
             f"the controller's {what} has shape {out.shape} at t = {t:g} s on stacked rows; "
             f"expected ({B}, {width}) (it declares takes_rows)",
-            argument="controller",
-            expected=f"shape ({B}, {width})",
-            got=f"shape {out.shape}",
         )
     return out
 
@@ -429,20 +447,14 @@ def sensed(loop: Loop, sensor: Any, dt: float, steps: int, rows: int | None = No
 
     if sensor is None:
         return loop, None
-    if not isinstance(sensor, Sensor):
-        raise InputError(
-            f"sensor must be an rd.Sensor (or None), got {type(sensor).__name__}",
-            argument="sensor",
-            expected="rd.Sensor(resolution, noise, delay, seed)",
-            got=type(sensor).__name__,
-        )
+    check_instance(sensor, Sensor, "sensor", "an rd.Sensor (or None)")
     if loop.hold is None:
-        raise InputError(
+        raise refused(
+            "sensor",
+            "control_dt=k * dt",
+            "control_dt=None",
             "a sensor needs sampled control: give control_dt (or a controller with a period); "
             "a continuous controller would read the sensor at every integrator stage",
-            argument="sensor",
-            expected="control_dt=k * dt",
-            got="control_dt=None",
         )
     n, hold = loop.system.n, loop.hold
     period = hold * dt

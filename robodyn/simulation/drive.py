@@ -45,6 +45,8 @@ class Drive:
         self.input_names = list(arm.joint_names)
         #: the inputs are the torques fed to ``accelerating`` (no call of :meth:`forces`)
         self.direct = True
+        #: K (n + k, 2n + k) with [tau; sdot] = K [qd; s; u] where forces are linear, or None
+        self.linear: Array | None = None
 
     def forces(self, qd: Array, s: Array, u: Array) -> tuple[Array, Array]:
         """(the torques fed to ``accelerating`` (n,), sdot (k,)) of one state; unchecked."""
@@ -92,11 +94,13 @@ class PlantDrive(Drive):
         self._kernels = plant_kernels(plant)
         K = plant.linear_actuators()
         self._K: Array | None = None
+        self.linear = None
         if K is not None and not mechanics.friction.any():
             n = self.n
             self._K = K.copy()
             self._K[:n, :n] -= np.diag(mechanics.damping)
             self._Kt = np.ascontiguousarray(self._K.T)
+            self.linear = self._K
             self.accelerating = mechanics.with_joint_dynamics(damping=np.zeros(n))
 
     def forces(self, qd: Array, s: Array, u: Array) -> tuple[Array, Array]:

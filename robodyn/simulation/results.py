@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import check_callable, check_path, check_writable, checked_vector
-from robodyn.errors import InputError, RobodynError
+from robodyn.checks import check_callable, check_path, check_writable, checked_vector, refused
+from robodyn.errors import RobodynError
 from robodyn.simulation.result_files import (
     REALISTIC,
     checked_arrays,
@@ -250,11 +250,11 @@ class Trajectory:
         for tk in self.t.tolist():
             out = reference(tk)
             if not isinstance(out, (tuple, list)) or not out:
-                raise InputError(
+                raise refused(
+                    "reference",
+                    "t -> (q_d, qd_d, qdd_d)",
+                    repr(out)[:60],
                     f"reference(t) must return (q_d, qd_d, qdd_d), got {out!r:.60} at t = {tk:g}",
-                    argument="reference",
-                    expected="t -> (q_d, qd_d, qdd_d)",
-                    got=repr(out)[:60],
                 )
             rows.append(checked_vector(out[0], f"reference({tk:g})[0]", n))
         return np.array(rows).reshape(len(self.t), n)
@@ -330,11 +330,11 @@ class BatchTrajectory:
             or not isinstance(b, (int, np.integer))
             or not -len(self) <= b < len(self)
         ):
-            raise InputError(
+            raise refused(
+                "b",
+                f"0 <= b < {len(self)}",
+                repr(b)[:40],
                 f"run index must be an integer in [0, {len(self)}), got {b!r:.40}",
-                argument="b",
-                expected=f"0 <= b < {len(self)}",
-                got=repr(b)[:40],
             )
         return Trajectory(
             self.t,

@@ -15,9 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import check_time
+from robodyn.checks import check_instance, check_time, refused
 from robodyn.control.base import controller_layout
-from robodyn.errors import InputError
 from robodyn.limits import Limits
 from robodyn.simulation import integrators
 from robodyn.simulation.arguments import (
@@ -28,11 +27,11 @@ from robodyn.simulation.arguments import (
     step_count,
 )
 from robodyn.simulation.closed_loop import Runs, close_loop, controller_period, sensed, started
+from robodyn.simulation.limited import Limited
 from robodyn.simulation.record import Samples, record
 from robodyn.simulation.results import BatchTrajectory, Trajectory
-from robodyn.simulation.limited import Limited
 from robodyn.simulation.stops import Stops
-from robodyn.simulation.system import DrivenSystem, Disturbance
+from robodyn.simulation.system import Disturbance, DrivenSystem
 
 Array = NDArray[np.float64]
 
@@ -117,13 +116,7 @@ def limited_system(
     """
     if limits is None:
         return None, None
-    if not isinstance(limits, Limits):
-        raise InputError(
-            f"limits must be an rd.Limits (or None), got {type(limits).__name__}",
-            argument="limits",
-            expected="rd.Limits(lower, upper, effort, restitution) or rd.Limits.from_arm(arm)",
-            got=type(limits).__name__,
-        )
+    check_instance(limits, Limits, "limits", "an rd.Limits (or None)")
     limited = Limited(system, limits, system.rows)
     return limited, Stops(limited, dt) if limited.stops else None
 
@@ -142,11 +135,11 @@ def _check_size(
     width = (6 + extra) * n + k + 1 + c
     if B * (steps + 1) * width > MAX_RECORDED_VALUES:
         what, kind = (f"{B} runs x ", "batch") if batch else ("", "run")
-        raise InputError(
+        raise refused(
+            "Q0" if batch else "duration",
+            f"B * N * {width} <= {MAX_RECORDED_VALUES:.0e}",
+            f"{B * (steps + 1) * width:.3g}",
             f"{what}{steps + 1} samples x {width} values exceed the {MAX_RECORDED_VALUES:.0e} "
             f"values a {kind} may record; split the batch, shorten the run, use a larger dt or "
             "a smaller controller state",
-            argument="Q0" if batch else "duration",
-            expected=f"B * N * {width} <= {MAX_RECORDED_VALUES:.0e}",
-            got=f"{B * (steps + 1) * width:.3g}",
         )

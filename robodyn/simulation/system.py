@@ -140,6 +140,17 @@ class DrivenSystem:
                 return concatenate((qd, fd(x[:n], qd, u + push(t))))
 
             return pushed
+        K, matmul = drive.linear, np.matmul
+        if K is not None:  # linear actuators: one matrix product gives [tau; sdot]
+
+            def linear(t: float, x: Array, u: Array) -> Array:
+                out = matmul(K, concatenate((x[n:], u)))  # x[n:] = [qd; s]
+                qd, tau = x[n:n2], out[:n]
+                if push is not None:
+                    tau = tau + push(t)
+                return concatenate((qd, fd(x[:n], qd, tau), out[n:]))
+
+            return linear
 
         def general(t: float, x: Array, u: Array) -> Array:
             qd = x[n:n2]
@@ -265,10 +276,13 @@ class ClosedLoop:
         S, m, f = system.state_size, system.input_size, system.derivative
         concatenate = np.concatenate
 
-        def derivative(t: float, x: Array, u: Array) -> Array:
-            return concatenate((f(t, x[..., :S], u[..., :m]), u[..., m:]), axis=-1)
+        def one(t: float, x: Array, u: Array) -> Array:
+            return concatenate((f(t, x[:S], u[:m]), u[m:]))
 
-        self.derivative = derivative
+        def rows(t: float, X: Array, U: Array) -> Array:
+            return concatenate((f(t, X[:, :S], U[:, :m]), U[:, m:]), axis=1)
+
+        self.derivative = one if system.rows is None else rows
 
     def stop_reason(self, t: float, x: Array) -> str | None:
         return self.system.stop_reason(t, x[: self.plant_size])  # type: ignore[no-any-return]
