@@ -61,7 +61,8 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         "--delay",
         nargs="+",
         metavar="K",
-        help="the controller sees q K samples (of 1 ms) old, integers >= 0; sampled at 1 kHz",
+        help="the controller sees q K samples old, integers >= 0; sampled every step of the "
+        "run (1 ms, shortened to divide --duration)",
     )
     parser.add_argument(
         "--limits",
