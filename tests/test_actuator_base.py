@@ -78,6 +78,7 @@ class SeriesElastic(Actuator):
         return 0.5 * self.k * delta**2 + 0.25 * self.k3 * delta**4 + 0.5 * self.Jm * w**2
 
 
+@pytest.mark.slow
 def test_a_torque_source_with_a_lag_follows_its_closed_form_response_in_simulate():
     T, u = 0.05, 0.3
     plant = rd.actuated(_turntable(), [TorqueLag(T)])
@@ -106,6 +107,7 @@ def test_a_series_elastic_drive_oscillates_at_its_two_mass_frequencies_in_linear
     np.testing.assert_allclose(B[:, 0], [0, 0, 0, 1 / Jm], atol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_nonlinear_stored_energy_is_conserved_in_free_motion_and_balances_power():
     """Without damping the spring's quartic energy plus T is conserved; driven, d energy/dt
     equals the motor's power u w (the physical power, independent of the default input_power
@@ -147,6 +149,7 @@ def test_user_actuators_hold_the_elbow_at_rest_from_the_default_holding():
     np.testing.assert_allclose(traj.q[-1], q, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_user_actuators_show_in_the_plot_and_have_no_motor_currents(tmp_path):
     plant = rd.actuated(rd.arms.elbow(), [TorqueLag(0.02), DCMotor(Km=0.05, Kb=0.05, R=2.0)])
     traj = rd.simulate(plant, [0.1, 0.2], [0, 0], 0.05, dt=1e-3, controller=lambda t, q, qd: [1, 2])

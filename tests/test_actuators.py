@@ -51,6 +51,7 @@ def test_a_motor_without_inductance_is_a_first_order_system_with_the_mechanical_
     assert currents[-1, 0] == pytest.approx((v - MOTOR["Kb"] * g * traj.qd[-1, 0]) / MOTOR["R"])
 
 
+@pytest.mark.slow
 def test_a_motor_with_inductance_follows_the_analytic_second_order_response():
     motor = DCMotor(**MOTOR, L=0.02)
     plant = rd.actuated(_turntable(), [motor])
@@ -69,6 +70,7 @@ def test_a_motor_with_inductance_follows_the_analytic_second_order_response():
     assert final[0] == pytest.approx(speed) and final[1] == pytest.approx((v - Kb * g * speed) / R)
 
 
+@pytest.mark.slow
 def test_energy_into_the_motors_is_the_energy_stored_plus_the_energy_lost():
     """The elbow on two motors with inductance and friction, driven by smooth voltages: the
     supply's energy (sum of v i dt) is the change of the stored energy (arm, rotors,
@@ -119,6 +121,7 @@ def test_a_cylinder_lifting_a_mass_oscillates_at_the_oil_springs_frequency():
     np.testing.assert_allclose(traj.q[:, 0], 0.5, atol=1e-12)  # held at rest
 
 
+@pytest.mark.slow
 def test_a_constant_valve_opening_gives_the_steady_velocity_flow_over_area():
     mass, leakage, opening = 50.0, 2e-12, 0.05
     plant = rd.actuated(_lift(mass), [Hydraulic(**CYLINDER, leakage=leakage)])
@@ -207,6 +210,7 @@ def test_computed_torque_in_volts_tracks_as_well_as_on_the_bare_arm():
     np.testing.assert_allclose(driven.q, bare.q, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_a_current_loop_tracks_with_motor_inductance():
     arm = rd.arms.elbow()
     reference = rd.trajectory.quintic([0.0, 0.0], [1.0, -0.75], 1.5)
@@ -298,6 +302,7 @@ def test_current_limits_and_voltage_limits_saturate():
     assert inductive.derivative(0.0, np.array([1.0]), -10.0)[0] < 0
 
 
+@pytest.mark.slow
 def test_a_motor_spec_file_drives_the_cli(tmp_path, capsys):
     from robodyn.cli import main
 

@@ -47,6 +47,7 @@ def adaptive_run(elbow, heavy, reference):
     return controller, traj
 
 
+@pytest.mark.slow
 def test_slotine_li_on_the_nominal_elbow_tracks_a_heavier_one_ten_times_better_than_computed_torque(
     elbow, heavy, reference, adaptive_run
 ):
@@ -85,6 +86,7 @@ def fine_run(elbow, heavy, reference):
     return traj, V
 
 
+@pytest.mark.slow
 def test_slotine_li_lyapunov_function_with_the_true_parameters_never_increases(fine_run):
     _, V = fine_run
     assert V[0] > 1.0
@@ -235,6 +237,7 @@ def test_slotine_li_projection_leaves_physical_parameters_alone_and_mends_the_re
     assert mended[10] >= 0 and _physical(mended, 2)
 
 
+@pytest.mark.slow
 def test_slotine_li_with_projection_keeps_its_masses_physical_while_it_tracks(
     elbow, heavy, reference
 ):

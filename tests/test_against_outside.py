@@ -297,6 +297,7 @@ def _pid_torque(t, q, qd, z):
     return KP * (q_d - q) + KI * z + KV * (qd_d - qd)
 
 
+@pytest.mark.slow
 def test_a_continuous_pid_on_the_elbow_follows_the_hand_written_closed_loop_ode():
     arm = rd.load("elbow")
     pid = rd.control.PID(arm, _reference, KP, KI, KV)
@@ -352,6 +353,7 @@ def test_a_pid_sampled_every_10_ms_matches_a_zero_order_hold_loop_integrated_bet
     )
 
 
+@pytest.mark.slow
 def test_a_pid_with_anti_windup_matches_the_hand_written_clamped_integrator():
     """z' = e, except 0 while |z| >= limit and e pushes z further; the output uses the clamped
     z. The switching ODE is matched by robodyn's DOP853 run; RK4 at 1 ms may pass the limit
@@ -510,6 +512,7 @@ def test_the_pendulum_from_urdf_text_has_its_closed_form_gravity_and_inertia():
         assert_agrees(arm.M([theta]), [[expected]], 1e-12, "pendulum M")
 
 
+@pytest.mark.slow
 def test_the_pi_current_loop_settles_at_the_closed_form_current_voltage_and_integral():
     """At rest with Ki > 0: xi' = i_ref - i = 0, so gear Km i = tau_a = Kp (q_ref - q) =
     m g l cos q (q by brentq), v = R_real i, and the integral holds what the nominal
@@ -527,6 +530,7 @@ def test_the_pi_current_loop_settles_at_the_closed_form_current_voltage_and_inte
     assert_agrees(traj.controller_state[-1], [expected_integral], 1e-7, "PI loop: integral")
 
 
+@pytest.mark.slow
 def test_the_proportional_current_loop_settles_at_the_closed_form_offset_of_a_wrong_resistance():
     """With Ki = 0 at rest: R_real i = R_nom i_ref + K (i_ref - i), i_ref = Kp (q_ref - q) /
     (gear Km), gear Km i = m g l cos q: one equation in q (brentq); the offset from the
@@ -548,6 +552,7 @@ def test_the_proportional_current_loop_settles_at_the_closed_form_offset_of_a_wr
     assert_agrees(traj.u[-1], [R_REAL * i_rest], 1e-8, "P loop: voltage")
 
 
+@pytest.mark.slow
 def test_at_its_voltage_limit_the_pi_loop_rests_where_the_saturated_current_balances_gravity():
     """A set point the motor cannot hold: v stays at the limit V, so at rest i = V / R_real
     and gear Km V / R_real = m g l cos q (q < 0, the stable root: arccos); the integral does

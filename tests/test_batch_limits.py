@@ -241,6 +241,7 @@ def test_a_failed_row_stops_alone_and_the_others_keep_their_single_runs(cylindri
         np.testing.assert_allclose(batch[b].limit_torque, single.limit_torque, rtol=0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_plant_batch_with_stops_is_its_single_runs():
     motor = rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, L=1e-3, Jm=1e-4, Bm=1e-5, gear=20)
     plant = rd.actuated(rd.load("cylindrical"), [None, motor, None])

@@ -106,6 +106,7 @@ def test_list_prints_the_available_names(capsys):
     assert code == 0 and out.split() == rd.available()
 
 
+@pytest.mark.slow
 def test_console_script_runs_as_a_program():
     out = subprocess.run(
         [sys.executable, "-m", "robodyn.cli", "dynamics", "elbow", "--q", "0.3", "0.5"],
@@ -283,6 +284,7 @@ def test_bench_rejects_zero_rounds(capsys):
     assert code == 2 and "--rounds must be an integer in [1, 1000], got 0" in err
 
 
+@pytest.mark.slow
 def test_bench_prints_the_table(capsys):
     code, out, _ = run(capsys, "bench", "--robots", "elbow", "--rounds", "1", "--number", "50")
     assert code == 0 and "| elbow | M |" in out and "worst ratio" in out
@@ -350,6 +352,7 @@ def test_a_non_physical_urdf_hints_at_the_cli_flag(capsys, tmp_path):
     assert "--no-validate-inertia" in err and "validate_inertia=False" not in err
 
 
+@pytest.mark.slow
 def test_bench_says_what_it_is_timing_on_stderr(capsys):
     code, out, err = run(capsys, "bench", "--robots", "elbow", "--rounds", "1", "--number", "10")
     assert code == 0 and "timing elbow" in err and "| elbow | M |" in out

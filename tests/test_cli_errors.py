@@ -169,6 +169,7 @@ def test_sweep_refuses_bad_flags_before_sweeping(capsys, monkeypatch, tmp_path, 
     assert_one_line_error(code, err, message)
 
 
+@pytest.mark.slow
 def test_sweep_where_every_point_fails_exits_2_without_plotting(capsys, tmp_path):
     plot = tmp_path / "heat.png"
     argv = ["sweep", "elbow", "--Kp", "1e40", "--Kv", "1", "--payload", "0", "--duration", "0.05"]

@@ -322,6 +322,7 @@ def rk4_by_hand(rhs, x0, t):
     return np.array(x)
 
 
+@pytest.mark.slow
 def test_slotine_li_on_the_heavier_elbow_follows_the_hand_written_adaptive_loop():
     """DOP853 against solve_ivp's DOP853 of the hand loop; RK4 against the same RK4 steps of
     the hand loop (the Coulomb columns sign(qd) jump where qd crosses 0, where any fixed step
@@ -338,6 +339,7 @@ def test_slotine_li_on_the_heavier_elbow_follows_the_hand_written_adaptive_loop(
     assert_agrees(rk4.q, oracle[:, :2], 1e-5, "Slotine-Li, RK4 1 ms vs exact: q", False)
 
 
+@pytest.mark.slow
 def test_slotine_li_lyapunov_decreases_at_exactly_minus_s_kd_s():
     true, law, traj, *_ = slotine_li_runs()
     runs = list(zip(traj.t, traj.q, traj.qd, traj.controller_state, strict=True))
@@ -364,6 +366,7 @@ def test_slotine_li_lyapunov_decreases_at_exactly_minus_s_kd_s():
 
 
 @pytest.mark.parametrize("exact", [True, False], ids=["exact model", "nominal model"])
+@pytest.mark.slow
 def test_passivity_based_follows_the_hand_loop_and_its_lyapunov_identity(exact):
     """On the exact model V' = -(e_dot^T Kd e_dot + e^T Lambda Kd Lambda e) for the law's V, and
     d/dt (1/2 s^T M s) = -s^T Kd s + s^T Y (theta_0 - theta) in general (0 mismatch if exact)."""
@@ -408,6 +411,7 @@ SLIDER = """<robot name="slider">
 </robot>"""
 
 
+@pytest.mark.slow
 def test_robust_on_a_vertical_slider_settles_at_the_hand_steady_state_within_its_bound():
     """m h'' + m g = tau, the model m_0: the model error is (m - m_0)(qdd_r + g). With a set
     point, at rest s = -Lambda e and inside the layer 0 = -Kd s - rho s / epsilon - (m - m_0) g,
@@ -449,6 +453,7 @@ def robust_sliding(t, q, qd, goal, Lambda):
     return e, e_dot, Lambda * e, Lambda * e_dot, qd - Lambda * e
 
 
+@pytest.mark.slow
 def test_robust_on_the_heavier_elbow_settles_at_the_hand_steady_state_within_its_bound():
     """At rest (qd = 0, qdd_r = 0, C(q, 0) = 0) the model error is G(q) - G_0(q), and inside the
     layer s = -(G - G_0)(q) / (Kd + rho / epsilon), G from the hand energies. The ultimate

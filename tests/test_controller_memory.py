@@ -361,6 +361,7 @@ def test_a_controller_written_for_one_state_runs_row_by_row_in_a_batch(
         np.testing.assert_allclose(batch.controller_state[b], one.controller_state, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_the_pi_current_loop_runs_in_a_batch_as_in_single_runs(elbow: rd.Manipulator) -> None:
     motor = rd.actuators.DCMotor(Km=0.5, Kb=0.5, R=1.0, L=0.01, Jm=1e-3, Bm=1e-3, gear=10.0)
     plant = rd.actuated(elbow, [motor, motor])

@@ -118,6 +118,7 @@ def _steady_error_of_the_p_loop(nominal: rd.actuators.Plant, R_true: float, Kp: 
     return e
 
 
+@pytest.mark.slow
 def test_the_integral_removes_the_steady_error_of_a_resistance_the_model_gets_30_percent_wrong():
     nominal, R_true, Kp = _plant(), 1.3 * MOTOR["R"], 20.0
     running = _plant(R=R_true)

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import robodyn as rd
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -25,6 +27,7 @@ def test_every_page_is_in_the_navigation():
     assert pages == set(re.findall(r":\s*(\w+\.md)$", config, re.M))
 
 
+@pytest.mark.slow
 def test_the_site_builds_strictly(tmp_path):
     # the docs extra is part of the test extra: the site is always built
     result = subprocess.run(

@@ -87,6 +87,7 @@ def test_every_runnable_example_has_an_expectation():
 
 
 @pytest.mark.parametrize("script", RUNNABLE, ids=[p.stem for p in RUNNABLE])
+@pytest.mark.slow
 def test_example_runs_and_shows_its_result(script, tmp_path):
     out = subprocess.run(
         [sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=300

@@ -50,6 +50,7 @@ def test_passivity_based_torque_is_the_model_at_the_reference_minus_damping_on_s
         np.testing.assert_allclose(controller(t, q, qd), expected, rtol=1e-10, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_passivity_based_tracks_the_elbows_sinusoid_from_an_offset_start(reference, run):
     _, traj = run
     e, _ = _errors(reference, traj)
@@ -138,6 +139,7 @@ def test_passivity_based_lyapunov_rejects_parameters_of_wrong_size_and_bad_state
         controller(0.0, [0.0, 0.0, 0.0], [0.0, 0.0])
 
 
+@pytest.mark.slow
 def test_passivity_based_on_a_plant_of_dc_motors_tracks_through_their_voltages(reference):
     motor = rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, L=0.0, gear=50)
     plant = rd.actuated(rd.load("elbow"), [motor, motor])

@@ -27,6 +27,7 @@ def test_the_pages_show_printed_snippets():
 @pytest.mark.parametrize(
     "page, code, printed", SHOWN, ids=[f"{page}-{i}" for i, (page, _, _) in enumerate(SHOWN)]
 )
+@pytest.mark.slow
 def test_a_snippet_prints_what_its_page_shows(page, code, printed, monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)
     out = io.StringIO()
@@ -44,6 +45,7 @@ RUNNABLE = [
 @pytest.mark.parametrize(
     "page, blocks", [(p, b) for p, b in RUNNABLE if b], ids=[p for p, b in RUNNABLE if b]
 )
+@pytest.mark.slow
 def test_every_python_block_of_a_page_runs(page, blocks, monkeypatch, tmp_path):
     """A page's blocks run in order in one namespace, as a reader would paste them."""
     monkeypatch.chdir(tmp_path)

@@ -243,6 +243,7 @@ def _stop_runs(arm, lower, upper, e, q0, qd0, duration, torque=None):
     return adaptive, rk4
 
 
+@pytest.mark.slow
 def test_a_bouncing_elbow_matches_the_hand_event_driven_integration():
     """No gravity, e = 0.6, stops at +-0.5 on joint 2: several impacts on both stops, each
     felt by joint 1 through M12 / M11."""
@@ -259,6 +260,7 @@ def test_a_bouncing_elbow_matches_the_hand_event_driven_integration():
     assert np.all(rk4.limit_torque == 0) and np.all(adaptive.limit_torque == 0)
 
 
+@pytest.mark.slow
 def test_an_elbow_resting_on_its_stop_feels_the_hand_reaction_and_leaves_when_pulled_off():
     """Link 1 hanging, link 2 raised: gravity drops link 2 onto its stop at q2 = 0.3 (e = 0);
     it rests there with the reaction of the constrained equations while the arm sways, until a

@@ -50,6 +50,7 @@ def test_robust_torque_is_the_passivity_law_minus_the_saturated_switching_term()
         np.testing.assert_allclose(controller(t, q, qd), expected, rtol=1e-10, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_robust_keeps_the_elbow_error_inside_its_ultimate_bound_under_its_design_mismatch(
     rho,
 ):
@@ -205,6 +206,7 @@ def test_robust_bound_from_covers_the_measured_mismatch_on_sampled_states():
         assert np.linalg.norm(Y @ delta) <= rho
 
 
+@pytest.mark.slow
 def test_robust_keeps_its_bound_on_a_plant_of_a_dc_motor_with_the_unknown_mass():
     motor = rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, gear=50, Jm=1e-5)
     nominal, true = (rd.actuated(arm, [motor, None]) for arm in (NOMINAL, TRUE))

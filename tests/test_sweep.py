@@ -27,6 +27,7 @@ def client():
     cluster.close()
 
 
+@pytest.mark.slow
 def test_a_sweep_equals_the_serial_loop_in_grid_order(client):
     grid = {"x": [0.0, 1.0, 4.0, 9.0], "y": [1.0, 2.0, 3.0]}
     table = rd.sweep(_square, grid, client=client, chunk=2, progress=False)
@@ -35,6 +36,7 @@ def test_a_sweep_equals_the_serial_loop_in_grid_order(client):
     assert list(table.columns) == ["x", "y", "sum", "root"]
 
 
+@pytest.mark.slow
 def test_a_failing_point_records_its_error_and_the_others_complete(client):
     table = rd.sweep(
         _square,
@@ -47,6 +49,7 @@ def test_a_failing_point_records_its_error_and_the_others_complete(client):
     assert table.loc[2, "root"] == 2.0
 
 
+@pytest.mark.slow
 def test_a_sweep_starts_its_own_local_cluster_and_runs_simulations():
     grid = {
         "robot": ["elbow"],
@@ -83,6 +86,7 @@ def test_a_bad_client_is_refused():
         rd.sweep("f", {"x": [1.0]})
 
 
+@pytest.mark.slow
 def test_the_cli_sweeps_and_plots(tmp_path, capsys):
     from robodyn.cli import main
 

@@ -29,6 +29,7 @@ def runs():
     }
 
 
+@pytest.mark.slow
 def test_every_law_tracks_the_nominal_arm_nearly_exactly(runs):
     # from q(0) = q_d(0), qd(0) = qd_d(0) on the model the laws were built on, e = 0 solves
     # every closed loop (M s_dot + C s + Kd s = 0 with s(0) = 0; e'' + Kv e' + Kp e = 0): the

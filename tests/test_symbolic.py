@@ -73,6 +73,7 @@ CHAIN_FOUR = (
     ],
     ids=["elbow", "polar", "cylindrical", "double_pendulum", "rpr_chain", "four_chain"],
 )
+@pytest.mark.slow
 def test_derived_forms_agree_with_pinocchio(arm):
     d = derive(arm, simplify=arm.name in ("elbow", "polar", "cylindrical"))
     assert d.check(arm, samples=10) < 1e-9
@@ -88,6 +89,7 @@ def test_derived_forms_agree_with_pinocchio(arm):
 
 
 @pytest.mark.parametrize("name", ["polar", "elbow", "cylindrical"])
+@pytest.mark.slow
 def test_mdot_minus_2c_is_skew_symmetric_symbolically(name):
     d = textbook(name)
     Mdot = sum((sp.diff(d.M, qi) * qdi for qi, qdi in zip(d.q, d.qd)), sp.zeros(d.n, d.n))
@@ -104,6 +106,7 @@ def test_mdot_minus_2c_is_skew_symmetric_symbolically(name):
         ("cylindrical", dict(J=0.2, m1=3.0, m2=0.5, g=9.81)),
     ],
 )
+@pytest.mark.slow
 def test_the_books_derivation_equals_the_urdf_derivation(name, values):
     book = substitute(textbook(name), **values)
     urdf = derive(getattr(rd.arms, name)(**values))
@@ -113,6 +116,7 @@ def test_the_books_derivation_equals_the_urdf_derivation(name, values):
 
 
 @pytest.mark.parametrize("name", ["polar", "elbow", "cylindrical"])
+@pytest.mark.slow
 def test_the_books_kinetic_energy_is_the_point_masses_by_finite_differences(name, rng):
     """An independent check of the derivation: T = sum m |v|^2 / 2 with each point mass's
     velocity from central differences of its position in the arm's model (the base's rotor J
@@ -155,6 +159,7 @@ def test_the_books_kinetic_energy_is_the_point_masses_by_finite_differences(name
         assert float(book.T.subs(values)) == pytest.approx(T, rel=1e-7)
 
 
+@pytest.mark.slow
 def test_inertial_symbols_are_the_arms_parameters():
     """The forms are linear in the ten parameters per body, whose values are the arm's own:
     the regressor's columns are their derivatives."""
@@ -184,6 +189,7 @@ def test_lambdified_forms_take_stacked_rows():
         f.M(np.zeros(3))
 
 
+@pytest.mark.slow
 def test_the_errata_are_computed_from_the_transcription():
     found = errata()
     assert found and found == errata()  # stable
@@ -202,11 +208,13 @@ def test_the_errata_are_computed_from_the_transcription():
     assert new == {("2.2-2", "(14)", "G2")}
 
 
+@pytest.mark.slow
 def test_every_erratum_differs_and_every_other_entry_agrees():
     for e in errata():
         assert sp.simplify(e.printed - e.derived) != 0
 
 
+@pytest.mark.slow
 def test_the_documented_errata_table_is_generated():
     block = re.search(r"<!-- errata:start -->\n(.*?)\n<!-- errata:end -->", SYMBOLIC_PAGE, re.S)
     assert block, "docs/symbolic.md has no generated errata block"
@@ -242,6 +250,7 @@ def test_generated_python_and_c_agree_with_pinocchio(tmp_path):
     np.testing.assert_allclose(out3, arm.V(q, qd), atol=1e-12)
 
 
+@pytest.mark.slow
 def test_bad_arguments_are_robodyn_errors():
     with pytest.raises(rd.InputError, match="derive needs an arm"):
         derive("elbow")
@@ -255,6 +264,7 @@ def test_bad_arguments_are_robodyn_errors():
         textbook("elbow").to_python("/tmp/never.py")
 
 
+@pytest.mark.slow
 def test_the_cli_derives_and_lists_the_errata(capsys):
     from robodyn.cli import main
 
@@ -370,11 +380,13 @@ def test_derive_sees_a_payload_at_the_tool_as_a_heavier_last_mass():
     ],
     ids=repr,
 )
+@pytest.mark.slow
 def test_substitute_refuses_anything_but_a_real_finite_number(value):
     with pytest.raises(rd.InputError, match="m1 must be a real finite number"):
         substitute(textbook("elbow"), m1=value)
 
 
+@pytest.mark.slow
 def test_substitute_refuses_a_non_positive_value_for_a_positive_parameter():
     with pytest.raises(rd.InputError, match=r"m2 must be > 0 \(a positive parameter\), got -1"):
         substitute(textbook("elbow"), m2=-1)
@@ -398,6 +410,7 @@ def test_substitute_refuses_what_is_no_derivation():
         substitute("elbow", m1=1.0)
 
 
+@pytest.mark.slow
 def test_substitute_keeps_the_values_of_the_parameters_left():
     arm = rd.from_urdf_string(CHAIN_RPR)
     d = derive(arm, simplify=False, symbols="inertial")
@@ -411,6 +424,7 @@ def test_substitute_keeps_the_values_of_the_parameters_left():
 
 
 @pytest.mark.parametrize("name", ["polar", "elbow", "cylindrical"])
+@pytest.mark.slow
 def test_textbook_lambdify_and_check_ask_for_numbers_first(name):
     d = textbook(name)
     with pytest.raises(rd.RobodynError, match=r"still hold symbols .*substitute numbers first"):
@@ -566,6 +580,7 @@ CHAIN_EXACT = (
 @pytest.mark.parametrize(
     "urdf", [CHAIN_RPR, CHAIN_RRR, CHAIN_EXACT], ids=["rpr", "rrr", "exact_axes"]
 )
+@pytest.mark.slow
 def test_derive_with_its_default_simplification_finishes_on_three_unaligned_joints(urdf, tmp_path):
     """A fresh interpreter: import, derive, lambdify and check in about 2-5 s on a loaded 2-core
     machine (benchmarks/bench_symbolic.py; a minute and more before the polynomial recursion);
@@ -604,6 +619,7 @@ def _reduced_to_zero(expr, d):
     [CHAIN_EXACT, re.sub(r' rpy="[^"]*"', "", _two_link("rr", ["j1", "j2"]))],
     ids=["rrr", "rr"],
 )
+@pytest.mark.slow
 def test_mdot_minus_2c_of_a_derived_arm_is_skew_symmetric_exactly(urdf):
     """Exact numbers (unaligned axes, offsets, full inertias), so the identity holds exactly,
     checked on the circle by sympy's reduction, not by the reduction derive does; C qd = V and

@@ -232,6 +232,7 @@ def test_the_elbow_tracks_a_cartesian_quintic_in_task_space():
     assert _tool_errors(arm, traj, ref, [0, 2])[0] < 1e-4
 
 
+@pytest.mark.slow
 def test_ur5_tracks_a_pose_quintic_in_task_space():
     arm = rd.load("ur5")
     q0 = np.array([0.3, -1.2, 1.5, -1.0, -1.5, 0.2])
@@ -243,6 +244,7 @@ def test_ur5_tracks_a_pose_quintic_in_task_space():
     assert position < 1e-4 and rotation < 1e-4
 
 
+@pytest.mark.slow
 def test_a_redundant_arm_tracks_while_its_null_space_is_damped():
     """panda's hand (six axes) with nine joints: the task is tracked, and the null-space damping
     brings the self-motion to rest once the target stops."""

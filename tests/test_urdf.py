@@ -264,6 +264,7 @@ def _check(text):
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.sampled_from(SEED_URDFS), data=st.data())
+@pytest.mark.slow
 def test_fuzz_random_attribute_values_load_or_raise_robodyn_error(seed, data):
     root = etree.fromstring(seed.encode())
     elements = [el for el in root.iter() if isinstance(el.tag, str) and el.attrib]

@@ -105,6 +105,7 @@ def test_trail_and_frames_are_drawn(elbow_motion, tmp_path):
 
 
 @needs_browser
+@pytest.mark.slow
 def test_browser_shows_the_exported_robot_and_its_motion(elbow_motion, empty_page, tmp_path):
     arm, traj = elbow_motion
     page = Viewer(arm, live=False).save_html(tmp_path / "elbow.html", traj, trail=True)
@@ -116,6 +117,7 @@ def test_browser_shows_the_exported_robot_and_its_motion(elbow_motion, empty_pag
 
 
 @needs_browser
+@pytest.mark.slow
 def test_browser_shows_the_live_viewer(empty_page, tmp_path):
     arm = rd.arms.elbow()
     with Viewer(arm) as viewer:
@@ -362,6 +364,7 @@ def test_malformed_visual_geometry_is_named_without_cpp_paths(capfd):
     assert ".cpp" not in str(info.value) and capfd.readouterr().err == ""
 
 
+@pytest.mark.slow
 def test_the_live_server_dies_with_its_parent_on_sigterm(tmp_path):
     """The server watches its parent's pid: a viewer's process killed by SIGTERM (no atexit
     runs) leaves no server behind to take the next viewer's port."""
@@ -466,6 +469,7 @@ def test_a_trajectory_that_cannot_be_played_is_an_input_error(elbow_motion, tmp_
     assert not (tmp_path / "x.html").exists()
 
 
+@pytest.mark.slow
 def test_a_long_trajectory_names_a_speed_that_plays_it(elbow_motion):
     arm, traj = elbow_motion
     long = dataclasses.replace(traj, t=traj.t * 3000.0)  # 6000 s: 180,000 frames at speed 1

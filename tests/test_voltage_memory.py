@@ -43,6 +43,7 @@ def adaptive_run(nominal, loaded, reference):
     return law, rd.simulate(loaded, q0, qd0, 12.0, dt=2e-3, controller=law)
 
 
+@pytest.mark.slow
 def test_voltage_of_slotine_li_tracks_a_loaded_plant_ten_times_better_than_computed_torque(
     nominal, loaded, reference, adaptive_run
 ):
@@ -128,6 +129,7 @@ def inductive():
     )
 
 
+@pytest.mark.slow
 def test_current_loop_of_slotine_li_tracks_a_loaded_inductive_plant_ten_times_better(
     inductive, reference
 ):
