@@ -188,7 +188,10 @@ class Plant(Manipulator):
         torques, state rates and stored energy."""
         from robodyn.simulation.drive import PlantDrive
 
-        return PlantDrive(self)
+        made = self.__dict__.get("_made_drive")  # made once: a linear plant's builds an arm
+        if not isinstance(made, PlantDrive) or made.model is not self:
+            made = self.__dict__["_made_drive"] = PlantDrive(self)
+        return made
 
     def __repr__(self) -> str:
         kinds = ", ".join(type(a).__name__ if a else "torque" for a in self.actuators)

@@ -151,6 +151,10 @@ def close_loop(
     wiring = _Wiring(controller, layout, n, S, m, name, hold is not None)
     one = wiring.law()
     law = one if runs is None else _rows(wiring, one, m + k, runs, stacked=wiring.stacked_law)
+    if controller is None and runs is not None:  # no input: one block of zeros
+        zeros = np.zeros((runs.B, m))
+        zeros.flags.writeable = False
+        law = lambda t, X: zeros  # noqa: E731
     update = None
     if hold is not None and k:
         step = wiring.update()

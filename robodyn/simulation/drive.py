@@ -85,6 +85,7 @@ class PlantDrive(Drive):
         from robodyn.actuators.plant import plant_kernels
 
         mechanics = plant.mechanics
+        self.model = plant
         self.name, self.n, self.k = plant.name, plant.n, plant.k
         self.mechanics = self.accelerating = mechanics
         self.state_names = list(plant.actuator_state_names)

@@ -119,7 +119,7 @@ def rk4(
     checks each step (default: a non-finite state or one that left the model raises; a batch
     instead stops the runs concerned and returns their held states)."""
     f, stop = system.derivative, system.stop_reason
-    may_stop = getattr(system, "may_stop", True)
+    may_stop = system.may_stop
     h = dt
     x = _frozen(np.array(x0, dtype=float))
     X, U, XD = [x], [], []  # appending beats writing rows into arrays
