@@ -303,7 +303,7 @@ def _controller_calls() -> dict[str, Call]:
     for name, controller in _CONTROLLERS.items():
         calls[f"{name}.__call__"] = Call(controller, 3)
         calls[f"{name}.initial_state"] = Call(controller.initial_state, 2)
-        for method in ("output", "derivative", "update"):
+        for method in ("output", "derivative", "update", "evaluate"):
             calls[f"{name}.{method}"] = Call(getattr(controller, method), 4)
     calls["PID.error"] = Call(_PID.error, 3)
     calls["control.PassivityBased"] = Call(lambda *a: rd.control.PassivityBased(_ELBOW, *a), 3)
@@ -353,6 +353,9 @@ def _controller_calls() -> dict[str, Call]:
         reference = rd.trajectory.pose_quintic(_TARGET, _ELBOW.frame_pose([0.4, 0.6]), 1.0)
         controller = getattr(rd.control, kind)(_ELBOW, reference, 10.0, 5.0)
         calls[f"{kind}.__call__"] = Call(controller, 3)
+        calls[f"{kind}.initial_state"] = Call(controller.initial_state, 2)
+        for method in ("output", "derivative", "update", "evaluate"):
+            calls[f"{kind}.{method}"] = Call(getattr(controller, method), 4)
     return calls
 
 
@@ -750,6 +753,7 @@ NOT_FED = {
     "Plant.parameter_names": "no arguments",
     "Plant.linear_actuators": "no arguments",
     "Plant.drive": "no arguments",
+    "Manipulator.drive": "no arguments",
     "TaskSpace.kinetic_energy": "no arguments",
     "Viewer.close": "no arguments",
     "Viewer.transforms": "no arguments",

@@ -172,7 +172,8 @@ def _initial_states(controller: Any, x0: Array, n: int, k: int) -> Array:
     kind = type(controller).__name__
     Z = []
     for x in rows:
-        z = as_float_array(controller.initial_state(x[:n].copy(), x[n : 2 * n].copy()), kind)
+        z0 = controller.initial_state(x[:n].copy(), x[n : 2 * n].copy())
+        z = as_float_array(z0, f"{kind}.initial_state's z0")
         if z.shape != (k,) or not (np.abs(z) <= MAX_INPUT).all():
             got = f"shape {z.shape}" if z.shape != (k,) else "NaN, infinity or |z| > 1e50"
             raise refused(
