@@ -1,9 +1,10 @@
 """What a real arm will not do: :class:`Limits` (joint stops and torque limits) for a run.
 
 ``rd.simulate(arm, ..., limits=rd.Limits(...))`` clips the applied torque to +-effort and
-stops each joint at its position limits as a stop does (an impact inside the step, an
-impulse through M(q), resting there while pushed into it); see
-:mod:`robodyn.simulation.stops` for how.
+stops each joint at its position limits as a stop does (an impact inside the step, the
+impulses of all joints on their stops solved together as a complementarity problem through
+M(q), resting there while pushed into it: a stop pushes and never pulls); see
+:mod:`robodyn.simulation.stops` and :mod:`robodyn.simulation.contacts` for how.
 """
 
 from __future__ import annotations
