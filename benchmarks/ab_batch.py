@@ -9,11 +9,10 @@ on DC motors, B = 1, 16 and 256, RK4 at 1 ms.
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
-import time
 
 import numpy as np
+from ab_simulate import interleaved, table
 
 
 def cases(rd, B: int):
@@ -57,22 +56,7 @@ def main() -> None:
     for B in args.sizes:
         old.update(cases(robodyn_old, B))
         new.update(cases(robodyn, B))
-    times: dict[str, dict[str, list[float]]] = {key: {"old": [], "new": []} for key in new}
-    for _ in range(args.rounds):
-        for key in new:
-            for label, run in (("old", old[key]), ("new", new[key])):
-                start = time.perf_counter()
-                run()
-                times[key][label].append((time.perf_counter() - start) / 200 * 1e6)
-    print(
-        "| batch (200 RK4 steps) | before [us/step] | after [us/step] | after / before "
-        "(medians) | after / before (fastest rounds) |"
-    )
-    print("|---|---:|---:|---:|---:|")
-    for key, pair in times.items():
-        before, after = statistics.median(pair["old"]), statistics.median(pair["new"])
-        fastest = min(pair["new"]) / min(pair["old"])
-        print(f"| {key} | {before:.1f} | {after:.1f} | {after / before:.2f} | {fastest:.2f} |")
+    table(interleaved(old, new, args.rounds, 200), "batch (200 RK4 steps)")
 
 
 if __name__ == "__main__":

@@ -54,16 +54,27 @@ def main() -> None:
 
     import robodyn
 
-    old, new = cases(robodyn_old), cases(robodyn)
+    table(
+        interleaved(cases(robodyn_old), cases(robodyn), args.rounds, 1000), "run (1000 RK4 steps)"
+    )
+
+
+def interleaved(old: dict, new: dict, rounds: int, steps: int) -> dict:
+    """key -> {"old": [...], "new": [...]} us per step of each round, old and new in turn."""
     times: dict[str, dict[str, list[float]]] = {key: {"old": [], "new": []} for key in new}
-    for _ in range(args.rounds):
+    for _ in range(rounds):
         for key in new:
             for label, run in (("old", old[key]), ("new", new[key])):
                 start = time.perf_counter()
                 run()
-                times[key][label].append((time.perf_counter() - start) * 1e3)  # us per step
+                times[key][label].append((time.perf_counter() - start) / steps * 1e6)
+    return times
+
+
+def table(times: dict, what: str) -> None:
+    """Print the medians, their ratio and the ratio of the fastest rounds."""
     print(
-        "| run (1000 RK4 steps) | before [us/step] | after [us/step] | after / before "
+        f"| {what} | before [us/step] | after [us/step] | after / before "
         "(medians) | after / before (fastest rounds) |"
     )
     print("|---|---:|---:|---:|---:|")

@@ -3,6 +3,7 @@ the .npz writer."""
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -217,3 +218,54 @@ def failure_arrays(failed: Any) -> tuple[Any, Any]:
     except OverflowError:  # a run index beyond a float
         return None, None
     return rows, np.array([reason for _, (_, reason) in entries], dtype=str)
+
+
+def write_record(path: str | Path, arrays: dict[str, Any], names: dict[str, Any]) -> Path:
+    """Write a trajectory's or batch's arrays and its names (robot: a str; the others lists of
+    str) to a .npz file at ``path``; returns the path.
+
+    Raises:
+        RobodynError: the path cannot be written.
+    """
+    texts = {key: np.array(value, dtype=str) for key, value in names.items() if key != "robot"}
+    return write_npz(path, **arrays, robot=np.array(names["robot"]), **texts)
+
+
+#: the names a file holds beside its arrays (robot, joint_names: required)
+NAMES = ("robot", "joint_names", "actuator_state_names", "controller_state_names")
+
+
+def read_record(
+    path: str | Path, kind: str, writer: str, keys: tuple[str, ...], required: tuple[str, ...]
+) -> tuple[dict[str, Any], dict[str, Any], str]:
+    """(the arrays of ``keys`` present, the names (and any other ``required`` entries that are
+    no array of ``keys``), the path for messages) of a file written by ``writer``.
+
+    Raises:
+        FileNotFoundError: no file at path.
+        RobodynError: not an .npz of a robodyn ``kind`` ("trajectory", "batch"), or one that
+            lacks a ``required`` entry.
+    """
+    path = check_path(path, "path")
+    if not path.exists():
+        raise FileNotFoundError(f"no {kind} file at {str(path)!r}")
+    where = repr(str(path))
+    if not path.is_file():
+        raise RobodynError(f"cannot read {where} as a robodyn {kind}: not a regular file")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if not isinstance(data, np.lib.npyio.NpzFile):
+                raise TypeError("not an .npz archive")
+            missing = [k for k in (*required, "robot", "joint_names") if k not in data]
+            arrays = {k: np.asarray(data[k]) for k in keys if k in data}
+            empty = np.zeros(0, dtype=str)
+            others = {k: np.asarray(data[k]) for k in required if k in data and k not in keys}
+            others.update({k: data.get(k, empty) for k in NAMES})
+    except (OSError, ValueError, EOFError, TypeError, KeyError, zipfile.BadZipFile) as err:
+        raise RobodynError(
+            f"cannot read {where} as a robodyn {kind} (.npz written by {writer}): "
+            f"{type(err).__name__}: {err}"
+        ) from err
+    if missing:
+        raise RobodynError(f"{where} is not a robodyn {kind}: it lacks {', '.join(missing)}")
+    return arrays, others, where

@@ -6,7 +6,6 @@ common times), their .npz and CSV files and plots; made by the recorder
 from __future__ import annotations
 
 import csv
-import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,13 +17,15 @@ from numpy.typing import NDArray
 from robodyn.checks import check_callable, check_path, check_writable, checked_vector, refused
 from robodyn.errors import RobodynError
 from robodyn.simulation.result_files import (
+    NAMES,
     REALISTIC,
     checked_arrays,
     checked_currents,
     checked_failures,
     failure_arrays,
     is_empty,
-    write_npz,
+    read_record,
+    write_record,
 )
 
 Array = NDArray[np.float64]
@@ -128,14 +129,7 @@ class Trajectory:
             RobodynError: the path cannot be written.
         """
         arrays = {name: getattr(self, name) for name in (*self._FIELDS, *self._OPTIONAL)}
-        return write_npz(
-            path,
-            **arrays,
-            robot=np.array(self.robot),
-            joint_names=np.array(self.joint_names, dtype=str),
-            actuator_state_names=np.array(self.actuator_state_names, dtype=str),
-            controller_state_names=np.array(self.controller_state_names, dtype=str),
-        )
+        return write_record(path, arrays, {key: getattr(self, key) for key in NAMES})
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:
@@ -146,31 +140,9 @@ class Trajectory:
             RobodynError: the file is not a robodyn trajectory, or its arrays are inconsistent
                 (shapes, NaN or infinity, times not increasing).
         """
-        path = check_path(path, "path")
-        if not path.exists():
-            raise FileNotFoundError(f"no trajectory file at {str(path)!r}")
-        if not path.is_file():
-            raise RobodynError(f"cannot read {str(path)!r} as a trajectory: not a regular file")
-        where = repr(str(path))
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                if not isinstance(data, np.lib.npyio.NpzFile):
-                    raise TypeError("not an .npz archive")
-                missing = [k for k in (*cls._FIELDS, "robot", "joint_names") if k not in data]
-                kept = (*cls._FIELDS, *cls._OPTIONAL)
-                arrays = {k: np.asarray(data[k]) for k in kept if k in data}
-                robot, names = data.get("robot"), data.get("joint_names")
-                state_names = data.get("actuator_state_names", np.zeros(0, dtype=str))
-                controller_names = data.get("controller_state_names", np.zeros(0, dtype=str))
-        except (OSError, ValueError, EOFError, TypeError, KeyError, zipfile.BadZipFile) as err:
-            raise RobodynError(
-                f"cannot read {where} as a robodyn trajectory (.npz written by "
-                f"Trajectory.save): {type(err).__name__}: {err}"
-            ) from err
-        if missing:
-            raise RobodynError(
-                f"{where} is not a robodyn trajectory: it lacks {', '.join(missing)}"
-            )
+        keys = (*cls._FIELDS, *cls._OPTIONAL)
+        arrays, names, where = read_record(path, "trajectory", "Trajectory.save", keys, keys[:6])
+        robot, names, state_names, controller_names = (names[key] for key in NAMES)
         return cls(**checked_arrays(arrays, robot, names, state_names, controller_names, where))
 
     def to_csv(self, path: str | Path) -> Path:
@@ -359,16 +331,9 @@ class BatchTrajectory:
         """Write the batch to a .npz file; returns the path."""
         failed = np.array([[b, t] for b, (t, _) in self.failed.items()], dtype=float).reshape(-1, 2)
         reasons = np.array([r for _, r in self.failed.values()], dtype=str)
-        return write_npz(
-            path,
-            **{key: getattr(self, key) for key in _KEYS},
-            failed=failed,
-            reasons=reasons,
-            robot=np.array(self.robot),
-            joint_names=np.array(self.joint_names, dtype=str),
-            actuator_state_names=np.array(self.actuator_state_names, dtype=str),
-            controller_state_names=np.array(self.controller_state_names, dtype=str),
-        )
+        arrays = {key: getattr(self, key) for key in _KEYS}
+        names = {key: getattr(self, key) for key in NAMES}
+        return write_record(path, {**arrays, "failed": failed, "reasons": reasons}, names)
 
     @classmethod
     def load(cls, path: str | Path) -> BatchTrajectory:
@@ -380,33 +345,10 @@ class BatchTrajectory:
             FileNotFoundError: no file there.
             RobodynError: not a robodyn batch, or inconsistent arrays.
         """
-        path = check_path(path, "path")
-        if not path.exists():
-            raise FileNotFoundError(f"no batch file at {str(path)!r}")
-        where = repr(str(path))
-        if not path.is_file():
-            raise RobodynError(f"cannot read {where} as a robodyn batch: not a regular file")
-        required = ("t", "q", "qd", "qdd", "tau", "energy", "failed", "reasons", "robot")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                if not isinstance(data, np.lib.npyio.NpzFile):
-                    raise TypeError("not an .npz archive")
-                missing = [k for k in (*required, "joint_names") if k not in data]
-                arrays = {k: np.asarray(data[k]) for k in _KEYS if k in data}
-                failed, reasons = (
-                    np.asarray(data[k]) if k in data else None for k in ("failed", "reasons")
-                )
-                robot, names = data.get("robot"), data.get("joint_names")
-                empty = np.zeros(0, dtype=str)
-                state_names = data.get("actuator_state_names", empty)
-                controller_names = data.get("controller_state_names", empty)
-        except (OSError, ValueError, EOFError, KeyError, TypeError, zipfile.BadZipFile) as err:
-            raise RobodynError(
-                f"cannot read {where} as a robodyn batch (.npz written by BatchTrajectory.save):"
-                f" {type(err).__name__}: {err}"
-            ) from err
-        if missing:
-            raise RobodynError(f"{where} is not a robodyn batch: it lacks {', '.join(missing)}")
+        required = (*_KEYS[:6], "failed", "reasons")
+        arrays, others, where = read_record(path, "batch", "BatchTrajectory.save", _KEYS, required)
+        robot, names, state_names, controller_names = (others[key] for key in NAMES)
+        failed, reasons = others.get("failed"), others.get("reasons")
         out = checked_arrays(
             arrays, robot, names, state_names, controller_names, where, what="batch"
         )
