@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from robodyn.checks import check_path, check_scalar
-from robodyn.errors import InputError, RobodynError
+from robodyn.checks import check_path, check_scalar, refused
+from robodyn.errors import RobodynError
 from robodyn.manipulator import Manipulator
 from robodyn.urdf import MAX_MAGNITUDE, ROBODYN_NAMESPACE
 
@@ -268,12 +268,12 @@ def default_urdf(name: str) -> str:
         InputError: name is not one of ARM_NAMES.
     """
     if not isinstance(name, str) or name not in _WRITERS:
-        raise InputError(
+        raise refused(
+            "name",
+            " | ".join(ARM_NAMES),
+            repr(name)[:40],
             f"default_urdf needs the name of a textbook arm: {', '.join(ARM_NAMES[:-1])} or "
             f"{ARM_NAMES[-1]}, got {name!r:.40}",
-            argument="name",
-            expected=" | ".join(ARM_NAMES),
-            got=repr(name)[:40],
         )
     return _WRITERS[name]()
 
@@ -315,11 +315,11 @@ def _vec(values: Sequence[float]) -> str:
 def _per_joint(value: float | Sequence[float], name: str, n: int) -> list[float]:
     values = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value] * n
     if len(values) != n:
-        raise InputError(
+        raise refused(
+            name,
+            f"1 or {n} entries",
+            f"{len(values)} entries",
             f"{name} has {len(values)} entries, expected 1 or {n} (one per joint)",
-            argument=name,
-            expected=f"1 or {n} entries",
-            got=f"{len(values)} entries",
         )
     return [_parameter(v, f"{name}[{i}]", strict=False) for i, v in enumerate(values)]
 

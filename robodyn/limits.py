@@ -21,8 +21,8 @@ from robodyn.checks import (
     check_bool,
     check_int,
     check_scalar,
+    refused,
 )
-from robodyn.errors import InputError
 
 Array = NDArray[np.float64]
 
@@ -65,12 +65,12 @@ class Limits:
         sized = [(k, v.size) for k, v in given if v.ndim]
         if len({size for _, size in sized}) > 1:
             (first, n), (other, m) = sized[0], next(x for x in sized if x[1] != sized[0][1])
-            raise InputError(
+            raise refused(
+                other,
+                f"a scalar or shape ({n},)",
+                f"shape ({m},)",
                 f"Limits.{first} has {n} entries and Limits.{other} {m}: give one per joint "
                 "(the same count for each) or one value for all",
-                argument=other,
-                expected=f"a scalar or shape ({n},)",
-                got=f"shape ({m},)",
             )
         _check_room(*np.broadcast_arrays(self.lower, self.upper))
 
@@ -139,24 +139,24 @@ class Limits:
         for name in ("lower", "upper", "effort"):
             value = getattr(self, name)
             if value.ndim == 1 and value.shape != (n,):
-                raise InputError(
+                raise refused(
+                    name,
+                    f"a scalar or shape ({n},)",
+                    f"shape {value.shape}",
                     f"Limits.{name} has {value.shape[0]} entries; the arm has {n} joints: give "
                     "one per joint or one value for all",
-                    argument=name,
-                    expected=f"a scalar or shape ({n},)",
-                    got=f"shape {value.shape}",
                 )
             out.append(np.broadcast_to(value, (n,)).astype(float))
         lower, upper, effort = out
         _check_room(lower, upper)
         if plant and np.isfinite(effort).any():
-            raise InputError(
+            raise refused(
+                "effort",
+                "None for a plant",
+                np.array2string(effort, precision=4),
                 "Limits.effort is for bare arms: a plant's inputs are its actuators' (volts, "
                 "valve openings), which keep their own limits; give effort=None (as "
                 "Limits.from_arm(plant) does)",
-                argument="effort",
-                expected="None for a plant",
-                got=np.array2string(effort, precision=4),
             )
         return lower, upper, effort
 
@@ -177,12 +177,12 @@ def _check_room(lower: Array, upper: Array) -> None:
         i = int(crossed[0])
         low, high = float(np.atleast_1d(lower)[i]), float(np.atleast_1d(upper)[i])
         joint = f"joint {i}" if np.ndim(lower) else "every joint"
-        raise InputError(
+        raise refused(
+            "lower",
+            "lower < upper",
+            f"{low:g} >= {high:g}",
             f"Limits: {joint} has lower = {low:g} >= upper = {high:g}; the stops must leave "
             "room to move",
-            argument="lower",
-            expected="lower < upper",
-            got=f"{low:g} >= {high:g}",
         )
 
 
@@ -193,12 +193,12 @@ def _bound(value: ArrayLike | None, name: str, default: float, positive: bool = 
     x = as_float_array(value, name)
     sign = "> 0" if positive else "a finite number or +-inf"
     if x.ndim > 1 or x.size == 0 and x.ndim == 1:
-        raise InputError(
+        raise refused(
+            name,
+            "a scalar or shape (n,)",
+            f"shape {x.shape}",
             f"Limits.{name} must be a scalar or one value per joint, shape (n,); got shape "
             f"{x.shape}",
-            argument=name,
-            expected="a scalar or shape (n,)",
-            got=f"shape {x.shape}",
         )
     finite = np.isfinite(x)
     bad = np.isnan(x) | (finite & (np.abs(x) > MAX_INPUT))
@@ -210,13 +210,13 @@ def _bound(value: ArrayLike | None, name: str, default: float, positive: bool = 
         bad |= x == -np.inf
     if bad.any():
         shown = np.array2string(x, precision=4)
-        raise InputError(
+        raise refused(
+            name,
+            sign,
+            shown[:80],
             f"Limits.{name} must be {sign}"
             f"{'' if positive else (' (-inf: none)' if name == 'lower' else ' (+inf: none)')} "
             f"with magnitude <= {MAX_INPUT:g}; got {shown:.80}",
-            argument=name,
-            expected=sign,
-            got=shown[:80],
         )
     out = np.array(x, dtype=float)
     out.flags.writeable = False

@@ -30,8 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import MAX_INPUT, as_float_array, check_bool, check_int, check_time
-from robodyn.errors import InputError
+from robodyn.checks import MAX_INPUT, as_float_array, check_bool, check_int, check_time, refused
 
 __all__ = ["Reading", "Sensor"]
 
@@ -53,18 +52,18 @@ def _setting(value: Any, name: str, minimum: float, what: str) -> _Setting:
     bound = f">= {minimum:g} and <= {MAX_INPUT:g}"
     expected = f"None, or a finite {what} {bound} (a scalar or one per joint, shape (n,))"
     if array.ndim > 1 or array.size == 0:
-        raise InputError(
+        raise refused(
+            name,
+            expected,
+            f"shape {array.shape}",
             f"{name} has shape {array.shape}: expected {expected}",
-            argument=name,
-            expected=expected,
-            got=f"shape {array.shape}",
         )
     if not np.isfinite(array).all() or (array > MAX_INPUT).any() or (array < minimum).any():
-        raise InputError(
+        raise refused(
+            name,
+            expected,
+            repr(value)[:60],
             f"{name} must be {expected}, got {value!r:.60}",
-            argument=name,
-            expected=expected,
-            got=repr(value)[:60],
         )
     array.flags.writeable = False
     return float(array) if array.ndim == 0 else array
@@ -73,12 +72,12 @@ def _setting(value: Any, name: str, minimum: float, what: str) -> _Setting:
 def _check_length(value: _Setting, name: str, n: int) -> None:
     """Refuse a per-joint ``value`` whose length is not the joint count ``n``."""
     if isinstance(value, np.ndarray) and value.shape != (n,):
-        raise InputError(
+        raise refused(
+            name,
+            f"a scalar or shape ({n},)",
+            f"shape {value.shape}",
             f"the sensor's {name} has {value.shape[0]} entries for an arm of {n} joints: "
             f"expected a scalar or shape ({n},)",
-            argument=name,
-            expected=f"a scalar or shape ({n},)",
-            got=f"shape {value.shape}",
         )
 
 
@@ -155,18 +154,18 @@ class Sensor:
         r = self._resolution
         if value.ndim == 0 or (isinstance(r, np.ndarray) and value.shape[-1] != r.size):
             n = "n" if not isinstance(r, np.ndarray) else str(r.size)
-            raise InputError(
+            raise refused(
+                "q",
+                f"shape ({n},), (B, {n}) or (..., {n})",
+                f"shape {value.shape}",
                 f"q has shape {value.shape}, expected ({n},), (B, {n}) or (..., {n})",
-                argument="q",
-                expected=f"shape ({n},), (B, {n}) or (..., {n})",
-                got=f"shape {value.shape}",
             )
         if not np.isfinite(value).all() or (np.abs(value) > MAX_INPUT).any():
-            raise InputError(
+            raise refused(
+                "q",
+                f"finite, magnitude <= {MAX_INPUT:g}",
+                np.array2string(value, precision=4, threshold=20),
                 f"q holds NaN, infinity or values beyond {MAX_INPUT:g}",
-                argument="q",
-                expected=f"finite, magnitude <= {MAX_INPUT:g}",
-                got=np.array2string(value, precision=4, threshold=20),
             )
         if r is None:
             return value
@@ -290,11 +289,11 @@ class Reading:
             or raw.dtype.kind not in "iu"
             or (raw.size and not (raw.min() >= 0 and raw.max() < self._stored))
         ):
-            raise InputError(
+            raise refused(
+                "index",
+                expected,
+                repr(index)[:60],
                 f"index must be {expected}, got {index!r:.60}",
-                argument="index",
-                expected=expected,
-                got=repr(index)[:60],
             )
         seen = self._m[np.maximum(raw - self._delay, 0)]
         return seen if self.rows is None else np.ascontiguousarray(seen.transpose(1, 0, 2))
@@ -308,20 +307,20 @@ class Reading:
 
     def _refuse_sample(self, k: Any) -> None:
         expected = f"an int in [0, {min(self._stored, self.samples - 1)}]"
-        raise InputError(
+        raise refused(
+            "k",
+            expected,
+            repr(k)[:60],
             f"control sample k must be {expected} (samples come in order; one already seen "
             f"may be asked again), got {k!r:.60}",
-            argument="k",
-            expected=expected,
-            got=repr(k)[:60],
         )
 
     def _refuse_state(self, name: str, value: NDArray[np.float64]) -> None:
-        raise InputError(
+        raise refused(
+            name,
+            f"shape {self._shape}",
+            f"shape {value.shape}",
             f"{name} has shape {value.shape}, expected {self._shape}",
-            argument=name,
-            expected=f"shape {self._shape}",
-            got=f"shape {value.shape}",
         )
 
     def __repr__(self) -> str:

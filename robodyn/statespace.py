@@ -22,8 +22,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from robodyn.checks import as_float_array
-from robodyn.errors import InputError, SingularInertiaError
+from robodyn.checks import as_float_array, refused
+from robodyn.errors import SingularInertiaError
 
 if TYPE_CHECKING:
     from robodyn.manipulator import Manipulator
@@ -39,11 +39,11 @@ def split_state(arm: Manipulator, x: ArrayLike) -> tuple[Array, Array]:
     """
     x = x if isinstance(x, np.ndarray) and x.dtype == np.float64 else as_float_array(x, "x")
     if x.shape != (2 * arm.n,):
-        raise InputError(
+        raise refused(
+            "x",
+            f"shape ({2 * arm.n},)",
+            f"shape {x.shape}",
             f"x has shape {x.shape}, expected ({2 * arm.n},) = [q; qd] for {arm.name}",
-            argument="x",
-            expected=f"shape ({2 * arm.n},)",
-            got=f"shape {x.shape}",
         )
     return arm.joints.vector(x[: arm.n], "q"), arm.joints.vector(x[arm.n :], "qd")
 

@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import check_bool, check_int, check_scalar, check_time
-from robodyn.errors import InputError, RobodynError
+from robodyn.checks import check_bool, check_int, check_scalar, check_time, refused
+from robodyn.errors import RobodynError
 from robodyn.optional import require
 from robodyn.sensor import MAX_DELAY
 
@@ -69,24 +69,24 @@ def points(grid: Any) -> list[dict[str, Any]]:
     else:
         found = []
     if not found or not all(isinstance(k, str) for p in found for k in p):
-        raise InputError(
+        raise refused(
+            "grid",
+            "dict of lists | list of dicts",
+            repr(grid)[:80],
             f"grid must be a dict of name -> values or a list of dicts of parameters, got "
             f"{grid!r:.80}",
-            argument="grid",
-            expected="dict of lists | list of dicts",
-            got=repr(grid)[:80],
         )
     return found
 
 
 def _check_count(count: int) -> None:
     if count > MAX_POINTS:
-        raise InputError(
+        raise refused(
+            "grid",
+            f"at most {MAX_POINTS} points",
+            f"{count} points",
             f"grid has {count:,} points; a sweep takes at most {MAX_POINTS:,}: sweep a "
             "coarser grid, or split it into several sweeps",
-            argument="grid",
-            expected=f"at most {MAX_POINTS} points",
-            got=f"{count} points",
         )
 
 
@@ -96,11 +96,11 @@ def _check_picklable(value: Any, what: str) -> None:
         pickle_module = require("cloudpickle", "rd.sweep", extra="distributed")
         pickle_module.dumps(value)
     except (TypeError, AttributeError, pickle.PicklingError, RecursionError) as err:
-        raise InputError(
+        raise refused(
+            what.split()[0],
+            "picklable",
+            f"{type(err).__name__}: {err}"[:80],
             f"{what} must be picklable to travel to the Dask workers: {err}",
-            argument=what.split()[0],
-            expected="picklable",
-            got=f"{type(err).__name__}: {err}"[:80],
         ) from err
 
 
@@ -116,12 +116,12 @@ def _client(distributed: Any, client: Any) -> tuple[Any, bool]:
     match = _ADDRESS.fullmatch(client) if isinstance(client, str) else None
     if client is not None and (match is None or not 0 < int(match.group(4)) < 65536):
         got = repr(client)[:80] if isinstance(client, str) else type(client).__name__
-        raise InputError(
+        raise refused(
+            "client",
+            "None | Client | '[tcp|tls|ws|wss|ucx://]host:port'",
+            got,
             f"client must be None, a dask.distributed.Client or a scheduler address such as "
             f"'tcp://127.0.0.1:8786' (port 1..65535), got {got}",
-            argument="client",
-            expected="None | Client | '[tcp|tls|ws|wss|ucx://]host:port'",
-            got=got,
         )
     if client is None:
         cluster = distributed.LocalCluster(
@@ -182,11 +182,11 @@ def sweep(
     """
     distributed, pandas = extras()
     if not callable(function):
-        raise InputError(
+        raise refused(
+            "function",
+            "callable",
+            type(function).__name__,
             f"function must be a callable (**point) -> dict, got {type(function).__name__}",
-            argument="function",
-            expected="callable",
-            got=type(function).__name__,
         )
     todo = points(grid)
     if chunk is not None:
@@ -307,13 +307,13 @@ def check_delay(delay: Any, duration: float, sample: float, flag: str = "") -> i
     count = check_int(delay, f"{flag}delay", 0, MAX_DELAY)
     most = max(math.ceil(duration / sample - 1e-9) - 1, 0)  # the largest delay * sample < duration
     if count > most:
-        raise InputError(
+        raise refused(
+            f"{flag}delay",
+            f"an integer in [0, {most}]",
+            str(count),
             f"{flag}delay {count} samples of {sample:g} s is {count * sample:g} s, not shorter "
             f"than the run of {duration:g} s: the controller would never see the arm move; "
             f"give at most {most} samples or a longer run",
-            argument=f"{flag}delay",
-            expected=f"an integer in [0, {most}]",
-            got=str(count),
         )
     return count
 
@@ -327,27 +327,27 @@ def check_controller(controller: Any, Kp: float, Kv: float, gamma: float, flag: 
             Kp = 0 for robust (its ultimate bound needs Lambda > 0); gamma not > 0 and finite.
     """
     if not isinstance(controller, str) or controller not in CONTROLLERS:
-        raise InputError(
+        raise refused(
+            f"{flag}controller",
+            " | ".join(CONTROLLERS),
+            repr(controller)[:40],
             f"{flag}controller {controller!r:.40} is unknown; valid: {', '.join(CONTROLLERS)}",
-            argument=f"{flag}controller",
-            expected=" | ".join(CONTROLLERS),
-            got=repr(controller)[:40],
         )
     if controller in PASSIVITY and not Kv > 0:
-        raise InputError(
+        raise refused(
+            f"{flag}Kv",
+            f"> 0 for {controller}",
+            f"{Kv:g}",
             f"{flag}Kv must be > 0 for {controller}: its sliding surface's slope is "
             f"Lambda = Kp / Kv (and Kd = Kv diag M(q1)), got Kv = {Kv:g}",
-            argument=f"{flag}Kv",
-            expected=f"> 0 for {controller}",
-            got=f"{Kv:g}",
         )
     if controller == "robust" and not Kp > 0:
-        raise InputError(
+        raise refused(
+            f"{flag}Kp",
+            "> 0 for robust",
+            f"{Kp:g}",
             f"{flag}Kp must be > 0 for robust: its ultimate bound needs Lambda = Kp / Kv > 0, "
             f"got Kp = {Kp:g}",
-            argument=f"{flag}Kp",
-            expected="> 0 for robust",
-            got=f"{Kp:g}",
         )
     if controller == "slotine-li":
         check_scalar(gamma, f"{flag}gamma", minimum=0.0, strict=True, what="adaptation gain")

@@ -25,6 +25,7 @@ from robodyn.checks import (
     check_arm,
     check_time,
     checked_vector,
+    refused,
     rigid_transform,
 )
 from robodyn.errors import InputError
@@ -44,11 +45,11 @@ def _points(value: ArrayLike, name: str, n: int | None = None) -> Array:
     x = as_float_array(value, name, ndmin=1)
     if x.ndim != 1 or (n is not None and x.shape != (n,)):
         expected = f"a finite vector of shape ({n if n is not None else 'n'},)"
-        raise InputError(
+        raise refused(
+            name,
+            expected,
+            f"shape {x.shape}",
             f"{name} must be {expected}, got shape {x.shape}",
-            argument=name,
-            expected=expected,
-            got=f"shape {x.shape}",
         )
     return checked_vector(x, name, len(x))
 
@@ -84,11 +85,11 @@ def _per_joint(value: ArrayLike, name: str, n: int) -> Array:
     if x.shape == (1,):
         return np.full(n, x[0])
     if x.shape != (n,):
-        raise InputError(
+        raise refused(
+            name,
+            f"scalar or shape ({n},)",
+            f"shape {x.shape}",
             f"{name} must be a scalar or shape ({n},) like center, got shape {x.shape}",
-            argument=name,
-            expected=f"scalar or shape ({n},)",
-            got=f"shape {x.shape}",
         )
     return x
 
@@ -194,44 +195,44 @@ class ViaPoints:
 
         self.times = as_float_array(times, "times", ndmin=1)
         if self.times.ndim != 1 or not np.abs(self.times).max(initial=0.0) <= MAX_TIME:
-            raise InputError(
+            raise refused(
+                "times",
+                f"shape (k,), |t| <= {MAX_TIME:g}",
+                np.array2string(self.times, precision=4, threshold=10),
                 f"times must be finite times within [-{MAX_TIME:g}, {MAX_TIME:g}] s, shape (k,), "
                 f"got {np.array2string(self.times, precision=4, threshold=10)}",
-                argument="times",
-                expected=f"shape (k,), |t| <= {MAX_TIME:g}",
-                got=np.array2string(self.times, precision=4, threshold=10),
             )
         values = as_float_array(points, "points")
         if values.ndim != 2 or values.shape[0] != len(self.times) or len(self.times) < 2:
-            raise InputError(
+            raise refused(
+                "points",
+                "(len(times), n)",
+                f"shape {values.shape}",
                 f"points must have shape (len(times), n) with at least 2 points, got "
                 f"{values.shape} for {len(self.times)} times",
-                argument="points",
-                expected="(len(times), n)",
-                got=f"shape {values.shape}",
             )
         if not np.abs(values).max() <= MAX_INPUT:
-            raise InputError(
+            raise refused(
+                "points",
+                f"finite numbers of magnitude <= {MAX_INPUT:g}",
+                np.array2string(values, precision=4, threshold=20),
                 f"points hold NaN, infinity or values beyond {MAX_INPUT:g}; expected finite "
                 "joint positions",
-                argument="points",
-                expected=f"finite numbers of magnitude <= {MAX_INPUT:g}",
-                got=np.array2string(values, precision=4, threshold=20),
             )
         if not np.all(np.diff(self.times) > 0):
-            raise InputError(
+            raise refused(
+                "times",
+                "increasing",
+                str(self.times.tolist()),
                 "times must increase strictly",
-                argument="times",
-                expected="increasing",
-                got=str(self.times.tolist()),
             )
         if not np.diff(self.times).min() >= MIN_TIME:
-            raise InputError(
+            raise refused(
+                "times",
+                f"steps >= {MIN_TIME:g} s",
+                str(self.times.tolist())[:80],
                 f"times must be at least {MIN_TIME:g} s apart (closer points make the spline's "
                 f"acceleration overflow), got {str(self.times.tolist())[:80]}",
-                argument="times",
-                expected=f"steps >= {MIN_TIME:g} s",
-                got=str(self.times.tolist())[:80],
             )
         self.points = values
         self.duration = float(self.times[-1])

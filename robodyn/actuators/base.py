@@ -31,7 +31,14 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import MAX_INPUT, as_float_array, check_int, check_scalar, checked_vector
+from robodyn.checks import (
+    MAX_INPUT,
+    as_float_array,
+    check_int,
+    check_scalar,
+    checked_vector,
+    refused,
+)
 from robodyn.errors import InputError, RobodynError
 
 Array = NDArray[np.float64]
@@ -65,12 +72,12 @@ class Inversion:
         per_torque = check_scalar(self.per_torque, "per_torque")
         if not abs(per_torque) >= 1 / MAX_INPUT:
             bounds = f"[{1 / MAX_INPUT:g}, {MAX_INPUT:g}]"
-            raise InputError(
+            raise refused(
+                "per_torque",
+                f"magnitude in {bounds}",
+                repr(per_torque),
                 f"per_torque must be nonzero, of magnitude in {bounds} (the input matrix takes "
                 f"1 / per_torque), got {per_torque!r}",
-                argument="per_torque",
-                expected=f"magnitude in {bounds}",
-                got=repr(per_torque),
             )
         state = self.state  # the index of one of the actuator's k states (k: see the plant)
         state = None if state is None else check_int(state, "state")
@@ -240,13 +247,13 @@ def checked_inversion(actuator: Actuator) -> Inversion | None:
         not isinstance(inversion, Inversion)
         or (inversion.state is not None and not inversion.state < k)
     ):
-        raise InputError(
+        raise refused(
+            "inversion",
+            f"None or Inversion(state in [0, {k}))",
+            repr(inversion)[:80],
             f"{type(actuator).__name__}.inversion() must return None or an "
             f"rd.actuators.Inversion whose state indexes one of its {k} states, got "
             f"{inversion!r:.80}",
-            argument="inversion",
-            expected=f"None or Inversion(state in [0, {k}))",
-            got=repr(inversion)[:80],
         )
     return inversion
 
@@ -266,12 +273,12 @@ def checked_holding(actuator: Actuator, tau: float) -> tuple[Array, float]:
         if z.shape != (k,) or u.shape != ():
             raise TypeError("shapes")
     except (TypeError, ValueError) as err:  # not a pair; an InputError is a ValueError too
-        raise InputError(
+        raise refused(
+            "holding",
+            f"(z of shape ({k},), u)",
+            repr(held)[:80],
             f"{type(actuator).__name__}.holding({tau:.6g}) must return (z, u): its {k} states "
             f"(shape ({k},)) and its input (a number), got {held!r:.80}",
-            argument="holding",
-            expected=f"(z of shape ({k},), u)",
-            got=repr(held)[:80],
         ) from err
     return z, float(u)
 
@@ -410,11 +417,11 @@ def check_derived(owner: object, values: dict[str, tuple[float, bool]]) -> None:
     for what, (value, nonzero) in values.items():
         if not value <= MAX_INPUT or (nonzero and not value >= 1.0 / MAX_INPUT):
             kind = type(owner).__name__
-            raise InputError(
+            raise refused(
+                kind,
+                f"{what} in [{1 / MAX_INPUT:g}, {MAX_INPUT:g}]",
+                f"{value:.3g}",
                 f"{kind} parameters give {what} = {value:.3g}, outside "
                 f"[{1 / MAX_INPUT:g}, {MAX_INPUT:g}]: the model would divide by 0 or overflow "
                 f"({owner!r})",
-                argument=kind,
-                expected=f"{what} in [{1 / MAX_INPUT:g}, {MAX_INPUT:g}]",
-                got=f"{value:.3g}",
             )

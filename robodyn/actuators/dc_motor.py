@@ -19,8 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robodyn.actuators.base import Actuator, Array, Inversion, check_derived
-from robodyn.checks import check_scalar
-from robodyn.errors import InputError
+from robodyn.checks import check_scalar, refused
 
 
 @dataclass(frozen=True, repr=False)
@@ -57,11 +56,11 @@ class DCMotor(Actuator):
             "gear": check_scalar(self.gear, "gear"),
         }
         if checked["gear"] == 0.0:
-            raise InputError(
+            raise refused(
+                "gear",
+                "non-zero finite number",
+                "0",
                 "gear must be a non-zero ratio (rotor turns per joint turn), got 0",
-                argument="gear",
-                expected="non-zero finite number",
-                got="0",
             )
         for name in ("voltage_limit", "current_limit"):
             value = getattr(self, name)

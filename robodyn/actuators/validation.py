@@ -110,12 +110,12 @@ def _try_at_rest(what: str, actuator: Actuator, k: int) -> None:
     check_scalar(energy, f"{what}: stored_energy(...) at rest", minimum=0.0, maximum=np.inf)
     if rate.shape != (k,) or not np.isfinite(rate).all():
         got = f"shape {rate.shape}" if rate.shape != (k,) else f"{rate.tolist()}"
-        raise InputError(
+        raise refused(
+            "derivative",
+            f"{k} finite values",
+            got,
             f"{what}: derivative(qd, z, u) must return {k} finite values (one per state "
             f"{actuator.state_names}), got {got} at rest",
-            argument="derivative",
-            expected=f"{k} finite values",
-            got=got,
         )
     if check_bool(actuator.is_linear, f"{what}: is_linear"):
         _check_linear(what, actuator, k, np.append(torque, rate))
@@ -145,13 +145,13 @@ def _check_linear(what: str, actuator: Actuator, k: int, at_rest: Vector) -> Non
         and np.abs(at_rest).max() <= tolerance
         and np.abs(fab - fa - fb).max() <= tolerance
     ):
-        raise InputError(
+        raise refused(
+            "is_linear",
+            "torque and derivative linear in (qd, z, u)",
+            "a nonlinear or affine actuator",
             f"{what} says is_linear = True, but its torque and derivative are not linear in "
             f"(qd, z, u) (zero at rest and additive, checked at two points): the plant would "
             "simulate it by its slopes at rest. Return False from is_linear (the default)",
-            argument="is_linear",
-            expected="torque and derivative linear in (qd, z, u)",
-            got="a nonlinear or affine actuator",
         )
 
 

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from robodyn.actuators import Plant, actuated
 from robodyn.actuators.spec import load_spec, toml_reader
-from robodyn.checks import check_int, check_path, check_scalar, check_time
+from robodyn.checks import check_int, check_path, check_scalar, check_time, refused
 from robodyn.cli.common import (
     EXIT_OK,
     add_arm,
@@ -39,7 +39,7 @@ from robodyn.control import (
     Voltage,
     demo_controller,
 )
-from robodyn.errors import InputError, SimulationError
+from robodyn.errors import SimulationError
 from robodyn.limits import Limits
 from robodyn.manipulator import Manipulator
 from robodyn.sensor import MAX_DELAY, Sensor
@@ -285,18 +285,18 @@ def realism(args: argparse.Namespace, system: Manipulator | Plant) -> tuple[Limi
         InputError: a bad value, or --restitution without --limits, --seed without --noise.
     """
     if args.restitution is not None and not args.limits:
-        raise InputError(
+        raise refused(
+            "--restitution",
+            "--limits --restitution E",
+            f"--restitution {args.restitution}",
             "--restitution is the stops' restitution: give --limits too",
-            argument="--restitution",
-            expected="--limits --restitution E",
-            got=f"--restitution {args.restitution}",
         )
     if args.seed is not None and args.noise is None:
-        raise InputError(
+        raise refused(
+            "--seed",
+            "--noise S --seed N",
+            f"--seed {args.seed}",
             "--seed seeds the measurement noise: give --noise S too",
-            argument="--seed",
-            expected="--noise S --seed N",
-            got=f"--seed {args.seed}",
         )
     limits = None
     if args.limits:

@@ -18,8 +18,8 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import MAX_INPUT, check_scalar
-from robodyn.errors import InputError, SimulationError
+from robodyn.checks import MAX_INPUT, check_scalar, refused
+from robodyn.errors import SimulationError
 from robodyn.simulation.system import System
 
 Array = NDArray[np.float64]
@@ -372,11 +372,11 @@ def check_method(method: Any) -> str:
         return "rk4"
     if isinstance(method, str) and method in ADAPTIVE_METHODS:
         return str(method)
-    raise InputError(
+    raise refused(
+        "method",
+        "rk4 or a solve_ivp method",
+        repr(method),
         f"method {method!r} is unknown; valid: rk4, {', '.join(ADAPTIVE_METHODS)}",
-        argument="method",
-        expected="rk4 or a solve_ivp method",
-        got=repr(method),
     )
 
 

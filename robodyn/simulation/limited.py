@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from robodyn.errors import InputError
+from robodyn.checks import refused
 from robodyn.limits import Limits
 from robodyn.simulation.contacts import resting
 
@@ -151,11 +151,11 @@ def _check_radii(arm: Any, lower: Array) -> None:
     for name in arm.radius_joints:
         j = names.index(name)
         if np.isfinite(lower[j]) and not lower[j] > 0.0:
-            raise InputError(
+            raise refused(
+                "lower",
+                f"lower[{j}] > 0 or -inf",
+                f"{lower[j]:g}",
                 f"Limits.lower[{j}] = {lower[j]:g} is a stop of the radius {name!r}, which "
                 "must stay > 0 (the model ends at r = 0): put the stop above 0, or give "
                 "-inf for none",
-                argument="lower",
-                expected=f"lower[{j}] > 0 or -inf",
-                got=f"{lower[j]:g}",
             )

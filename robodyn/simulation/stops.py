@@ -25,7 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.errors import InputError, RobodynWarning
+from robodyn.checks import refused
+from robodyn.errors import RobodynWarning
 from robodyn.simulation.contacts import impulse
 from robodyn.simulation.crossing import REACH, Crossing, entry, falsi
 from robodyn.simulation.limited import Limited
@@ -113,12 +114,12 @@ class Stops:
             row, j = np.argwhere(below | above)[0]
             bound = self.lower[j] if below[row, j] else self.upper[j]
             where = f"run {row}: " if np.ndim(x0) == 2 else ""
-            raise InputError(
+            raise refused(
+                "q0",
+                f"{self.lower[j]:g} <= q0[{j}] <= {self.upper[j]:g}",
+                f"{q[row, j]:g}",
                 f"{where}q0[{j}] = {q[row, j]:g} is beyond its stop at {bound:g} "
                 f"(limits [{self.lower[j]:g}, {self.upper[j]:g}]); start inside the limits",
-                argument="q0",
-                expected=f"{self.lower[j]:g} <= q0[{j}] <= {self.upper[j]:g}",
-                got=f"{q[row, j]:g}",
             )
 
     def start(self, x0: Array, rate: Rate) -> Array:

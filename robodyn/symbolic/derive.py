@@ -42,9 +42,10 @@ from robodyn.checks import (
     check_arm,
     check_bool,
     check_int,
+    refused,
     require_joints,
 )
-from robodyn.errors import InputError, RobodynError
+from robodyn.errors import RobodynError
 from robodyn.symbolic import lazy
 from robodyn.symbolic.newton_euler import Recursion, TrigPolynomials, forms
 
@@ -144,12 +145,12 @@ class Derivation:
         """
         check_arm(arm, "Derivation.check")
         if arm.n != self.n:
-            raise InputError(
+            raise refused(
+                "arm",
+                f"{self.n} joints",
+                f"{arm.n} joints",
                 f"Derivation.check: the derivation of {self.name} has {self.n} joints and the "
                 f"arm {arm.name} has {arm.n}: expected an arm of {self.n} joints",
-                argument="arm",
-                expected=f"{self.n} joints",
-                got=f"{arm.n} joints",
             )
         samples = check_int(samples, "samples", minimum=1, maximum=10**5)
         rng = np.random.default_rng(check_int(seed, "seed"))
@@ -199,18 +200,18 @@ class LambdifiedDynamics:
         value = as_float_array(x, name)
         if value.shape[-1:] != (self.n,) or value.ndim > 2 or shape not in (None, value.shape):
             expected = f"({self.n},) or (N, {self.n})" if shape is None else f"{shape} (q's)"
-            raise InputError(
+            raise refused(
+                name,
+                f"shape {expected}",
+                f"shape {value.shape}",
                 f"{name} has shape {value.shape}, expected {expected}",
-                argument=name,
-                expected=f"shape {expected}",
-                got=f"shape {value.shape}",
             )
         if not np.abs(value).max(initial=0.0) <= MAX_INPUT:
-            raise InputError(
+            raise refused(
+                name,
+                f"finite, magnitude <= {MAX_INPUT:g}",
+                np.array2string(value, precision=4, threshold=20),
                 f"{name} holds NaN, infinity or values beyond {MAX_INPUT:g}",
-                argument=name,
-                expected=f"finite, magnitude <= {MAX_INPUT:g}",
-                got=np.array2string(value, precision=4, threshold=20),
             )
         return value
 
@@ -286,11 +287,11 @@ def derive(
     simplify = check_bool(simplify, "simplify")
     progress = check_bool(progress, "progress")
     if not (symbols is None or (isinstance(symbols, str) and symbols == "inertial")):
-        raise InputError(
+        raise refused(
+            "symbols",
+            "None | 'inertial'",
+            repr(symbols)[:40],
             f"symbols must be None or 'inertial', got {symbols!r:.40}",
-            argument="symbols",
-            expected="None | 'inertial'",
-            got=repr(symbols)[:40],
         )
     lazy.load()
     from tqdm import tqdm

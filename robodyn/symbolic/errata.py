@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from robodyn.errors import InputError
+from robodyn.checks import refused
 from robodyn.symbolic import lazy
 from robodyn.symbolic.textbook import PARAMETERS, textbook
 
@@ -167,12 +167,12 @@ def _check_printed(printed: Any) -> None:
         isinstance(k, str) and isinstance(v, tuple) and len(v) == 2 and valid(*v)
         for k, v in entries
     ):
-        raise InputError(
+        raise refused(
+            "printed",
+            "dict like robodyn.symbolic.errata.PRINTED",
+            repr(printed)[:60],
             "printed must map each example to (textbook arm, [(equation, form), ...]) like "
             f"errata.PRINTED, with arms {', '.join(PARAMETERS)}; got {printed!r:.60}",
-            argument="printed",
-            expected="dict like robodyn.symbolic.errata.PRINTED",
-            got=repr(printed)[:60],
         )
 
 

@@ -18,8 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robodyn.checks import MAX_INPUT
-from robodyn.errors import InputError
+from robodyn.checks import MAX_INPUT, refused
 from robodyn.symbolic import lazy
 from robodyn.symbolic.derive import Derivation
 
@@ -73,11 +72,11 @@ def textbook(name: str) -> Derivation:
         MissingDependencyError: sympy is not installed (the ``symbolic`` extra).
     """
     if not isinstance(name, str) or name not in PARAMETERS:
-        raise InputError(
+        raise refused(
+            "name",
+            " | ".join(PARAMETERS),
+            repr(name)[:40],
             f"textbook arm {name!r} is unknown; valid: {', '.join(PARAMETERS)}",
-            argument="name",
-            expected=" | ".join(PARAMETERS),
-            got=repr(name)[:40],
         )
     p = sp.symbols(PARAMETERS[name], positive=True)
     if name == "polar":
@@ -117,22 +116,22 @@ def substitute(derivation: Derivation, **values: Any) -> Derivation:
             is no such number (a string, None, a bool, NaN, infinity, a symbol, ...).
     """
     if not isinstance(derivation, Derivation):
-        raise InputError(
+        raise refused(
+            "derivation",
+            "rd.symbolic.Derivation",
+            type(derivation).__name__,
             "substitute needs a Derivation (from rd.symbolic.derive or textbook), got "
             f"{type(derivation).__name__}",
-            argument="derivation",
-            expected="rd.symbolic.Derivation",
-            got=type(derivation).__name__,
         )
     by_name = {str(s): s for s in derivation.parameters}
     unknown = [k for k in values if k not in by_name]
     if unknown:
-        raise InputError(
+        raise refused(
+            "values",
+            ", ".join(by_name),
+            ", ".join(unknown),
             f"{', '.join(unknown)} are not parameters of {derivation.name}; its parameters: "
             f"{', '.join(by_name) or 'none'}",
-            argument="values",
-            expected=", ".join(by_name),
-            got=", ".join(unknown),
         )
     subs = {by_name[k]: _exact(v, k, by_name[k]) for k, v in values.items()}
     forms = [getattr(derivation, k).subs(subs) for k in ("M", "V", "C", "G", "T", "P")]
@@ -155,20 +154,20 @@ def _exact(value: Any, name: str, symbol: sp.Symbol) -> sp.Expr:
     else:
         number = None
     if number is None:
-        raise InputError(
+        raise refused(
+            name,
+            f"real finite number, magnitude <= {MAX_INPUT:g}",
+            repr(value)[:40],
             f"{name} must be a real finite number of magnitude <= {MAX_INPUT:g} (int, float or "
             f"a sympy number), got {value!r:.40}",
-            argument=name,
-            expected=f"real finite number, magnitude <= {MAX_INPUT:g}",
-            got=repr(value)[:40],
         )
     positive = bool(symbol.is_positive)
     if positive and not bool(number.is_positive):
-        raise InputError(
+        raise refused(
+            name,
+            "a number > 0",
+            repr(value)[:40],
             f"{name} must be > 0 (a positive parameter), got {value!r:.40}",
-            argument=name,
-            expected="a number > 0",
-            got=repr(value)[:40],
         )
     return number
 
