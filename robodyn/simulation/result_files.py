@@ -72,7 +72,9 @@ def write_npz(path: str | Path, **arrays: Any) -> Path:
         with path.open("wb") as stream:
             np.savez(stream, **arrays)
     except OSError as err:
-        raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
+        raise RobodynError(
+            f"cannot write {str(path)!r}: {err.strerror or err}", path=str(path), reason=str(err)
+        ) from err
     return path
 
 
@@ -100,7 +102,9 @@ def checked_arrays(
     kind = what
 
     def bad(what: str) -> RobodynError:
-        return RobodynError(f"{where} is not a valid robodyn {kind}: {what}")
+        return RobodynError(
+            f"{where} is not a valid robodyn {kind}: {what}", source=where, reason=what
+        )
 
     if isinstance(robot, np.ndarray) and robot.shape == () and robot.dtype.kind == "U":
         robot = str(robot)
@@ -192,7 +196,9 @@ def checked_failures(failed: Any, reasons: Any, out: dict[str, Any], where: str)
     if not ok:
         raise RobodynError(
             f"{where} is not a valid robodyn batch: failed must list distinct runs in [0, {B}) "
-            f"with times within [{t[0]:g}, {t[-1]:g}] s and one reason each"
+            f"with times within [{t[0]:g}, {t[-1]:g}] s and one reason each",
+            source=where,
+            reason="failed runs",
         )
     return {int(b): (float(time), str(r)) for (b, time), r in zip(failed, reasons)}
 
@@ -251,7 +257,11 @@ def read_record(
         raise FileNotFoundError(f"no {kind} file at {str(path)!r}")
     where = repr(str(path))
     if not path.is_file():
-        raise RobodynError(f"cannot read {where} as a robodyn {kind}: not a regular file")
+        raise RobodynError(
+            f"cannot read {where} as a robodyn {kind}: not a regular file",
+            source=where,
+            reason="not a regular file",
+        )
     try:
         with np.load(path, allow_pickle=False) as data:
             if not isinstance(data, np.lib.npyio.NpzFile):
@@ -264,8 +274,14 @@ def read_record(
     except (OSError, ValueError, EOFError, TypeError, KeyError, zipfile.BadZipFile) as err:
         raise RobodynError(
             f"cannot read {where} as a robodyn {kind} (.npz written by {writer}): "
-            f"{type(err).__name__}: {err}"
+            f"{type(err).__name__}: {err}",
+            source=where,
+            reason=f"{type(err).__name__}: {err}",
         ) from err
     if missing:
-        raise RobodynError(f"{where} is not a robodyn {kind}: it lacks {', '.join(missing)}")
+        raise RobodynError(
+            f"{where} is not a robodyn {kind}: it lacks {', '.join(missing)}",
+            source=where,
+            missing=missing,
+        )
     return arrays, others, where

@@ -184,7 +184,11 @@ class Trajectory:
         except BrokenPipeError:
             raise  # a reader that closed its pipe (--csv /dev/stdout | head): not an error here
         except OSError as err:
-            raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
+            raise RobodynError(
+                f"cannot write {str(path)!r}: {err.strerror or err}",
+                path=str(path),
+                reason=str(err),
+            ) from err
         return path
 
     def plot(
