@@ -118,7 +118,7 @@ def test_a_period_is_given_at_construction_and_never_patched_on_in_robodyn():
         for number, line in enumerate(path.read_text().splitlines(), 1)
         if ".period = " in line
         and "self.period = " not in line
-        and not line.strip()[0] in "#\"'"
+        and line.strip()[0] not in "#\"'"
         and "``" not in line
     ]
     assert patched == []

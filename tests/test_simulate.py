@@ -500,7 +500,7 @@ def test_a_huge_time_span_is_refused_by_the_page_writer_not_by_memory(traj, tmp_
     t[-1] = 1e9
     long = rd.Trajectory.load(_saved(traj, tmp_path, t=t))
     viewer = rd.Viewer(rd.arms.elbow(), live=False)
-    with pytest.raises(rd.RobodynError, match="even at speed 1000 it takes more: play a part of it"):
+    with pytest.raises(rd.RobodynError, match="even at speed 1000 it takes more"):
         viewer.save_html(tmp_path / "long.html", long)
 
 

@@ -143,3 +143,27 @@ def test_one_impact_with_restitution_one_keeps_the_kinetic_energy():
     before = 0.5 * qd0 @ arm.M(q0) @ qd0
     np.testing.assert_allclose(traj.energy, before, rtol=1e-9)
     assert traj.qd[0, 0] < 0.0
+
+
+@pytest.mark.parametrize("method", ["rk4", "DOP853", "RK45"])
+def test_a_joint_pulled_off_its_stop_keeps_no_phantom_stop(method):
+    """A cart meeting its stop with e = 0 while the force already pulls it away (from t = 0)
+    is free: a force turning back later accelerates it back, far from the stop (solve_ivp
+    once froze its velocity there: a departure event that starts below zero never fires)."""
+
+    def force(t, q, qd):
+        return np.array([-10.0 if t < 0.1 else 10.0])
+
+    limits = rd.Limits(upper=[STOP], restitution=0.0)
+    traj = rd.simulate(_cart(), [0.0], [1.0], 0.2, controller=force, limits=limits, method=method)
+    # hit at t = 1e-3 (1 m/s over 1 mm, the force too small to matter before: exact below),
+    # then free: qd = -10 (t - t_hit) to 0.1 s, then +10 N
+    t_hit = (1.0 - np.sqrt(1.0 - 20.0 * STOP)) / 10.0
+    expected = -10.0 * (0.1 - t_hit) + 10.0 * 0.1
+    tolerance = 1e-6 if method != "rk4" else 4e-3  # RK4's last stage before 0.1 s sees +10 N
+    assert traj.qd[-1, 0] == pytest.approx(expected, abs=tolerance)
+    resting = rd.simulate(
+        _cart(), [STOP], [0.0], 0.2, controller=force, limits=limits, method=method
+    )
+    assert resting.qd[-1, 0] == pytest.approx(0.0, abs=tolerance)
+    assert np.abs(resting.limit_torque).max() == 0.0  # the stop never pushed

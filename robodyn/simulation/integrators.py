@@ -50,10 +50,13 @@ class Events(Protocol):
         ...
 
     def crossings(
-        self, x: Array, inputs: Callable[[float, Array], Array] | None = None
+        self,
+        x: Array,
+        inputs: Callable[[float, Array], Array] | None = None,
+        t: float | None = None,
     ) -> list[Callable[[float, Array], float]]:
         """solve_ivp's terminal event functions of the impacts (and, given the input, the
-        departures) that may come from x."""
+        departures) that may come from x (at time t: the departures due there happen now)."""
         ...
 
     def depart(self, joint: int) -> None:
@@ -255,7 +258,7 @@ def adaptive(
             # just after an impact a joint sits on its stop (its event function 0): a first
             # step spanning its whole rebound would find the root at t0 again
             opening = min(1e-3 * dt, 0.25 * (grid[stop] - t0)) if landed else None
-            crossings = events.crossings(x0, inputs)
+            crossings = events.crossings(x0, inputs, t0)
             solution = solve_ivp(
                 rhs,
                 (t0, grid[stop]),

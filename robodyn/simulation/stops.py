@@ -185,12 +185,21 @@ class Stops:
         return X1[0] if one else X1
 
     def crossings(
-        self, x: Array, inputs: Callable[[float, Array], Array] | None = None
+        self,
+        x: Array,
+        inputs: Callable[[float, Array], Array] | None = None,
+        t: float | None = None,
     ) -> list[Callable[[float, Array], float]]:
         """solve_ivp's terminal event functions from state x: the free joints reaching their
         stops, and (given ``inputs(t, x) -> u``, the run's input) the resting joints' reactions
         falling through zero (the stop would have to pull: the joint leaves). Each function
-        has ``joint`` and ``departure`` (True for the latter)."""
+        has ``joint`` and ``departure`` (True for the latter). Given the time t of x, a resting
+        joint its stop would already have to pull there leaves now (an event function that
+        starts below zero never crosses it)."""
+        if inputs is not None and t is not None and self.limited.side.any():
+            for joint, leaving in self._departures(inputs):
+                if leaving(t, x) < 0.0:
+                    self.depart(joint)
         functions: list[Any] = []
         side = self.limited.side
         free = side == 0
@@ -200,22 +209,28 @@ class Stops:
         for j in np.flatnonzero(free & np.isfinite(upper)):
             functions.append(_event(_gap(int(j), upper[j], -1.0), int(j)))
         if inputs is not None and side.any():
-            resting = side.copy()
-            S, m = self.limited.state_size, self.limited.input_size
-            needed = self.limited.needed_reaction
-
-            def pushing(j: int) -> Callable[[float, Array], float]:
-                def push(t: float, y: Array) -> float:  # > 0 while the stop pushes (or bears
-                    # nothing: a joint at rest on an unloaded stop stays, not departs each step)
-                    u = np.asarray(inputs(t, y))[:m]
-                    lam = needed(t, np.asarray(y)[:S], u, resting)[j]
-                    return float(-resting[j] * lam + _UNLOADED)
-
-                return push
-
-            for j in np.flatnonzero(resting):
-                functions.append(_event(pushing(int(j)), int(j), departure=True))
+            for joint, push in self._departures(inputs):
+                functions.append(_event(push, joint, departure=True))
         return functions
+
+    def _departures(
+        self, inputs: Callable[[float, Array], Array]
+    ) -> list[tuple[int, Callable[[float, Array], float]]]:
+        """(joint, push(t, x)) of each resting joint: > 0 while its stop pushes (or bears
+        nothing: a joint at rest on an unloaded stop stays, not departs each step)."""
+        resting = self.limited.side.copy()
+        S, m = self.limited.state_size, self.limited.input_size
+        needed = self.limited.needed_reaction
+
+        def pushing(j: int) -> Callable[[float, Array], float]:
+            def push(t: float, y: Array) -> float:
+                u = np.asarray(inputs(t, y))[:m]
+                lam = needed(t, np.asarray(y)[:S], u, resting)[j]
+                return float(-resting[j] * lam + _UNLOADED)
+
+            return push
+
+        return [(int(j), pushing(int(j))) for j in np.flatnonzero(resting)]
 
     def depart(self, joint: int) -> None:
         """Free a resting joint whose stop stopped pushing (its departure event)."""
