@@ -167,3 +167,24 @@ def test_a_joint_pulled_off_its_stop_keeps_no_phantom_stop(method):
     )
     assert resting.qd[-1, 0] == pytest.approx(0.0, abs=tolerance)
     assert np.abs(resting.limit_torque).max() == 0.0  # the stop never pushed
+
+
+def test_solve_ivp_frees_a_joint_an_impact_knocks_off_its_stop_as_rk4_does():
+    """The elbow with both joints meeting stops (e = 0) under constant torques: joint 2 is
+    pulled off its stop at an impact of joint 1, both later rest together; DOP853 follows
+    RK4 (the outside check's trial: DOP853 froze joint 2 at 2.88 rad/s 0.24 rad off its
+    stop, 1.8 rad off after 0.5 s, then rattled when both joints were pulled off at once)."""
+    limits = rd.Limits(
+        lower=[-0.6444174624778292, -0.21382963199134108],
+        upper=[0.5250703030750103, 0.921359740276797],
+        restitution=0.0,
+    )
+    tau = np.array([22.13125766083916, 8.044198760846598])
+    q0, qd0 = [0.3834384393512307, -0.06228278111163707], [-3.4114967573549437, -3.4373899714462555]
+    runs = {
+        method: rd.simulate(
+            rd.arms.elbow(), q0, qd0, 0.5, 1e-3, lambda t, q, qd: tau, limits=limits, method=method
+        )
+        for method in ("rk4", "DOP853")
+    }
+    np.testing.assert_allclose(runs["DOP853"].q, runs["rk4"].q, rtol=0, atol=1e-6)

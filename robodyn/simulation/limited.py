@@ -110,6 +110,17 @@ class Limited:
             return np.zeros(self.n)
         return resting(*self._free(t, x, u), side)[1]
 
+    def leaving(self, t: float, x: Array, u: Array) -> list[int]:
+        """The resting joints (of one run) that leave their stops at state x under command u:
+        those the stops' complementarity problem gives no reaction and an acceleration away
+        from their stop, indices (m,)."""
+        side = self.side
+        Minv, a0 = self._free(t, x, u)
+        qdd, reaction = resting(Minv, a0, side)
+        return [
+            int(j) for j in np.flatnonzero((side != 0) & (reaction == 0.0) & (side * qdd < 0.0))
+        ]
+
     def needed_reaction(self, t: float, x: Array, u: Array, side: Array) -> Array:
         """The reactions, shape (n,), that would hold every joint of ``side`` at one state x
         with command u, signs unchecked: a stop that would have to pull shows as a reaction

@@ -197,9 +197,9 @@ class Stops:
         joint its stop would already have to pull there leaves now (an event function that
         starts below zero never crosses it)."""
         if inputs is not None and t is not None and self.limited.side.any():
-            for joint, leaving in self._departures(inputs):
-                if leaving(t, x) < 0.0:
-                    self.depart(joint)
+            u = np.asarray(inputs(t, x))[: self.limited.input_size]
+            for joint in self.limited.leaving(t, np.asarray(x)[: self.limited.state_size], u):
+                self.depart(joint)
         functions: list[Any] = []
         side = self.limited.side
         free = side == 0
