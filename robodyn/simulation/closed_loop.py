@@ -234,9 +234,10 @@ class _Wiring:
         z_check = vector_check(k, lambda z, what: checked_vector(z, what, k))
         raw, zeros, concatenate = self.raw, np.zeros(k), np.concatenate
         if not self.memory:
+            controller, n2 = self.controller, 2 * n
 
             def plain(t: float, x: Array) -> Array:
-                u = raw(t, x)[0]
+                u = controller(t, x[:n], x[n:n2])
                 try:
                     checked: Array = u_check(u, "controller output")
                     return checked
