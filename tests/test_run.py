@@ -155,3 +155,65 @@ def test_a_pid_subclass_overriding_derivative_is_run_with_it() -> None:
     integral = np.vstack([np.zeros(2), np.cumsum(0.5 * (e[1:] + e[:-1]) * dt, axis=0)])
     np.testing.assert_allclose(half.controller_state, 0.5 * integral, atol=2e-6)
     assert not np.allclose(half.controller_state, full.controller_state)
+
+
+class NotAPair(rd.control.Controller):
+    state_size = 2
+
+    def __init__(self, answer: object) -> None:
+        self.answer = answer
+
+    def output(self, t, q, qd, z, **kwargs):  # noqa: ANN001, ANN201
+        return -np.asarray(q)
+
+    def evaluate(self, t, q, qd, z, **kwargs):  # noqa: ANN001, ANN201
+        return self.answer
+
+
+@pytest.mark.parametrize("answer", [(np.zeros(2), np.zeros(2), 1), np.zeros(2), None])
+def test_an_evaluate_that_returns_no_pair_stops_the_run_saying_so(answer: object) -> None:
+    with pytest.raises(rd.SimulationError, match=r"evaluate returned .*expected a pair"):
+        rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 0.1, controller=NotAPair(answer))
+    with pytest.raises(rd.SimulationError, match=r"evaluate returned .*expected a pair"):
+        rd.simulate_batch(
+            rd.arms.elbow(), np.zeros((2, 2)), np.zeros((2, 2)), 0.1, controller=NotAPair(answer)
+        )
+
+
+def test_per_run_gains_for_another_batch_size_are_an_input_error() -> None:
+    arm = rd.arms.elbow()
+    pid = rd.control.PID(arm, [0.4, -0.3], Kp=np.ones((3, 2)), Ki=1.0, Kv=1.0)
+    with pytest.raises(rd.InputError, match=r"stacked rows of 2 runs"):
+        rd.simulate_batch(arm, [[0, 0], [0.1, 0]], np.zeros((2, 2)), 0.1, controller=pid)
+
+
+class Refusing(rd.control.Controller):
+    """A PID with per-run gains (stacked rows) that refuses any state with q1 > 0.3 after t0."""
+
+    state_size = 2
+
+    def __init__(self, arm: rd.Manipulator, Kp: np.ndarray, after: float, rows: bool) -> None:
+        self.pid = rd.control.PID(arm, [0.4, -0.3], Kp=Kp, Ki=10.0, Kv=20.0)
+        self.after, self.takes_rows = after, rows
+
+    def evaluate(self, t, q, qd, z, **kwargs):  # noqa: ANN001, ANN201
+        if t >= self.after and (np.atleast_2d(q)[:, 0] > 0.3).any():
+            raise rd.RobodynError("refuse a row")
+        return self.pid.evaluate(t, q, qd, z)
+
+    def output(self, t, q, qd, z, **kwargs):  # noqa: ANN001, ANN201
+        return self.evaluate(t, q, qd, z)[0]
+
+
+@pytest.mark.parametrize("after", [0.0, 0.05])
+def test_a_stacked_law_refusing_one_row_stops_that_run_alone(after: float) -> None:
+    arm = rd.arms.elbow()
+    Kp = np.array([[100.0, 100.0], [300.0, 300.0], [50.0, 50.0]])
+    Q0 = np.array([[0.0, 0.0], [0.35, 0.2], [0.2, 0.1]])
+    batch = rd.simulate_batch(arm, Q0, Q0 * 0, 0.2, controller=Refusing(arm, Kp, after, True))
+    assert list(batch.failed) == [1]
+    for b in (0, 2):
+        one = rd.simulate(arm, Q0[b], [0, 0], 0.2, controller=Refusing(arm, Kp[b], after, False))
+        np.testing.assert_allclose(batch.q[b], one.q, rtol=0, atol=1e-12)
+    per_row = rd.simulate_batch(arm, Q0, Q0 * 0, 0.2, controller=Refusing(arm, Kp[0], after, False))
+    assert list(per_row.failed) == [1]  # the same runs stop whatever the declaration

@@ -221,7 +221,10 @@ class _Wiring:
         (q, qd, z), kwargs = self._arguments(x)
         if self.sampled:
             return controller.output(t, q, qd, z, **kwargs), _SAMPLED
-        return controller.evaluate(t, q, qd, z, **kwargs)  # type: ignore[no-any-return]
+        pair = controller.evaluate(t, q, qd, z, **kwargs)
+        if not isinstance(pair, tuple) or len(pair) != 2:
+            raise _not_a_pair(self.name, self.n, t, x, pair)
+        return pair
 
     def law(self) -> Law:
         """``law(t, x) -> [u; zdot]`` of one state, each part checked."""
@@ -263,8 +266,10 @@ class _Wiring:
             evaluate, n2, S = self.controller.evaluate, 2 * n, self.S
 
             def continuous(t: float, x: Array) -> Array:
-                u, zdot = evaluate(t, x[:n], x[n:n2], x[S:])
-                return checked(t, x, u, zdot)
+                pair = evaluate(t, x[:n], x[n:n2], x[S:])
+                if type(pair) is not tuple or len(pair) != 2:
+                    raise _not_a_pair(name, n, t, x, pair)
+                return checked(t, x, *pair)
 
             return continuous
 
@@ -345,21 +350,40 @@ def _rows(
     def together(t: float, X: Array) -> Array:
         try:
             out = stacked(t, X)
-        except SimulationError:
+        except _ShapeError:
             raise
-        except RobodynError:
-            if t == 0.0:
+        except RobodynError:  # a row it refuses: each live row alone, in its place
+            out = alone(t, X)
+        except (ValueError, TypeError, IndexError) as err:  # numpy's, inside the controller
+            if t != 0.0:
                 raise
-            out = np.zeros((B, width))
-            for b in map(int, np.flatnonzero(runs.alive)):
-                try:
-                    out[b] = stacked(t, X[b : b + 1])[0]
-                except RobodynError as err:
-                    runs.fail(b, t, f"the controller refused the state: {err}")
+            raise refused(
+                "controller",
+                f"(t, Q, QD) -> ({B}, {width}) on the stacked rows of {B} runs",
+                type(err).__name__,
+                f"the controller failed on the stacked rows of {B} runs at t = 0 "
+                f"(it declares takes_rows; per-run gains need one row per run): {err}",
+            ) from err
         bad = ~np.isfinite(out).all(axis=1) & runs.alive
         for row in np.flatnonzero(bad):
             runs.fail(int(row), t, "the controller returned NaN or infinity")
         return np.where(runs.alive[:, None], out, 0.0)
+
+    def alone(t: float, X: Array) -> Array:
+        """Each live row b answered on a block of B copies of it (per-run gains keep their
+        row: b's answer is row b); the rows refused stop (all refused at t = 0: an error)."""
+        out = np.zeros((B, width))
+        live = np.flatnonzero(runs.alive)
+        errors: list[RobodynError] = []
+        for b in map(int, live):
+            try:
+                out[b] = stacked(t, np.repeat(X[b : b + 1], B, axis=0))[b]
+            except RobodynError as err:
+                errors.append(err)
+                runs.fail(b, t, f"the controller refused the state: {err}")
+        if t == 0.0 and errors and len(errors) == len(live):
+            raise errors[0]
+        return out
 
     return together
 
@@ -398,17 +422,32 @@ def _rows_update(wiring: _Wiring, one: Update, size: int, runs: Runs) -> Update:
     return update
 
 
+class _ShapeError(InputError):
+    """A stacked law's answer of the wrong shape (a fault of the law, not of one run)."""
+
+
 def _as_rows(value: Any, B: int, width: int, what: str, t: float) -> Array:
     out = np.asarray(value, dtype=np.float64)
     if out.shape != (B, width):
-        raise refused(
+        raise _ShapeError(
+            f"the controller's {what} has shape {out.shape} at t = {t:g} s on stacked rows; "
+            f"expected ({B}, {width}) (it declares takes_rows)",
             "controller",
             f"shape ({B}, {width})",
             f"shape {out.shape}",
-            f"the controller's {what} has shape {out.shape} at t = {t:g} s on stacked rows; "
-            f"expected ({B}, {width}) (it declares takes_rows)",
         )
     return out
+
+
+def _not_a_pair(name: str, n: int, t: float, x: Array, value: Any) -> SimulationError:
+    got = f"a tuple of {len(value)}" if isinstance(value, tuple) else type(value).__name__
+    return SimulationError(
+        f"simulation of {name} stopped at t = {t:.6g} s: the controller's evaluate returned "
+        f"{got}; expected a pair (output, zdot)",
+        t=t,
+        q=np.array(x[..., :n]),
+        qd=np.array(x[..., n : 2 * n]),
+    )
 
 
 def _bad_output(
