@@ -188,3 +188,27 @@ def test_solve_ivp_frees_a_joint_an_impact_knocks_off_its_stop_as_rk4_does():
         for method in ("rk4", "DOP853")
     }
     np.testing.assert_allclose(runs["DOP853"].q, runs["rk4"].q, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("method", ["RK45", "DOP853", "Radau", "LSODA"])
+@pytest.mark.parametrize("overshoot", [5e-3, 1e-3, 1e-4])
+def test_solve_ivp_finds_a_stop_passed_and_left_within_its_own_step(method, overshoot):
+    """The cart thrown up at a stop 0.5 m away, its free apex ``overshoot`` beyond: it hits at
+    t1 = (v - sqrt(v^2 - 2 a 0.5)) / a with e = 0 and falls from the stop: q(2) = 0.5 - a (2 -
+    t1)^2 / 2 (solve_ivp, whose events are seen at its own step ends, flew through)."""
+    a, stop = 2.0, 0.5
+    v = np.sqrt(2 * a * (stop + overshoot))
+    t1 = (v - np.sqrt(v**2 - 2 * a * stop)) / a
+    limits = rd.Limits(upper=[stop], restitution=0.0)
+    traj = rd.simulate(
+        _cart(),
+        [0.0],
+        [v],
+        2.0,
+        1e-3,
+        lambda t, q, qd: np.array([-a]),
+        limits=limits,
+        method=method,
+    )
+    assert traj.q.max() <= stop + 1e-9
+    assert traj.q[-1, 0] == pytest.approx(stop - a * (2.0 - t1) ** 2 / 2, abs=1e-6)

@@ -269,6 +269,9 @@ def adaptive(
                 atol=atol,
                 events=crossings or None,
                 first_step=opening,
+                # solve_ivp sees an event's sign at its own step ends only: steps no longer
+                # than a sample keep a joint from passing a stop and coming back unseen
+                max_step=dt,
             )
             landed = False
             reached = np.asarray(solution.y).T if len(solution.t) else ()

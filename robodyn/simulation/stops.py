@@ -156,7 +156,12 @@ class Stops:
                 self._record(round((t + h) / self.dt))
             return after
         t0, rest = t, h
-        for _ in range(MAX_EVENTS * len(X1)):  # per run: a batch's rows may all hit
+        # per run (a batch's rows may all hit): beyond MAX_EVENTS impacts in the step the
+        # joints land with e = 0 (they rest, located in time: no position is reset)
+        for count in range(2 * MAX_EVENTS * len(X1)):
+            e = 0.0 if count >= MAX_EVENTS * len(X1) else None
+            if e is not None and count == MAX_EVENTS * len(X1):
+                self._overflowed(t)
             s = self._refine(t0, X0, X1, rest, first, step, one)
             row, joint, sign = first.row, first.joint, first.sign
             Xe = np.array(np.atleast_2d(step(t0, X0[0] if one else X0, s * rest)))
@@ -165,7 +170,7 @@ class Stops:
             beyond = self.crossed(Xe)
             beyond[row, joint] = True
             for r in np.flatnonzero(beyond.any(axis=1)):
-                Xe[r] = self._impact(te, Xe, r, np.flatnonzero(beyond[r]), rate, one)
+                Xe[r] = self._impact(te, Xe, r, np.flatnonzero(beyond[r]), rate, one, e)
             t0, rest, X0 = te, rest - s * rest, Xe
             if rest <= 1e-9 * h:
                 X1 = Xe
@@ -176,8 +181,11 @@ class Stops:
             first = self._first_crossing(X0, X1, rest, free)
             if first is None:
                 break
-        else:  # too many impacts in one step: the joints still beyond rest at their stops
+        else:  # still more (a Zeno rattle): the joints on their stops land plastically, rest
             self._overflowed(t)
+            for row in range(len(X0)):
+                X0[row] = self._plastic(X0, row)
+            X1 = np.array(np.atleast_2d(step(t0, X0[0] if one else X0, rest)))
             beyond = self.crossed(X1)
             for r in np.flatnonzero(beyond.any(axis=1)):
                 X1[r] = self._impact(t + h, X1, r, np.flatnonzero(beyond[r]), rate, one, 0.0)
@@ -376,17 +384,39 @@ class Stops:
         x[:n], x[n : 2 * n] = q, v
         return x
 
+    def _plastic(self, X: Array, r: int) -> Array:
+        """Row r of X with every joint on a stop held there by a two-way plastic impulse
+        (J qd+ = 0 through M: the kinetic energy falls by 1/2 (J qd)^T D^-1 (J qd) >= 0), all
+        of them resting: the end of a rattle no event-by-event solve finishes in one step."""
+        n, side = self.n, self.limited.side.reshape(len(X), -1)[r]
+        x = np.array(X[r])
+        q, v = x[:n], x[n : 2 * n]
+        direction = np.where(q == self.upper, 1, np.where(q == self.lower, -1, 0))
+        on = np.flatnonzero(direction)
+        if not on.size:
+            return x
+        Minv = self.limited.inverse_inertia(q)
+        coupling = Minv[:, on]
+        v = v - coupling @ np.linalg.solve(Minv[np.ix_(on, on)], v[on])
+        v[on] = 0.0
+        side[on] = direction[on]
+        self.limited.sides_changed()
+        x[n : 2 * n] = v
+        return x
+
     def _overflowed(self, t: float) -> None:
-        """Warn (once a run) that a step met more than MAX_EVENTS impacts, so that joints
-        were set to rest at their stops whatever the restitution (kinetic energy lost)."""
+        """Warn (once a run) that a step met more than MAX_EVENTS impacts, so that the rest of
+        its impacts were plastic whatever the restitution."""
         if self._warned:
             return
         self._warned = True
         warnings.warn(
             f"{self.limited.name}: more than {MAX_EVENTS} impacts in one step of "
             f"{self.dt:g} s near t = {t:g} s (joints rattling on their stops): the "
-            "joints concerned rest at their stops from there, losing their kinetic energy "
-            "whatever the restitution; a smaller dt resolves more impacts",
+            "impacts after them are taken with restitution 0 and the joints left on their "
+            "stops held there (a plastic impulse through M), whatever the restitution; the "
+            "energy balance of such a step holds to about dt^2 only, and a smaller dt resolves "
+            "more impacts",
             RobodynWarning,
             stacklevel=2,
         )
