@@ -217,3 +217,15 @@ def test_a_stacked_law_refusing_one_row_stops_that_run_alone(after: float) -> No
         np.testing.assert_allclose(batch.q[b], one.q, rtol=0, atol=1e-12)
     per_row = rd.simulate_batch(arm, Q0, Q0 * 0, 0.2, controller=Refusing(arm, Kp[0], after, False))
     assert list(per_row.failed) == [1]  # the same runs stop whatever the declaration
+
+
+def test_a_controller_period_that_is_no_multiple_of_the_step_is_named_as_such() -> None:
+    class Digital(rd.control.Controller):
+        period = 0.0015
+
+        def output(self, t, q, qd, z, **kwargs):  # noqa: ANN001, ANN201
+            return np.zeros(2)
+
+    with pytest.raises(rd.InputError, match=r"Digital\.period = 0\.0015 s must be a whole") as info:
+        rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 0.1, controller=Digital())
+    assert info.value.argument == "Digital.period"

@@ -78,7 +78,9 @@ def step_count(duration: float, dt: float) -> int:
     return max(1, math.ceil(ratio - 1e-9))
 
 
-def hold_steps(control_dt: float | None, dt: float, steps: int) -> int | None:
+def hold_steps(
+    control_dt: float | None, dt: float, steps: int, name: str = "control_dt"
+) -> int | None:
     """Integrator steps per control sample, None for continuous control (the run has
     ``steps`` steps of dt [s]).
 
@@ -91,7 +93,7 @@ def hold_steps(control_dt: float | None, dt: float, steps: int) -> int | None:
     period = check_time(control_dt, "control_dt")
     if period > steps * dt * (1 + 1e-9):
         raise refused(
-            "control_dt",
+            name,
             f"<= {steps * dt:g} s",
             f"{period:g} s",
             f"the control period {period:g} s is longer than the run ({steps * dt:g} s): the "
@@ -101,10 +103,10 @@ def hold_steps(control_dt: float | None, dt: float, steps: int) -> int | None:
     steps = round(ratio)
     if steps < 1 or abs(ratio - steps) > 1e-6 * ratio:
         raise refused(
-            "control_dt",
+            name,
             f"k * {dt:g} s",
             f"{period:g} s",
-            f"control_dt = {period:g} s must be a whole multiple of the step dt = {dt:g} s",
+            f"{name} = {period:g} s must be a whole multiple of the step dt = {dt:g} s",
         )
     return steps
 

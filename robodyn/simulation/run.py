@@ -62,7 +62,10 @@ def run(
     duration, dt = check_time(duration, "duration"), check_time(dt, "dt")
     steps = step_count(duration, dt)
     dt = duration / steps
-    hold = hold_steps(controller_period(controller, control_dt), dt, steps)
+    period = controller_period(controller, control_dt)
+    own = control_dt is None and period is not None  # the controller's own period
+    name = f"{type(controller).__name__}.period" if own else "control_dt"
+    hold = hold_steps(period, dt, steps, name)
     push = checked_disturbance(n, disturbance, runs=B if batch else None)
     S0 = actuator_states(drive, actuator_state0, B, batch)
     _check_size(controller, B, steps, n, drive.k, limits, sensor, batch)
