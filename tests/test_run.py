@@ -229,3 +229,13 @@ def test_a_controller_period_that_is_no_multiple_of_the_step_is_named_as_such() 
     with pytest.raises(rd.InputError, match=r"Digital\.period = 0\.0015 s must be a whole") as info:
         rd.simulate(rd.arms.elbow(), [0, 0], [0, 0], 0.1, controller=Digital())
     assert info.value.argument == "Digital.period"
+
+
+def test_per_run_gains_in_a_single_run_point_to_simulate_batch() -> None:
+    arm = rd.arms.elbow()
+    pd = rd.control.PD(np.ones((2, 2)), np.ones((2, 2)), [0.3, 0.2])
+    with pytest.raises(rd.SimulationError, match=r"per-run gains \(B, n\) are for"):
+        rd.simulate(arm, [0, 0], [0, 0], 0.1, controller=pd)
+    with pytest.raises(rd.InputError, match=r"integral_limit must be") as info:
+        rd.control.PID(arm, [0, 0], 1.0, 1.0, 1.0, integral_limit=-1.0)
+    assert "gain" not in str(info.value)

@@ -270,7 +270,9 @@ def gain(value: ArrayLike, name: str, n: int | None) -> Array:
             name,
             ">= 0",
             str(gain.tolist()),
-            f"{name} must be >= 0 (a negative gain destabilizes), got {gain.tolist()}",
+            f"{name} must be >= 0"
+            + (" (a negative gain destabilizes)" if name != "integral_limit" else "")
+            + f", got {gain.tolist()}",
         )
     return gain
 

@@ -455,6 +455,8 @@ def _bad_output(
 ) -> SimulationError:
     got = "None" if value is None else str(err.got)
     said = f"the controller's {what} was {got}" if what else f"the controller returned {got}"
+    if np.ndim(value) == 2:  # rows from one state: gains of several runs
+        said += " (per-run gains (B, n) are for rd.simulate_batch)"
     return SimulationError(
         f"simulation of {name} stopped at t = {t:.6g} s: {said}; "
         f"expected finite values of shape {shape}",
