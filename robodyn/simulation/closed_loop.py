@@ -30,7 +30,8 @@ from robodyn.checks import (
     vector_check,
 )
 from robodyn.control.base import Layout, controller_layout
-from robodyn.errors import InputError, RobodynError, SimulationError
+from robodyn.errors import InputError, SimulationError
+from robodyn.simulation.batch_rows import Runs, as_rows, rows_law, rows_update
 from robodyn.simulation.integrators import Law, Update
 from robodyn.simulation.system import ClosedLoop
 
@@ -66,34 +67,6 @@ class Loop:
     x0: Array
     m: int
     state_names: list[str]
-
-
-class Runs:
-    """Which runs of a batch of B still go on, and why the others stopped."""
-
-    def __init__(self, B: int) -> None:
-        self.B = B
-        self.alive = np.ones(B, dtype=bool)
-        self.failed: dict[int, tuple[float, str]] = {}
-
-    def fail(self, b: int, t: float, reason: str) -> None:
-        if self.alive[b]:
-            self.alive[b] = False
-            self.failed[b] = (t, reason)
-
-    def guard(self, system: Any) -> Callable[[float, Array, Array], Array]:
-        """The integrator's check of each step: runs that diverge or leave the model stop and
-        keep their state before the step."""
-
-        def guard(t: float, X: Array, after: Array) -> Array:
-            finite: Any = (np.abs(after) <= MAX_INPUT).all(axis=1)
-            bad = (~finite | system.outside(after)) & self.alive
-            for b in np.flatnonzero(bad):
-                reason = system.stop_reason(t, after[b]) if finite[b] else None
-                self.fail(int(b), t, reason or system.failure(t, X[b]))
-            return np.where(self.alive[:, None], after, X)
-
-        return guard
 
 
 def controller_period(controller: Any, control_dt: float | None) -> float | None:
@@ -148,9 +121,9 @@ def close_loop(
             "continuously (control_dt=None)",
         )
     z0 = _initial_states(controller, x0, n, k)
-    wiring = _Wiring(controller, layout, n, S, m, name, hold is not None)
+    wiring = Wiring(controller, layout, n, S, m, name, hold is not None)
     one = wiring.law()
-    law = one if runs is None else _rows(wiring, one, m + k, runs, stacked=wiring.stacked_law)
+    law = one if runs is None else rows_law(wiring, one, m + k, runs, stacked=wiring.stacked_law)
     if controller is None and runs is not None:  # no input: one block of zeros
         zeros = np.zeros((runs.B, m))
         zeros.flags.writeable = False
@@ -158,7 +131,7 @@ def close_loop(
     update = None
     if hold is not None and k:
         step = wiring.update()
-        update = step if runs is None else _rows_update(wiring, step, S, runs)
+        update = step if runs is None else rows_update(wiring, step, S, runs)
     x0 = np.concatenate([x0, z0], axis=-1)
     loop_system = ClosedLoop(system, k) if k else system
     return Loop(loop_system, law, update, hold, x0, m, layout.names if layout is not None else [])
@@ -187,7 +160,7 @@ def _initial_states(controller: Any, x0: Array, n: int, k: int) -> Array:
     return np.array(Z) if x0.ndim == 2 else Z[0]
 
 
-class _Wiring:
+class Wiring:
     """The calls of one controller on states x = [q; qd; s; z] (one run), checked."""
 
     def __init__(
@@ -284,13 +257,11 @@ class _Wiring:
         if self.controller is None:
             return np.zeros((B, self.m))
         u, zdot = self.raw(t, X)
-        U = _as_rows(u, B, self.m, "output", t)
+        U = as_rows(u, B, self.m, "output", t)
         if not self.k:
             return U
         Zd = (
-            np.zeros((B, self.k))
-            if zdot is _SAMPLED
-            else _as_rows(zdot, B, self.k, "derivative", t)
+            np.zeros((B, self.k)) if zdot is _SAMPLED else as_rows(zdot, B, self.k, "derivative", t)
         )
         return np.concatenate((U, Zd), axis=1)
 
@@ -313,130 +284,7 @@ class _Wiring:
     def stacked_update(self, t: float, X: Array) -> Array:
         """Z (B, k) after the update of rows X, the controller called once on them."""
         (Q, QD, Z), kwargs = self._arguments(X)
-        return _as_rows(self.controller.update(t, Q, QD, Z, **kwargs), len(X), self.k, "update", t)
-
-
-def _rows(
-    wiring: _Wiring, one: Law, width: int, runs: Runs, stacked: Callable[[float, Array], Array]
-) -> Law:
-    """The law of a batch's rows (B, ...) -> (B, width): one stacked call where the controller
-    takes rows, else one call per live row. A run whose controller refuses its state (a
-    RobodynError) or returns NaN stops; its row gets zeros."""
-    B = runs.B
-
-    def per_row(t: float, X: Array, rows: Any) -> Array:
-        out = np.zeros((B, width))
-        errors: list[RobodynError] = []
-        for b in map(int, rows):
-            try:
-                out[b] = one(t, X[b])
-            except SimulationError as err:  # a bad output: this run stops
-                errors.append(err)
-                runs.fail(b, t, str(err))
-            except RobodynError as err:
-                errors.append(err)
-                runs.fail(b, t, f"the controller refused the state: {err}")
-        if t == 0.0 and errors and len(errors) == len(rows):
-            raise errors[0]  # every run failed at the start: the controller is wrong
-        return out
-
-    if not wiring.takes_rows:
-
-        def each(t: float, X: Array) -> Array:
-            return per_row(t, X, np.flatnonzero(runs.alive))
-
-        return each
-
-    def together(t: float, X: Array) -> Array:
-        try:
-            out = stacked(t, X)
-        except _ShapeError:
-            raise
-        except RobodynError:  # a row it refuses: each live row alone, in its place
-            out = alone(t, X)
-        except (ValueError, TypeError, IndexError) as err:  # numpy's, inside the controller
-            if t != 0.0:
-                raise
-            raise refused(
-                "controller",
-                f"(t, Q, QD) -> ({B}, {width}) on the stacked rows of {B} runs",
-                type(err).__name__,
-                f"the controller failed on the stacked rows of {B} runs at t = 0 "
-                f"(it declares takes_rows; per-run gains need one row per run): {err}",
-            ) from err
-        bad = ~np.isfinite(out).all(axis=1) & runs.alive
-        for row in np.flatnonzero(bad):
-            runs.fail(int(row), t, "the controller returned NaN or infinity")
-        return np.where(runs.alive[:, None], out, 0.0)
-
-    def alone(t: float, X: Array) -> Array:
-        """Each live row b answered on a block of B copies of it (per-run gains keep their
-        row: b's answer is row b); the rows refused stop (all refused at t = 0: an error)."""
-        out = np.zeros((B, width))
-        live = np.flatnonzero(runs.alive)
-        errors: list[RobodynError] = []
-        for b in map(int, live):
-            try:
-                out[b] = stacked(t, np.repeat(X[b : b + 1], B, axis=0))[b]
-            except RobodynError as err:
-                errors.append(err)
-                runs.fail(b, t, f"the controller refused the state: {err}")
-        if t == 0.0 and errors and len(errors) == len(live):
-            raise errors[0]
-        return out
-
-    return together
-
-
-def _rows_update(wiring: _Wiring, one: Update, size: int, runs: Runs) -> Update:
-    """A sampled controller's update of a batch's rows: stacked where it takes rows, else per
-    live row; stopped runs (and runs whose update fails) keep their state."""
-    k = wiring.k
-
-    def update(t: float, X: Array) -> Array:
-        out = np.array(X)
-        alive = np.flatnonzero(runs.alive)
-        if wiring.takes_rows:
-            try:
-                Z = wiring.stacked_update(t, X)
-            except RobodynError:
-                if t == 0.0:
-                    raise
-                Z = None
-            if Z is not None:
-                good = np.isfinite(Z).all(axis=1)
-                for row in np.flatnonzero(~good & runs.alive):
-                    runs.fail(int(row), t, "the controller's update returned NaN or infinity")
-                live = runs.alive
-                out[live, -k:] = Z[live]
-                return _frozen(out)
-        for b in map(int, alive):
-            try:
-                out[b] = one(t, X[b])
-            except RobodynError as err:
-                if t == 0.0 and not isinstance(err, SimulationError):
-                    raise
-                runs.fail(b, t, f"the controller's update failed: {err}")
-        return _frozen(out)
-
-    return update
-
-
-class _ShapeError(InputError):
-    """A stacked law's answer of the wrong shape (a fault of the law, not of one run)."""
-
-
-def _as_rows(value: Any, B: int, width: int, what: str, t: float) -> Array:
-    out = np.asarray(value, dtype=np.float64)
-    if out.shape != (B, width):
-        raise _ShapeError(
-            f"the controller's {what} has shape {out.shape} at t = {t:g} s on stacked rows; "
-            f"expected ({B}, {width}) (it declares takes_rows)",
-            "controller",
-            f"shape ({B}, {width})",
-            f"shape {out.shape}",
-        )
-    return out
+        return as_rows(self.controller.update(t, Q, QD, Z, **kwargs), len(X), self.k, "update", t)
 
 
 def _not_a_pair(name: str, n: int, t: float, x: Array, value: Any) -> SimulationError:

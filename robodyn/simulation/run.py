@@ -26,7 +26,8 @@ from robodyn.simulation.arguments import (
     hold_steps,
     step_count,
 )
-from robodyn.simulation.closed_loop import Runs, close_loop, controller_period, sensed, started
+from robodyn.simulation.batch_rows import Runs
+from robodyn.simulation.closed_loop import close_loop, controller_period, sensed, started
 from robodyn.simulation.limited import Limited
 from robodyn.simulation.record import Samples, record
 from robodyn.simulation.results import BatchTrajectory, Trajectory
