@@ -2,7 +2,7 @@
 direct ModelPool calls; simulate_batch against mujoco.rollout; a Dask sweep against a loop.
 
 Run: python benchmarks/bench_batch.py [--quick]   (needs the bench and distributed extras)
-Targets: stacked ID/FD within 1.2x of rneaInParallel/abaInParallel and >= 2x faster than the
+Targets (64 distinct payloads: <= 2.5x one model per run-step): stacked ID/FD within 1.2x of rneaInParallel/abaInParallel and >= 2x faster than the
 raw loop for ID at N >= 10^4; simulate_batch faster than mujoco.rollout for B >= 256; a sweep
 of 256 one-second simulations on Dask <= 1.2x the plain loop (cluster start-up excluded).
 """
@@ -147,6 +147,23 @@ def plant_table(batches, seconds: float) -> None:
         )
 
 
+def variants_table(B: int, seconds: float) -> None:
+    """B distinct payloads (a batch of arms) against B rows of one model, ur5 under computed
+    torque on the nominal model (target: <= 2.5x per run-step)."""
+    arm = rd.load("ur5")
+    arms = [arm.with_payload(m) for m in np.linspace(0.0, 3.0, B)]
+    Q0 = np.random.default_rng(0).uniform(-0.3, 0.3, (B, arm.n))
+    reference = rd.trajectory.quintic(np.zeros(arm.n), np.full(arm.n, 0.5), seconds)
+    law = rd.control.ComputedTorque(arm, reference, 100.0, 20.0)
+    steps = round(seconds / 1e-3) * B
+    one = best(lambda: rd.simulate_batch(arm, Q0, 0 * Q0, seconds, controller=law), 3)
+    each = best(lambda: rd.simulate_batch(arms, Q0, 0 * Q0, seconds, controller=law), 3)
+    print("| B | one model [us per run-step] | B distinct payloads [us per run-step] | ratio |")
+    print("|---:|---:|---:|---:|")
+    print(f"| {B} | {one / steps * 1e6:.2f} | {each / steps * 1e6:.2f} | {each / one:.2f} |")
+    print()
+
+
 def sweep_table(points: int) -> None:
     import dask.distributed as distributed
 
@@ -192,6 +209,7 @@ def main() -> None:
     stacked_table([100, 1000, 10_000] if args.quick else [100, 1000, 10_000, 100_000])
     rollout_table([1, 16, 256] if args.quick else [1, 16, 256, 1024], 0.2 if args.quick else 1.0)
     plant_table([1, 16, 256] if args.quick else [1, 16, 256, 1024], 0.2 if args.quick else 1.0)
+    variants_table(64, 0.2 if args.quick else 1.0)
     sweep_table(32 if args.quick else 256)
 
 

@@ -13,6 +13,7 @@ when and why; the other runs go on.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from numpy.typing import ArrayLike
@@ -29,7 +30,7 @@ if TYPE_CHECKING:
 
 
 def simulate_batch(
-    arm: Manipulator | Plant,
+    arm: Manipulator | Plant | Sequence[Manipulator | Plant],
     Q0: ArrayLike,
     QD0: ArrayLike,
     duration: float,
@@ -43,7 +44,9 @@ def simulate_batch(
     sensor: Any = None,
 ) -> BatchTrajectory:
     """B runs of ``arm`` (or a plant) from the rows of Q0, QD0 (shape (B, n)) for ``duration``
-    [s], RK4 with step dt [s], as :func:`rd.simulate` runs each row.
+    [s], RK4 with step dt [s], as :func:`rd.simulate` runs each row; or B runs of B arms of one
+    structure (``[arm.with_payload(m) for m in masses]``: payloads, inertias, joint dynamics
+    differing), row b of arm b.
 
     Args:
         arm: an arm, or a plant (``rd.actuated``).
@@ -67,9 +70,16 @@ def simulate_batch(
             rd.Limits or a run starting beyond a stop, a sensor not an rd.Sensor or on
             continuous control).
     """
-    check_arm(arm, "simulate_batch", plants=True)
-    Q = arm.joints.rows(Q0, "Q0")
-    QD = arm.joints.rows(QD0, "QD0", len(Q))
+    model, variants = _models(arm)
+    Q = model.joints.rows(Q0, "Q0")
+    QD = model.joints.rows(QD0, "QD0", len(Q))
+    if variants is not None and len(Q) != len(variants):
+        raise refused(
+            "Q0",
+            f"shape ({len(variants)}, {model.n}): one row per arm",
+            f"{len(Q)} rows",
+            f"Q0 has {len(Q)} rows for {len(variants)} arms; a batch of arms takes one row per arm",
+        )
     if len(Q) == 0:
         raise refused(
             "Q0",
@@ -78,7 +88,7 @@ def simulate_batch(
             "Q0 holds no run; a batch needs at least one row (B >= 1)",
         )
     batch = run(
-        arm,
+        model,
         Q,
         QD,
         duration,
@@ -90,6 +100,47 @@ def simulate_batch(
         actuator_state0=actuator_state0,
         limits=limits,
         sensor=sensor,
+        variants=variants,
     )
     assert isinstance(batch, BatchTrajectory)
     return batch
+
+
+def _models(given: Any) -> tuple[Any, list[Any] | None]:
+    """(the model, the models of the rows or None) of simulate_batch's ``arm``: one arm or plant,
+    or a list of arms (or plants) of one structure.
+
+    Raises:
+        InputError: not an arm, an empty list, or arms of different structures (joints, joint
+            types, actuator states, inputs).
+    """
+    if not isinstance(given, (list, tuple)):
+        check_arm(given, "simulate_batch", plants=True)
+        return given, None
+    if not given:
+        raise refused("arm", "an arm or a list of B >= 1 arms", "an empty list")
+    for model in given:
+        check_arm(model, "simulate_batch", plants=True)
+    first = given[0]
+    for b, model in enumerate(given):
+        if _structure(model) != _structure(first):
+            raise refused(
+                "arm",
+                "arms of one structure (variants of one arm)",
+                f"arm {b} ({model.name}: {', '.join(model.joint_names)})",
+                f"the arms of a batch must share one structure (joints, their types, actuator "
+                f"states, inputs): arm {b} ({model!r}) differs from arm 0 ({first!r})",
+            )
+    return first, list(given)
+
+
+def _structure(model: Any) -> tuple[Any, ...]:
+    drive = model.drive()
+    return (
+        tuple(model.joint_names),
+        tuple(model.joint_types),
+        tuple(model.radius_joints),
+        drive.actuated,
+        tuple(drive.state_names),
+        tuple(drive.input_names),
+    )

@@ -64,11 +64,17 @@ def record(
     command = np.ascontiguousarray(U[:, :, :m])
     inputs = command if limited is None else limited.applied(command)
     tau = inputs
+    drives = system.drives  # each row's model (one for all where the rows share it)
     if drive.actuated:  # the integrator's samples (a failed run may hold NaN): unchecked
-        tau = np.array([drive.joint_torques(qd, z, u) for qd, z, u in zip(QD, Z, inputs)])
+        tau = np.array([d.joint_torques(qd, z, u) for d, qd, z, u in zip(drives, QD, Z, inputs)])
     qdd = XD[:, :, n : 2 * n]
     qdd = np.nan_to_num(qdd) if failed else qdd.copy()
-    energy = np.array([system.energy(run[:, :S]) for run in X])
+    energy = np.array(
+        [
+            (system if d is drive else system.row(b)).energy(run[:, :S])
+            for b, (d, run) in enumerate(zip(drives, X))
+        ]
+    )
     fields: dict[str, Any] = {
         "u": inputs,
         "actuator_state": Z,

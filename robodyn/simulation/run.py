@@ -17,7 +17,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from robodyn.checks import check_instance, check_time, refused
 from robodyn.control.base import controller_layout
-from robodyn.limits import Limits
+from robodyn.control.stability import warn_unstable_gains
+from robodyn.limits import Limits, warn_speeding
 from robodyn.simulation import integrators
 from robodyn.simulation.arguments import (
     MAX_RECORDED_VALUES,
@@ -55,10 +56,21 @@ def run(
     actuator_state0: ArrayLike | None = None,
     limits: Limits | None = None,
     sensor: Any = None,
+    variants: list[Any] | None = None,
 ) -> Trajectory | BatchTrajectory:
     """Run ``model`` (an arm or a plant) from the checked rows Q0, QD0 (B, n) (one run: B = 1,
-    ``batch=False``); the other arguments as :func:`rd.simulate` takes them."""
+    ``batch=False``); the other arguments as :func:`rd.simulate` takes them; ``variants``: one
+    model per row (of the structure of ``model``, checked by the caller), or None."""
     drive = model.drive()
+    drives = [variant.drive() for variant in variants] if variants is not None else None
+    if drives is not None and limits is not None:
+        raise refused(
+            "limits",
+            "None with a batch of distinct arms",
+            "rd.Limits",
+            "limits are not taken yet with a batch of distinct arms (their stops would need "
+            "each row's own M^-1): run rd.simulate per arm, or one arm's batch",
+        )
     B, n = Q0.shape
     duration, dt = check_time(duration, "duration"), check_time(dt, "dt")
     steps = step_count(duration, dt)
@@ -70,8 +82,12 @@ def run(
     push = checked_disturbance(n, disturbance, runs=B if batch else None)
     S0 = actuator_states(drive, actuator_state0, B, batch)
     _check_size(controller, B, steps, n, drive.k, limits, sensor, batch)
-    system = DrivenSystem(drive, push, B if batch else None)
+    system = DrivenSystem(drive, push, B if batch else None, drives)
     limited, stops = limited_system(system, limits, dt)
+    names = [f"joint {j}" for j in range(n)]
+    names = list(getattr(model, "joint_names", names))
+    speeds = limits.velocities(n) if limits is not None else None  # refused here if too long
+    warn_unstable_gains(model, controller, Q0, period)
     x0 = np.hstack([Q0, QD0, S0])
     x0 = x0 if batch else x0[0]
     if stops is not None:
@@ -96,7 +112,7 @@ def run(
     def row_limited(b: int) -> Any:
         return limited if not batch else Limited(system.row(b), limits, None)  # type: ignore[arg-type]
 
-    return record(
+    traj = record(
         system,
         drive,
         loop,
@@ -107,6 +123,9 @@ def run(
         measured=measured,
         row_limited=row_limited,
     )
+    if speeds is not None:
+        warn_speeding(traj, limits, names, batch)
+    return traj
 
 
 def limited_system(

@@ -90,6 +90,8 @@ class DrivenSystem:
         disturbance: ``tau_d(t) -> (n,)`` (a batch: (n,) or (B, n)) added to the joint
             torques, or None.
         rows: B for a batch, None for one run.
+        variants: one drive per row (B models of one structure: payloads, inertias, joint
+            dynamics differing), or None: every row is ``drive``'s model.
     """
 
     derivative: Callable[[float, Array, Array], Array]
@@ -99,8 +101,11 @@ class DrivenSystem:
         drive: Drive,
         disturbance: Disturbance | None = None,
         rows: int | None = None,
+        variants: list[Drive] | None = None,
     ) -> None:
         self.drive = drive
+        #: the drive of each row (all ``drive`` when the rows share one model)
+        self.drives = variants if variants is not None else [drive] * (rows or 1)
         self.name, self.n, n = drive.name, drive.n, drive.n
         self.mechanics = drive.mechanics
         self.actuated = drive.actuated
@@ -118,7 +123,12 @@ class DrivenSystem:
         single = self._single()
         #: ``derivative(t, x, u)`` -> xdot (a closure over the constants: a third less overhead
         #: per call than a method)
-        self.derivative = single if rows is None else self._rows(single)
+        if rows is None:
+            self.derivative = single
+        elif variants is not None and rows > 1:
+            self.derivative = self._variants()
+        else:
+            self.derivative = self._rows(single)
 
     def _single(self) -> Callable[[float, Array, Array], Array]:
         """The derivative of one state (state_size,)."""
@@ -192,12 +202,38 @@ class DrivenSystem:
 
         return derivative
 
+    def _variants(self) -> Callable[[float, Array, Array], Array]:
+        """The derivative of rows of distinct models of one structure: row by row, each
+        through its own model's forward dynamics (Pinocchio's pools hold one model per thread,
+        not per row)."""
+        n, n2, S, B = self.n, 2 * self.n, self.plant_size, self.rows or 1
+        push, drives = self.disturbance, self.drives
+        kernels = [acceleration_kernel(d.accelerating) for d in drives]
+        forces = [d.forces for d in drives]
+        direct = self.drive.direct
+
+        def derivative(t: float, X: Array, U: Array) -> Array:
+            out = np.empty_like(X)
+            out[:, :n] = X[:, n:n2]
+            P = None if push is None else np.broadcast_to(push(t), (B, n))
+            for b in range(B):
+                qd = X[b, n:n2]
+                if direct:
+                    tau = U[b] if P is None else U[b] + P[b]
+                else:
+                    tau, out[b, n2:S] = forces[b](qd, X[b, n2:S], U[b])
+                    tau = tau if P is None else tau + P[b]
+                out[b, n:n2] = kernels[b](X[b, :n], qd, tau)
+            return out
+
+        return derivative
+
     def row(self, b: int) -> DrivenSystem:
-        """Run b of a batch as a system of one run (its own disturbance row)."""
+        """Run b of a batch as a system of one run (its own model and disturbance row)."""
         push = self.disturbance
         B, n = self.rows or 1, self.n
         own = None if push is None else (lambda t: np.broadcast_to(push(t), (B, n))[b])
-        return DrivenSystem(self.drive, own, None)
+        return DrivenSystem(self.drives[b], own, None)
 
     def stop_reason(self, t: float, x: Array) -> str | None:
         """A radius at or below 0, where the model ends; else None."""
