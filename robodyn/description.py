@@ -2,10 +2,11 @@
 built from.
 
 A description holds the validated URDF, gravity, the joints' armature, damping and Coulomb
-friction, and the payloads the arm carries. An arm never changes after it is built; its
-variants (``arm.with_payload``, ``arm.with_joint_dynamics``, the rigid part of ``rd.actuated``)
-derive a new description and build a new arm from it, so they compose in any order and any
-number of times: payloads add, and the last joint dynamics given win.
+friction, the payloads the arm carries and the joints it holds locked. An arm never changes
+after it is built; its variants (``arm.with_payload``, ``arm.with_joint_dynamics``,
+``arm.locked``, the rigid part of ``rd.actuated``) derive a new description and build a new arm
+from it, so they compose in any order and any number of times: payloads add, locked joints add,
+and the last joint dynamics given win.
 """
 
 from __future__ import annotations
@@ -70,6 +71,9 @@ class ArmDescription:
         payloads: point masses carried, in the order they were added.
         source: how to name the URDF in messages (a path, say).
         package_dirs: folders that ``package://`` mesh URIs resolve against.
+        locked: (joint name, value [rad] or [m]) of the URDF's joints held fixed, in the order
+            locked; n counts the joints left (the joint values above are theirs). Values are
+            checked against the joints' limits where the model is built.
     """
 
     urdf: ParsedURDF
@@ -81,6 +85,7 @@ class ArmDescription:
     payloads: tuple[Payload, ...] = ()
     source: str = "URDF text"
     package_dirs: tuple[Path, ...] = ()
+    locked: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         """Check the fields; keep the joint values as tuples of n floats and package_dirs as a
@@ -97,7 +102,9 @@ class ArmDescription:
             if not isinstance(getattr(self, key), str):
                 raise refused(key, "a str", shown(getattr(self, key)))
         _set(self, "gravity", check_scalar(self.gravity, "gravity", minimum=0.0))
+        _set(self, "locked", _locked(self.locked, self.urdf))
         n = sum(SUPPORTED_JOINT_TYPES[joint.type] for joint in self.urdf.joints)
+        n -= len(self.locked)
         for key in ("armature", "damping", "friction"):
             _set(
                 self,
@@ -114,6 +121,39 @@ class ArmDescription:
         if not isinstance(dirs, (tuple, list)):
             raise refused("package_dirs", "a tuple of folders (str or pathlib.Path)", shown(dirs))
         _set(self, "package_dirs", tuple(check_path(d, "package_dirs entry") for d in dirs))
+
+
+def _locked(value: Any, urdf: ParsedURDF) -> tuple[tuple[str, float], ...]:
+    """``value`` as a tuple of (name, finite float) pairs naming distinct moving joints of
+    ``urdf``, at least one joint left free.
+
+    Raises:
+        InputError: anything else, saying what was expected.
+    """
+    expected = "a tuple of (joint name, finite value) pairs"
+    if not isinstance(value, (tuple, list)):
+        raise refused("locked", expected, shown(value))
+    moving = [j.name for j in urdf.joints if SUPPORTED_JOINT_TYPES[j.type]]
+    pairs: list[tuple[str, float]] = []
+    for pair in value:
+        if not isinstance(pair, (tuple, list)) or len(pair) != 2 or not isinstance(pair[0], str):
+            raise refused("locked", expected, shown(pair))
+        name = pair[0]
+        if name not in moving:
+            message = (
+                f"locked: {urdf.name} has no moving joint {name!r}; valid: {', '.join(moving)}"
+            )
+            raise refused("locked", "moving joints of the URDF", repr(name), message)
+        if any(name == other for other, _ in pairs):
+            raise refused("locked", "each joint locked once", f"{name!r} twice")
+        pairs.append((name, check_scalar(pair[1], f"locked value of {name!r}")))
+    if pairs and len(pairs) == len(moving):
+        message = (
+            f"locked: locking every joint of {urdf.name} ({', '.join(moving)}) leaves no "
+            "arm; expected at least one joint left free"
+        )
+        raise refused("locked", "at least one joint left free", f"all {len(moving)}", message)
+    return tuple(pairs)
 
 
 def _set(description: Any, key: str, value: Any) -> None:

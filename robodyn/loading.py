@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import os
+from collections.abc import Mapping
 from pathlib import Path
 
 from robodyn.arms import ARM_NAMES
@@ -33,7 +34,11 @@ def available() -> list[str]:
 
 
 def load(
-    robot: str | os.PathLike[str], *, gravity: float = 9.81, validate_inertia: bool = True
+    robot: str | os.PathLike[str],
+    *,
+    gravity: float = 9.81,
+    validate_inertia: bool = True,
+    locked: Mapping[str, float] | None = None,
 ) -> Manipulator:
     """Load a robot as a fixed-base manipulator.
 
@@ -43,13 +48,17 @@ def load(
         gravity: gravitational acceleration g >= 0, [m/s^2], along the world's -z.
         validate_inertia: reject moving links whose inertia is not physical (some published
             URDFs have them); masses are always checked.
+        locked: joint name -> value [rad] or [m]: those joints fixed there (``arm.locked``).
 
     Raises:
         UnknownRobotError: ``robot`` is neither a known name nor a path.
         FileNotFoundError: the path names no file.
         URDFError: the file cannot be read as a URDF.
         InertiaError: a link's mass or inertia is not physical.
+        InputError: a bad ``locked`` (see :meth:`Manipulator.locked`).
     """
+    if locked is not None:  # the arm as loaded, then locked
+        return load(robot, gravity=gravity, validate_inertia=validate_inertia).locked(locked)
     if isinstance(robot, str) and "\x00" in robot:
         raise URDFError(f"rd.load got {robot!r:.80}, which holds a NUL byte: no name or path does")
     if isinstance(robot, str) and robot in ARM_NAMES:

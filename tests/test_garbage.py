@@ -211,6 +211,7 @@ def _arm_calls(arm: rd.Manipulator | Any, owner: str, variant: str = "") -> dict
             ("task_space", 4),
             ("inverse_kinematics", 3),
             ("with_payload", 3),
+            ("locked", 1),
             ("acceleration_function", 1),
         )
         if hasattr(arm, method)  # a plant's state is [q, qd, z]: Plant.dynamics

@@ -29,7 +29,7 @@ The state is x = [q; qd; z] with z the actuator states in joint order
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -123,6 +123,14 @@ class Plant(Manipulator):
     ) -> Plant:
         """The same actuators on the arm carrying a payload (see Manipulator.with_payload)."""
         return Plant(self.arm.with_payload(mass, com, frame), self.actuators)
+
+    def locked(self, joints: Mapping[str, float]) -> Plant:
+        """The same actuators on the joints left of the arm with ``joints`` locked (see
+        Manipulator.locked); the locked joints' actuators go with them."""
+        arm = self.arm.locked(joints)
+        pairs = zip(self.joint_names, self.actuators, strict=True)
+        kept = [a for name, a in pairs if name in arm.joint_names]
+        return Plant(arm, kept)
 
     def with_joint_dynamics(
         self,

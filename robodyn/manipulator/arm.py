@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn import stacked
-from robodyn.checks import as_float_array, check_bool, check_instance, check_scalar
+from robodyn.checks import as_float_array, check_bool, check_instance, check_scalar, refused
 from robodyn.description import ArmDescription, Payload
 from robodyn.errors import URDFError
 from robodyn.manipulator import model as building
@@ -99,6 +99,7 @@ class Manipulator(Dynamics, Forms, Frames):
             description, ArmDescription, "description", "robodyn.description.ArmDescription", needs
         )
         model = building.build_model(description.urdf, description.source)
+        model = building.reduce(model, description)
         building.check_payload_frames(description, model)
         arm = cls.__new__(cls)
         arm._own(description, model)
@@ -131,7 +132,7 @@ class Manipulator(Dynamics, Forms, Frames):
     def radius_joints(self) -> list[str]:
         """Prismatic joints declared to be radii (the polar and cylindrical arms' r): the model
         ends where one reaches 0, so a simulation stops there."""
-        return list(self._description.urdf.radius_joints)
+        return [j for j in self._description.urdf.radius_joints if j in self.joint_names]
 
     @property
     def gravity(self) -> Vector:
@@ -203,6 +204,48 @@ class Manipulator(Dynamics, Forms, Frames):
         if (value < 0).any():
             raise self.joints.input_error(name, "values >= 0", str(np.asarray(value).tolist()))
         return tuple(float(v) for v in value)
+
+    @property
+    def locked_joints(self) -> dict[str, float]:
+        """The URDF's joints this arm holds fixed (:meth:`locked`): name -> value, [rad] or
+        [m]."""
+        return dict(self._description.locked)
+
+    def locked(self, joints: Mapping[str, float]) -> Manipulator:
+        """A new arm without ``joints`` (joint name -> value, [rad] or [m]), each fixed at its
+        value: its M, G and V are the full arm's rows and columns of the joints left, there
+        (the way to fix panda's ``<mimic>`` fingers). Payloads, joint dynamics and further
+        variants carry over; the joints left keep their names, limits and dynamics.
+
+        Raises:
+            InputError: joints is no mapping, names a joint this arm does not have, gives a
+                value that is not finite or lies outside the joint's limits, or locks every
+                joint.
+        """
+        if not isinstance(joints, Mapping):
+            raise self.joints.input_error(
+                "joints", "a dict of joint name -> value", f"{type(joints).__name__}"
+            )
+        for name in joints:
+            if name not in self.joint_names:
+                message = (
+                    f"locked: {self.name} has no joint {name!r}; valid: "
+                    f"{', '.join(self.joint_names)}"
+                )
+                raise refused("joints", "joints of the arm", repr(name), message)
+        for name, value in joints.items():
+            check_scalar(value, f"locked value of {name!r}")
+        keep = [i for i, name in enumerate(self.joint_names) if name not in joints]
+        description = self._description
+        return Manipulator.from_description(
+            dataclasses.replace(
+                description,
+                locked=(*description.locked, *joints.items()),
+                armature=tuple(description.armature[i] for i in keep),
+                damping=tuple(description.damping[i] for i in keep),
+                friction=tuple(description.friction[i] for i in keep),
+            )
+        )
 
     def with_payload(
         self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0), frame: str | None = None

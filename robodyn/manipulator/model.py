@@ -48,6 +48,35 @@ def build_model(parsed: ParsedURDF, source: str) -> pin.Model:
     raise URDFError(message, source=source, reason=reason) from failure
 
 
+def reduce(model: pin.Model, description: ArmDescription) -> pin.Model:
+    """``model`` without the description's locked joints, each fixed at its value
+    (``pin.buildReducedModel``: the locked joints become fixed frames, their bodies merged into
+    the remaining ones; the joints left keep their limits); ``model`` itself when none is.
+
+    Raises:
+        InputError: a value outside its joint's position limits.
+    """
+    if not description.locked:
+        return model
+    reference = pin.neutral(model)
+    ids = []
+    for name, value in description.locked:  # names are the description's own check
+        jid = model.getJointId(name)
+        joint = model.joints[jid]
+        i = joint.idx_q
+        if joint.nq == 2:  # a continuous joint: its angle as (cos, sin)
+            reference[i : i + 2] = np.cos(value), np.sin(value)
+        else:
+            low, high = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+            if not low <= value <= high:
+                expected = f"within {name!r}'s limits [{low:g}, {high:g}]"
+                message = f"locked: {name} = {value:g} is outside its limits [{low:g}, {high:g}]"
+                raise refused("locked", expected, f"{value:g}", message)
+            reference[i] = value
+        ids.append(jid)
+    return pin.buildReducedModel(model, sorted(ids), reference)
+
+
 def check_payload_frames(description: ArmDescription, model: pin.Model) -> None:
     """Refuse a payload whose frame the model lacks or that is welded to the world.
 
