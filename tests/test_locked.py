@@ -64,6 +64,20 @@ def test_locked_dynamics_are_the_full_arms_rows_and_columns(case: int) -> None:
         )
 
 
+def test_frames_and_jacobians_are_the_full_arms_with_the_locked_joints_there() -> None:
+    full = _panda()
+    arm = full.locked(FINGERS)
+    q = np.linspace(-0.6, 0.6, 7)
+    q_full = np.concatenate([q, [0.02, 0.02]])
+    for frame in (None, "panda_hand_tcp", "panda_leftfinger", "panda_link4"):
+        np.testing.assert_allclose(
+            arm.frame_pose(q, frame), full.frame_pose(q_full, frame), rtol=0, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            arm.jacobian(q, frame), full.jacobian(q_full, frame)[:, :7], rtol=0, atol=1e-12
+        )
+
+
 def test_the_joints_left_keep_their_names_limits_and_dynamics() -> None:
     full = rd.load("ur5").with_joint_dynamics(
         armature=np.arange(6) * 0.1, damping=np.arange(6) + 1.0, friction=np.arange(6) * 0.5
