@@ -205,3 +205,16 @@ class PathError(RobodynError):
 
     def __init__(self, path: Path, reason: str) -> None:
         super().__init__(f"cannot write {str(path)!r}: {reason}", path=path, reason=reason)
+
+
+class PackageNotFoundError(RobodynError):
+    """A ``package://NAME/...`` file (a mesh) found in none of the folders searched.
+
+    Attributes:
+        package: the package's name, NAME.
+        folders: the folders searched, in order (see :mod:`robodyn.packages`).
+    """
+
+    fields = ("package", "folders")
+    package: str
+    folders: tuple[Path, ...]

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import difflib
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from robodyn.arms import ARM_NAMES
@@ -39,6 +39,7 @@ def load(
     gravity: float = 9.81,
     validate_inertia: bool = True,
     locked: Mapping[str, float] | None = None,
+    package_dirs: Sequence[str | os.PathLike[str]] | None = None,
 ) -> Manipulator:
     """Load a robot as a fixed-base manipulator.
 
@@ -48,6 +49,11 @@ def load(
         gravity: gravitational acceleration g >= 0, [m/s^2], along the world's -z.
         validate_inertia: reject moving links whose inertia is not physical (some published
             URDFs have them); masses are always checked.
+        package_dirs: folders searched first for ``package://NAME/...`` meshes (a package's
+            own folder or the folder holding it); then ``ROS_PACKAGE_PATH``,
+            ``AMENT_PREFIX_PATH``'s share folders, the URDF's ancestors and the installed
+            example-robot-data (:mod:`robodyn.packages`). Meshes are looked up when something
+            reads them (the viewer), not here.
         locked: joint name -> value [rad] or [m]: those joints fixed there (``arm.locked``).
 
     Raises:
@@ -58,15 +64,18 @@ def load(
         InputError: a bad ``locked`` (see :meth:`Manipulator.locked`).
     """
     if locked is not None:  # the arm as loaded, then locked
-        return load(robot, gravity=gravity, validate_inertia=validate_inertia).locked(locked)
+        return load(
+            robot, gravity=gravity, validate_inertia=validate_inertia, package_dirs=package_dirs
+        ).locked(locked)
     if isinstance(robot, str) and "\x00" in robot:
         raise URDFError(f"rd.load got {robot!r:.80}, which holds a NUL byte: no name or path does")
+    dirs = () if package_dirs is None else package_dirs
     if isinstance(robot, str) and robot in ARM_NAMES:
-        return _load_file(models_dir() / f"{robot}.urdf", robot, gravity, validate_inertia)
+        return _load_file(models_dir() / f"{robot}.urdf", robot, gravity, validate_inertia, dirs)
     if isinstance(robot, str) and not _looks_like_path(robot):
         names = example_robot_names()
         if robot in names:
-            return _load_file(example_robot_path(robot), robot, gravity, validate_inertia)
+            return _load_file(example_robot_path(robot), robot, gravity, validate_inertia, dirs)
         known = sorted({*ARM_NAMES, *names})
         raise UnknownRobotError(robot, known, difflib.get_close_matches(robot, known, n=3))
     if isinstance(robot, os.PathLike) and "\x00" in os.fspath(robot):
@@ -79,7 +88,7 @@ def load(
     path = Path(robot)
     if not path.exists():
         raise FileNotFoundError(f"no URDF file at {str(path)!r} (resolved: {path.resolve()})")
-    return _load_file(path, None, gravity, validate_inertia)
+    return _load_file(path, None, gravity, validate_inertia, dirs)
 
 
 def from_urdf_string(
@@ -108,7 +117,13 @@ def _looks_like_path(text: str) -> bool:
     return text.endswith((".urdf", ".xml")) or os.sep in text or "/" in text or Path(text).exists()
 
 
-def _load_file(path: Path, name: str | None, gravity: float, validate_inertia: bool) -> Manipulator:
+def _load_file(
+    path: Path,
+    name: str | None,
+    gravity: float,
+    validate_inertia: bool,
+    package_dirs: Sequence[str | os.PathLike[str]],
+) -> Manipulator:
     if path.is_dir():
         raise URDFError(f"{str(path)!r} is a folder; expected a URDF file")
     if not path.is_file():  # a FIFO, socket or device: reading it could block forever
@@ -117,8 +132,8 @@ def _load_file(path: Path, name: str | None, gravity: float, validate_inertia: b
         data = path.read_bytes()
     except PermissionError as err:
         raise URDFError(f"cannot read {str(path)!r}: permission denied") from err
-    # package://NAME/... mesh URIs resolve against the file's ancestor folders
-    package_dirs = list(path.resolve().parents)[:8]
+    # package://NAME/... meshes: the given folders, then (robodyn.packages) the environment's,
+    # the file's ancestors (found from source) and example-robot-data's
     return Manipulator(
         data,
         name=name,

@@ -175,6 +175,10 @@ def simulate_and_report(args: argparse.Namespace) -> int:
     output_paths(args, "out", "csv", "plot", "html")  # before the run, not after
     if args.plot is not None:
         check_image_path(check_path(args.plot, "--plot"))
+    if args.html is not None:  # its meshes found before the run (PackageNotFoundError)
+        from robodyn.viz.viewer import visual_urdf
+
+        visual_urdf(arm)
     q0, q1 = default_goal(arm)
     if args.controller == "task-space" and args.q0 is None:
         q0 = (q0 + q1) / 2  # the middle of the limits is often singular (an arm stretched out)

@@ -37,6 +37,7 @@ from robodyn.checks import (
 )
 from robodyn.cpp_messages import captured_stderr, parser_reason, without_source_paths
 from robodyn.errors import RobodynError
+from robodyn.packages import search_folders, with_visual_meshes_resolved
 from robodyn.viz.page import write_page
 from robodyn.viz.scene import SceneWindow, import_meshcat
 from robodyn.viz.server import start_server, stop_server
@@ -360,9 +361,11 @@ class Viewer:
 
 
 def _visual_model(arm: Manipulator) -> pin.GeometryModel:
-    dirs = [str(d) for d in arm.package_dirs]
-    # the validated XML (comments and DTD dropped), as the dynamics model was built from
-    xml = arm.parsed_urdf.xml
+    folders = search_folders(arm.package_dirs, arm.description.source)
+    dirs = [str(d) for d in folders]
+    # the validated XML (comments and DTD dropped), as the dynamics model was built from, with
+    # its visual meshes' package:// URIs resolved (robodyn.packages; PackageNotFoundError)
+    xml = visual_urdf(arm, folders)
     with captured_stderr() as stderr:
         try:
             model = pin.buildGeomFromUrdfString(arm.model, xml, pin.GeometryType.VISUAL, None, dirs)
@@ -376,6 +379,19 @@ def _visual_model(arm: Manipulator) -> pin.GeometryModel:
     if complaint:  # urdfdom skips a visual it cannot parse, and says so
         raise RobodynError(f"the visual geometry of {arm.name} is malformed: {complaint}")
     return model
+
+
+def visual_urdf(arm: Manipulator, folders: list[Path] | None = None) -> str:
+    """``arm``'s URDF with each visual mesh's ``package://`` URI replaced by its file's path.
+
+    Raises:
+        PackageNotFoundError: a visual mesh found in none of the folders searched
+            (:func:`robodyn.packages.search_folders`).
+    """
+    if folders is None:
+        folders = search_folders(arm.package_dirs, arm.description.source)
+    what = f"cannot load the visual geometry of {arm.name}: mesh"
+    return with_visual_meshes_resolved(arm.parsed_urdf.xml, folders, what)
 
 
 def _end_effector_frame(arm: Manipulator) -> int:
