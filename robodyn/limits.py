@@ -1,14 +1,16 @@
-"""What a real arm will not do: :class:`Limits` (joint stops and torque limits) for a run.
+"""What a real arm will not do: :class:`Limits` (joint stops, torque and velocity limits).
 
 ``rd.simulate(arm, ..., limits=rd.Limits(...))`` clips the applied torque to +-effort and
 stops each joint at its position limits as a stop does (an impact inside the step, the
 impulses of all joints on their stops solved together as a complementarity problem through
 M(q), resting there while pushed into it: a stop pushes and never pulls); see
-:mod:`robodyn.simulation.stops` and :mod:`robodyn.simulation.contacts` for how.
+:mod:`robodyn.simulation.stops` and :mod:`robodyn.simulation.contacts` for how. Velocity
+limits are never enforced: a run beyond them warns once afterwards (:func:`warn_speeding`).
 """
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -23,6 +25,7 @@ from robodyn.checks import (
     check_scalar,
     refused,
 )
+from robodyn.errors import RobodynWarning
 
 Array = NDArray[np.float64]
 
@@ -31,7 +34,8 @@ _UNLIMITED = 1e10
 
 
 class Limits:
-    """Joint stops and torque limits, each per joint or one value for all, None where absent.
+    """Joint stops, torque and velocity limits, each per joint or one value for all, None
+    where absent.
 
     Args:
         lower, upper: the stops' positions, [rad] or [m], scalar or shape (n,); -inf / +inf
@@ -42,13 +46,18 @@ class Limits:
             actuators keep their own limits (voltage, valve travel): effort is for bare arms.
         restitution: e in [0, 1], the ratio of the joint's speed after an impact to before
             (0: it stays at the stop; 1: it bounces back elastically).
+        velocity: the largest |qd| per joint, [rad/s] or [m/s], > 0, scalar or (n,); +inf (or
+            None) for no limit. Never clipped (a real drive's speed limit is its controller's
+            business): a run (``rd.simulate``, ``rd.simulate_batch``) whose |qd| exceeds it
+            warns once afterwards (a RobodynWarning naming the joints, the peak |qd| / limit,
+            the first time beyond it and, for a batch, the rows).
 
     The joint count is checked when a run uses the limits (``check(n)``). The values are
     read-only (properties and read-only arrays): a run cannot meet limits changed past the
     checks (make new Limits instead).
     """
 
-    __slots__ = ("_effort", "_lower", "_restitution", "_upper")
+    __slots__ = ("_effort", "_lower", "_restitution", "_upper", "_velocity")
 
     def __init__(
         self,
@@ -56,12 +65,14 @@ class Limits:
         upper: ArrayLike | None = None,
         effort: ArrayLike | None = None,
         restitution: float = 0.0,
+        velocity: ArrayLike | None = None,
     ) -> None:
         self._lower = _bound(lower, "lower", -np.inf)
         self._upper = _bound(upper, "upper", np.inf)
         self._effort = _bound(effort, "effort", np.inf, positive=True)
         self._restitution = check_scalar(restitution, "restitution", minimum=0.0, maximum=1.0)
-        given = [(k, getattr(self, k)) for k in ("lower", "upper", "effort")]
+        self._velocity = _bound(velocity, "velocity", np.inf, positive=True)
+        given = [(k, getattr(self, k)) for k in ("lower", "upper", "effort", "velocity")]
         sized = [(k, v.size) for k, v in given if v.ndim]
         if len({size for _, size in sized}) > 1:
             (first, n), (other, m) = sized[0], next(x for x in sized if x[1] != sized[0][1])
@@ -90,6 +101,11 @@ class Limits:
         return self._effort
 
     @property
+    def velocity(self) -> Array:
+        """The velocity limits [rad/s or m/s], 0-d or (n,), read-only; +inf: none."""
+        return self._velocity
+
+    @property
     def restitution(self) -> float:
         """The coefficient of restitution e in [0, 1]."""
         return self._restitution
@@ -97,9 +113,10 @@ class Limits:
     @classmethod
     def from_arm(cls, arm: Any, restitution: float = 0.0) -> Limits:
         """The URDF's position limits (a continuous joint has none, nor one whose <limit>
-        leaves lower >= upper, as one without lower and upper does) and, for a bare arm, its
-        effort limits (a value <= 0, as URDFs write for joints without one, means none); a
-        plant (``rd.actuated``) gets its position limits only: its actuators limit the rest.
+        leaves lower >= upper, as one without lower and upper does), its velocity limits
+        (``<limit velocity=...>``) and, for a bare arm, its effort limits (a value <= 0, as
+        URDFs write for joints without one, means none, for velocity too); a plant
+        (``rd.actuated``) gets no effort limits: its actuators limit its inputs.
 
         Raises:
             InputError: arm is no arm or plant, restitution outside [0, 1].
@@ -114,12 +131,39 @@ class Limits:
         if getattr(arm, "actuators", None) is None:
             raw = np.asarray(arm.model.effortLimit, dtype=float)
             effort = np.where((raw > 0) & (raw < _UNLIMITED), raw, np.inf)
-        return cls(lower, upper, effort, restitution)
+        velocity: Array | None = None
+        model = getattr(arm, "model", None)
+        if model is not None and hasattr(model, "velocityLimit"):
+            raw = np.asarray(model.velocityLimit, dtype=float)
+            velocity = np.where((raw > 0) & (raw < _UNLIMITED), raw, np.inf)
+        return cls(lower, upper, effort, restitution, velocity)
 
     @property
     def has_stops(self) -> bool:
         """Whether any joint has a finite stop."""
         return bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
+
+    @property
+    def has_velocity(self) -> bool:
+        """Whether any joint's velocity is limited."""
+        return bool(np.isfinite(self.velocity).any())
+
+    def velocities(self, n: int) -> Array:
+        """The velocity limits, shape (n,), for a run of an n-joint arm (+inf: none).
+
+        Raises:
+            InputError: a per-joint value of another length.
+        """
+        n = check_int(n, "n", 1)
+        if self.velocity.ndim == 1 and self.velocity.shape != (n,):
+            raise refused(
+                "velocity",
+                f"a scalar or shape ({n},)",
+                f"shape {self.velocity.shape}",
+                f"Limits.velocity has {self.velocity.shape[0]} entries; the arm has {n} joints: "
+                "give one per joint or one value for all",
+            )
+        return np.broadcast_to(self.velocity, (n,)).astype(float)
 
     @property
     def has_effort(self) -> bool:
@@ -166,7 +210,8 @@ class Limits:
 
         return (
             f"Limits(lower={show(self.lower)}, upper={show(self.upper)}, "
-            f"effort={show(self.effort)}, restitution={self.restitution:g})"
+            f"effort={show(self.effort)}, restitution={self.restitution:g}"
+            + (f", velocity={show(self.velocity)})" if self.has_velocity else ")")
         )
 
 
@@ -221,3 +266,56 @@ def _bound(value: ArrayLike | None, name: str, default: float, positive: bool = 
     out = np.array(x, dtype=float)
     out.flags.writeable = False
     return out
+
+
+def speeding(t: Array, qd: Array, limit: Array, names: list[str], rows: bool) -> list[str]:
+    """Per joint whose |qd| exceeded its velocity limit, one phrase: the peak |qd| / limit,
+    the first time beyond it and, with ``rows`` (qd of shape (B, N, n)), the rows that did;
+    [] within the limits. qd (N, n) for one run; t (N,), limit (n,) (+inf: none)."""
+    speed = np.abs(np.asarray(qd, dtype=float))
+    speed = speed if rows else speed[None]
+    with np.errstate(invalid="ignore"):
+        over = speed > limit  # NaN (a failed row's tail) is never over
+    out = []
+    for j in np.flatnonzero(over.any(axis=(0, 1))):
+        hit = over[:, :, j]
+        peak = float(np.nanmax(np.where(hit, speed[:, :, j], 0.0)))
+        first = float(t[int(np.argmax(hit.any(axis=0)))])
+        phrase = (
+            f"{names[j]} peak |qd| / limit = {peak:.4g} / {limit[j]:.4g} = "
+            f"{peak / limit[j]:.3g}, first beyond it at t = {first:.4g} s"
+        )
+        if rows:
+            which = np.flatnonzero(hit.any(axis=1))
+            shown = ", ".join(str(b) for b in which[:10]) + (", ..." if which.size > 10 else "")
+            phrase += f" (rows {shown}: {which.size} of {speed.shape[0]})"
+        out.append(phrase)
+    return out
+
+
+def warn_speeding(traj: Any, limits: Limits | None, names: list[str], rows: bool) -> None:
+    """Warn once (RobodynWarning) when a run's (or a batch's) |qd| exceeded ``limits``'
+    velocity limits; nothing without them."""
+    if limits is None or not limits.has_velocity:
+        return
+    phrases = speeding(traj.t, traj.qd, limits.velocities(len(names)), names, rows)
+    if phrases:
+        warnings.warn(
+            "the run exceeded the velocity limits (Limits.velocity is never enforced, only "
+            "reported): " + "; ".join(phrases),
+            RobodynWarning,
+            stacklevel=user_stacklevel(),
+        )
+
+
+def user_stacklevel() -> int:
+    """The ``stacklevel`` of warnings.warn, called here, that names the first frame outside
+    the robodyn package (the user's line)."""
+    import inspect
+    import os
+
+    package = os.path.dirname(os.path.abspath(__file__)) + os.sep
+    frame, level = inspect.currentframe(), 0  # this frame is 0, its caller (warning) 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
+        frame, level = frame.f_back, level + 1
+    return max(level, 1)

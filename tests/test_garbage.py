@@ -424,9 +424,10 @@ def _simulation_calls() -> dict[str, Call]:
             2,
         ),
         "simulate_batch": Call(lambda *a: rd.simulate_batch(_ELBOW, *a), 6),
-        "Limits": Call(rd.Limits, 4),
+        "Limits": Call(rd.Limits, 5),
         "Limits.from_arm": Call(rd.Limits.from_arm, 2),
         "Limits.check": Call(lambda n, p: rd.Limits(upper=[1.0, 2.0]).check(n, p), 2),
+        "Limits.velocities": Call(lambda n: rd.Limits(velocity=[1.0, 2.0]).velocities(n), 1),
         "simulate(limits)": Call(
             lambda q0, qd0, lim: rd.simulate(_ELBOW, q0, qd0, 0.01, limits=lim), 3
         ),

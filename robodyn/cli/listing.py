@@ -1,9 +1,4 @@
-"""robodyn list: list the robot names robodyn.load accepts.
-
-Print, one a line, the names ARM takes besides a URDF path: the textbook arms built into robodyn
-(polar, elbow, cylindrical, ...) and the robots of example-robot-data (ur5, panda, ...) when it
-is installed.
-"""
+"""robodyn list: list the robot names robodyn.load accepts."""
 
 from __future__ import annotations
 

@@ -1,9 +1,8 @@
 """robodyn simulate ARM: simulate an arm under control (RK4 at 1 kHz by default).
 
 Simulate ARM from q0 under a controller: computed torque tracking a quintic from q0 to q1
-(default), passivity-based, Slotine-Li adaptive or robust control tracking it, PD, PD plus
-gravity or PID regulating to q1, or free motion (none); the gain flags replace the demo's
-gains. With --payload the simulated arm carries a
+(default), passivity-based, Slotine-Li adaptive or robust control tracking it, PD or PD plus
+gravity regulating to q1, or free motion (none). With --payload the simulated arm carries a
 payload the controller does not know. Prints a summary; --out, --csv and --plot write the
 trajectory.
 """
@@ -34,13 +33,14 @@ from robodyn.cli.common import (
     require_modules,
     write_arm_page,
 )
-from robodyn.cli.gains import CONTROLLERS, add_gain_flags, build_controller
 from robodyn.control import (
+    CONTROLLERS,
     TaskSpaceComputedTorque,
     Voltage,
+    demo_controller,
 )
 from robodyn.errors import SimulationError
-from robodyn.limits import Limits
+from robodyn.limits import Limits, speeding
 from robodyn.manipulator import Manipulator
 from robodyn.sensor import MAX_DELAY, Sensor
 from robodyn.simulation import Trajectory, simulate
@@ -64,21 +64,15 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=1e-3,
         metavar="S",
-        help="step and sample spacing [s] (default %(default)s)",
+        help="step and sample spacing [s] (default 0.001)",
     )
-    parser.add_argument(
-        "--controller",
-        choices=CONTROLLERS,
-        default="computed-torque",
-        help="the control law (default %(default)s); its gains: see 'gains' below",
-    )
+    parser.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
     parser.add_argument(
         "--payload",
         type=float,
         default=0.0,
         metavar="KG",
-        help="the simulated arm carries KG at its tool, unknown to the controller "
-        "(default %(default)s)",
+        help="the simulated arm carries KG at its tool, unknown to the controller (default 0)",
     )
     parser.add_argument(
         "--control-dt",
@@ -90,7 +84,7 @@ def arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--method",
         default="rk4",
-        help="rk4 or a scipy solve_ivp method (RK45, DOP853, Radau, ...) (default %(default)s)",
+        help="rk4 (default) or a scipy solve_ivp method (RK45, DOP853, Radau, ...)",
     )
     parser.add_argument(
         "--q0",
@@ -109,10 +103,9 @@ def arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--motors",
         metavar="SPEC.toml",
-        help="drive the joints with actuators from a spec file (DC motors, hydraulics; the "
-        "format: docs/actuators.md): the controller's torques become voltages",
+        help="drive the joints with actuators from a spec file (DC motors, hydraulics; see the "
+        "README): the controller's torques become voltages",
     )
-    add_gain_flags(parser)
     real = parser.add_argument_group(
         "realistic runs",
         "the URDF's joint stops and effort limits, and a sensor between the arm and the "
@@ -203,7 +196,9 @@ def simulate_and_report(args: argparse.Namespace) -> int:
         sample = check_time(control_dt, "--dt" if args.control_dt is None else "--control-dt")
         if sample <= args.duration:  # else the run refuses the period itself
             check_delay(sensor.delay, args.duration, sample, flag="--")
-    controller, reference, what = build_controller(system, args, q0, q1, control_dt)
+    controller, reference, what = demo_controller(
+        system, args.controller, q0, q1, args.duration, period=control_dt
+    )
     law = controller
     if isinstance(system, Plant) and controller is not None:
         controller, what = Voltage(system, controller), f"{what}, in volts ({system!r})"
@@ -355,6 +350,12 @@ def realism_summary(
             if rest or hits
         ]
         lines.append(f"{'stop contacts':<16}= {'; '.join(touched) or 'none'}")
+        if limits.has_velocity:  # said only when exceeded (a RobodynWarning says it too)
+            fast = speeding(traj.t, traj.qd, limits.velocities(len(names)), names, False)
+            if fast:
+                lines.append(
+                    f"{'velocity':<16}= beyond the limits (not enforced): {'; '.join(fast)}"
+                )
     if sensor is not None:
         lines.append(f"{'sensor':<16}= {sensor!r}")
         error = np.abs(traj.q_measured - traj.q).max()
