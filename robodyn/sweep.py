@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robodyn.checks import check_bool, check_int, check_scalar, check_time, refused
-from robodyn.errors import RobodynError
+from robodyn.errors import MissingDependencyError, RobodynError
 from robodyn.optional import require
 from robodyn.sensor import MAX_DELAY
 
@@ -40,13 +40,24 @@ MAX_POINTS = 1_000_000
 _ADDRESS = re.compile(r"((tcp|tls|ws|wss|ucx)://)?([A-Za-z0-9._\-]+|\[[0-9A-Fa-f:.]+\]):(\d{1,5})")
 
 
-def extras() -> tuple[Any, Any]:
-    """dask.distributed and pandas, imported.
+def extras(feature: str = "rd.sweep") -> tuple[Any, Any]:
+    """dask.distributed and pandas, imported (``feature`` names what needs them).
 
     Raises:
-        MissingDependencyError: either is missing (the ``distributed`` extra).
+        MissingDependencyError: either is missing; the message names both packages and the
+            ``distributed`` extra (dask alone is not enough: dask.distributed is the
+            ``distributed`` package).
     """
-    return require("dask.distributed", "rd.sweep"), require("pandas", "rd.sweep")
+    try:
+        return require("dask.distributed", feature), require("pandas", feature)
+    except MissingDependencyError as err:
+        raise MissingDependencyError(
+            f"{feature} needs dask.distributed and pandas, and {err.module} is not installed; "
+            'install both by `pip install "robodyn[distributed]"` (or `pip install distributed '
+            "pandas`)",
+            module=err.module,
+            extra="distributed",
+        ) from err
 
 
 def points(grid: Any) -> list[dict[str, Any]]:
@@ -365,6 +376,8 @@ def robustness(
     encoder_bits: int | None = None,
     delay: int | None = None,
     limits: bool = False,
+    q0: Any = None,
+    q1: Any = None,
 ) -> dict[str, float]:
     """Tracking of a controller designed on the nominal ``robot`` while the simulated arm
     carries ``payload`` [kg] at its tool: RMS and peak joint error [rad or m] of the true q
@@ -376,6 +389,8 @@ def robustness(
     put an ``rd.Sensor`` between the arm and the controller, sampled every SAMPLE [s];
     ``limits`` runs under ``rd.Limits.from_arm(nominal)`` (its stops and efforts) and adds
     ``saturated``, the share of samples whose command was clipped.
+
+    ``q0``, ``q1`` (shape (n,)): the quintic's start and goal (default: ``default_goal``).
 
     ``controller`` is one of CONTROLLERS. Kp [1/s^2] and Kv [1/s] are computed torque's
     acceleration gains (PD and PD plus gravity take them as they are); the passivity family
@@ -394,7 +409,9 @@ def robustness(
     check_controller(controller, Kp, Kv, gamma)
     nominal = rd.load(robot)
     actual = nominal.with_payload(payload)
-    q0, q1 = default_goal(nominal)
+    start, goal = default_goal(nominal)
+    q0 = nominal.joints.vector(start if q0 is None else q0, "q0")
+    q1 = nominal.joints.vector(goal if q1 is None else q1, "q1")
     reference = rd.trajectory.quintic(q0, q1, 0.75 * duration)
     sampled = encoder_bits is not None or delay is not None
     period = sample_period(duration) if sampled else None  # a law with memory steps by it

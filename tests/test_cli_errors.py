@@ -210,8 +210,8 @@ def test_sweep_heat_maps_leave_failed_points_blank():
         ("matplotlib", ["simulate", "elbow", "--plot", "run.png"], r"--plot needs matplotlib"),
         ("meshcat", ["show", "elbow", "--html", "pose.html"], r"show needs meshcat"),
         ("meshcat", ["show", "elbow"], r"show needs meshcat"),
-        ("dask.distributed", ["sweep", "elbow"], r"sweep needs dask"),
-        ("pandas", ["sweep", "elbow"], r"sweep needs pandas"),
+        ("dask.distributed", ["sweep", "elbow"], r"sweep needs dask.distributed and pandas"),
+        ("pandas", ["sweep", "elbow"], r"sweep needs .* pandas is not installed"),
         ("matplotlib", ["sweep", "elbow", "--plot", "s.png"], r"--plot needs matplotlib"),
     ],
 )

@@ -24,6 +24,7 @@ from robodyn.cli import (
     derive,
     dynamics,
     errata,
+    ik,
     listing,
     show,
     simulate,
@@ -34,7 +35,19 @@ from robodyn.cli.common import EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_INTERRUPTE
 from robodyn.errors import InertiaError, RobodynError
 
 #: The commands in the order ``robodyn -h`` lists them; each module's docstring gives its help.
-_COMMANDS = (dynamics, check, simulate, show, taskspace, derive, errata, sweep, bench, listing)
+_COMMANDS = (
+    dynamics,
+    check,
+    simulate,
+    show,
+    taskspace,
+    ik,
+    derive,
+    errata,
+    sweep,
+    bench,
+    listing,
+)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -17,7 +17,13 @@ MAX_ROUNDS, MAX_NUMBER = 1000, 10_000_000
 
 def arguments(parser: argparse.ArgumentParser) -> None:
     """The arguments of robodyn bench."""
-    parser.add_argument("--robots", nargs="+", default=["ur5", "panda"], metavar="ARM")
+    parser.add_argument(
+        "--robots",
+        nargs="+",
+        default=["ur5", "panda"],
+        metavar="ARM",
+        help="the robots to time, names rd.load takes (default ur5 panda)",
+    )
     parser.add_argument(
         "--rounds",
         type=int,

@@ -1,8 +1,9 @@
 """robodyn simulate ARM: simulate an arm under control (RK4 at 1 kHz by default).
 
 Simulate ARM from q0 under a controller: computed torque tracking a quintic from q0 to q1
-(default), passivity-based, Slotine-Li adaptive or robust control tracking it, PD or PD plus
-gravity regulating to q1, or free motion (none). With --payload the simulated arm carries a
+(default), passivity-based, Slotine-Li adaptive or robust control tracking it, PD, PD plus
+gravity or PID regulating to q1, or free motion (none); the gain flags replace the demo's
+gains. With --payload the simulated arm carries a
 payload the controller does not know. Prints a summary; --out, --csv and --plot write the
 trajectory.
 """
@@ -33,11 +34,10 @@ from robodyn.cli.common import (
     require_modules,
     write_arm_page,
 )
+from robodyn.cli.gains import CONTROLLERS, add_gain_flags, build_controller
 from robodyn.control import (
-    CONTROLLERS,
     TaskSpaceComputedTorque,
     Voltage,
-    demo_controller,
 )
 from robodyn.errors import SimulationError
 from robodyn.limits import Limits, speeding
@@ -64,15 +64,21 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=1e-3,
         metavar="S",
-        help="step and sample spacing [s] (default 0.001)",
+        help="step and sample spacing [s] (default %(default)s)",
     )
-    parser.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
+    parser.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        default="computed-torque",
+        help="the control law (default %(default)s); its gains: see 'gains' below",
+    )
     parser.add_argument(
         "--payload",
         type=float,
         default=0.0,
         metavar="KG",
-        help="the simulated arm carries KG at its tool, unknown to the controller (default 0)",
+        help="the simulated arm carries KG at its tool, unknown to the controller "
+        "(default %(default)s)",
     )
     parser.add_argument(
         "--control-dt",
@@ -84,7 +90,7 @@ def arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--method",
         default="rk4",
-        help="rk4 (default) or a scipy solve_ivp method (RK45, DOP853, Radau, ...)",
+        help="rk4 or a scipy solve_ivp method (RK45, DOP853, Radau, ...) (default %(default)s)",
     )
     parser.add_argument(
         "--q0",
@@ -103,9 +109,10 @@ def arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--motors",
         metavar="SPEC.toml",
-        help="drive the joints with actuators from a spec file (DC motors, hydraulics; see the "
-        "README): the controller's torques become voltages",
+        help="drive the joints with actuators from a spec file (DC motors, hydraulics; the "
+        "format: docs/actuators.md): the controller's torques become voltages",
     )
+    add_gain_flags(parser)
     real = parser.add_argument_group(
         "realistic runs",
         "the URDF's joint stops and effort limits, and a sensor between the arm and the "
@@ -196,9 +203,7 @@ def simulate_and_report(args: argparse.Namespace) -> int:
         sample = check_time(control_dt, "--dt" if args.control_dt is None else "--control-dt")
         if sample <= args.duration:  # else the run refuses the period itself
             check_delay(sensor.delay, args.duration, sample, flag="--")
-    controller, reference, what = demo_controller(
-        system, args.controller, q0, q1, args.duration, period=control_dt
-    )
+    controller, reference, what = build_controller(system, args, q0, q1, control_dt)
     law = controller
     if isinstance(system, Plant) and controller is not None:
         controller, what = Voltage(system, controller), f"{what}, in volts ({system!r})"

@@ -31,24 +31,64 @@ FLOOR = 1e-16
 
 def arguments(parser: argparse.ArgumentParser) -> None:
     """The arguments of robodyn sweep."""
-    parser.add_argument("arm", metavar="ARM", help="a name rd.load takes")
+    parser.add_argument(
+        "arm", metavar="ARM", help="a name rd.load takes or a URDF file (see 'robodyn list')"
+    )
     parser.add_argument(
         "--controller",
         nargs="+",
         default=["computed-torque"],
         metavar="C",
         help=f"one or more of {', '.join(CONTROLLERS)}: their rows sit side by side per "
-        "(Kp, Kv, payload)",
+        "(Kp, Kv, payload) (default computed-torque)",
     )
-    parser.add_argument("--Kp", type=float, nargs="+", default=[25.0, 100.0, 400.0])
-    parser.add_argument("--Kv", type=float, nargs="+", default=[10.0, 20.0, 40.0])
-    parser.add_argument("--payload", type=float, nargs="+", default=[0.0, 0.5, 1.0], help="[kg]")
+    parser.add_argument(
+        "--Kp",
+        type=float,
+        nargs="+",
+        default=[25.0, 100.0, 400.0],
+        metavar="K",
+        help="position gains [1/s^2] (computed torque's; PD takes them as they are, the "
+        "passivity family Lambda = Kp / Kv), one or more (default 25 100 400)",
+    )
+    parser.add_argument(
+        "--Kv",
+        type=float,
+        nargs="+",
+        default=[10.0, 20.0, 40.0],
+        metavar="K",
+        help="velocity gains [1/s] (the passivity family: Kd = Kv diag M(q1)), one or more "
+        "(default 10 20 40)",
+    )
+    parser.add_argument(
+        "--payload",
+        type=float,
+        nargs="+",
+        default=[0.0, 0.5, 1.0],
+        metavar="KG",
+        help="payloads at the tool, unknown to the controller [kg] (default 0 0.5 1)",
+    )
+    parser.add_argument(
+        "--q0",
+        type=float,
+        nargs="+",
+        metavar="Q",
+        help="the demo motion's start (default: the middle of the limits, 0 for angles)",
+    )
+    parser.add_argument(
+        "--q1",
+        type=float,
+        nargs="+",
+        metavar="Q",
+        help="the demo motion's goal (default: q0 plus a quarter of each range, at most 1 rad)",
+    )
     parser.add_argument(
         "--gamma",
         type=float,
         nargs="+",
         default=[10.0],
-        help="Slotine-Li's adaptation gain (> 0), one or more",
+        metavar="G",
+        help="Slotine-Li's adaptation gain (> 0), one or more (default 10)",
     )
     parser.add_argument(
         "--encoder-bits",
@@ -69,8 +109,18 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="run under the URDF's joint stops and effort limits (adds the saturated share)",
     )
-    parser.add_argument("--duration", type=float, default=2.0, help="simulated time per point [s]")
-    parser.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="simulated time per point [s] (default %(default)s)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a Dask scheduler (tcp://host:8786) (default: local processes)",
+    )
     parser.add_argument("--out", metavar="SWEEP.csv", help="write the table as CSV")
     parser.add_argument("--plot", metavar="SWEEP.png", help="heat maps of the RMS error")
 
@@ -78,10 +128,18 @@ def arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from robodyn.loading import load
     from robodyn.simulation.simulate import step_count
-    from robodyn.sweep import check_controller, check_delay, robustness, sample_period, sweep
+    from robodyn.sweep import (
+        check_controller,
+        check_delay,
+        extras,
+        robustness,
+        sample_period,
+        sweep,
+    )
     from robodyn.viz.plotting import check_image_path
 
-    require_modules(args, "dask.distributed", "pandas", plot="matplotlib")
+    extras("robodyn sweep")  # dask.distributed and pandas, before any work
+    require_modules(args, plot="matplotlib")
     output_paths(args, "out", "plot")
     if args.plot is not None:
         check_image_path(check_path(args.plot, "--plot"))
@@ -98,11 +156,16 @@ def run(args: argparse.Namespace) -> int:
     args.delay = integers(args.delay, "--delay", 0, MAX_DELAY)
     for delay in args.delay or ():
         check_delay(delay, args.duration, sample_period(args.duration), flag="--")
-    load(args.arm)  # a bad name fails here, not in every worker
+    arm = load(args.arm)  # a bad name fails here, not in every worker
+    for flag in ("q0", "q1"):  # checked here, carried to the points as tuples
+        value = getattr(args, flag)
+        if value is not None:
+            setattr(args, flag, tuple(arm.joints.vector(value, f"--{flag}").tolist()))
     table = sweep(robustness, grid(args), client=args.scheduler, progress=sys.stderr.isatty())
     if "rms_error" not in table:
         raise RobodynError(f"every point of the sweep failed; first: {table['error'].iloc[0]}")
     hidden = ["robot", "duration"] + (["controller"] if len(args.controller) == 1 else [])
+    hidden += [flag for flag in ("q0", "q1") if flag in table]  # one motion for every point
     if "limits" in table:  # every point's: the saturated column says what it did
         hidden.append("limits")
     if "gamma" in table and len(args.gamma) == 1:
@@ -138,6 +201,9 @@ def grid(args: argparse.Namespace) -> list[dict[str, Any]]:
                     }
                     if getattr(args, "limits", False):
                         point["limits"] = True
+                    for flag in ("q0", "q1"):  # given: the demo motion's start and goal
+                        if getattr(args, flag, None) is not None:
+                            point[flag] = getattr(args, flag)
                     gammas = args.gamma if controller == "slotine-li" else [None]
                     points += [point if g is None else {**point, "gamma": g} for g in gammas]
     for name in ("encoder_bits", "delay"):  # the sensor's axes, given: innermost
