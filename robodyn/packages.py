@@ -14,7 +14,7 @@ import os
 import re
 import sys
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 from robodyn.errors import PackageNotFoundError
@@ -54,10 +54,9 @@ def find_package(name: str, folders: Sequence[Path]) -> list[Path]:
     """Every folder of package ``name`` in ``folders``, in the order searched (see the
     module)."""
     found: list[Path] = []
-    for folder in folders:
-        for candidate in _candidates(name, folder):
-            if candidate not in found:
-                found.append(candidate)
+    for candidate in _packages(name, folders):
+        if candidate not in found:
+            found.append(candidate)
     return found
 
 
@@ -74,10 +73,10 @@ def resolve(uri: str, folders: Sequence[Path], what: str = "a mesh") -> Path:
             f"{what}: {uri!r} is no package://NAME/PATH URI", "", tuple(folders)
         )
     name, rest = match.groups()
-    packages = find_package(name, folders)
-    for package in packages:
+    for package in _packages(name, folders):  # lazily: the first one holding it wins
         if (package / rest).is_file():
             return package / rest
+    packages = find_package(name, folders)
     searched = ", ".join(str(f) for f in folders) or "none"
     hint = (
         "give the folder holding it to rd.load(path, package_dirs=[...]) or list it in "
@@ -143,6 +142,11 @@ def _env_list(variable: str) -> list[str]:
 
 def _ancestors(urdf: Path) -> list[Path]:
     return list(urdf.resolve().parents)
+
+
+def _packages(name: str, folders: Sequence[Path]) -> Iterator[Path]:
+    for folder in folders:
+        yield from _candidates(name, folder)
 
 
 def _candidates(name: str, folder: Path) -> list[Path]:

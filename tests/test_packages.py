@@ -215,3 +215,10 @@ def test_browser_shows_the_packaged_meshes(tmp_path):
 
     a, b = (np.asarray(Image.open(p).convert("RGB"), dtype=int) for p in (shown, nothing))
     assert int((np.abs(a - b).max(axis=2) > 40).sum()) > 400, "panda's meshes are not drawn"
+
+
+def test_a_relative_path_inside_its_package(tmp_path, monkeypatch):
+    package = tmp_path / "robots" / "panda_pkg"
+    packaged(package)
+    monkeypatch.chdir(package)
+    assert_meshes_in(rd.load("urdf/panda.urdf"), package)
