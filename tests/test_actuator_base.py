@@ -156,7 +156,8 @@ def test_user_actuators_show_in_the_plot_and_have_no_motor_currents(tmp_path):
     names, currents = plant.motor_currents(traj.qd, traj.actuator_state, traj.u)
     assert names == ["theta2.i"] and currents.shape == (len(traj.t), 1)
     assert plant.state_units == ["1"]
-    assert traj.plot(tmp_path / "run.png", None, (names, currents)).stat().st_size > 10_000
+    traj.plot(tmp_path / "run.png", None, (names, currents))
+    assert (tmp_path / "run.png").stat().st_size > 10_000
 
 
 def test_voltage_inverts_a_user_actuator_and_refuses_those_without_an_inversion():

@@ -486,6 +486,8 @@ def _simulation_calls() -> dict[str, Call]:
         "BatchTrajectory.load": Call(rd.BatchTrajectory.load, 1),
         "BatchTrajectory.save": Call(_BATCH.save, 1),
         "BatchTrajectory[b]": Call(lambda b: _BATCH[b], 1),
+        "BatchTrajectory.plot": Call(_BATCH.plot, 1),
+        "BatchTrajectory.plot(spread)": Call(lambda s: _BATCH.plot(spread=s), 1),
         "Trajectory": Call(rd.Trajectory, 6),
         "BatchTrajectory": Call(rd.BatchTrajectory, 7),
     }

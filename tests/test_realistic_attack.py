@@ -208,7 +208,8 @@ def test_the_plot_of_a_run_on_a_stop_keeps_the_joints_legend(tmp_path) -> None:
 
     traj = rd.simulate(arm, [0, 0.1, 0.5], [0, 0, 0], 0.3, controller=controller, limits=limits)
     assert (traj.limit_torque[:, 1] != 0).any() and (traj.tau != traj.tau_command).any()
-    text = traj.plot(tmp_path / "run.svg").read_text()
+    traj.plot(tmp_path / "run.svg")
+    text = (tmp_path / "run.svg").read_text()
     for label in ("theta", "at a stop", "saturated (dotted: commanded)"):
         assert f"<!-- {label} -->" in text
 

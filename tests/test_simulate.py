@@ -234,7 +234,8 @@ def test_trajectory_writes_csv(traj, tmp_path):
 
 
 def test_trajectory_plots_a_png(traj, tmp_path):
-    path = traj.plot(tmp_path / "run.png", reference=rd.trajectory.hold([0, 0]))
+    traj.plot(tmp_path / "run.png", reference=rd.trajectory.hold([0, 0]))
+    path = tmp_path / "run.png"
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
 
 
@@ -581,7 +582,8 @@ def test_plot_refuses_a_bad_reference_or_bad_currents(traj, tmp_path, options, m
 
 def test_plot_draws_motor_currents_given_as_lists(traj, tmp_path):
     currents = (["theta1.i"], np.linspace(0, 1, len(traj)).reshape(-1, 1).tolist())
-    assert traj.plot(tmp_path / "run.png", currents=currents).stat().st_size > 0
+    traj.plot(tmp_path / "run.png", currents=currents)
+    assert (tmp_path / "run.png").stat().st_size > 0
 
 
 @pytest.mark.parametrize("run", ["simulate", "simulate_batch"])

@@ -268,7 +268,8 @@ def simulate_and_report(args: argparse.Namespace) -> int:
         if path is not None:
             print(f"wrote {write(path)}")
     if args.plot is not None:
-        print(f"wrote {traj.plot(args.plot, reference, currents)}")
+        traj.plot(args.plot, reference, currents)
+        print(f"wrote {check_path(args.plot, '--plot')}")
     if args.html is not None:
         tracker = law if args.controller == "task-space" else None
         write_arm_page(arm, args.html, traj, target_path(tracker, traj))

@@ -122,7 +122,12 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         help="a Dask scheduler (tcp://host:8786) (default: local processes)",
     )
     parser.add_argument("--out", metavar="SWEEP.csv", help="write the table as CSV")
-    parser.add_argument("--plot", metavar="SWEEP.png", help="heat maps of the RMS error")
+    parser.add_argument(
+        "--plot",
+        metavar="SWEEP.png",
+        help="RMS error against the one varied axis of Kp, Kv, payload (lines), or heat maps "
+        "over two",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -226,51 +231,95 @@ def integers(values: list[str] | None, flag: str, lowest: int, highest: int) -> 
 
 
 def heat_maps(table: Any, path: str) -> str:
-    """Write :func:`heat_map_figure` of ``table`` to ``path``; returns the path."""
-    from robodyn.viz.plotting import pyplot
-
-    figure = heat_map_figure(table)
-    figure.savefig(path, dpi=100)
-    pyplot("robodyn sweep --plot").close(figure)
+    """Write :func:`sweep_figure` of ``table`` to ``path``; returns the path."""
+    sweep_figure(table).savefig(path, dpi=100)
     return path
 
 
-def heat_map_figure(table: Any) -> Any:
-    """Heat maps of log10 RMS error over (Kp, Kv): one per payload across, one row per
-    controller (and Slotine-Li's gamma), encoder and delay when the table has several (a pandas
-    DataFrame with columns Kp, Kv, payload, rms_error, and optionally controller, gamma,
-    encoder_bits, delay); failed points are blank, an exact track is drawn at log10 FLOOR."""
-    from robodyn.viz.plotting import pyplot
+#: The sweep's numeric axes, in the order a figure takes them (x first).
+AXES = ("Kp", "Kv", "payload")
+#: Largest width and height of a sweep's figure [in] (2400 px at 100 dpi).
+MAX_INCHES = 24.0
+#: Most tick labels on a heat map's axis.
+MAX_TICKS = 10
+#: Each axis's label on a figure.
+AXIS_LABELS = {"Kp": "Kp", "Kv": "Kv", "payload": "payload [kg]"}
 
-    plt = pyplot("robodyn sweep --plot")
-    payloads = sorted(table["payload"].unique())
+
+def sweep_figure(table: Any) -> Any:
+    """The figure of a sweep's table: with at most one of Kp, Kv, payload varied, lines of RMS
+    error against that axis (payload when none varies), one per controller (gamma, encoder,
+    delay); with two or three, :func:`heat_map_figure` over the two with the most values, one
+    map per value of the third. The figure is at most :data:`MAX_INCHES` across and down."""
+    varied = [axis for axis in AXES if table[axis].nunique() > 1]
+    if len(varied) <= 1:
+        return line_figure(table, varied[0] if varied else "payload")
+    # the two with the most values make the maps (3 x 3 x 100: Kp x payload, one per Kv)
+    most = sorted(varied, key=lambda axis: -table[axis].nunique())[:2]
+    x, y = (axis for axis in AXES if axis in most)
+    return heat_map_figure(table, x, y, next(a for a in AXES if a not in (x, y)))
+
+
+def line_figure(table: Any, axis: str) -> Any:
+    """RMS error (log scale) against ``axis`` (a column of ``table``), one line per row label
+    of :func:`_row_labels`; failed points (NaN) leave a gap."""
+    from robodyn.viz.plotting import new_figure
+
+    figure = new_figure("robodyn sweep --plot", 7, 4.5)
+    ax = figure.subplots()
+    labels = _row_labels(table)
+    for label in dict.fromkeys(labels):
+        part = table[labels == label].sort_values(axis)
+        errors = np.maximum(part["rms_error"].to_numpy(float), FLOOR)
+        ax.plot(part[axis].to_numpy(float), errors, "o-", markersize=3, label=label.rstrip(", "))
+    ax.set_yscale("log")
+    ax.set_xlabel(AXIS_LABELS[axis])
+    ax.set_ylabel("RMS error [rad or m]")
+    fixed = ", ".join(f"{a} {table[a].iloc[0]:g}" for a in AXES if a != axis)
+    ax.set_title(f"RMS tracking error against {axis} ({fixed})")
+    if any(labels != ""):
+        ax.legend(loc="best", fontsize="small")
+    ax.grid(True, which="both", alpha=0.3)
+    figure.tight_layout()
+    return figure
+
+
+def heat_map_figure(table: Any, x: str = "Kp", y: str = "Kv", across: str = "payload") -> Any:
+    """Heat maps of log10 RMS error over (``x``, ``y``): one per value of ``across`` (payload
+    by default), one row per controller (and Slotine-Li's gamma), encoder and delay when the
+    table has several (a pandas DataFrame with columns Kp, Kv, payload, rms_error, and
+    optionally controller, gamma, encoder_bits, delay); failed points are blank, an exact track
+    is drawn at log10 FLOOR."""
+    from robodyn.viz.plotting import new_figure
+
+    values_across = sorted(table[across].unique())
     labels = _row_labels(table)
     rows = list(dict.fromkeys(labels))
-    figure, axes = plt.subplots(
-        len(rows),
-        len(payloads),
-        figsize=(4 * len(payloads), 3.6 * len(rows)),
-        squeeze=False,
-    )
-    for column, payload in enumerate(payloads):
+    width, height = 4 * len(values_across), 3.6 * len(rows)
+    figure = new_figure("robodyn sweep --plot", min(width, MAX_INCHES), min(height, MAX_INCHES))
+    axes = figure.subplots(len(rows), len(values_across), squeeze=False)
+    for column, value in enumerate(values_across):
         maps = []
         for label in rows:
-            part = table[(labels == label) & (table["payload"] == payload)]
-            grid = part.pivot_table(index="Kv", columns="Kp", values="rms_error", dropna=False)
+            part = table[(labels == label) & (table[across] == value)]
+            grid = part.pivot_table(index=y, columns=x, values="rms_error", dropna=False)
             values = np.ma.masked_invalid(np.log10(np.maximum(grid.to_numpy(float), FLOOR)))
             maps.append((label, grid, values))
-        # one colour scale per payload: the controllers' rows compare at a glance
+        # one colour scale per column: the controllers' rows compare at a glance
         drawn = [v.compressed() for _, _, v in maps if v.count()]
         low, high = (min(d.min() for d in drawn), max(d.max() for d in drawn)) if drawn else (0, 1)
         for ax, (label, grid, values) in zip(axes[:, column], maps):
             image = ax.imshow(
                 values, origin="lower", cmap="viridis", aspect="auto", vmin=low, vmax=high
             )
-            ax.set_xticks(range(len(grid.columns)), [f"{v:g}" for v in grid.columns])
-            ax.set_yticks(range(len(grid.index)), [f"{v:g}" for v in grid.index])
-            ax.set_xlabel("Kp")
-            ax.set_ylabel("Kv")
-            ax.set_title(f"{label}payload {payload:g} kg")
+            for set_ticks, values in ((ax.set_xticks, grid.columns), (ax.set_yticks, grid.index)):
+                every = -(-len(values) // MAX_TICKS)  # at most MAX_TICKS labels, legible
+                ticks = range(0, len(values), every)
+                set_ticks(ticks, [f"{values[k]:g}" for k in ticks])
+            ax.set_xlabel(AXIS_LABELS[x])
+            ax.set_ylabel(AXIS_LABELS[y])
+            where = f"payload {value:g} kg" if across == "payload" else f"{across} {value:g}"
+            ax.set_title(f"{label}{where}")
             figure.colorbar(image, ax=ax, label="log10 RMS error")
     figure.tight_layout()
     return figure

@@ -14,7 +14,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from robodyn.checks import check_callable, check_path, check_writable, checked_vector, refused
+from robodyn.checks import (
+    check_bool,
+    check_callable,
+    check_path,
+    check_writable,
+    checked_vector,
+    refused,
+)
 from robodyn.errors import RobodynError
 from robodyn.simulation.result_files import (
     NAMES,
@@ -193,25 +200,30 @@ class Trajectory:
 
     def plot(
         self,
-        path: str | Path,
+        path: str | Path | None = None,
         reference: Callable[[float], Any] | None = None,
         currents: tuple[list[str], Array] | None = None,
-    ) -> Path:
-        """Write a PNG (or PDF, SVG) of joint positions (and the reference's q_d, if given),
-        torques and energy, and of motor currents if given (names and values of shape (N, m),
-        as ``Plant.motor_currents`` returns them).
+    ) -> Any:
+        """A matplotlib Figure of joint positions (and the reference's q_d, if given), torques
+        and energy, and of motor currents if given (names and values of shape (N, m), as
+        ``Plant.motor_currents`` returns them); written to ``path`` (PNG, PDF, SVG) when given.
 
         Raises:
             InputError: a reference that is no callable t -> (q_d, qd_d, qdd_d) with finite q_d
                 of shape (n,) at every sample, or currents that are not (names, finite values
                 of shape (N, len(names))).
-            RobodynError: matplotlib is missing, or the path's format is not an image format.
+            RobodynError: matplotlib is missing, or the path's format is not an image format,
+                or the path cannot be written.
         """
-        from robodyn.viz.plotting import check_image_path, plot_trajectory
+        from robodyn.viz.plotting import check_image_path, save_figure, trajectory_figure
 
-        path = check_image_path(check_path(path, "path"))
+        if path is not None:
+            path = check_image_path(check_path(path, "path"))
         desired = None if reference is None else self._desired(reference)
-        return plot_trajectory(self, path, desired, checked_currents(currents, len(self.t)))
+        checked = checked_currents(currents, len(self.t))
+        if path is not None:
+            check_writable(path)
+        return save_figure(trajectory_figure(self, desired, checked), path)
 
     def _desired(self, reference: Callable[[float], Any]) -> Array:
         """The reference's q_d at every sample, (N, n).
@@ -330,6 +342,24 @@ class BatchTrajectory:
             limit_torque=self.limit_torque[b],
             q_measured=self.q_measured[b],
         )
+
+    def plot(self, path: str | Path | None = None, spread: bool | None = None) -> Any:
+        """A matplotlib Figure of q against t, one panel per joint, the rows overlaid (one thin
+        line each) or, with ``spread`` (default: more than 20 rows), their median and min-max
+        band; written to ``path`` (PNG, PDF, SVG) when given.
+
+        Raises:
+            InputError: spread is neither None nor a bool.
+            RobodynError: matplotlib is missing, or the path's format is not an image format,
+                or the path cannot be written.
+        """
+        from robodyn.viz.plotting import batch_figure, check_image_path, save_figure
+
+        if path is not None:
+            path = check_image_path(check_path(path, "path"))
+            check_writable(path)
+        spread = None if spread is None else check_bool(spread, "spread")
+        return save_figure(batch_figure(self, spread), path)
 
     def save(self, path: str | Path) -> Path:
         """Write the batch to a .npz file; returns the path."""

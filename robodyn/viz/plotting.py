@@ -7,12 +7,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robodyn.checks import check_writable
 from robodyn.errors import RobodynError
 from robodyn.optional import require
 
 if TYPE_CHECKING:
-    from robodyn.simulation import Trajectory
+    from robodyn.simulation import BatchTrajectory, Trajectory
 
 
 #: File formats a plot can be written in, by suffix.
@@ -43,30 +42,50 @@ def pyplot(feature: str) -> Any:
     return require("matplotlib.pyplot", feature)
 
 
-def plot_trajectory(
+def new_figure(feature: str, width: float, height: float) -> Any:
+    """An empty matplotlib Figure of ``width`` x ``height`` inches, outside pyplot's registry
+    (a loop of plots keeps no figures open; Jupyter shows it; ``fig.savefig`` writes it).
+
+    Raises:
+        MissingDependencyError: matplotlib is missing (the ``viz`` extra).
+    """
+    require("matplotlib", feature)  # its name in the message, even with matplotlib.figure loaded
+    return require("matplotlib.figure", feature).Figure(figsize=(width, height))
+
+
+def save_figure(figure: Any, path: Path | None) -> Any:
+    """``figure``, written to ``path`` (100 dpi) when one is given.
+
+    Raises:
+        RobodynError: the path cannot be written.
+    """
+    if path is not None:
+        try:
+            figure.savefig(path, dpi=100)
+        except OSError as err:
+            raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
+    return figure
+
+
+def trajectory_figure(
     trajectory: Trajectory,
-    path: Path,
     desired: np.ndarray | None = None,
     currents: tuple[list[str], np.ndarray] | None = None,
-) -> Path:
-    """Write a PNG with three panels: joint positions (dashed: the desired ones (N, n), if
+) -> Any:
+    """A Figure with three panels: joint positions (dashed: the desired ones (N, n), if
     given), joint torques, and energy; a fourth with motor currents (names, (N, m) values [A])
     when given. A realistic run's records are marked where they say something: the spans in
     which a joint rests on a stop (grey, on the positions), the measured q (dotted), the
-    saturated spans (red, on the torques) with the commanded torques (dotted). Returns the
-    path written.
+    saturated spans (red, on the torques) with the commanded torques (dotted).
 
     Raises:
         MissingDependencyError: matplotlib is missing.
-        RobodynError: the path's suffix is no image format, or the path cannot be written.
     """
-    check_image_path(path)
-    plt = pyplot("plotting")
-    check_writable(path)
     t = trajectory.t
     names = trajectory.joint_names or [f"joint {i}" for i in range(trajectory.q.shape[1])]
     panels = 4 if currents is not None and len(currents[0]) else 3
-    figure, axes = plt.subplots(panels, 1, figsize=(8, 2.7 * panels), sharex=True)
+    figure = new_figure("plotting", 8, 2.7 * panels)
+    axes = figure.subplots(panels, 1, sharex=True)
     ax_q, ax_tau, ax_e = axes[:3]
     if panels == 4:
         axes[3].plot(t, currents[1])  # type: ignore[index]
@@ -104,13 +123,57 @@ def plot_trajectory(
     for ax in axes:
         ax.grid(True, alpha=0.3)
     figure.tight_layout()
-    try:
-        figure.savefig(path, dpi=100)
-    except OSError as err:
-        raise RobodynError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
-    finally:
-        plt.close(figure)
-    return path
+    return figure
+
+
+#: Rows a batch plot draws one line each for; more are drawn as their spread.
+MAX_LINES = 20
+
+
+def batch_figure(batch: BatchTrajectory, spread: bool | None = None) -> Any:
+    """A Figure of q against t, one panel per joint: each of the B rows a thin line, or (with
+    ``spread``, by default when B > :data:`MAX_LINES`) the rows' median and min-max band.
+
+    Raises:
+        MissingDependencyError: matplotlib is missing.
+    """
+    B, _, n = batch.q.shape
+    spread = B > MAX_LINES if spread is None else spread
+    names = batch.joint_names or [f"joint {i}" for i in range(n)]
+    columns = 1 if n <= 3 else 2
+    rows = -(-n // columns)
+    figure = new_figure("plotting", 6.5 * columns, 2.4 * rows + 0.6)
+    axes = figure.subplots(rows, columns, sharex=True, squeeze=False).ravel()
+    t = batch.t
+    for j, ax in enumerate(axes[:n]):
+        q = batch.q[:, :, j]  # (B, N)
+        if spread:
+            finite = np.isfinite(q).any(axis=0)  # the times some row still runs at
+            kept = q[:, finite]
+            median = np.nanmedian(kept, axis=0)
+            ax.fill_between(
+                t[finite],
+                np.nanmin(kept, axis=0),
+                np.nanmax(kept, axis=0),
+                alpha=0.3,
+                label="min-max of the rows",
+            )
+            ax.plot(t[finite], median, color="C0", linewidth=1.5, label="median")
+            if j == 0:
+                ax.legend(loc="best", fontsize="small")
+        else:
+            ax.plot(t, q.T, linewidth=0.8)
+        ax.set_title(names[j], fontsize="medium")
+        ax.set_ylabel("q [rad] or [m]")
+        ax.grid(True, alpha=0.3)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    for ax in axes[max(n - columns, 0) : n]:
+        ax.set_xlabel("t [s]")
+    how = "median and min-max band" if spread else "one line per row"
+    figure.suptitle(f"{batch.robot}: {B} runs over {t[-1] - t[0]:g} s ({how})")
+    figure.tight_layout()
+    return figure
 
 
 def shade(ax: Any, t: np.ndarray, mask: np.ndarray, color: str, label: str) -> None:
