@@ -12,5 +12,6 @@ traj = rd.simulate(arm, [0.0, 0.0], [0.0, 0.0], duration=2.0, controller=control
 
 desired = np.array([reference(t)[0] for t in traj.t])
 print(f"largest tracking error: {np.abs(traj.q - desired).max():.2e} rad")
-print(f"wrote {traj.plot('elbow_computed_torque.png', reference)}")
+traj.plot("elbow_computed_torque.png", reference)  # a matplotlib Figure, written there
+print("wrote elbow_computed_torque.png")
 print(f"wrote {rd.Viewer(arm, live=False).save_html('elbow_computed_torque.html', traj)}")

@@ -27,4 +27,5 @@ print(f"tracking error, motors in volts: {tracking_error(driven):.2e} rad")
 print(f"peak voltage {np.abs(driven.u).max():.2f} V, peak currents", end=" ")
 print(", ".join(f"{n} {np.abs(c).max():.2f} A" for n, c in zip(names, currents.T)))
 print(f"reflected inertia gear^2 Jm = {motor.reflected_inertia:.3f} kg m^2 per joint")
-print(f"wrote {driven.plot('elbow_motors.png', reference, currents=(names, currents))}")
+driven.plot("elbow_motors.png", reference, currents=(names, currents))  # a Figure, written
+print("wrote elbow_motors.png")
