@@ -218,3 +218,16 @@ class PackageNotFoundError(RobodynError):
     fields = ("package", "folders")
     package: str
     folders: tuple[Path, ...]
+
+
+def user_stacklevel() -> int:
+    """The ``stacklevel`` of warnings.warn, called here, that names the first frame outside
+    the robodyn package (the user's line)."""
+    import inspect
+    import os
+
+    package = os.path.dirname(os.path.abspath(__file__)) + os.sep
+    frame, level = inspect.currentframe(), 0  # this frame is 0, its caller (warning) 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
+        frame, level = frame.f_back, level + 1
+    return max(level, 1)

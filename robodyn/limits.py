@@ -25,7 +25,7 @@ from robodyn.checks import (
     check_scalar,
     refused,
 )
-from robodyn.errors import RobodynWarning
+from robodyn.errors import RobodynWarning, user_stacklevel
 
 Array = NDArray[np.float64]
 
@@ -306,16 +306,3 @@ def warn_speeding(traj: Any, limits: Limits | None, names: list[str], rows: bool
             RobodynWarning,
             stacklevel=user_stacklevel(),
         )
-
-
-def user_stacklevel() -> int:
-    """The ``stacklevel`` of warnings.warn, called here, that names the first frame outside
-    the robodyn package (the user's line)."""
-    import inspect
-    import os
-
-    package = os.path.dirname(os.path.abspath(__file__)) + os.sep
-    frame, level = inspect.currentframe(), 0  # this frame is 0, its caller (warning) 1
-    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
-        frame, level = frame.f_back, level + 1
-    return max(level, 1)

@@ -186,3 +186,14 @@ def test_locking_every_joint_is_refused() -> None:
             friction=(0.0,) * 5,
             locked=(("nope", 0.0),),
         )
+
+
+def test_the_mimic_warning_names_the_users_line_and_the_way_to_fix_it() -> None:
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rd.load("panda")
+    mimic = [w for w in caught if "<mimic>" in str(w.message)]
+    assert mimic and all(w.filename == __file__ for w in mimic)
+    assert "arm.locked" in str(mimic[0].message)

@@ -19,8 +19,7 @@ from numpy.typing import NDArray
 
 from robodyn.control.joint import PD
 from robodyn.control.pid import PID
-from robodyn.errors import RobodynWarning
-from robodyn.limits import user_stacklevel
+from robodyn.errors import RobodynWarning, user_stacklevel
 
 Array = NDArray[np.float64]
 
