@@ -197,3 +197,9 @@ def test_the_mimic_warning_names_the_users_line_and_the_way_to_fix_it() -> None:
     mimic = [w for w in caught if "<mimic>" in str(w.message)]
     assert mimic and all(w.filename == __file__ for w in mimic)
     assert "arm.locked" in str(mimic[0].message)
+
+
+def test_the_sweeps_point_function_imports_from_its_module() -> None:
+    from robodyn.sweep import robustness
+
+    assert callable(robustness) and callable(rd.sweep)
