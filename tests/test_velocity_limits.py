@@ -227,3 +227,40 @@ def test_the_docs_warnings_are_what_the_runs_say():
     with pytest.warns(RobodynWarning) as more, pytest.raises(rd.errors.SimulationError):
         rd.simulate(arm, np.zeros(6), np.zeros(6), 1.0, controller=law, control_dt=1e-3)
     assert shown == [str(w.message) for w in record.list + more.list]
+
+
+def test_a_stiff_kp_against_a_soft_kv_warns_whatever_the_inertia() -> None:
+    """a/2 >= b (Kp T >= 2 Kv): the sampled loop's determinant 1 - b + a/2 >= 1 (attack of
+    issue 24: Kp = 2 M / T^2, Kv = 0.5 M / T chattered between +-effort with no warning); the
+    polar arm's M is diagonal, so each joint is the double integrator the bound is exact for
+    (the coupled elbow is unstable at a/2 = 0.25, b = 0.5 too: the check leaves M's
+    off-diagonal terms out)."""
+    arm = rd.arms.polar(g=0.0)  # M diagonal: each joint a double integrator, the bound exact
+    T, q0 = 0.01, np.array([0.0, 1.0])
+    m = np.diag(arm.M(q0))
+    law = rd.control.PD(2.0 * m / T**2, 0.5 * m / T, [0.1, 1.1])
+    with pytest.warns(rd.RobodynWarning, match=r"Kp T < 2 Kv") as caught:
+        with pytest.raises(rd.SimulationError, match="diverged"):  # and unstable it is
+            rd.simulate(arm, q0, q0, 1.0, controller=law, control_dt=T)
+    text = str(next(w.message for w in caught if "Kp T" in str(w.message)))
+    assert f"{2 * (0.5 * m[0] / T) / T:.4g}" in text  # the largest stable Kp, 2 Kv / T
+    stable = rd.control.PD(0.5 * m / T**2, 0.5 * m / T, [0.1, 1.1])  # a/2 = 0.25 < b = 0.5
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", rd.RobodynWarning)
+        rd.simulate(arm, q0, q0, 0.3, controller=stable, control_dt=T)
+
+
+def test_a_batch_of_variants_is_checked_with_each_rows_own_inertia() -> None:
+    """Two polar arms of 10 and 0.1 kg under one PD: only the light one is unstable, in
+    whichever order (the check once used arm 0's M for every row)."""
+    heavy, light = rd.arms.polar(m=10.0), rd.arms.polar(m=0.1)
+    q0 = np.array([0.0, 1.0])
+    law = rd.control.PD(100.0, 30.0, [0.3, 1.2])
+    T = 0.01
+    ratios = [30.0 * T / np.diag(arm.M(q0)) for arm in (heavy, light)]
+    assert (ratios[0] < 2).all() and (ratios[1] > 2).any()  # the premise, from M itself
+    for arms, row in (([heavy, light], 1), ([light, heavy], 0)):
+        with pytest.warns(rd.RobodynWarning, match=rf"rows {row}: 1 of 2"):
+            rd.simulate_batch(
+                arms, np.tile(q0, (2, 1)), np.zeros((2, 2)), 0.05, controller=law, control_dt=T
+            )

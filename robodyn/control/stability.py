@@ -36,20 +36,30 @@ def unstable_gains(Kv: Any, inertia: Array, period: float) -> tuple[Array, Array
     return gain * period / inertia, 2.0 * inertia / period
 
 
-def warn_unstable_gains(model: Any, controller: Any, Q0: Array, period: float | None) -> None:
+def warn_unstable_gains(
+    model: Any, controller: Any, Q0: Array, period: float | None, models: Any = None
+) -> None:
     """Warn (RobodynWarning) before a sampled run whose PD-type law (rd.control.PD,
     PDGravity, PID) has Kv T / M_jj(q0) > 2 at some joint of a bare arm, naming the joints and
-    the largest stable gain 2 M_jj / T; nothing for continuous control, other laws or a plant
-    (its inputs are no torques). Q0: the start rows, shape (B, n)."""
+    the largest stable gain 2 M_jj / T, or Kp T >= 2 Kv there (a/2 >= b: the loop oscillates
+    whatever the inertia); nothing for continuous control, other laws or a plant (its inputs
+    are no torques). Q0: the start rows, shape (B, n); models: one arm per row (a batch of
+    variants), or None for ``model`` in every row."""
     if period is None or not isinstance(controller, SAMPLED_PD):
         return
     if getattr(model, "actuators", None) is not None or not hasattr(model, "M"):
         return
-    starts, index = np.unique(np.asarray(Q0, dtype=float), axis=0, return_inverse=True)
-    diagonal = np.array([np.diag(model.M(q)) for q in starts])[np.ravel(index)]  # (B, n)
+    Q0 = np.asarray(Q0, dtype=float)
+    if models is not None:
+        diagonal = np.array([np.diag(arm.M(q)) for arm, q in zip(models, Q0)])
+    else:
+        starts, index = np.unique(Q0, axis=0, return_inverse=True)
+        diagonal = np.array([np.diag(model.M(q)) for q in starts])[np.ravel(index)]  # (B, n)
     Kv = np.asarray(controller.Kv, dtype=float)
-    if Kv.ndim == 2 and Kv.shape[0] != diagonal.shape[0]:
+    Kp = np.asarray(controller.Kp, dtype=float)
+    if any(K.ndim == 2 and K.shape[0] != diagonal.shape[0] for K in (Kv, Kp)):
         return  # per-run gains for another row count: the run refuses them itself
+    _warn_oscillating(controller, Kp, Kv, diagonal.shape, period, model)
     ratio, largest = unstable_gains(Kv, diagonal, period)
     unstable = ratio > 2.0
     if not unstable.any():
@@ -72,6 +82,33 @@ def warn_unstable_gains(model: Any, controller: Any, Q0: Array, period: float | 
         "(a sampled PD needs Kv T / M_jj < 2 on every joint, or it chatters: between "
         "+-effort under limits): " + "; ".join(phrases) + ". Scale the gains by each joint's "
         "inertia (Kv = c * np.diag(arm.M(q0)) with c T < 2), or sample faster",
+        RobodynWarning,
+        stacklevel=user_stacklevel(),
+    )
+
+
+def _warn_oscillating(
+    controller: Any, Kp: Array, Kv: Array, shape: tuple[int, ...], period: float, model: Any
+) -> None:
+    """Warn where Kp T >= 2 Kv (a/2 >= b): the sampled loop is unstable at any inertia."""
+    kp, kv = np.broadcast_to(Kp, shape), np.broadcast_to(Kv, shape)
+    bad = (kp * period >= 2.0 * kv) & (kp > 0.0)
+    if not bad.any():
+        return
+    names = list(getattr(model, "joint_names", [f"joint {j}" for j in range(shape[1])]))
+    phrases = []
+    for j in np.flatnonzero(bad.any(axis=0)):
+        b = int(np.argmax(bad[:, j]))
+        phrases.append(
+            f"{names[j]}: Kp T = {kp[b, j]:.4g} x {period:g} = {kp[b, j] * period:.4g} >= "
+            f"2 Kv = {2 * kv[b, j]:.4g}; the largest stable Kp there is 2 Kv / T = "
+            f"{2 * kv[b, j] / period:.4g}"
+        )
+    warnings.warn(
+        f"{type(controller).__name__} sampled every T = {period:g} s is unstable on this arm "
+        "(a sampled PD needs Kp T < 2 Kv on every joint, whatever its inertia): "
+        + "; ".join(phrases)
+        + ". Raise Kv, lower Kp, or sample faster",
         RobodynWarning,
         stacklevel=user_stacklevel(),
     )
