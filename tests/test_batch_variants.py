@@ -67,9 +67,26 @@ def test_a_batch_of_arms_is_refused_where_it_cannot_be_run() -> None:
         rd.simulate_batch([elbow, elbow.with_payload(1.0)], np.zeros((3, 2)), np.zeros((3, 2)), 0.1)
     with pytest.raises(rd.InputError, match="an empty list"):
         rd.simulate_batch([], zeros, zeros, 0.1)
-    with pytest.raises(rd.InputError, match="distinct arms"):
+    with pytest.raises(rd.InputError, match="stops are not taken yet"):
         rd.simulate_batch(
             [elbow, elbow.with_payload(1.0)], zeros, zeros, 0.1, limits=rd.Limits(upper=[1, 1])
         )
     with pytest.raises(rd.InputError):
         rd.simulate_batch([elbow, "elbow"], zeros, zeros, 0.1)
+
+
+def test_effort_and_velocity_limits_apply_to_each_variant_row_as_to_its_single_run() -> None:
+    arm = rd.load("elbow")
+    arms = [arm.with_payload(m) for m in (0.0, 1.5)]
+    limits = rd.Limits(effort=[30.0, 8.0], velocity=[1.0, 1.0])
+    law = rd.control.PDGravity(arm, 400.0, 40.0, [0.8, -0.5])
+    Q0 = np.zeros((2, 2))
+    with pytest.warns(rd.RobodynWarning, match="velocity limits"):
+        batch = rd.simulate_batch(arms, Q0, Q0, 0.3, controller=law, limits=limits)
+    for b, variant in enumerate(arms):
+        with pytest.warns(rd.RobodynWarning, match="velocity limits"):
+            one = rd.simulate(variant, Q0[b], Q0[b], 0.3, controller=law, limits=limits)
+        np.testing.assert_allclose(batch.q[b], one.q, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(batch.tau[b], one.tau, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(batch.tau_command[b], one.tau_command, rtol=0, atol=1e-9)
+        assert np.abs(one.tau[:, 0]).max() == pytest.approx(30.0)  # the clip acted

@@ -140,6 +140,7 @@ def test_stacked_poses_from_a_csv(capsys, tmp_path):
         (["--xyz", "1", "0", "1", "--q0", "1", "2", "3"], None, r"--q0 has shape \(3,\)"),
         (["--xyz", "1", "0", "nan"], None, "--xyz --rpy"),
         (["--xyz", "10", "0", "1"], None, "found no q reaching"),
+        (["--xyz", "1", "0", "1", "--follow"], None, "--follow seeds .* it needs --csv"),
     ],
 )
 def test_ik_refuses_in_one_line(capsys, monkeypatch, tmp_path, argv, content, message):

@@ -168,6 +168,14 @@ def run(args: argparse.Namespace) -> int:
         raise refused(
             "--rpy", "--xyz X Y Z --rpy R P Y", "--rpy without --xyz", "--rpy needs --xyz"
         )
+    if args.follow and args.csv is None:
+        raise refused(
+            "--follow",
+            "--csv TARGETS.csv --follow",
+            "--follow without --csv",
+            "--follow seeds each row of --csv TARGETS.csv with the previous row's answer: "
+            "it needs --csv",
+        )
     arm = load_arm(args)
     q0 = None if args.q0 is None else arm.joints.vector(args.q0, "--q0")
     if args.csv is not None:
