@@ -101,9 +101,7 @@ class Manipulator(Dynamics, Forms, Frames):
         model = building.build_model(description.urdf, description.source)
         model = building.reduce(model, description)
         building.check_payload_frames(description, model)
-        arm = cls.__new__(cls)
-        arm._own(description, model)
-        return arm
+        return cls.owning(description, model)
 
     # --- description ---------------------------------------------------------------------
 

@@ -11,7 +11,7 @@ first use, never in the arm's Data.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -25,6 +25,9 @@ from robodyn.manipulator.model import configure
 from robodyn.stacked import Pools
 
 Vector = NDArray[np.float64]
+
+
+Arm = TypeVar("Arm", bound="ArmCore")
 
 
 class ArmCore(ModelKind):
@@ -45,6 +48,14 @@ class ArmCore(ModelKind):
     _friction_law: Callable[[Vector], Vector] | None
     _tool_id: int
     _frame_ids: dict[str | None, int]
+
+    @classmethod
+    def owning(cls: type[Arm], description: ArmDescription, model: pin.Model) -> Arm:
+        """A new arm of this class that owns ``model`` (Pinocchio's model of ``description``,
+        already reduced and checked), set up as :meth:`_own` sets up ``__init__``'s."""
+        instance = cls.__new__(cls)
+        instance._own(description, model)  # its own set-up, as __init__ runs it
+        return instance
 
     def _own(self, description: ArmDescription, model: pin.Model) -> None:
         """Set up this arm from ``description`` and Pinocchio's model of its URDF."""
