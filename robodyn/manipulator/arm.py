@@ -101,7 +101,7 @@ class Manipulator(Dynamics, Forms, Frames):
         model = building.build_model(description.urdf, description.source)
         model = building.reduce(model, description)
         building.check_payload_frames(description, model)
-        return cls.owning(description, model)
+        return cls._from_model(description, model)
 
     # --- description ---------------------------------------------------------------------
 

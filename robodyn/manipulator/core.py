@@ -50,9 +50,9 @@ class ArmCore(ModelKind):
     _frame_ids: dict[str | None, int]
 
     @classmethod
-    def owning(cls: type[Arm], description: ArmDescription, model: pin.Model) -> Arm:
+    def _from_model(cls: type[Arm], description: ArmDescription, model: pin.Model) -> Arm:
         """A new arm of this class that owns ``model`` (Pinocchio's model of ``description``,
-        already reduced and checked), set up as :meth:`_own` sets up ``__init__``'s."""
+        already reduced and checked), set up as __init__ does (for the class's own constructors)."""
         instance = cls.__new__(cls)
         instance._own(description, model)  # its own set-up, as __init__ runs it
         return instance

@@ -285,3 +285,17 @@ def read_record(
             missing=missing,
         )
     return arrays, others, where
+
+
+def with_defaults(out: dict[str, Any]) -> dict[str, Any]:
+    """A checked record's arrays (one run: (N, ...); a batch: (B, N, ...)) with the optional
+    ones filled where absent: u = tau, zero actuator and controller states, tau_command = tau,
+    zero limit_torque, q_measured = q."""
+    samples = out["tau"].shape[:-1]  # (N,) or (B, N)
+    out.setdefault("u", np.array(out["tau"]))
+    out.setdefault("actuator_state", np.zeros((*samples, len(out["actuator_state_names"]))))
+    out.setdefault("controller_state", np.zeros((*samples, len(out["controller_state_names"]))))
+    out.setdefault("tau_command", out["tau"])
+    out.setdefault("limit_torque", np.zeros_like(out["tau"]))
+    out.setdefault("q_measured", out["q"])
+    return out

@@ -32,6 +32,7 @@ from robodyn.simulation.result_files import (
     failure_arrays,
     is_empty,
     read_record,
+    with_defaults,
     write_record,
 )
 
@@ -111,14 +112,7 @@ class Trajectory:
             self.controller_state_names,
             "what rd.Trajectory was given",
         )
-        N = len(out["t"])
-        out.setdefault("u", np.array(out["tau"]))
-        out.setdefault("actuator_state", np.zeros((N, len(out["actuator_state_names"]))))
-        out.setdefault("controller_state", np.zeros((N, len(out["controller_state_names"]))))
-        out.setdefault("tau_command", out["tau"])
-        out.setdefault("limit_torque", np.zeros_like(out["tau"]))
-        out.setdefault("q_measured", out["q"])
-        for key, value in out.items():
+        for key, value in with_defaults(out).items():
             setattr(self, key, value)
 
     def __len__(self) -> int:
@@ -298,14 +292,7 @@ class BatchTrajectory:
             what="batch",
         )
         out["failed"] = checked_failures(*failure_arrays(self.failed), out, where)
-        B, N = out["q"].shape[:2]
-        out.setdefault("u", np.array(out["tau"]))
-        out.setdefault("actuator_state", np.zeros((B, N, len(out["actuator_state_names"]))))
-        out.setdefault("controller_state", np.zeros((B, N, len(out["controller_state_names"]))))
-        out.setdefault("tau_command", out["tau"])
-        out.setdefault("limit_torque", np.zeros_like(out["tau"]))
-        out.setdefault("q_measured", out["q"])
-        for key, value in out.items():
+        for key, value in with_defaults(out).items():
             setattr(self, key, value)
 
     def __len__(self) -> int:
