@@ -12,17 +12,13 @@ from numpy.typing import NDArray
 
 from robodyn.checks import MAX_INPUT, refused
 from robodyn.errors import InputError, RobodynError, SimulationError
+from robodyn.simulation.integrators import frozen
 
 if TYPE_CHECKING:
     from robodyn.simulation.closed_loop import Wiring
     from robodyn.simulation.integrators import Law, Update
 
 Array = NDArray[np.float64]
-
-
-def _frozen(x: Array) -> Array:
-    x.setflags(write=False)
-    return x
 
 
 class Runs:
@@ -146,7 +142,7 @@ def rows_update(wiring: Wiring, one: Update, size: int, runs: Runs) -> Update:
                     runs.fail(int(row), t, "the controller's update returned NaN or infinity")
                 live = runs.alive
                 out[live, -k:] = Z[live]
-                return _frozen(out)
+                return frozen(out)
         for b in map(int, alive):
             try:
                 out[b] = one(t, X[b])
@@ -154,7 +150,7 @@ def rows_update(wiring: Wiring, one: Update, size: int, runs: Runs) -> Update:
                 if t == 0.0 and not isinstance(err, SimulationError):
                     raise
                 runs.fail(b, t, f"the controller's update failed: {err}")
-        return _frozen(out)
+        return frozen(out)
 
     return update
 

@@ -32,7 +32,7 @@ from robodyn.checks import (
 from robodyn.control.base import Layout, controller_layout
 from robodyn.errors import InputError, SimulationError
 from robodyn.simulation.batch_rows import Runs, as_rows, rows_law, rows_update
-from robodyn.simulation.integrators import Law, Update
+from robodyn.simulation.integrators import Law, Update, frozen
 from robodyn.simulation.system import ClosedLoop
 
 Array = NDArray[np.float64]
@@ -40,11 +40,6 @@ Array = NDArray[np.float64]
 
 #: zdot of a sampled controller (its state moves at the samples only)
 _SAMPLED = object()
-
-
-def _frozen(x: Array) -> Array:
-    x.setflags(write=False)
-    return x
 
 
 @dataclass
@@ -277,7 +272,7 @@ class Wiring:
                 z_next = checked_vector(z_next, "controller update", k)
             except InputError as err:
                 raise _bad_output(name, n, t, x, "update", z_next, err, f"({k},)") from err
-            return _frozen(np.concatenate((x[:-k], z_next)))
+            return frozen(np.concatenate((x[:-k], z_next)))
 
         return update
 
@@ -323,10 +318,10 @@ def started(loop: Loop, stops: Any) -> Loop:
     f, law = loop.system.derivative, loop.law
 
     def rate(t: float, x: Array) -> Array:
-        x = _frozen(np.array(x))
+        x = frozen(np.array(x))
         return f(t, x, law(t, x))  # type: ignore[no-any-return]
 
-    return dataclasses.replace(loop, x0=_frozen(np.array(stops.start(loop.x0, rate))))
+    return dataclasses.replace(loop, x0=frozen(np.array(stops.start(loop.x0, rate))))
 
 
 def sensed(loop: Loop, sensor: Any, dt: float, steps: int, rows: int | None = None) -> Any:
@@ -359,7 +354,7 @@ def sensed(loop: Loop, sensor: Any, dt: float, steps: int, rows: int | None = No
     def seeing(function: Callable[[float, Array], Any]) -> Callable[[float, Array], Any]:
         def through_sensor(t: float, x: Array) -> Any:
             q, qd = reading.seen(round(t * rate), x[..., :n], x[..., n : 2 * n])
-            return function(t, _frozen(concatenate((q, qd, x[..., 2 * n :]), axis=-1)))
+            return function(t, frozen(concatenate((q, qd, x[..., 2 * n :]), axis=-1)))
 
         return through_sensor
 
@@ -370,7 +365,7 @@ def sensed(loop: Loop, sensor: Any, dt: float, steps: int, rows: int | None = No
         def update_on_truth(t: float, x: Array) -> Array:  # the true state, z updated
             out = np.array(x)
             out[..., -k:] = sensed_update(t, x)[..., -k:]
-            return _frozen(out)
+            return frozen(out)
 
         update = update_on_truth
     return dataclasses.replace(loop, law=law, update=update), reading

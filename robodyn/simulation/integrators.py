@@ -84,7 +84,8 @@ _hypot = math.hypot
 _MAX_EVENTS = 64
 
 
-def _frozen(x: Array) -> Array:
+def frozen(x: Array) -> Array:
+    """x made read-only (the states the integrators hand to laws and systems), returned."""
     x.setflags(write=False)
     return x
 
@@ -98,7 +99,7 @@ def _combined(x: Array, h: float, k1: Array, k2: Array, k3: Array, k4: Array) ->
     out += k4
     out *= h / 6.0
     out += x
-    return _frozen(out)
+    return frozen(out)
 
 
 def rk4(
@@ -124,7 +125,7 @@ def rk4(
     f, stop = system.derivative, system.stop_reason
     may_stop = system.may_stop
     h = dt
-    x = _frozen(np.array(x0, dtype=float))
+    x = frozen(np.array(x0, dtype=float))
     X, U, XD = [x], [], []  # appending beats writing rows into arrays
     continuous = hold is None
     period = hold or 1
@@ -136,11 +137,11 @@ def rk4(
         (it sees the stage states, read-only)."""
         half = 0.5 * h
         tm, te = t + half, t + h
-        x2 = _frozen(x + half * k1)
+        x2 = frozen(x + half * k1)
         k2 = f(tm, x2, law(tm, x2))
-        x3 = _frozen(x + half * k2)
+        x3 = frozen(x + half * k2)
         k3 = f(tm, x3, law(tm, x3))
-        x4 = _frozen(x + h * k3)
+        x4 = frozen(x + h * k3)
         k4 = f(te, x4, law(te, x4))
         return _combined(x, h, k1, k2, k3, k4)
 
@@ -171,17 +172,17 @@ def rk4(
         if events is not None and events.pending(after, x, h):
 
             def step(t0: float, x0: Array, h0: float, held: Array = u) -> Array:
-                x0 = _frozen(np.array(x0))
+                x0 = frozen(np.array(x0))
                 u0 = law(t0, x0) if continuous else held
                 return advance(t0, x0, u0, h0, f(t0, x0, u0))
 
             def rate(t0: float, x0: Array, held: Array = u) -> Array:
-                x0 = _frozen(np.array(x0))
+                x0 = frozen(np.array(x0))
                 return f(t0, x0, law(t0, x0) if continuous else held)
 
-            after = _frozen(events.resolve(t, x, after, h, step, rate))
+            after = frozen(events.resolve(t, x, after, h, step, rate))
         if guard is not None:
-            after = _frozen(guard(t, x, after))
+            after = frozen(guard(t, x, after))
         elif not _hypot(*after.tolist()) <= MAX_INPUT or (
             may_stop and stop(t + h, after) is not None
         ):
@@ -232,7 +233,7 @@ def adaptive(
     held: list[Array] = []  # the sampled input of each control interval
 
     def rhs(t: float, x: Array) -> Array:
-        x = _frozen(np.array(x))
+        x = frozen(np.array(x))
         xd = f(t, x, held[-1] if hold else law(t, x))
         if not _hypot(*xd.tolist()) <= MAX_INPUT * MAX_INPUT:
             raise _Diverged(t, x)
@@ -276,7 +277,7 @@ def adaptive(
             landed = False
             reached = np.asarray(solution.y).T if len(solution.t) else ()
             for row in reached:
-                states.append(events.settle(_frozen(np.array(row)), k))
+                states.append(events.settle(frozen(np.array(row)), k))
                 k += 1
             if not solution.success:
                 return False, np.array(states)
@@ -288,9 +289,9 @@ def adaptive(
             xe = solution.y_events[first[1]][0]
             if event.departure:  # type: ignore[attr-defined]
                 events.depart(event.joint)  # type: ignore[attr-defined]
-                x0 = _frozen(np.array(xe))
+                x0 = frozen(np.array(xe))
             else:
-                x0 = _frozen(np.array(events.land(t0, xe, rate)))
+                x0 = frozen(np.array(events.land(t0, xe, rate)))
             landed = True
             if k <= stop and grid[k] - t0 <= 1e-9 * dt:  # the impact at a sample
                 states.append(events.settle(x0, k))
@@ -298,19 +299,19 @@ def adaptive(
         return False, np.array(states)
 
     def rate(t: float, x: Array) -> Array:
-        return rhs(t, _frozen(np.array(x)))
+        return rhs(t, frozen(np.array(x)))
 
     def inputs(t: float, x: Array) -> Array:
-        return held[-1] if hold else law(t, _frozen(np.array(x)))
+        return held[-1] if hold else law(t, frozen(np.array(x)))
 
     edges = [*range(0, steps, hold), steps] if hold else [0, steps]
-    x = _frozen(np.array(x0, dtype=float))
+    x = frozen(np.array(x0, dtype=float))
     pieces = [x[None, :]]
     for start, stop in zip(edges[:-1], edges[1:]):
         if hold and start % hold == 0:
             held.append(np.array(law(grid[start], x)))
             if update is not None:
-                x = _frozen(np.array(update(grid[start], x)))
+                x = frozen(np.array(update(grid[start], x)))
         try:
             success, states = segment(start, stop, x)
         except _Diverged as err:
@@ -323,11 +324,11 @@ def adaptive(
             last = max(bad - 1, 0)
             halt(system, float(grid[start + last]), states[last], states[bad])
         pieces.append(states[1:])
-        x = _frozen(states[-1].copy())
+        x = frozen(states[-1].copy())
     X = np.vstack(pieces)
     U, XD = [], []
     for k, tk in enumerate(grid):
-        xk = _frozen(X[k].copy())
+        xk = frozen(X[k].copy())
         if events is not None:
             events.replay(k)  # the joints resting at this sample
         if hold and not (k == steps and steps % hold == 0):
