@@ -24,10 +24,13 @@ class Limited:
     applied: the same state and input; ``side`` (shape (n,), or (B, n) for a batch) says
     which joints rest on a stop (-1 lower, +1 upper, 0 free), set by :class:`Stops`.
 
+    M^-1 at a stop is each row's own (``system.drives``: a batch of distinct arms holds one
+    model per row; rows of one model share one).
+
     Args:
-        system: an ArmSystem, PlantSystem or Rows.
+        system: the run's :class:`~robodyn.simulation.system.DrivenSystem`.
         limits: the limits (their joint count checked here).
-        rows: B for a batch (``system`` a Rows), None for one run.
+        rows: B for a batch (``system`` takes rows), None for one run.
     """
 
     def __init__(self, system: Any, limits: Limits, rows: int | None = None) -> None:
@@ -42,7 +45,8 @@ class Limited:
         self.stops = limits.has_stops
         self.mechanics = system.mechanics
         _check_radii(self.mechanics, self.lower)
-        self._data = self.mechanics.create_data()  # its own: M^-1 while the run's system computes
+        #: (mechanics, its own Data) of each row: M^-1 while the run's system computes
+        self._inertias = _row_inertias([drive.mechanics for drive in system.drives])
         self._below = np.tril_indices(self.n, -1)
         self.rows = rows
         self.side = np.zeros((rows, self.n) if rows is not None else self.n, dtype=np.int8)
@@ -77,13 +81,14 @@ class Limited:
         """The torques applied for commands U (any shape ending in n): clipped to +-effort."""
         return np.minimum(np.maximum(U, -self.effort), self.effort) if self.clips else U
 
-    def inverse_inertia(self, q: Array) -> Array:
-        """M(q)^-1, shape (n, n), of the mechanics (with a plant's reflected inertias):
-        Pinocchio's computeMinverse (its upper triangle, mirrored)."""
-        mechanics = self.mechanics
+    def inverse_inertia(self, q: Array, row: int = 0) -> Array:
+        """M(q)^-1, shape (n, n), of row ``row``'s mechanics (with a plant's reflected
+        inertias; one run: row 0): Pinocchio's computeMinverse (its upper triangle,
+        mirrored)."""
+        mechanics, data = self._inertias[row]
         upper = np.array(
             pin.computeMinverse(
-                mechanics.model, self._data, mechanics.joints.to_config(np.array(q, dtype=float))
+                mechanics.model, data, mechanics.joints.to_config(np.array(q, dtype=float))
             ),
             dtype=np.float64,
         )
@@ -99,7 +104,8 @@ class Limited:
             xd[n : 2 * n] = qdd
             return xd
         for r in np.flatnonzero(self.side.any(axis=1)):
-            qdd, _ = resting(self.inverse_inertia(x[r, :n]), xd[r, n : 2 * n], self.side[r])
+            Minv = self.inverse_inertia(x[r, :n], int(r))
+            qdd, _ = resting(Minv, xd[r, n : 2 * n], self.side[r])
             xd[r, n : 2 * n] = qdd
         return xd
 
@@ -153,6 +159,17 @@ class Limited:
 
     def outside(self, X: Array) -> Any:
         return self.system.outside(X)
+
+
+def _row_inertias(mechanics: list[Any]) -> list[tuple[Any, Any]]:
+    """(mechanics, a Data of its own) per row, rows of one model sharing one Data."""
+    datas: dict[int, Any] = {}
+    out = []
+    for m in mechanics:
+        if id(m) not in datas:
+            datas[id(m)] = m.create_data()
+        out.append((m, datas[id(m)]))
+    return out
 
 
 def _check_radii(arm: Any, lower: Array) -> None:

@@ -63,15 +63,6 @@ def run(
     model per row (of the structure of ``model``, checked by the caller), or None."""
     drive = model.drive()
     drives = [variant.drive() for variant in variants] if variants is not None else None
-    if drives is not None and isinstance(limits, Limits) and limits.has_stops:
-        raise refused(
-            "limits",
-            "no stops (effort and velocity limits only) with a batch of distinct arms",
-            "rd.Limits with stops",
-            "joint stops are not taken yet with a batch of distinct arms (they would need "
-            "each row's own M^-1): give effort and velocity limits only, run rd.simulate per "
-            "arm, or one arm's batch",
-        )
     B, n = Q0.shape
     duration, dt = check_time(duration, "duration"), check_time(dt, "dt")
     steps = step_count(duration, dt)

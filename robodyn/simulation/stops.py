@@ -14,6 +14,10 @@ stop into it, that is the next impact, solved the same way (passes capped: then 
 bounces rests). A joint with no velocity left rests on its stop; the others are free. A
 rebound too slow to leave the stop for a whole step (flight time 2 e |qd-| / |qdd| < dt) rests
 there instead, so a bouncing joint comes to rest in finitely many impacts.
+
+In a batch each row's impacts are located and solved alone, with its own M^-1 (one model's,
+or each row's own arm in a batch of distinct arms): one row's impact splits no other row's
+step, so every row is its single run.
 """
 
 from __future__ import annotations
@@ -144,53 +148,75 @@ class Stops:
         return beyond
 
     def resolve(self, t: float, x: Array, after: Array, h: float, step: Step, rate: Rate) -> Array:
-        """The state at t + h (shape of x) with the impacts inside the step handled."""
+        """The state at t + h (shape of x) with the impacts inside the step handled. A batch's
+        rows are resolved each alone, from the step's start: the sub-steps of one row's impacts
+        split no other row's step (each row stays its single run's RK4 solution), and a row
+        without an impact keeps the whole step."""
         one = x.ndim == 1
         X0, X1 = np.atleast_2d(x), np.atleast_2d(after)
         side = self.limited.side.reshape(len(X1), -1)
         free = side == 0  # the joints free during the step (those held may leave at its end)
         changed = self._release(X1, side)
-        first = self._first_crossing(X0, X1, h, free)
-        if first is None:
+        firsts = self._crossings(X0, X1, h, free)
+        if not firsts:
             if changed:
                 self._record(round((t + h) / self.dt))
             return after
+        out = np.array(X1)
+        for row, first in firsts.items():
+            out[row] = self._resolved(t, X0, X1, h, first, step, rate, one)[row]
+        self._record(round((t + h) / self.dt))
+        return out[0] if one else out
+
+    def _resolved(
+        self,
+        t: float,
+        X0: Array,
+        X1: Array,
+        h: float,
+        first: Crossing,
+        step: Step,
+        rate: Rate,
+        one: bool,
+    ) -> Array:
+        """The states (B, S) at t + h of the step from X0 (to X1 without impacts) whose row
+        ``first.row`` (alone: the others' entries are scratch) first passes a stop at
+        ``first``, its impacts inside the step handled."""
+        row = first.row
+        side = self.limited.side.reshape(len(X1), -1)[row : row + 1]  # a view: row's own
         t0, rest = t, h
-        # per run (a batch's rows may all hit): beyond MAX_EVENTS impacts in the step the
-        # joints land with e = 0 (they rest, located in time: no position is reset)
-        for count in range(2 * MAX_EVENTS * len(X1)):
-            e = 0.0 if count >= MAX_EVENTS * len(X1) else None
-            if e is not None and count == MAX_EVENTS * len(X1):
+        # beyond MAX_EVENTS impacts in the step the joints land with e = 0 (they rest,
+        # located in time: no position is reset)
+        for count in range(2 * MAX_EVENTS):
+            e = 0.0 if count >= MAX_EVENTS else None
+            if count == MAX_EVENTS:
                 self._overflowed(t)
             s = self._refine(t0, X0, X1, rest, first, step, one)
-            row, joint, sign = first.row, first.joint, first.sign
+            joint, sign = first.joint, first.sign
             Xe = np.array(np.atleast_2d(step(t0, X0[0] if one else X0, s * rest)))
             te = t0 + s * rest
             Xe[row, joint] = self.upper[joint] if sign > 0 else self.lower[joint]
-            beyond = self.crossed(Xe)
-            beyond[row, joint] = True
-            for r in np.flatnonzero(beyond.any(axis=1)):
-                Xe[r] = self._impact(te, Xe, r, np.flatnonzero(beyond[r]), rate, one, e)
+            beyond = self.crossed(Xe)[row]
+            beyond[joint] = True
+            Xe[row] = self._impact(te, Xe, row, np.flatnonzero(beyond), rate, one, e)
             t0, rest, X0 = te, rest - s * rest, Xe
             if rest <= 1e-9 * h:
-                X1 = Xe
-                break
+                return Xe
             X1 = np.array(np.atleast_2d(step(t0, X0[0] if one else X0, rest)))
             free = side == 0
-            self._release(X1, side)
-            first = self._first_crossing(X0, X1, rest, free)
-            if first is None:
-                break
-        else:  # still more (a Zeno rattle): the joints on their stops land plastically, rest
-            self._overflowed(t)
-            for row in range(len(X0)):
-                X0[row] = self._plastic(X0, row)
-            X1 = np.array(np.atleast_2d(step(t0, X0[0] if one else X0, rest)))
-            beyond = self.crossed(X1)
-            for r in np.flatnonzero(beyond.any(axis=1)):
-                X1[r] = self._impact(t + h, X1, r, np.flatnonzero(beyond[r]), rate, one, 0.0)
-        self._record(round((t + h) / self.dt))
-        return X1[0] if one else X1
+            self._release(X1[row : row + 1], side)
+            found = self._crossings(X0[row : row + 1], X1[row : row + 1], rest, free)
+            if not found:
+                return X1
+            first = found[0]._replace(row=row)
+        # still more (a Zeno rattle): the joints on their stops land plastically, rest
+        self._overflowed(t)
+        X0[row] = self._plastic(X0, row)
+        X1 = np.array(np.atleast_2d(step(t0, X0[0] if one else X0, rest)))
+        beyond = self.crossed(X1)[row]
+        if beyond.any():
+            X1[row] = self._impact(t + h, X1, row, np.flatnonzero(beyond), rate, one, 0.0)
+        return X1
 
     def crossings(
         self,
@@ -291,20 +317,20 @@ class Stops:
         self.limited.sides_changed()
         return True
 
-    def _first_crossing(
+    def _crossings(
         self, X0: Array, X1: Array, h: float, free: NDArray[np.bool_]
-    ) -> Crossing | None:
-        """The first joint free during the step (``free``, (B, n)) to pass a stop in the step h
-        [s] from states X0 to X1 (B, S): where the cubic Hermite of its q (from both ends' q
-        and qd) first enters the stop, beyond at the end or out and back within the step; None
-        if none does."""
+    ) -> dict[int, Crossing]:
+        """Row -> the first of its joints free during the step (``free``, (B, n)) to pass a
+        stop in the step h [s] from states X0 to X1 (B, S): where the cubic Hermite of its q
+        (from both ends' q and qd) first enters the stop, beyond at the end or out and back
+        within the step; rows in which none does are left out."""
         n, tol = self.n, _TOLERANCE
         if len(X0) == 1 and not self._near(X0[0], X1[0], h, free[0]):
-            return None
+            return {}
         q0, q1 = X0[:, :n], X1[:, :n]
         v0, v1 = X0[:, n : 2 * n] * h, X1[:, n : 2 * n] * h
         reach = REACH * (np.abs(v0) + np.abs(v1))  # how far the Hermite strays from its ends
-        best: Crossing | None = None
+        best: dict[int, Crossing] = {}
         for sign, bound in ((1.0, self.upper), (-1.0, self.lower)):
             g0, g1 = sign * (q0 - bound), sign * (q1 - bound)  # > 0: beyond the stop
             near = (np.maximum(g0, g1) + reach > 0.0) & free
@@ -313,9 +339,10 @@ class Stops:
                 found = entry(
                     float(g0[r, j]), float(g1[r, j]), sign * v0[r, j], sign * v1[r, j], scale
                 )
-                if found is not None and (best is None or found[0] < best.s):
-                    best = Crossing(int(r), int(j), sign, *found)
-        return best
+                r = int(r)
+                if found is not None and (r not in best or found[0] < best[r].s):
+                    best[r] = Crossing(r, int(j), sign, *found)
+        return dict(sorted(best.items()))
 
     def _refine(
         self, t0: float, X0: Array, X1: Array, h: float, c: Crossing, step: Step, one: bool
@@ -365,7 +392,7 @@ class Stops:
             a = np.atleast_2d(rate(t, given))[r, n : 2 * n]
             slow = (away * a[on] < 0.0) & (2 * e * np.abs(v[on]) < np.abs(a[on]) * self.dt)
             restitution[slow & np.isin(on, hits)] = 0.0
-        Minv = self.limited.inverse_inertia(q)
+        Minv = self.limited.inverse_inertia(q, int(r))
         for passes in range(2 * _PASSES):  # an impulse may drive a joint leaving a stop in
             speed = away * v[on]
             tiny = _TOLERANCE * max(1.0, float(np.max(np.abs(speed))))
@@ -395,7 +422,7 @@ class Stops:
         on = np.flatnonzero(direction)
         if not on.size:
             return x
-        Minv = self.limited.inverse_inertia(q)
+        Minv = self.limited.inverse_inertia(q, int(r))
         coupling = Minv[:, on]
         v = v - coupling @ np.linalg.solve(Minv[np.ix_(on, on)], v[on])
         v[on] = 0.0
