@@ -26,7 +26,7 @@ from robodyn.properties import PropertyCheck, PropertyReport, check_properties
 from robodyn.sensor import Sensor
 from robodyn.simulation import BatchTrajectory, Trajectory, simulate, simulate_batch
 from robodyn.stacked import set_threads
-from robodyn.sweep import sweep
+from robodyn.sweep import module as sweep  # the module robodyn.sweep, callable as its sweep
 from robodyn.taskspace import TaskSpace
 from robodyn.viz.viewer import Viewer
 

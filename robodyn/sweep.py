@@ -1,13 +1,26 @@
-"""Parameter sweeps on Dask: :func:`sweep`, and the robustness study of ``robodyn sweep``.
+"""Parameter sweeps: :func:`sweep` (``rd.sweep``, this module, callable), and the robustness
+study of ``robodyn sweep``.
 
 ``rd.sweep(function, grid)`` evaluates ``function(**point)`` at every point of ``grid`` (a dict
-of name -> values, whose product is taken, or a list of dicts) on a Dask distributed cluster and
-returns a pandas DataFrame, one row per point in grid order: the point's parameters, then the
-metrics ``function`` returned (a dict). A point that raises records ``"<Type>: <message>"`` in an
-``error`` column; the others go on. Points travel in chunks, each sized to run about a second
-(a Dask task costs ~50 ms here), so short simulations do not drown in scheduling. A grid holds
-at most :data:`MAX_POINTS` points (refused before any is built); the function and the grid's
-values must be picklable (they travel to the workers), and are checked before a cluster starts.
+of name -> values, whose product is taken, or a list of dicts) and returns a pandas DataFrame,
+one row per point in grid order: the point's parameters, then the metrics ``function``
+returned (a dict). A point that raises records ``"<Type>: <message>"`` in an ``error`` column;
+the others go on. A grid holds at most :data:`MAX_POINTS` points (refused before any is built).
+
+Where the points run:
+
+- A plain function runs on a Dask distributed cluster: a LocalCluster of processes on this
+  machine, or the given client or scheduler address. Points travel in chunks, each sized to
+  run about a second (a Dask task costs ~50 ms here), so short simulations do not drown in
+  scheduling; the function and the grid's values must be picklable (they travel to the
+  workers), and are checked before a cluster starts.
+- A function carrying ``rows`` (``function.rows(points) -> [metrics, ...]``, one dict per point
+  of a list, in order, an error as ``{"error": "<Type>: <message>"}``) evaluates many points
+  in one call, a batch: :func:`robustness` does, running the payloads of a study as one
+  ``rd.simulate_batch`` of payload variants. With ``client=None`` its points run here, in
+  this process, in chunks of ``chunk`` points (default :data:`ROWS_CHUNK`), with no cluster
+  (one batch beats processes on one machine, ``benchmarks/bench_sweep.py``); with a client or
+  address, the chunks go to Dask and each runs as one ``rows`` call (a machine's batch).
 
 Needs the ``distributed`` extra (``pip install robodyn[distributed]``: dask.distributed, pandas),
 imported only here.
@@ -15,12 +28,15 @@ imported only here.
 
 from __future__ import annotations
 
+import inspect
 import itertools
 import math
 import os
 import pickle
 import re
+import sys
 import time
+import types
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -34,6 +50,12 @@ from robodyn.sensor import MAX_DELAY
 
 #: The seconds of work one Dask task should carry at least.
 TASK_SECONDS = 1.0
+#: Points per ``rows`` call of a function that carries rows, run here (a batch of 256 runs
+#: costs about what 256 such runs cost in larger batches, and bounds a batch's memory).
+ROWS_CHUNK = 256
+#: Most values one batch of :func:`robustness_rows` records (1.6e8 bytes; a larger study is
+#: run as several batches).
+BATCH_VALUES = 20_000_000
 #: Most points of one sweep (a grid's product is counted before a point is built).
 MAX_POINTS = 1_000_000
 #: A Dask scheduler address: ``[scheme://]host:port``.
@@ -165,6 +187,35 @@ def run_chunk(
     return results
 
 
+def run_rows(
+    function: Callable[..., dict[str, Any]], chunk: Sequence[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """A chunk's results: one ``function.rows(chunk)`` call when the function carries ``rows``
+    (a batch), else :func:`run_chunk`. A rows call that raises is retried point by point
+    (:func:`run_chunk`: each point its own result or error); one that returns other than a
+    list of one dict per point records that as every point's error."""
+    rows = getattr(function, "rows", None)
+    if rows is None:
+        return run_chunk(function, chunk)
+    try:
+        results = rows(list(chunk))
+    except Exception:  # noqa: BLE001 - the user's function: each point then says its own
+        return run_chunk(function, chunk)
+    if not (
+        isinstance(results, (list, tuple))
+        and len(results) == len(chunk)
+        and all(isinstance(row, dict) for row in results)
+    ):
+        got = f"{len(results)} items" if isinstance(results, (list, tuple)) else "a "
+        got += "" if isinstance(results, (list, tuple)) else type(results).__name__
+        message = (
+            f"TypeError: function.rows returned {got} for {len(chunk)} points, expected a list "
+            "of one dict per point"
+        )
+        return [{"error": message} for _ in chunk]
+    return [dict(row) for row in results]
+
+
 def sweep(
     function: Callable[..., dict[str, Any]],
     grid: Any,
@@ -172,22 +223,26 @@ def sweep(
     chunk: int | None = None,
     progress: bool = True,
 ) -> Any:
-    """``function(**point)`` at every point of ``grid`` on Dask; a pandas DataFrame in grid
-    order (see the module).
+    """``function(**point)`` at every point of ``grid``; a pandas DataFrame in grid order
+    (see the module: a plain function runs on Dask, one carrying ``rows`` in batches).
 
     Args:
         function: ``function(**point) -> dict`` of metrics; picklable (module-level functions
-            and closures both travel).
+            and closures both travel). It may carry ``rows``, ``function.rows(points) ->``
+            one dict per point (a batch, as :func:`robustness` does).
         grid: dict of name -> values (their product) or a list of dicts.
-        client: None (a LocalCluster of processes on this machine, one per core, closed after),
-            a ``dask.distributed.Client``, or a scheduler address ``"tcp://host:8786"``.
-        chunk: points per task; None: timed on the first point so that a task runs about
-            TASK_SECONDS, and at most the points per worker.
-        progress: a progress bar over the chunks (tqdm, on stderr).
+        client: None (a plain function: a LocalCluster of processes on this machine, one per
+            core, closed after; a function carrying ``rows``: this process, no cluster), a
+            ``dask.distributed.Client``, or a scheduler address ``"tcp://host:8786"``.
+        chunk: points per task (or per ``rows`` call); None: on Dask, timed on the first
+            point so that a task runs about TASK_SECONDS (a function carrying ``rows``:
+            ROWS_CHUNK), and at most the points per worker; here, ROWS_CHUNK.
+        progress: a progress bar over the points (tqdm, on stderr).
 
     Raises:
-        InputError: a bad grid (or over MAX_POINTS points), chunk, progress, client address, or
-            a function or grid values that cannot be pickled.
+        InputError: a bad grid (or over MAX_POINTS points), chunk, progress, client address,
+            ``function.rows`` not callable, or (on Dask) a function or grid values that cannot
+            be pickled.
         MissingDependencyError: dask.distributed or pandas missing.
         RobodynError: the scheduler cannot be reached.
     """
@@ -199,23 +254,65 @@ def sweep(
             type(function).__name__,
             f"function must be a callable (**point) -> dict, got {type(function).__name__}",
         )
+    rows = getattr(function, "rows", None)
+    if rows is not None and not callable(rows):
+        raise refused(
+            "function.rows",
+            "callable (points) -> [dict per point] | absent",
+            type(rows).__name__,
+            f"function.rows must be a callable (points) -> one dict per point, or absent; got "
+            f"{type(rows).__name__}",
+        )
     todo = points(grid)
     if chunk is not None:
         chunk = check_int(chunk, "chunk", minimum=1, maximum=10**7)
     progress = check_bool(progress, "progress")
-    _check_picklable(function, "function")
-    _check_picklable(todo, "grid values")
-    client, owned = _client(distributed, client)
-    try:
-        rows = _run(client, function, todo, chunk, progress)
-    finally:
-        if owned:
-            cluster_of = getattr(client, "cluster", None)
-            client.close()
-            if cluster_of is not None:
-                cluster_of.close()
-    table = pandas.DataFrame([{**point, **row} for point, row in zip(todo, rows)])
+    if rows is not None and client is None:
+        found = _run_here(function, todo, chunk or ROWS_CHUNK, progress)
+    else:
+        _check_picklable(function, "function")
+        _check_picklable(todo, "grid values")
+        client, owned = _client(distributed, client)
+        try:
+            found = _run(client, function, todo, chunk, progress)
+        finally:
+            if owned:
+                cluster_of = getattr(client, "cluster", None)
+                client.close()
+                if cluster_of is not None:
+                    cluster_of.close()
+    table = pandas.DataFrame([{**point, **row} for point, row in zip(todo, found)])
     return table
+
+
+def _bar(progress: bool, total: int, initial: int = 0) -> Any:
+    """A tqdm bar over a sweep's points on stderr, or None."""
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, desc="sweep", unit="point", leave=False)
+
+
+def _run_here(
+    function: Callable[..., dict[str, Any]],
+    todo: list[dict[str, Any]],
+    chunk: int,
+    progress: bool,
+) -> list[dict[str, Any]]:
+    """The points of a function carrying ``rows``, in this process, ``chunk`` per call."""
+    found: list[dict[str, Any]] = []
+    bar = _bar(progress, len(todo))
+    try:
+        for start in range(0, len(todo), chunk):
+            part = todo[start : start + chunk]
+            found += run_rows(function, part)
+            if bar is not None:
+                bar.update(len(part))
+    finally:
+        if bar is not None:
+            bar.close()
+    return found
 
 
 def _run(
@@ -226,24 +323,23 @@ def _run(
     progress: bool,
 ) -> list[dict[str, Any]]:
     first_start = time.perf_counter()
-    first = run_chunk(function, todo[:1])  # timed here: it sizes the chunks
+    first = run_rows(function, todo[:1])  # timed here: it sizes the chunks
     seconds = time.perf_counter() - first_start
     rest = todo[1:]
     if not rest:
         return first
     workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
     if chunk is None:
-        chunk = max(1, math.ceil(TASK_SECONDS / max(seconds, 1e-6)))
+        if getattr(function, "rows", None) is not None:  # one batch per worker, if not too large
+            chunk = ROWS_CHUNK
+        else:
+            chunk = max(1, math.ceil(TASK_SECONDS / max(seconds, 1e-6)))
         chunk = min(chunk, math.ceil(len(rest) / workers))
     chunks = [rest[i : i + chunk] for i in range(0, len(rest), chunk)]
-    futures = client.map(run_chunk, [function] * len(chunks), chunks, pure=False)
+    futures = client.map(run_rows, [function] * len(chunks), chunks, pure=False)
     index = {future.key: k for k, future in enumerate(futures)}
     results: list[list[dict[str, Any]] | None] = [None] * len(futures)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(todo), initial=1, desc="sweep", unit="point", leave=False)
+    bar = _bar(progress, len(todo), initial=1)
     from dask.distributed import as_completed
 
     try:
@@ -400,66 +496,260 @@ def robustness(
     estimate added; robust control bounds the model error by rho = ||G_nominal(q1)|| [N m]
     with a boundary layer of BOUNDARY_LAYER (as ``robodyn simulate``).
 
+    ``robustness.rows`` (:func:`robustness_rows`) evaluates a list of points at once, the
+    payloads of each study as one batch of variants; :func:`sweep` uses it.
+
     Raises:
         InputError: see :func:`check_controller` and :func:`check_delay`.
     """
     import robodyn as rd
-    from robodyn.trajectory import default_goal
 
     check_controller(controller, Kp, Kv, gamma)
     nominal = rd.load(robot)
     actual = nominal.with_payload(payload)
-    start, goal = default_goal(nominal)
-    q0 = nominal.joints.vector(start if q0 is None else q0, "q0")
-    q1 = nominal.joints.vector(goal if q1 is None else q1, "q1")
-    reference = rd.trajectory.quintic(q0, q1, 0.75 * duration)
-    sampled = encoder_bits is not None or delay is not None
-    period = sample_period(duration) if sampled else None  # a law with memory steps by it
-    law: Any
-    if controller == "computed-torque":
-        law = rd.control.ComputedTorque(nominal, reference, Kp, Kv)
-    elif controller == "pd-gravity":
-        law = rd.control.PDGravity(nominal, Kp, Kv, reference)
-    elif controller == "pd":
-        law = rd.control.PD(Kp, Kv, reference)
-    else:
-        Lambda, Kd = Kp / Kv, Kv * np.diag(nominal.M(q1))
-        if controller == "passivity":
-            law = rd.control.PassivityBased(nominal, reference, Lambda, Kd)
-        elif controller == "slotine-li":
-            law = rd.control.SlotineLi(nominal, reference, Lambda, Kd, gamma, period=period)
-        else:
-            rho = float(np.linalg.norm(nominal.G(q1)))
-            law = rd.control.Robust(
-                nominal, reference, Lambda, Kd, rho, boundary_layer=BOUNDARY_LAYER
-            )
-    sensor, control_dt = None, None
-    if delay is not None:
-        delay = check_delay(delay, duration, sample_period(duration))
-    if sampled:
-        resolution = None if encoder_bits is None else encoder_resolution(nominal, encoder_bits)
-        control_dt = period
-        sensor = rd.Sensor(resolution, delay=delay or 0)
-    bounds = rd.Limits.from_arm(nominal) if check_bool(limits, "limits") else None
-    traj = rd.simulate(
-        actual,
-        q0,
-        np.zeros(nominal.n),
-        duration,
-        controller=law,
-        control_dt=control_dt,
-        limits=bounds,
-        sensor=sensor,
+    study = Study.of(
+        nominal, controller, Kp, Kv, duration, gamma, encoder_bits, delay, limits, q0, q1
     )
-    desired = np.array([reference(t)[0] for t in traj.t])
-    error = traj.q - desired
-    metrics = {
-        "rms_error": float(np.sqrt(np.mean(error**2))),
-        "peak_error": float(np.abs(error).max()),
-        "peak_torque": float(np.abs(traj.tau).max()),
-    }
-    if bounds is not None:
-        metrics["saturated"] = float(np.mean((traj.tau != traj.tau_command).any(axis=1)))
-    if controller == "slotine-li":
-        metrics["estimated_payload"] = float(law.payload_mass(traj.controller_state[-1]))
-    return metrics
+    traj = rd.simulate(actual, study.q0, np.zeros(nominal.n), duration, **study.run)
+    return study.metrics(traj.t, traj.q, traj.tau, traj.tau_command, traj.controller_state)
+
+
+class Study:
+    """One robustness study but its payload: the nominal arm, the motion, the controller built
+    on the nominal arm, and how a run of it goes (``run``: rd.simulate's controller,
+    control_dt, limits and sensor), shared by every payload; :meth:`metrics` of a run."""
+
+    def __init__(
+        self,
+        nominal: Any,
+        controller: str,
+        q0: NDArray[np.float64],
+        reference: Any,
+        law: Any,
+        run: dict[str, Any],
+    ) -> None:
+        self.nominal, self.controller, self.q0 = nominal, controller, q0
+        self.reference, self.law, self.run = reference, law, run
+        self._desired: dict[bytes, NDArray[np.float64]] = {}  # the reference's q at times t
+
+    @classmethod
+    def of(
+        cls,
+        nominal: Any,
+        controller: str,
+        Kp: float,
+        Kv: float,
+        duration: float,
+        gamma: float,
+        encoder_bits: int | None,
+        delay: int | None,
+        limits: bool,
+        q0: Any,
+        q1: Any,
+    ) -> Study:
+        """The study of :func:`robustness`'s arguments (payload aside) on ``nominal``.
+
+        Raises:
+            InputError: see :func:`check_controller` and :func:`check_delay`; bad q0, q1,
+                duration, encoder bits or limits.
+        """
+        import robodyn as rd
+        from robodyn.trajectory import default_goal
+
+        check_controller(controller, Kp, Kv, gamma)
+        start, goal = default_goal(nominal)
+        q0 = nominal.joints.vector(start if q0 is None else q0, "q0")
+        q1 = nominal.joints.vector(goal if q1 is None else q1, "q1")
+        reference = rd.trajectory.quintic(q0, q1, 0.75 * duration)
+        sampled = encoder_bits is not None or delay is not None
+        period = sample_period(duration) if sampled else None  # a law with memory steps by it
+        law: Any
+        if controller == "computed-torque":
+            law = rd.control.ComputedTorque(nominal, reference, Kp, Kv)
+        elif controller == "pd-gravity":
+            law = rd.control.PDGravity(nominal, Kp, Kv, reference)
+        elif controller == "pd":
+            law = rd.control.PD(Kp, Kv, reference)
+        else:
+            Lambda, Kd = Kp / Kv, Kv * np.diag(nominal.M(q1))
+            if controller == "passivity":
+                law = rd.control.PassivityBased(nominal, reference, Lambda, Kd)
+            elif controller == "slotine-li":
+                law = rd.control.SlotineLi(nominal, reference, Lambda, Kd, gamma, period=period)
+            else:
+                rho = float(np.linalg.norm(nominal.G(q1)))
+                law = rd.control.Robust(
+                    nominal, reference, Lambda, Kd, rho, boundary_layer=BOUNDARY_LAYER
+                )
+        sensor, control_dt = None, None
+        if delay is not None:
+            delay = check_delay(delay, duration, sample_period(duration))
+        if sampled:
+            resolution = None if encoder_bits is None else encoder_resolution(nominal, encoder_bits)
+            control_dt = period
+            sensor = rd.Sensor(resolution, delay=delay or 0)
+        bounds = rd.Limits.from_arm(nominal) if check_bool(limits, "limits") else None
+        run = {"controller": law, "control_dt": control_dt, "limits": bounds, "sensor": sensor}
+        return cls(nominal, controller, q0, reference, law, run)
+
+    def metrics(
+        self,
+        t: NDArray[np.float64],
+        q: NDArray[np.float64],
+        tau: NDArray[np.float64],
+        tau_command: NDArray[np.float64],
+        controller_state: NDArray[np.float64],
+    ) -> dict[str, float]:
+        """The study's metrics of one run: its times t (N,), true q (N, n), applied tau
+        (N, n), commanded tau (N, n) and controller state (N, c) (see :func:`robustness`)."""
+        key = t.tobytes()  # the rows of a batch share their times
+        if key not in self._desired:
+            self._desired = {key: np.array([self.reference(ti)[0] for ti in t])}
+        desired = self._desired[key]
+        error = q - desired
+        metrics = {
+            "rms_error": float(np.sqrt(np.mean(error**2))),
+            "peak_error": float(np.abs(error).max()),
+            "peak_torque": float(np.abs(tau).max()),
+        }
+        if self.run["limits"] is not None:
+            metrics["saturated"] = float(np.mean((tau != tau_command).any(axis=1)))
+        if self.controller == "slotine-li":
+            metrics["estimated_payload"] = float(self.law.payload_mass(controller_state[-1]))
+        return metrics
+
+
+#: robustness's parameters, in order (a point is bound to them to find its study).
+_PARAMETERS = inspect.signature(robustness)
+
+
+def robustness_rows(todo: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """:func:`robustness` at each point of ``todo`` (dicts of its arguments), as
+    :func:`run_chunk` would record it: points that differ in their payload alone (the same
+    robot, controller, gains, gamma, sensor, limits, motion and duration) run as one
+    ``rd.simulate_batch`` of the nominal arm's payload variants under the one controller built
+    on the nominal arm (each row equals the single run). A study or batch that fails, a bad
+    payload, or a row whose run stopped, is run point by point, so that each point records
+    exactly what :func:`robustness` returns or raises.
+
+    Returns:
+        One dict per point, in order: its metrics, or ``{"error": "<Type>: <message>"}``.
+    """
+    import robodyn as rd
+
+    results: list[dict[str, Any] | None] = [None] * len(todo)
+    studies: dict[tuple[Any, ...], tuple[dict[str, Any], list[tuple[int, Any]]]] = {}
+    for index, point in enumerate(todo):
+        try:
+            bound = _PARAMETERS.bind(**point)
+            bound.apply_defaults()
+            arguments = dict(bound.arguments)
+            payload = arguments.pop("payload")
+            key = tuple((name, _hashable(value)) for name, value in arguments.items())
+            hash(key)
+        except TypeError:  # not robustness's arguments, or a value not to compare: alone
+            results[index] = run_chunk(robustness, [point])[0]
+            continue
+        studies.setdefault(key, (arguments, []))[1].append((index, payload))
+    arms: dict[str, Any] = {}  # each robot loaded once per call (arms are immutable)
+    for arguments, members in studies.values():
+        rows = None
+        if len(members) > 1:
+            robot = arguments["robot"]
+            try:
+                if not isinstance(robot, str):
+                    raise TypeError("robot must be a name")  # robustness says it, point by point
+                if robot not in arms:
+                    arms[robot] = rd.load(robot)
+                rows = _batch(arms[robot], arguments, [payload for _, payload in members])
+            except Exception:  # noqa: BLE001 - each point then records robustness's own error
+                rows = None
+        for k, (index, payload) in enumerate(members):
+            row = rows[k] if rows is not None else None
+            results[index] = row or run_chunk(robustness, [{**arguments, "payload": payload}])[0]
+    return [row if row is not None else {} for row in results]
+
+
+def _batch(nominal: Any, arguments: dict[str, Any], payloads: list[Any]) -> list[Any]:
+    """The metrics of each payload of one study from one batch of variants of ``nominal``;
+    None for a payload that with_payload refuses or whose run stopped (run alone instead).
+
+    Raises:
+        RobodynError: the study or the batch cannot be built (every point is run alone).
+    """
+    import robodyn as rd
+    from robodyn.simulation.simulate import step_count
+
+    arguments = {k: v for k, v in arguments.items() if k != "robot"}
+    study = Study.of(nominal, **arguments)
+    variants: list[Any] = []
+    for payload in payloads:
+        try:
+            variants.append(nominal.with_payload(payload))
+        except RobodynError:
+            variants.append(None)
+    taken = [b for b, arm in enumerate(variants) if arm is not None]
+    found: list[Any] = [None] * len(payloads)
+    if len(taken) < 2:
+        return found
+    samples = step_count(check_time(arguments["duration"], "duration"), SAMPLE) + 1
+    most = max(2, BATCH_VALUES // (samples * (8 * nominal.n + 8)))  # q, qd, qdd, tau... per row
+    for start in range(0, len(taken), most):
+        part = taken[start : start + most]
+        batch = rd.simulate_batch(
+            [variants[b] for b in part],
+            np.tile(study.q0, (len(part), 1)),
+            np.zeros((len(part), nominal.n)),
+            arguments["duration"],
+            **study.run,
+        )
+        commanded = batch.tau_command if study.run["limits"] is not None else batch.tau
+        states = batch.controller_state
+        for row, b in enumerate(part):
+            if row not in batch.failed:
+                state = states[row] if states.size else np.zeros((len(batch.t), 0))
+                found[b] = study.metrics(
+                    batch.t, batch.q[row], batch.tau[row], commanded[row], state
+                )
+    return found
+
+
+def _hashable(value: Any) -> Any:
+    """A point's value as a key: numbers and strings with their type (True is no 1.0 to a
+    check), sequences and arrays as tuples of such keys.
+
+    Raises:
+        TypeError: a value with no such key (a dict, an object without equality).
+    """
+    if isinstance(value, np.ndarray):
+        return ("array", value.shape, tuple(_hashable(v) for v in value.ravel().tolist()))
+    if isinstance(value, (list, tuple)):
+        return (type(value).__name__, tuple(_hashable(v) for v in value))
+    if value is None or isinstance(value, (bool, int, float, str, np.number, np.bool_)):
+        return (type(value).__name__, value)
+    raise TypeError(f"no key for {type(value).__name__}")
+
+
+robustness.rows = robustness_rows  # type: ignore[attr-defined]
+
+
+# --- rd.sweep is this module, callable ------------------------------------------------------------
+
+
+class SweepModule(types.ModuleType):
+    """The module ``robodyn.sweep``, callable as its :func:`sweep`: ``rd.sweep`` is the module,
+    so ``rd.sweep(function, grid)`` runs a sweep and ``import robodyn.sweep as s`` gives
+    ``s.robustness``, ``s.points``...; ``from robodyn.sweep import sweep`` is the function."""
+
+    __call__ = staticmethod(sweep)
+
+
+def _callable_module() -> SweepModule:
+    this = sys.modules[__name__]
+    this.__class__ = SweepModule
+    assert isinstance(this, SweepModule)  # noqa: S101 - just set
+    return this
+
+
+#: This module, callable (what ``rd.sweep`` is; typed as such for type checkers).
+module: SweepModule = _callable_module()
