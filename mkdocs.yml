@@ -8,6 +8,7 @@ nav:
   - Home: index.md
   - The dynamics: dynamics.md
   - Loading robots: loading.md
+  - Your robot: your_robot.md
   - The textbook arms: arms.md
   - Properties: properties.md
   - Identification: identification.md
