@@ -160,3 +160,64 @@ def test_a_sweep_of_3_x_3_x_100_draws_maps_over_the_two_longest_axes():
     assert len(maps[0].get_yticks()) <= 10
     width, height = pixels(figure)
     assert width <= 2400 and height <= 2400
+
+
+@pytest.fixture(scope="module")
+def failing_batch() -> rd.BatchTrajectory:
+    """Three elbow runs; row 1's controller gives NaN from t = 0.02 s on: it fails there."""
+    arm = rd.arms.elbow()
+    pd = rd.control.PD(5.0, 1.0, [0.0, 0.0])
+
+    def controller(t, Q, QD):  # noqa: ANN001, ANN202
+        tau = np.array(pd(t, Q, QD))
+        if t >= 0.02:
+            tau[1] = np.nan
+        return tau
+
+    controller.takes_rows = True  # type: ignore[attr-defined]
+    Q0 = np.array([[0.1, 0.2], [0.2, 0.1], [0.3, 0.0]])
+    batch = rd.simulate_batch(arm, Q0, np.zeros((3, 2)), 0.05, controller=controller)
+    assert list(batch.failed) == [1]
+    return batch
+
+
+def test_batch_plot_marks_a_failed_row_dashed_up_to_its_failure(failing_batch, tmp_path):
+    batch = failing_batch
+    when = batch.failed[1][0]
+    end = int(np.searchsorted(batch.t, when, "right"))
+    assert 0 < end < len(batch.t)  # the row stopped inside the run
+    figure = batch.plot(tmp_path / "failed.png")
+    assert (tmp_path / "failed.png").read_bytes()[:8] == PNG
+    assert "1 failed" in figure.get_suptitle()
+    for j, ax in enumerate(ax for ax in figure.axes if ax.get_visible()):
+        lines = ax.get_lines()
+        assert len(lines) == 3
+        dashed = [line for line in lines if line.get_linestyle() == "--"]
+        assert len(dashed) == 1  # the failed row alone, up to its failure
+        np.testing.assert_array_equal(dashed[0].get_xdata(), batch.t[:end])
+        np.testing.assert_array_equal(dashed[0].get_ydata(), batch.q[1, :end, j])
+        assert dashed[0].get_label() == f"row 1 failed at t = {when:.4g} s"
+        for b, line in zip((0, 2), [line for line in lines if line not in dashed]):
+            np.testing.assert_array_equal(line.get_ydata(), batch.q[b, :, j])
+    legend = figure.axes[0].get_legend()
+    assert [text.get_text() for text in legend.get_texts()] == [f"row 1 failed at t = {when:.4g} s"]
+
+
+def test_batch_plot_spread_leaves_a_failed_rows_held_samples_out_of_the_band(failing_batch):
+    batch = failing_batch
+    end = int(np.searchsorted(batch.t, batch.failed[1][0], "right"))
+    figure = batch.plot(spread=True)
+    ax = figure.axes[0]
+    median, failed = ax.get_lines()
+    assert failed.get_linestyle() == "--" and failed.get_label().startswith("row 1 failed")
+    q = batch.q[:, :, 0].copy()
+    q[1, end:] = np.nan
+    np.testing.assert_allclose(median.get_ydata(), np.nanmedian(q, axis=0))
+    assert not np.allclose(median.get_ydata(), np.median(batch.q[:, :, 0], axis=0))
+
+
+def test_batch_plot_of_a_batch_without_failures_marks_none():
+    figure = batch_of(3).plot()
+    assert "failed" not in figure.get_suptitle()
+    assert all(line.get_linestyle() == "-" for line in figure.axes[0].get_lines())
+    assert figure.axes[0].get_legend() is None

@@ -333,7 +333,8 @@ class BatchTrajectory:
     def plot(self, path: str | Path | None = None, spread: bool | None = None) -> Any:
         """A matplotlib Figure of q against t, one panel per joint, the rows overlaid (one thin
         line each) or, with ``spread`` (default: more than 20 rows), their median and min-max
-        band; written to ``path`` (PNG, PDF, SVG) when given.
+        band; a failed row (:attr:`failed`) dashed up to its failure, marked there and labelled
+        "row b failed at t = ..."; written to ``path`` (PNG, PDF, SVG) when given.
 
         Raises:
             InputError: spread is neither None nor a bool.

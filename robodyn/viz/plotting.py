@@ -133,6 +133,9 @@ MAX_LINES = 20
 def batch_figure(batch: BatchTrajectory, spread: bool | None = None) -> Any:
     """A Figure of q against t, one panel per joint: each of the B rows a thin line, or (with
     ``spread``, by default when B > :data:`MAX_LINES`) the rows' median and min-max band.
+    A failed row (``batch.failed``) is drawn dashed up to its failure, marked there (x) and
+    labelled "row b failed at t = ..." (its held samples after it are no motion: left out,
+    of the band too); the title counts the failed rows.
 
     Raises:
         MissingDependencyError: matplotlib is missing.
@@ -145,9 +148,16 @@ def batch_figure(batch: BatchTrajectory, spread: bool | None = None) -> Any:
     figure = new_figure("plotting", 6.5 * columns, 2.4 * rows + 0.6)
     axes = figure.subplots(rows, columns, sharex=True, squeeze=False).ravel()
     t = batch.t
+    ends = failure_ends(batch)  # row -> samples up to its failure
+    # the failed rows drawn one line each (over a band: the first MAX_LINES of them)
+    drawn = dict(list(ends.items())[:MAX_LINES]) if spread else ends
     for j, ax in enumerate(axes[:n]):
         q = batch.q[:, :, j]  # (B, N)
         if spread:
+            if ends:
+                q = q.copy()
+                for b, end in ends.items():
+                    q[b, end:] = np.nan  # a failed row's held state is no motion
             finite = np.isfinite(q).any(axis=0)  # the times some row still runs at
             kept = q[:, finite]
             median = np.nanmedian(kept, axis=0)
@@ -159,10 +169,23 @@ def batch_figure(batch: BatchTrajectory, spread: bool | None = None) -> Any:
                 label="min-max of the rows",
             )
             ax.plot(t[finite], median, color="C0", linewidth=1.5, label="median")
-            if j == 0:
-                ax.legend(loc="best", fontsize="small")
         else:
-            ax.plot(t, q.T, linewidth=0.8)
+            for b in range(B):
+                if b not in drawn:
+                    ax.plot(t, q[b], linewidth=0.8, color=f"C{b % 10}")
+        for b, end in drawn.items():
+            ax.plot(
+                t[:end],
+                q[b, :end],
+                "--",
+                linewidth=1.0,
+                color="black" if spread else f"C{b % 10}",
+                marker="x",
+                markevery=[end - 1],
+                label=f"row {b} failed at t = {batch.failed[b][0]:.4g} s",
+            )
+        if j == 0 and (spread or drawn):
+            ax.legend(loc="best", fontsize="small")
         ax.set_title(names[j], fontsize="medium")
         ax.set_ylabel("q [rad] or [m]")
         ax.grid(True, alpha=0.3)
@@ -171,9 +194,19 @@ def batch_figure(batch: BatchTrajectory, spread: bool | None = None) -> Any:
     for ax in axes[max(n - columns, 0) : n]:
         ax.set_xlabel("t [s]")
     how = "median and min-max band" if spread else "one line per row"
-    figure.suptitle(f"{batch.robot}: {B} runs over {t[-1] - t[0]:g} s ({how})")
+    failed = f"; {len(ends)} failed (dashed, x where they stopped)" if ends else ""
+    figure.suptitle(f"{batch.robot}: {B} runs over {t[-1] - t[0]:g} s ({how}{failed})")
     figure.tight_layout()
     return figure
+
+
+def failure_ends(batch: BatchTrajectory) -> dict[int, int]:
+    """Row -> the number of its samples up to its failure (t <= the failure time), for the
+    rows of ``batch.failed``, in row order."""
+    return {
+        int(b): max(1, int(np.searchsorted(batch.t, time, "right")))
+        for b, (time, _) in sorted(batch.failed.items())
+    }
 
 
 def shade(ax: Any, t: np.ndarray, mask: np.ndarray, color: str, label: str) -> None:
