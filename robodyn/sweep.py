@@ -741,7 +741,16 @@ class SweepModule(types.ModuleType):
     so ``rd.sweep(function, grid)`` runs a sweep and ``import robodyn.sweep as s`` gives
     ``s.robustness``, ``s.points``...; ``from robodyn.sweep import sweep`` is the function."""
 
-    __call__ = staticmethod(sweep)
+    def __call__(
+        self,
+        function: Callable[..., dict[str, Any]],
+        grid: Any,
+        client: Any = None,
+        chunk: int | None = None,
+        progress: bool = True,
+    ) -> Any:
+        """:func:`sweep` (the same arguments)."""
+        return sweep(function, grid, client, chunk, progress)
 
 
 def _callable_module() -> SweepModule:

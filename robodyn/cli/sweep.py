@@ -1,9 +1,12 @@
 """robodyn sweep ARM: tracking error and peak torque over gains x payloads [x encoder bits x
-delays] (Dask).
+delays].
 
 Simulate ARM under a controller designed on the nominal arm while the simulated arm carries a
 payload at its tool, for every combination of Kp, Kv and payload (and, given, encoder bits and
-sensor delay), on a Dask cluster (local processes by default); print the table.
+sensor delay); print the table. On this machine the payloads of each combination of the other
+axes run as one batch of payload variants (rd.simulate_batch), with a progress bar when stderr
+is a terminal; with --scheduler, chunks of points go to that Dask cluster, each chunk run as
+such batches on its worker.
 """
 
 from __future__ import annotations
@@ -119,7 +122,9 @@ def arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--scheduler",
         metavar="ADDRESS",
-        help="a Dask scheduler (tcp://host:8786) (default: local processes)",
+        help="a Dask scheduler (tcp://host:8786) to send chunks of points to, each run as "
+        "batches of payloads on its worker (default: none; this process runs the payloads of "
+        "each point of the other axes as one batch)",
     )
     parser.add_argument("--out", metavar="SWEEP.csv", help="write the table as CSV")
     parser.add_argument(
@@ -143,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     )
     from robodyn.viz.plotting import check_image_path
 
-    extras("robodyn sweep")  # dask.distributed and pandas, before any work
+    extras("robodyn sweep")  # dask.distributed and pandas (as rd.sweep), before any work
     require_modules(args, plot="matplotlib")
     output_paths(args, "out", "plot")
     if args.plot is not None:
@@ -166,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, flag)
         if value is not None:
             setattr(args, flag, tuple(arm.joints.vector(value, f"--{flag}").tolist()))
+    # robustness carries rows: without a scheduler the points run here as batches of payloads
     table = sweep(robustness, grid(args), client=args.scheduler, progress=sys.stderr.isatty())
     if "rms_error" not in table:
         raise RobodynError(f"every point of the sweep failed; first: {table['error'].iloc[0]}")
