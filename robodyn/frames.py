@@ -27,14 +27,14 @@ def frame_names(arm: Manipulator) -> list[str]:
 
 
 def frame_id(arm: Manipulator, frame: str | None) -> int:
-    """Pinocchio's index of ``frame`` (None: the tool, the model's last frame).
+    """Pinocchio's index of ``frame`` (None: the tool, ``arm.tool``).
 
     Raises:
         InputError: no frame of that name (the message lists close matches).
     """
     model = arm.model
     if frame is None:
-        return int(model.nframes - 1)
+        return int(model.getFrameId(arm.tool))
     if isinstance(frame, str) and model.existFrame(frame):
         return int(model.getFrameId(frame))
     names = frame_names(arm)
@@ -45,7 +45,7 @@ def frame_id(arm: Manipulator, frame: str | None) -> int:
         "a name of arm.frames, or None",
         shown(frame),
         f"{arm.name} has no frame {frame!r}: {hint}arm.frames lists its {len(names)} frames "
-        f"(frame=None is the tool, {names[-1]!r})",
+        f"(frame=None is the tool, {arm.tool!r})",
     )
 
 
@@ -57,7 +57,7 @@ def require_moving_frame(arm: Manipulator, fid: int, what: str) -> None:
         InputError: the frame's parent joint is the universe.
     """
     if arm.model.frames[fid].parentJoint == 0:
-        name, tool = frame_name(arm, fid), frame_name(arm, arm.model.nframes - 1)
+        name, tool = frame_name(arm, fid), arm.tool
         raise refused(
             "frame",
             "a frame moved by the joints",

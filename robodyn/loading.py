@@ -12,8 +12,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from robodyn.arms import ARM_NAMES
+from robodyn.checks import check_scalar
 from robodyn.errors import UnknownRobotError, URDFError
 from robodyn.manipulator import Manipulator
+from robodyn.mjcf import is_mjcf, read_mjcf
 from robodyn.urdf import example_robot_names, example_robot_path
 
 
@@ -132,6 +134,17 @@ def _load_file(
         data = path.read_bytes()
     except PermissionError as err:
         raise URDFError(f"cannot read {str(path)!r}: permission denied") from err
+    if is_mjcf(data):  # a MuJoCo model: written as URDF (robodyn.mjcf), built as any arm
+        mjcf = read_mjcf(path, data, check_scalar(gravity, "gravity", minimum=0.0))
+        arm = Manipulator(
+            mjcf.urdf,
+            name=name,
+            gravity=gravity,
+            source=str(path),
+            validate_inertia=validate_inertia,
+            package_dirs=package_dirs,
+        )
+        return arm.with_joint_dynamics(armature=mjcf.armature) if any(mjcf.armature) else arm
     # package://NAME/... meshes: the given folders, then (robodyn.packages) the environment's,
     # the file's ancestors (found from source) and example-robot-data's
     return Manipulator(

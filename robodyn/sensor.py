@@ -169,7 +169,8 @@ class Sensor:
             )
         if r is None:
             return value
-        return np.rint(value / r) * r
+        quantized: NDArray[np.float64] = np.rint(value / r) * r
+        return quantized
 
     def reading(self, n: Any, period: Any, samples: Any, rows: Any = None) -> Reading:
         """A fresh per-run :class:`Reading` for ``n`` joints, control sample period

@@ -82,6 +82,8 @@ class ParsedURDF:
         links: link names in file order.
         joints: joints in file order.
         radius_joints: prismatic joints declared radii by ``<robodyn:radius joint=...>``.
+        tool: the link declared the tool by ``<robodyn:tool link=...>`` (robodyn.mjcf writes
+            one); None: the tool is the model's last frame.
     """
 
     name: str
@@ -90,6 +92,7 @@ class ParsedURDF:
     links: tuple[str, ...]
     joints: tuple[JointSpec, ...]
     radius_joints: tuple[str, ...] = ()
+    tool: str | None = None
 
     def joint(self, name: str) -> JointSpec:
         """The joint called ``name``."""
@@ -179,10 +182,32 @@ def parse_urdf(
             stacklevel=user_stacklevel(),
         )
     radius = _radius_joints(root, joints)
+    tool = _tool(root, links)
     xml = etree.tostring(root, encoding="unicode")
     return ParsedURDF(
-        name=name, text=text, xml=xml, links=tuple(links), joints=joints, radius_joints=radius
+        name=name,
+        text=text,
+        xml=xml,
+        links=tuple(links),
+        joints=joints,
+        radius_joints=radius,
+        tool=tool,
     )
+
+
+def _tool(root: etree._Element, links: list[str]) -> str | None:
+    """The link named by ``<robodyn:tool link=...>``, if any; it must be a link."""
+    tools = list(root.iterfind(f"{{{ROBODYN_NAMESPACE}}}tool"))
+    if not tools:
+        return None
+    link = tools[-1].get("link")
+    if len(tools) > 1 or link not in links:
+        raise URDFError(
+            f"<robodyn:tool link={link!r}> must appear once and name a link; links: "
+            f"{', '.join(links)}",
+            element="robodyn:tool",
+        )
+    return str(link)
 
 
 def _radius_joints(root: etree._Element, joints: tuple[JointSpec, ...]) -> tuple[str, ...]:

@@ -97,7 +97,8 @@ class ActuatorBank:
         K = self.matrix()
         if K is None:
             tau = [self.torques(*sample) for sample in zip(QD, Z, U)]
-            return np.array(tau).reshape(QD.shape) - self.damping * QD
+            applied: NDArray[np.float64] = np.array(tau).reshape(QD.shape) - self.damping * QD
+            return applied
         tau = np.hstack([QD, Z, U]) @ K[: self.n].T
         return np.asarray(tau - self.damping * QD, dtype=np.float64)
 

@@ -184,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
     goal = target(check_block(row[None], "--xyz --rpy", row.size)[0])
     q = arm.inverse_kinematics(goal, q0, args.frame, tolerance=args.tolerance)
     position, angle = residual(arm, q, goal, args.frame)
-    frame = args.frame or arm.frames[-1]
+    frame = args.frame or arm.tool
     what = "position and orientation" if angle is not None else "position only"
     print(f"{arm.name}: frame {frame!r}, target {what} (world axes)")
     print(f"{'q':<16}= [{', '.join(repr(float(v)) for v in q)}]")

@@ -21,7 +21,7 @@ from robodyn.checks import ModelKind
 from robodyn.description import ArmDescription
 from robodyn.friction import friction_law
 from robodyn.joints import JointSpace
-from robodyn.manipulator.model import configure
+from robodyn.manipulator.model import configure, tool_index
 from robodyn.stacked import Pools
 
 Vector = NDArray[np.float64]
@@ -91,10 +91,18 @@ class ArmCore(ModelKind):
         self._config = self.joints.config
         self._to_config = self.joints.to_config
         self._identity_map = self.joints.identity_map
-        self._frame_ids = {None: model.nframes - 1}
-        self._tool_id = model.nframes - 1  # frame=None: the tool, the model's last frame
+        # frame=None: the tool, the URDF's <robodyn:tool> or else the model's last frame
+        self._tool_id = tool_index(model, description)
+        self._frame_ids = {None: self._tool_id}
         self._default_axes: dict[int, list[str]] = {}
         self._rows: dict[tuple[int, Any], tuple[int, ...]] = {}
+
+    @property
+    def tool(self) -> str:
+        """The name of the tool frame (what ``frame=None`` means): the URDF's
+        ``<robodyn:tool link=...>`` (MJCF models: the file's last body or site), else the
+        model's last frame."""
+        return str(self._model.frames[self._tool_id].name)
 
     @property
     def description(self) -> ArmDescription:

@@ -68,7 +68,7 @@ def reduce(model: pin.Model, description: ArmDescription) -> pin.Model:
             reference[i : i + 2] = np.cos(value), np.sin(value)
         else:
             low, high = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
-            if not low <= value <= high:
+            if low < high and not low <= value <= high:  # low >= high: no limits (URDF)
                 expected = f"within {name!r}'s limits [{low:g}, {high:g}]"
                 message = f"locked: {name} = {value:g} is outside its limits [{low:g}, {high:g}]"
                 raise refused("locked", expected, f"{value:g}", message)
@@ -91,7 +91,7 @@ def check_payload_frames(description: ArmDescription, model: pin.Model) -> None:
                 f"{', '.join(f.name for f in model.frames)}"
             )
             raise refused("payloads", "frames of the model", repr(frame), message)
-        fid = model.nframes - 1 if frame is None else model.getFrameId(frame)
+        fid = tool_index(model, description) if frame is None else model.getFrameId(frame)
         if model.frames[fid].parentJoint == 0:
             got = f"{frame!r} (welded to the world)"
             message = (
@@ -99,6 +99,15 @@ def check_payload_frames(description: ArmDescription, model: pin.Model) -> None:
                 "the dynamics; expected a frame that moves"
             )
             raise refused("payloads", "a frame that moves", got, message)
+
+
+def tool_index(model: pin.Model, description: ArmDescription) -> int:
+    """The index of the tool frame: the URDF's ``<robodyn:tool link=...>`` (a link of a
+    reduced model stays a frame), else the model's last frame."""
+    tool = description.urdf.tool
+    if tool is not None and model.existFrame(tool, pin.FrameType.BODY):
+        return int(model.getFrameId(tool, pin.FrameType.BODY))
+    return int(model.nframes - 1)
 
 
 def configure(model: pin.Model, description: ArmDescription) -> None:
@@ -109,9 +118,10 @@ def configure(model: pin.Model, description: ArmDescription) -> None:
     model.armature = np.array(description.armature, dtype=np.float64)
     model.damping = np.array(description.damping, dtype=np.float64)
     model.friction = np.array(description.friction, dtype=np.float64)
+    tool = tool_index(model, description)
     for payload in description.payloads:
-        # the tool (None) is the model's last frame; a name is checked by check_payload_frames
-        fid = model.nframes - 1 if payload.frame is None else model.getFrameId(payload.frame)
+        # the tool (None): tool_index; a name is checked by check_payload_frames
+        fid = tool if payload.frame is None else model.getFrameId(payload.frame)
         frame = model.frames[fid]
         # the point mass, in its joint's axes (frame.placement: frame in its joint's axes)
         com = frame.placement.act(np.array(payload.com, dtype=np.float64))

@@ -395,8 +395,11 @@ def visual_urdf(arm: Manipulator, folders: list[Path] | None = None) -> str:
 
 
 def _end_effector_frame(arm: Manipulator) -> int:
-    """The frame named ``tool`` if any, else the last body frame of the model."""
+    """The arm's declared tool (``<robodyn:tool>``, as MJCF arms have), else the frame named
+    ``tool`` if any, else the last body frame of the model."""
     model = arm.model
+    if arm.description.urdf.tool is not None:
+        return int(model.getFrameId(arm.tool))
     if model.existFrame("tool"):
         return int(model.getFrameId("tool"))
     bodies = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY]

@@ -1,0 +1,500 @@
+"""MuJoCo models (MJCF files) as robodyn arms.
+
+Pinocchio's MJCF parser builds the kinematic tree and the inertias (given by ``<inertial>`` or
+computed from the geoms, as MuJoCo does), the joints' armature, damping and friction loss, and
+the visual geoms. What it reads otherwise than MuJoCo, robodyn reads from the XML itself with
+MuJoCo's rules (default classes, ``childclass``, ``autolimits``, the compiler's angle unit):
+the joint ranges and whether they are limited, and the effort limits of the actuators
+(``gear`` times the control or force range) and of ``actuatorfrcrange``. The model is then
+written as URDF (:mod:`robodyn.urdf_writer`) and built as any arm: an MJCF arm is a URDF arm
+whose :attr:`~robodyn.Manipulator.urdf` robodyn wrote.
+
+Refused: free and ball joints, joints with a ``ref`` (robodyn's q = 0 is the model's pose).
+Warned: joint springs (``stiffness``), ``<equality>`` constraints and ``<tendon>`` elements,
+which robodyn does not model, and a ``<option gravity>`` other than rd.load's.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tempfile
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+import pinocchio as pin
+from lxml import etree
+
+from robodyn.cpp_messages import captured_stderr, without_source_paths
+from robodyn.errors import RobodynWarning, URDFError, user_stacklevel
+from robodyn.urdf_writer import JointLimits, Visual, model_urdf, numbers
+
+_PARSER = etree.XMLParser(
+    resolve_entities=False, no_network=True, load_dtd=False, remove_comments=True, remove_pis=True
+)
+#: Most nested ``<include>`` files followed.
+_MAX_INCLUDES = 16
+#: MuJoCo's actuator elements and what their force depends on.
+_ACTUATORS = ("general", "motor", "position", "velocity", "intvelocity", "damper", "cylinder")
+
+
+@dataclass(frozen=True)
+class MJCFArm:
+    """An MJCF model as robodyn builds it.
+
+    Attributes:
+        urdf: the URDF text written for it.
+        armature: reflected rotor inertia per joint (MJCF ``armature``), [kg m^2] or [kg].
+    """
+
+    urdf: str
+    armature: tuple[float, ...]
+
+
+def is_mjcf(data: bytes) -> bool:
+    """Whether ``data`` is an XML document whose root element is ``<mujoco>``."""
+    start = data.lstrip()[:4096]
+    if not start.startswith(b"<"):
+        return False
+    try:
+        for _, element in etree.iterparse(_Head(start), events=("start",), resolve_entities=False):
+            return bool(element.tag == "mujoco")
+    except etree.XMLSyntaxError:
+        return False
+    return False
+
+
+def read_mjcf(path: Path, data: bytes, gravity: float) -> MJCFArm:
+    """The arm of the MJCF file at ``path`` (its bytes ``data``), as URDF.
+
+    Raises:
+        URDFError: the file is no MJCF model robodyn can take (saying why).
+    """
+    source = str(path)
+    root = _document(data, path, 0)
+    xml = _Model(root, source)
+    with _for_pinocchio(path, root) as readable:
+        model = _pin_model(readable, source)
+        visuals = _visuals(model, readable, source)
+    xml.check_gravity(gravity)
+    joints = xml.joints()
+    parts = [_part_count(model.joints[j], model.names[j], source) for j in range(1, model.njoints)]
+    if sum(parts) != len(joints):
+        raise URDFError(
+            f"{source}: Pinocchio's MJCF parser made {sum(parts)} joints of the "
+            f"{len(joints)} the file declares; robodyn cannot match them",
+            element="mujoco",
+        )
+    efforts = xml.efforts()
+    entries: list[list[JointLimits]] = []
+    k = 0
+    for count in parts:
+        entry = []
+        for _ in range(count):
+            joint = joints[k]
+            lower, upper = joint.range if joint.range is not None else (None, None)
+            entry.append(
+                JointLimits(
+                    joint.name,
+                    lower,
+                    upper,
+                    effort=efforts.get(joint.name, 0.0),
+                    damping=float(model.damping[k]),
+                    friction=float(model.friction[k]),
+                )
+            )
+            k += 1
+        entries.append(entry)
+    name = root.get("model") or path.stem
+    urdf = model_urdf(model, name, entries, visuals=visuals, tool=model.nframes - 1)
+    return MJCFArm(urdf, tuple(float(a) for a in model.armature))
+
+
+@dataclass(frozen=True)
+class _Joint:
+    name: str
+    range: tuple[float, float] | None  # [rad] or [m]; None: unlimited
+
+
+class _Model:
+    """The MJCF document as MuJoCo reads what robodyn needs of it (default classes included)."""
+
+    def __init__(self, root: etree._Element, source: str) -> None:
+        self.root, self.source = root, source
+        compilers = root.findall("compiler")
+        self.degrees = _last(compilers, "angle", "degree") == "degree"
+        self.autolimits = _last(compilers, "autolimits", "true") == "true"
+        self._defaults: dict[str, etree._Element] = {}
+        self._parents: dict[str, str | None] = {}
+        for top in root.findall("default"):
+            self._read_defaults(top, top.get("class", "main"), None)
+
+    def _read_defaults(self, element: etree._Element, name: str, parent: str | None) -> None:
+        self._defaults[name], self._parents[name] = element, parent
+        for child in element.findall("default"):
+            self._read_defaults(child, child.get("class", ""), name)
+
+    def attribute(
+        self, element: etree._Element, attr: str, childclass: str | None = None
+    ) -> str | None:
+        """``element``'s attribute, else its default class's (its class, the body's
+        childclass, then "main", each with the classes it nests in)."""
+        if attr in element.attrib:
+            return str(element.get(attr))
+        name: str | None = element.get("class") or childclass or "main"
+        tags = [element.tag] + (["general"] if element.tag in _ACTUATORS else [])
+        while name is not None:
+            default = self._defaults.get(name)
+            if default is not None:
+                for tag in tags:
+                    found = default.find(tag)
+                    if found is not None and attr in found.attrib:
+                        return str(found.get(attr))
+            name = self._parents.get(name)
+        return None
+
+    def _floats(
+        self, element: etree._Element, attr: str, childclass: str | None = None
+    ) -> list[float] | None:
+        text = self.attribute(element, attr, childclass)
+        if text is None:
+            return None
+        try:
+            return [float(x) for x in text.split()]
+        except ValueError:
+            raise URDFError(
+                f"{self.source}: <{element.tag} {attr}={text!r}> is not a list of numbers",
+                element=element.tag,
+            ) from None
+
+    def _limited(
+        self, element: etree._Element, attr: str, given: bool, childclass: str | None
+    ) -> bool:
+        value = self.attribute(element, attr, childclass) or "auto"
+        return value == "true" or (value == "auto" and self.autolimits and given)
+
+    def joints(self) -> list[_Joint]:
+        """The joints in MuJoCo's order (bodies depth first, a body's joints in order).
+
+        Raises:
+            URDFError: a free or ball joint, a joint with a ``ref``; warns of springs.
+        """
+        found: list[_Joint] = []
+        worldbody = self.root.find("worldbody")
+        if worldbody is None:
+            raise URDFError(f"{self.source}: the MJCF model has no <worldbody>", element="mujoco")
+        from_geoms = _last(self.root.findall("compiler"), "inertiafromgeom", "auto")
+        for body, childclass in _bodies(worldbody, None):
+            if from_geoms == "true" or (from_geoms == "auto" and body.find("inertial") is None):
+                self._check_mesh_inertia(body, childclass)
+            joints = [e for e in body if e.tag in ("joint", "freejoint")]
+            for k, element in enumerate(joints):
+                found.append(self._joint(element, body, k, childclass))
+        return found
+
+    def _check_mesh_inertia(self, body: etree._Element, childclass: str | None) -> None:
+        """Refuse a body whose inertia MuJoCo computes from geoms that Pinocchio's MJCF parser
+        weighs otherwise: a mesh geom (Pinocchio gives it 1 kg, whatever its mass or density)
+        or a geom with contype = conaffinity = 0 and a mass (Pinocchio leaves it out)."""
+        for geom in body.findall("geom"):
+            kind = self.attribute(geom, "type", childclass) or "sphere"
+            masses = self._floats(geom, "mass", childclass)
+            mass = masses[0] if masses else None
+            density = (self._floats(geom, "density", childclass) or [1000.0])[0]
+            massless = mass == 0.0 or (mass is None and density == 0.0)
+            visual = all(
+                (self._floats(geom, key, childclass) or [1.0])[0] == 0.0
+                for key in ("contype", "conaffinity")
+            )
+            if visual and massless:
+                continue
+            if kind == "mesh" or visual:
+                name = body.get("name") or "a body"
+                what = (
+                    "a mesh geom"
+                    if kind == "mesh" and not visual
+                    else "a geom with mass and contype = conaffinity = 0"
+                )
+                raise URDFError(
+                    f"{self.source}: body {name!r} takes its inertia from {what} "
+                    f"({geom.get('name') or geom.get('mesh') or kind!r}), which Pinocchio's MJCF "
+                    "parser weighs otherwise than MuJoCo; expected an <inertial> in the body "
+                    '(or, for a visual geom, contype="0" conaffinity="0" mass="0")',
+                    element=f"body '{name}'",
+                )
+
+    def _joint(
+        self, element: etree._Element, body: etree._Element, k: int, childclass: str | None
+    ) -> _Joint:
+        body_name = body.get("name") or "body"
+        name = element.get("name") or f"{body_name}_joint{k}"
+        kind = (
+            "free"
+            if element.tag == "freejoint"
+            else self.attribute(element, "type", childclass) or "hinge"
+        )
+        where = f"joint '{name}'"
+        if kind not in ("hinge", "slide"):
+            raise URDFError(
+                f"{self.source}: {where} is a {kind} joint: robodyn models fixed-base "
+                "manipulators of hinge and slide joints",
+                element=where,
+            )
+        ref = (self._floats(element, "ref", childclass) or [0.0])[0]
+        if ref != 0.0:
+            raise URDFError(
+                f"{self.source}: {where} has ref={ref:g}: robodyn's q = 0 is the model's pose; "
+                "expected no ref (move the body's pose instead)",
+                element=where,
+            )
+        stiffness = (self._floats(element, "stiffness", childclass) or [0.0])[0]
+        if stiffness != 0.0:
+            warnings.warn(
+                f"{self.source}: {where} has a spring (stiffness={stiffness:g}), which robodyn "
+                "does not model: its torque is left out of the dynamics",
+                RobodynWarning,
+                stacklevel=user_stacklevel(),
+            )
+        values = self._floats(element, "range", childclass)
+        if not self._limited(element, "limited", values is not None, childclass) or values is None:
+            return _Joint(name, None)
+        if len(values) != 2 or not values[0] < values[1]:
+            raise URDFError(
+                f"{self.source}: {where} has range {values}: expected two numbers, lower < upper",
+                element=where,
+            )
+        scale = math.pi / 180.0 if kind == "hinge" and self.degrees else 1.0
+        return _Joint(name, (values[0] * scale, values[1] * scale))
+
+    def efforts(self) -> dict[str, float]:
+        """Largest |generalized force| per joint from its actuators and actuatorfrcrange
+        (a joint absent: none, or one actuator of it unlimited)."""
+        limits: dict[str, float] = {}
+        unlimited: set[str] = set()
+        for block in self.root.findall("actuator"):
+            for actuator in block:
+                joint = actuator.get("joint")
+                if actuator.tag not in _ACTUATORS or joint is None:
+                    continue
+                gear = abs((self._floats(actuator, "gear") or [1.0])[0])
+                caps = []
+                ctrl = self._floats(actuator, "ctrlrange")
+                if (
+                    actuator.tag in ("general", "motor")
+                    and ctrl
+                    and self._limited(actuator, "ctrllimited", True, None)
+                ):
+                    caps.append(max(abs(c) for c in ctrl))
+                force = self._floats(actuator, "forcerange")
+                if force and self._limited(actuator, "forcelimited", True, None):
+                    caps.append(max(abs(f) for f in force))
+                if caps:
+                    limits[joint] = limits.get(joint, 0.0) + gear * min(caps)
+                else:
+                    unlimited.add(joint)
+        for name in unlimited:
+            limits.pop(name, None)
+        worldbody = self.root.find("worldbody")
+        for body, childclass in _bodies(worldbody, None) if worldbody is not None else ():
+            for element in body.findall("joint"):
+                frc = self._floats(element, "actuatorfrcrange", childclass)
+                if frc and self._limited(element, "actuatorfrclimited", True, childclass):
+                    name = element.get("name") or ""
+                    cap = max(abs(f) for f in frc)
+                    limits[name] = min(limits.get(name, math.inf), cap)
+        return {name: value for name, value in limits.items() if math.isfinite(value)}
+
+    def check_gravity(self, gravity: float) -> None:
+        """Warn when the model's ``<option gravity>`` is not rd.load's (0, 0, -gravity)."""
+        for option in self.root.findall("option"):
+            text = option.get("gravity")
+            if text is None:
+                continue
+            try:
+                given = np.array([float(x) for x in text.split()])
+            except ValueError:
+                given = np.array([])
+            if given.shape != (3,) or not np.allclose(given, [0.0, 0.0, -gravity]):
+                warnings.warn(
+                    f'{self.source}: <option gravity="{text}"> differs from rd.load\'s '
+                    f"gravity (0 0 {-gravity:g}), which robodyn uses (along the world's -z)",
+                    RobodynWarning,
+                    stacklevel=user_stacklevel(),
+                )
+        for tag in ("equality", "tendon"):
+            element = self.root.find(tag)
+            if element is not None and len(element):
+                warnings.warn(
+                    f"{self.source}: the model's <{tag}> elements are not modeled by robodyn: "
+                    "the joints move free of them (lock joints with rd.load(..., locked=) "
+                    "where a constraint holds them)",
+                    RobodynWarning,
+                    stacklevel=user_stacklevel(),
+                )
+
+
+def _bodies(
+    parent: etree._Element, childclass: str | None
+) -> Iterator[tuple[etree._Element, str | None]]:
+    """Bodies below ``parent``, depth first, each with the childclass in force inside it."""
+    for body in parent.findall("body"):
+        inner = body.get("childclass") or childclass
+        yield body, inner
+        yield from _bodies(body, inner)
+
+
+def _last(elements: list[etree._Element], attr: str, default: str) -> str:
+    values = [e.get(attr) for e in elements if e.get(attr) is not None]
+    return str(values[-1]).lower() if values else default
+
+
+def _document(data: bytes, path: Path, depth: int) -> etree._Element:
+    """The MJCF document with its ``<include file=...>`` elements replaced by the included
+    files' contents.
+
+    Raises:
+        URDFError: unreadable XML, an include missing or nested too deep.
+    """
+    try:
+        root = etree.fromstring(data, _PARSER)
+    except etree.XMLSyntaxError as err:
+        raise URDFError(f"{path}: not readable as XML: {err}", element="mujoco") from None
+    if depth == 0 and root.tag != "mujoco":
+        raise URDFError(f"{path}: the root element is <{root.tag}>, not <mujoco>", element="mujoco")
+    for include in list(root.iter("include")):
+        name = include.get("file")
+        if depth >= _MAX_INCLUDES or not name:
+            raise URDFError(
+                f"{path}: an <include> without a file or nested too deep", element="include"
+            )
+        target = path.parent / name
+        if not target.is_file():
+            raise URDFError(
+                f"{path}: <include file={name!r}>: no file at {target}", element="include"
+            )
+        included = _document(target.read_bytes(), target, depth + 1)
+        parent = include.getparent()
+        assert parent is not None  # the root is <mujoco>, never an <include>
+        index = parent.index(include)
+        parent.remove(include)
+        for offset, child in enumerate(included if included.tag == "mujoco" else [included]):
+            parent.insert(index + offset, child)
+    return root
+
+
+@contextmanager
+def _for_pinocchio(path: Path, root: etree._Element) -> Iterator[Path]:
+    """A file of the document Pinocchio can read: ``path`` itself, or, when it includes
+    others (which Pinocchio's parser does not follow), the merged document in a temporary
+    folder, its asset folders made absolute (MuJoCo reads them relative to ``path``)."""
+    if not any(True for _ in etree.fromstring(path.read_bytes(), _PARSER).iter("include")):
+        yield path
+        return
+    merged = copy.deepcopy(root)
+    compilers = merged.findall("compiler") or [etree.SubElement(merged, "compiler")]
+    for compiler in compilers:
+        for attr in ("meshdir", "texturedir", "assetdir"):
+            folder = compiler.get(attr)
+            if folder is not None or attr == "meshdir":
+                compiler.set(attr, str((path.parent / (folder or "")).resolve()))
+    with tempfile.TemporaryDirectory(prefix="robodyn-mjcf-") as folder:
+        target = Path(folder) / path.name
+        target.write_bytes(etree.tostring(merged))
+        yield target
+
+
+def _pin_model(path: Path, source: str) -> pin.Model:
+    """Pinocchio's model of the MJCF file.
+
+    Raises:
+        URDFError: its parser refuses the file (its reason, without C++ source paths).
+    """
+    with captured_stderr():
+        try:
+            return pin.buildModelFromMJCF(str(path))
+        except (RuntimeError, ValueError, IndexError) as err:
+            reason = without_source_paths(str(err)) or "its MJCF parser rejected the model"
+            raise URDFError(
+                f"{source}: Pinocchio cannot build the MJCF model: {reason}", element="mujoco"
+            ) from err
+
+
+def _part_count(joint: pin.JointModel, name: str, source: str) -> int:
+    short = joint.shortname()
+    if short == "JointModelComposite":
+        return len(joint.extract().joints)
+    if joint.nv != 1:
+        raise URDFError(
+            f"{source}: joint {name!r} is a {short.removeprefix('JointModel')} joint: robodyn "
+            "models fixed-base manipulators of hinge and slide joints",
+            element=f"joint '{name}'",
+        )
+    return 1
+
+
+def _visuals(model: pin.Model, path: Path, source: str) -> list[Visual]:
+    """The visual geoms as URDF shapes (a capsule as a cylinder and two spheres, an ellipsoid
+    as the sphere around it; planes left out); none, with a warning, when Pinocchio cannot read
+    them (a mesh file missing, say)."""
+    try:
+        with captured_stderr():
+            geometry = pin.buildGeomFromMJCF(model, str(path), pin.GeometryType.VISUAL)
+    except (RuntimeError, ValueError, IndexError) as err:
+        warnings.warn(
+            f"{source}: the viewer will show no geometry: {without_source_paths(str(err))}",
+            RobodynWarning,
+            stacklevel=user_stacklevel(),
+        )
+        return []
+    visuals = []
+    for obj in geometry.geometryObjects:
+        rgba = tuple(float(c) for c in obj.meshColor)
+        for placement, shape in _shapes(obj):
+            visuals.append(Visual(int(obj.parentJoint), obj.placement * placement, shape, rgba))  # type: ignore[arg-type]
+    return visuals
+
+
+def _shapes(obj: pin.GeometryObject) -> list[tuple[pin.SE3, str]]:
+    shape = obj.geometry
+    kind = type(shape).__name__
+    here = pin.SE3.Identity()
+    if kind == "Box":
+        return [(here, f'<box size="{numbers(2.0 * np.asarray(shape.halfSide))}"/>')]
+    if kind == "Sphere":
+        return [(here, f'<sphere radius="{numbers([shape.radius])}"/>')]
+    if kind == "Ellipsoid":
+        return [(here, f'<sphere radius="{numbers([max(shape.radii)])}"/>')]
+    if kind in ("Cylinder", "Capsule"):
+        body = [
+            (
+                here,
+                f'<cylinder radius="{numbers([shape.radius])}" '
+                f'length="{numbers([2.0 * shape.halfLength])}"/>',
+            )
+        ]
+        if kind == "Capsule":
+            for end in (-1.0, 1.0):
+                cap = pin.SE3(np.eye(3), np.array([0.0, 0.0, end * shape.halfLength]))
+                body.append((cap, f'<sphere radius="{numbers([shape.radius])}"/>'))
+        return body
+    mesh = getattr(obj, "meshPath", "")
+    if mesh and Path(mesh).is_file():
+        scale = numbers(np.asarray(obj.meshScale, dtype=float))
+        return [(here, f'<mesh filename={quoteattr(str(Path(mesh).resolve()))} scale="{scale}"/>')]
+    return []  # planes, height fields
+
+
+class _Head:
+    """A file-like view of the start of a document, for lxml's iterparse."""
+
+    def __init__(self, data: bytes) -> None:
+        self._data = data
+
+    def read(self, size: int = -1) -> bytes:
+        data, self._data = (self._data, b"") if size < 0 else (self._data[:size], self._data[size:])
+        return data

@@ -1,0 +1,344 @@
+"""MuJoCo models (MJCF) through rd.load: the dynamics against MuJoCo itself on the same file
+(M, G, inverse dynamics, a free run), the limits and joint dynamics against MuJoCo's compiled
+model, the viewer's geoms, the tool frame and what is refused or warned."""
+
+from __future__ import annotations
+
+import re
+import struct
+import warnings
+
+import numpy as np
+import pytest
+
+import robodyn as rd
+from robodyn.urdf import example_robot_path
+
+mujoco = pytest.importorskip("mujoco")
+
+#: An arm with what MJCF files carry: degrees, default classes and a childclass, a joint
+#: offset in its body, a rotated body, a body with two joints (Pinocchio's composite joint), an
+#: unlimited hinge, a slide (whose range is in metres even in degree mode), inertia from geoms
+#: and given, armature, damping and friction loss, actuators with gear and ranges, a site.
+ARM = """<mujoco model="arm4">
+  <compiler angle="degree"/>
+  <default>
+    <joint damping="0.3" armature="0.01"/>
+    <default class="wrist">
+      <joint damping="0.05" armature="0.002" frictionloss="0.1"/>
+    </default>
+  </default>
+  <asset><mesh name="tet" file="tet.stl"/></asset>
+  <worldbody>
+    <geom type="plane" size="1 1 0.1"/>
+    <body name="base" pos="0 0 0.1">
+      <geom type="cylinder" size="0.05 0.05" rgba="0.2 0.2 0.8 1"/>
+      <body name="link1" pos="0 0 0.1" quat="0.9 0.1 0.2 0.3">
+        <joint name="j1" axis="0 0 1" range="-170 170" frictionloss="0.2"/>
+        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.04"/>
+        <body name="link2" pos="0.3 0 0" euler="10 20 30">
+          <joint name="j2" axis="0 1 0.2" pos="0.01 0 0" damping="0.7" armature="0.05"/>
+          <inertial pos="0.1 0.01 0" mass="1.3" diaginertia="0.01 0.02 0.015"
+                    quat="0.8 0.1 0.1 0.1"/>
+          <geom type="box" size="0.1 0.03 0.03" pos="0.1 0 0"/>
+          <body name="link3" pos="0.25 0 0">
+            <joint name="j3" type="slide" axis="1 0 0" range="-0.1 0.2"/>
+            <geom type="sphere" size="0.04" mass="0.5"/>
+            <body name="hand" pos="0.05 0 0" childclass="wrist">
+              <joint name="j4" axis="1 0 0"/>
+              <joint name="j5" axis="0 1 0" pos="0 0 0.02" range="-90 90"/>
+              <geom type="mesh" mesh="tet" mass="0" contype="0" conaffinity="0"/>
+              <geom type="ellipsoid" size="0.03 0.02 0.01" pos="0.04 0 0" mass="0.1"/>
+              <site name="tip" pos="0.08 0 0"/>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor joint="j1" gear="50" ctrlrange="-2 2"/>
+    <motor joint="j2" gear="10" forcerange="-7 7"/>
+    <motor joint="j3" gear="3" ctrlrange="-1 1" forcerange="-0.5 0.5"/>
+    <position joint="j5" kp="10" forcerange="-4 4" gear="2"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def tetrahedron_stl() -> bytes:
+    """A 5 cm tetrahedron as binary STL (what MuJoCo reads)."""
+    a, b, c, d = (0, 0, 0), (0.05, 0, 0), (0, 0.05, 0), (0, 0, 0.05)
+    faces = [(a, c, b), (a, b, d), (a, d, c), (b, c, d)]
+    out = bytearray(b"robodyn test tetrahedron".ljust(80, b" ")) + struct.pack("<I", len(faces))
+    for face in faces:
+        out += (
+            struct.pack("<3f", 0, 0, 0) + b"".join(struct.pack("<3f", *v) for v in face) + b"\0\0"
+        )
+    return bytes(out)
+
+
+@pytest.fixture
+def arm_file(tmp_path):
+    (tmp_path / "tet.stl").write_bytes(tetrahedron_stl())
+    path = tmp_path / "arm.xml"
+    path.write_text(ARM)
+    return path
+
+
+@pytest.fixture
+def ur5_file(tmp_path):
+    """ur5 as MuJoCo writes it from example-robot-data's URDF (geometry dropped)."""
+    text = example_robot_path("ur5").read_text()
+    text = re.sub(r"<visual>.*?</visual>|<collision>.*?</collision>", "", text, flags=re.S)
+    path = tmp_path / "ur5.xml"
+    mujoco.mj_saveLastXML(str(path), mujoco.MjModel.from_xml_string(text))
+    return path
+
+
+def mujoco_model(path, constraints=False):
+    model = mujoco.MjModel.from_xml_path(str(path))
+    if not constraints:  # limits and friction loss are constraints in MuJoCo
+        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    return model
+
+
+def states(arm, count, seed):
+    rng = np.random.default_rng(seed)
+    lower, upper = arm.position_limits
+    for _ in range(count):
+        q = rng.uniform(-1.0, 1.0, arm.n)
+        bounded = lower < upper
+        q = np.where(bounded, np.clip(q, lower + 1e-3, upper - 1e-3), q)
+        yield q, rng.normal(size=arm.n), rng.normal(size=arm.n)
+
+
+@pytest.mark.parametrize("which", ["arm", "ur5"])
+def test_mass_matrix_gravity_and_inverse_dynamics_equal_mujocos(which, arm_file, ur5_file):
+    path = arm_file if which == "arm" else ur5_file
+    arm = rd.load(path)
+    model = mujoco_model(path)
+    data = mujoco.MjData(model)
+    assert arm.n == model.nv
+    worst = 0.0
+    for q, qd, qdd in states(arm, 20, seed=3):
+        data.qpos[:], data.qvel[:] = q, 0.0
+        mujoco.mj_forward(model, data)
+        M = np.zeros((arm.n, arm.n))
+        mujoco.mj_fullM(model, data, M)
+        G = data.qfrc_bias.copy()
+        data.qvel[:], data.qacc[:] = qd, qdd
+        mujoco.mj_inverse(model, data)
+        # MuJoCo's inverse: M qdd + C qd + G + damping qd (friction loss is a constraint, off)
+        coulomb = arm.description.friction * np.sign(qd)
+        tau = arm.inverse_dynamics(q, qd, qdd) - coulomb
+        scale = max(1.0, np.abs(M).max())
+        worst = max(worst, np.abs(arm.M(q) - M).max() / scale)
+        np.testing.assert_allclose(arm.M(q), M, rtol=0, atol=1e-10 * scale)
+        np.testing.assert_allclose(arm.G(q), G, rtol=0, atol=1e-10 * max(1.0, np.abs(G).max()))
+        np.testing.assert_allclose(
+            tau, data.qfrc_inverse, rtol=0, atol=1e-10 * max(1.0, np.abs(tau).max())
+        )
+    assert worst < 1e-12
+
+
+def test_a_free_run_equals_mujocos_rk4(arm_file):
+    """Forward dynamics through time: robodyn's RK4 and MuJoCo's, 1 ms, damping acting (the
+    friction loss set to zero: MuJoCo solves it as a soft constraint)."""
+    path = arm_file
+    text = re.sub(r"<actuator>.*</actuator>", "", ARM, flags=re.S)  # a servo would pull j5
+    path.write_text(text.replace('frictionloss="0.2"', "").replace(' frictionloss="0.1"', ""))
+    arm = rd.load(path)
+    model = mujoco_model(path)
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    model.opt.timestep = 1e-3
+    data = mujoco.MjData(model)
+    q0 = np.array([0.3, -0.5, 0.05, 0.4, 0.2])
+    qd0 = np.array([0.5, 0.0, -0.2, 1.0, 0.0])
+    data.qpos[:], data.qvel[:] = q0, qd0
+    qs = []
+    for _ in range(400):
+        mujoco.mj_step(model, data)
+        qs.append(data.qpos.copy())
+    traj = rd.simulate(arm, q0, qd0, 0.4, dt=1e-3)
+    np.testing.assert_allclose(traj.q[1:], np.array(qs), rtol=0, atol=1e-10)
+    assert np.abs(traj.q[-1] - q0).max() > 1e-2  # it moved
+
+
+def test_limits_and_joint_dynamics_are_mujocos(arm_file):
+    arm = rd.load(arm_file)
+    model = mujoco_model(arm_file)
+    assert arm.joint_names == [model.joint(j).name for j in range(model.njnt)]
+    limits = rd.Limits.from_arm(arm)
+    for j in range(model.njnt):
+        if model.jnt_limited[j]:
+            assert (limits.lower[j], limits.upper[j]) == pytest.approx(
+                tuple(model.jnt_range[j]), abs=1e-15
+            )
+        else:
+            assert (limits.lower[j], limits.upper[j]) == (-np.inf, np.inf)
+    np.testing.assert_allclose(arm.armature, model.dof_armature, atol=0)
+    np.testing.assert_allclose(arm.description.damping, model.dof_damping, atol=0)
+    np.testing.assert_allclose(arm.description.friction, model.dof_frictionloss, atol=0)
+    # the torque each joint's actuators reach: gear * min(|ctrl| range, |force| range); none for j4
+    expected = [50 * 2, 10 * 7, 3 * min(1, 0.5), np.inf, 2 * 4]
+    np.testing.assert_allclose(limits.effort, expected)
+    assert arm.joint_types == ["revolute", "continuous", "prismatic", "continuous", "revolute"]
+
+
+def test_autolimits_off_and_limited_false_follow_mujoco(tmp_path):
+    text = """<mujoco><compiler angle="radian" autolimits="false"/>
+      <worldbody><body name="a"><joint name="ja" range="-1 1" limited="false"/>
+        <geom type="sphere" size="0.1" pos="0.2 0 0"/>
+        <body name="b" pos="0.3 0 0"><joint name="jb" axis="0 1 0" range="-0.5 0.7" limited="true"/>
+          <geom type="sphere" size="0.1" pos="0.2 0 0"/></body></body></worldbody></mujoco>"""
+    path = tmp_path / "m.xml"
+    path.write_text(text)
+    arm = rd.load(path)
+    model = mujoco_model(path)
+    assert list(model.jnt_limited) == [0, 1]
+    limits = rd.Limits.from_arm(arm)
+    assert limits.lower[0] == -np.inf and limits.upper[0] == np.inf
+    assert (limits.lower[1], limits.upper[1]) == (-0.5, 0.7)
+
+
+def test_the_tool_is_the_files_last_frame_and_frames_match_pinocchios(arm_file):
+    import pinocchio as pin
+
+    arm = rd.load(arm_file)
+    assert arm.tool == "tip"
+    reference = pin.buildModelFromMJCF(str(arm_file))
+    data = reference.createData()
+    for q, _, _ in states(arm, 5, seed=1):
+        pin.framesForwardKinematics(reference, data, q)
+        for name in ("link1", "link2", "link3", "hand", "tip"):
+            pose = data.oMf[reference.getFrameId(name)].homogeneous
+            np.testing.assert_allclose(arm.frame_pose(q, frame=name), pose, atol=1e-14)
+        np.testing.assert_allclose(
+            arm.frame_pose(q), data.oMf[reference.getFrameId("tip")].homogeneous, atol=1e-14
+        )
+    # variants keep the tool: a payload at the tool sits at the site
+    heavy = arm.with_payload(2.0)
+    assert heavy.tool == "tip" and arm.locked({"j3": 0.1}).tool == "tip"
+    q = np.array([0.1, 0.2, 0.05, 0.3, 0.1])
+    J = arm.jacobian(q, frame="tip")[:3]
+    np.testing.assert_allclose(heavy.M(q) - arm.M(q), 2.0 * J.T @ J, atol=1e-12)
+
+
+def test_variants_locked_joints_and_the_description_round_trip(arm_file):
+    arm = rd.load(arm_file)
+    again = rd.Manipulator.from_description(arm.description)
+    q = np.array([0.1, 0.2, 0.05, 0.3, 0.1])
+    np.testing.assert_array_equal(again.M(q), arm.M(q))
+    hand = rd.load(arm_file, locked={"j4": 0.3, "j5": 0.1})
+    full = arm.M(np.array([0.1, 0.2, 0.05, 0.3, 0.1]))
+    np.testing.assert_allclose(hand.M(q[:3]), full[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(hand.G(q[:3]), arm.G(q)[:3], atol=1e-12)
+    # an unlimited slide may be locked anywhere
+    slide = ARM.replace('range="-0.1 0.2"', "")
+    arm_file.write_text(slide)
+    assert rd.load(arm_file, locked={"j3": 3.0}).n == 4
+
+
+def test_the_viewer_shows_the_geoms(arm_file, tmp_path):
+    pytest.importorskip("meshcat")
+    arm = rd.load(arm_file)
+    visuals = arm.urdf.count("<visual>")
+    # cylinder; capsule (cylinder + 2 spheres); box; sphere; mesh; ellipsoid: the plane left out
+    assert visuals == 1 + 3 + 1 + 1 + 1 + 1
+    assert "tet.stl" in arm.urdf
+    viewer = rd.Viewer(arm)
+    page = tmp_path / "arm.html"
+    viewer.save_html(page)
+    assert page.stat().st_size > 1000
+    assert len(viewer.visual_model.geometryObjects) == visuals
+
+
+def test_a_missing_mesh_warns_and_loads_the_dynamics(arm_file):
+    (arm_file.parent / "tet.stl").unlink()
+    with pytest.warns(rd.RobodynWarning, match="no geometry"):
+        arm = rd.load(arm_file)
+    assert arm.n == 5
+
+
+def test_a_urdf_named_xml_still_loads_as_urdf(tmp_path):
+    path = tmp_path / "elbow.xml"
+    path.write_text(rd.load("elbow").urdf)
+    arm = rd.load(path)
+    np.testing.assert_array_equal(arm.M([0.1, 0.2]), rd.load("elbow").M([0.1, 0.2]))
+
+
+BODY = '<body name="a"><geom type="sphere" size="0.1" pos="0.2 0 0"/>{}</body>'
+
+
+@pytest.mark.parametrize(
+    ("inside", "match"),
+    [
+        ("<freejoint/>", "free joint"),
+        ('<joint type="ball"/>', "ball joint"),
+        ('<joint name="j" ref="10"/>', "ref=10"),
+        ('<joint name="j" range="1 -1"/>', "lower < upper"),
+        ('<joint name="j" range="a b"/>', "not a list of numbers"),
+        ('<joint name="j"/><geom type="mesh" mesh="tet"/>', "inertia from a mesh geom"),
+        ('<joint name="j"/><geom type="mesh" mesh="tet" mass="0"/>', "inertia from a mesh geom"),
+        (
+            '<joint name="j"/><geom size="0.1" contype="0" conaffinity="0"/>',
+            "contype = conaffinity",
+        ),
+    ],
+)
+def test_what_robodyn_cannot_take_is_refused_clearly(tmp_path, inside, match):
+    path = tmp_path / "m.xml"
+    (tmp_path / "tet.stl").write_bytes(tetrahedron_stl())
+    asset = '<asset><mesh name="tet" file="tet.stl"/></asset>'
+    path.write_text(f"<mujoco>{asset}<worldbody>{BODY.format(inside)}</worldbody></mujoco>")
+    with pytest.raises(rd.URDFError, match=match) as info:
+        rd.load(path)
+    assert ".cpp" not in str(info.value) and ".hpp" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("<mujoco><worldbody>", "not readable as XML"),
+        ('<mujoco><include file="nowhere.xml"/><worldbody/></mujoco>', "no file at"),
+        ("<mujoco><worldbody/></mujoco>", "Pinocchio cannot build|no joint|at least"),
+    ],
+)
+def test_a_broken_file_is_refused_clearly(tmp_path, text, match):
+    path = tmp_path / "m.xml"
+    path.write_text(text)
+    with pytest.raises(rd.RobodynError, match=match) as info:
+        rd.load(path)
+    assert ".cpp" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("extra", "body", "match"),
+    [
+        ('<option gravity="0 0 -3"/>', '<joint name="j"/>', "gravity"),
+        ("", '<joint name="j" stiffness="5"/>', "spring"),
+        (
+            '<equality><joint joint1="j" joint2="k"/></equality>',
+            '<joint name="j"/><joint name="k" axis="0 1 0"/>',
+            "equality",
+        ),
+    ],
+)
+def test_what_robodyn_does_not_model_is_warned(tmp_path, extra, body, match):
+    path = tmp_path / "m.xml"
+    path.write_text(f"<mujoco>{extra}<worldbody>{BODY.format(body)}</worldbody></mujoco>")
+    with pytest.warns(rd.RobodynWarning, match=match) as record:
+        rd.load(path)
+    assert record[0].filename == __file__  # the warning points at the user's line
+
+
+def test_includes_are_followed(tmp_path):
+    body = BODY.format('<joint name="j"/>')
+    (tmp_path / "body.xml").write_text(f"<mujoco><worldbody>{body}</worldbody></mujoco>")
+    path = tmp_path / "m.xml"
+    path.write_text('<mujoco><compiler angle="radian"/><include file="body.xml"/></mujoco>')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        arm = rd.load(path)
+    assert arm.joint_names == ["j"]
