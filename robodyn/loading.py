@@ -41,7 +41,7 @@ def load(
     gravity: float = 9.81,
     validate_inertia: bool = True,
     locked: Mapping[str, float] | None = None,
-    package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+    package_dirs: Sequence[str | os.PathLike[str]] | str | os.PathLike[str] | None = None,
 ) -> Manipulator:
     """Load a robot as a fixed-base manipulator.
 
@@ -52,7 +52,7 @@ def load(
         validate_inertia: reject moving links whose inertia is not physical (some published
             URDFs have them); masses are always checked.
         package_dirs: folders searched first for ``package://NAME/...`` meshes (a package's
-            own folder or the folder holding it); then ``ROS_PACKAGE_PATH``,
+            own folder or the folder holding it; one folder may be given alone); then ``ROS_PACKAGE_PATH``,
             ``AMENT_PREFIX_PATH``'s share folders, the URDF's ancestors and the installed
             example-robot-data (:mod:`robodyn.packages`). Meshes are looked up when something
             reads them (the viewer), not here.
@@ -124,7 +124,7 @@ def _load_file(
     name: str | None,
     gravity: float,
     validate_inertia: bool,
-    package_dirs: Sequence[str | os.PathLike[str]],
+    package_dirs: Sequence[str | os.PathLike[str]] | str | os.PathLike[str],
 ) -> Manipulator:
     if path.is_dir():
         raise URDFError(f"{str(path)!r} is a folder; expected a URDF file")

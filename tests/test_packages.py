@@ -150,9 +150,16 @@ def test_a_package_without_the_mesh_names_the_file(tmp_path):
         visual_urdf(rd.load(urdf))
 
 
-def test_package_dirs_must_be_a_list_of_folders(tmp_path):
+def test_one_folder_given_alone_is_a_list_of_one(tmp_path):
+    package = tmp_path / "ws" / "src" / PACKAGE
+    packaged(package)
+    outside = copied_urdf(tmp_path / "elsewhere" / "panda.urdf")
+    for given in (str(package.parent), package.parent):
+        arm = rd.load(outside, package_dirs=given)  # type: ignore[arg-type]
+        assert arm.package_dirs == [package.parent]
+        assert_meshes_in(arm, package)
     with pytest.raises(rd.InputError, match="package_dirs"):
-        rd.load("elbow", package_dirs=str(tmp_path))  # type: ignore[arg-type]
+        rd.load("elbow", package_dirs=5)  # type: ignore[arg-type]
 
 
 def test_the_viewer_reads_a_mesh_from_a_users_package(tmp_path):

@@ -108,7 +108,7 @@ def test_the_default_holding_of_a_users_actuator_refuses_nan():
         Lag().holding(NAN)
 
 
-@pytest.mark.parametrize("package_dirs", [None, "models", 5, [None], [""]])
+@pytest.mark.parametrize("package_dirs", [None, "", b"models", 5, [None], [""]])
 def test_a_manipulator_refuses_package_dirs_that_are_no_list_of_folders(package_dirs):
     with pytest.raises(rd.InputError, match="package_dirs"):
         rd.Manipulator(ELBOW.urdf, package_dirs=package_dirs)

@@ -60,7 +60,7 @@ class Manipulator(Dynamics, Forms, Frames):
         gravity: float = 9.81,
         source: str = "URDF text",
         validate_inertia: bool = True,
-        package_dirs: Sequence[str | os.PathLike[str]] = (),
+        package_dirs: Sequence[str | os.PathLike[str]] | str | os.PathLike[str] = (),
     ) -> None:
         if name is not None and not isinstance(name, str):
             got = type(name).__name__

@@ -136,12 +136,15 @@ def _geometry_only(complaint: str) -> bool:
 
 
 def package_dirs(value: Any) -> tuple[os.PathLike[str], ...]:
-    """The folders ``package://`` URIs resolve against: a sequence of paths (not one str).
+    """The folders ``package://`` URIs resolve against: a sequence of paths, or one path (a
+    str or pathlib.Path: one folder, as Pinocchio takes it).
 
     Raises:
         InputError: anything else.
     """
-    if isinstance(value, (str, bytes, os.PathLike)) or not isinstance(value, (list, tuple)):
+    if isinstance(value, (str, os.PathLike)):
+        value = (value,)
+    if not isinstance(value, (list, tuple)):
         raise refused(
             "package_dirs",
             "a list or tuple of str or pathlib.Path",
