@@ -1,4 +1,5 @@
-"""rd.sweep on a Dask LocalCluster: equal to the serial loop, errors recorded, a given client."""
+"""rd.sweep on a Dask LocalCluster: equal to the serial loop, errors recorded, a given client;
+a function carrying rows (the robustness study) here; rd.sweep as the module robodyn.sweep."""
 
 from __future__ import annotations
 
@@ -15,6 +16,9 @@ def _square(x: float, y: float) -> dict[str, float]:
     if x < 0:
         raise ValueError("x must be >= 0")
     return {"sum": x + y, "root": math.sqrt(x) * y}
+
+
+CLUSTER = distributed.LocalCluster
 
 
 @pytest.fixture(scope="module")
@@ -49,20 +53,54 @@ def test_a_failing_point_records_its_error_and_the_others_complete(client):
     assert table.loc[2, "root"] == 2.0
 
 
+def _one_run(**point: float) -> dict[str, float]:
+    """robustness as a plain function (no rows): rd.sweep runs it on Dask."""
+    return robustness(**point)
+
+
+#: Two points of the robustness study (the nominal arm and 1 kg on it).
+STUDY = {
+    "robot": ["elbow"],
+    "controller": ["computed-torque"],
+    "Kp": [100.0],
+    "Kv": [20.0],
+    "payload": [0.0, 1.0],
+    "duration": [0.5],
+}
+
+
 @pytest.mark.slow
-def test_a_sweep_starts_its_own_local_cluster_and_runs_simulations():
-    grid = {
-        "robot": ["elbow"],
-        "controller": ["computed-torque"],
-        "Kp": [100.0],
-        "Kv": [20.0],
-        "payload": [0.0, 1.0],
-        "duration": [0.5],
-    }
-    table = rd.sweep(robustness, grid, progress=False)
+def test_a_sweep_of_a_plain_function_starts_its_own_local_cluster_and_runs_simulations(
+    monkeypatch,
+):
+    started = []
+    monkeypatch.setattr(
+        distributed, "LocalCluster", lambda *a, **k: started.append(1) or CLUSTER(*a, **k)
+    )
+    table = rd.sweep(_one_run, STUDY, progress=False)
+    assert started == [1]
     assert table.loc[0, "rms_error"] < 1e-9 < table.loc[1, "rms_error"]  # nominal tracks exactly
     direct = robustness("elbow", "computed-torque", 100.0, 20.0, 1.0, 0.5)
     assert table.loc[1, "rms_error"] == pytest.approx(direct["rms_error"], rel=1e-12)
+
+
+def test_a_sweep_of_the_robustness_study_runs_here_without_a_cluster(monkeypatch):
+    monkeypatch.setattr(distributed, "LocalCluster", None)  # starting one would fail loudly
+    table = rd.sweep(robustness, STUDY, progress=False)  # robustness carries rows: a batch
+    for k, payload in enumerate(STUDY["payload"]):
+        direct = robustness("elbow", "computed-torque", 100.0, 20.0, payload, 0.5)
+        assert table.loc[k, "rms_error"] == pytest.approx(direct["rms_error"], rel=1e-10)
+
+
+def test_import_robodyn_sweep_as_a_name_gives_the_module_and_rd_sweep_still_sweeps():
+    import robodyn.sweep as s
+    from robodyn.sweep import sweep
+
+    assert s.robustness is robustness and s.points is points  # docs/scale.md's names
+    assert callable(rd.sweep) and rd.sweep is s and sweep is not s
+    point = {name: values[0] for name, values in STUDY.items()} | {"payload": 0.5}
+    table = rd.sweep(robustness, [point], progress=False)
+    assert table.loc[0, "payload"] == 0.5 and table.loc[0, "rms_error"] > 0
 
 
 def test_chunks_run_points_in_order_and_keep_errors():
@@ -86,7 +124,6 @@ def test_a_bad_client_is_refused():
         rd.sweep("f", {"x": [1.0]})
 
 
-@pytest.mark.slow
 def test_the_cli_sweeps_and_plots(tmp_path, capsys):
     from robodyn.cli import main
 

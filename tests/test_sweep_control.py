@@ -13,7 +13,7 @@ import robodyn as rd
 from robodyn.cli import main
 from robodyn.sweep import CONTROLLERS, robustness
 
-SWEEP = importlib.import_module("robodyn.sweep")  # the module (rd.sweep is its function)
+SWEEP = importlib.import_module("robodyn.sweep")  # the module (rd.sweep too: it is callable)
 #: Short runs: the quintic's peak acceleration (and so the unknown payload's torque) is high.
 DURATION = 0.5
 
