@@ -1,6 +1,7 @@
 """Your own robot, end to end (docs/your_robot.md): panda's URDF copied out of its package, its
-meshes in a package of your own, the viewer; the <mimic> fingers locked; the URDF's limits; PID
-gains chosen per joint (one flat gain warns and chatters); a batch of payloads; figures.
+meshes in a package of your own, the viewer; a MuJoCo model's joint dynamics; the <mimic>
+fingers locked; the URDF's limits; PID gains chosen per joint (one flat gain warns and
+chatters); a batch of payloads; figures.
 
     python examples/your_robot.py [FOLDER]
 
@@ -38,6 +39,37 @@ try:
     rd.Viewer(lost, live=False)
 except rd.RobodynError as err:  # robodyn.errors.PackageNotFoundError
     print(f"without package_dirs: package {err.package!r} in none of {len(err.folders)} folders")
+
+# 2. a MuJoCo model: its joint ranges, armature, damping, friction loss and motor limits
+(work / "two_link.xml").write_text("""\
+<mujoco model="two_link">
+  <compiler angle="radian" autolimits="true"/>
+  <default>
+    <joint type="hinge" axis="0 1 0" armature="0.01" damping="0.5" frictionloss="0.2"/>
+  </default>
+  <worldbody>
+    <body name="upper" pos="0 0 0.5">
+      <joint name="shoulder" range="-2 2"/>
+      <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.04" mass="2"/>
+      <body name="fore" pos="0.4 0 0">
+        <joint name="elbow" range="-2.5 2.5"/>
+        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor joint="shoulder" ctrlrange="-1 1" gear="30"/>
+    <motor joint="elbow" ctrlrange="-1 1" gear="15"/>
+  </actuator>
+</mujoco>
+""")
+mjcf = rd.load(work / "two_link.xml")
+bare = mjcf.with_joint_dynamics(armature=[0.0, 0.0])
+print(
+    f"MJCF {mjcf.name}: armature on M's diagonal "
+    f"{np.diag(mjcf.M([0.3, -0.7]) - bare.M([0.3, -0.7]))}, "
+    f"F(qd = [1, -1]) = {mjcf.F([1.0, -1.0])}, effort {rd.Limits.from_arm(mjcf).effort}"
+)
 
 # 3. the locked arm is the full arm's block with the fingers at 0.02 m
 q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])  # rad

@@ -56,6 +56,13 @@ def test_a_block_warns_what_the_page_shows(k, monkeypatch, tmp_path):
 def shows_the_journey(out: str, folder: Path) -> None:
     """What examples/your_robot.py must show (for tests/test_examples.py's EXPECTATIONS)."""
     assert "package 'my_panda' in none of" in out
+    # the MJCF file's armature 0.01 on M's diagonal; F = damping qd + frictionloss sign(qd)
+    armature = re.search(r"armature on M's diagonal \[(\S+) (\S+)\]", out)
+    assert armature, out
+    assert all(abs(float(a) - 0.01) < 1e-12 for a in armature.groups())
+    friction = re.search(r"F\(qd = \[1, -1\]\) = \[\s*(\S+)\s+(\S+)\]", out)
+    assert friction, out
+    assert [float(f) for f in friction.groups()] == [0.5 + 0.2, -(0.5 + 0.2)]
     assert re.search(r"locked: 9 -> 7 joints", out)
     assert _number(r"\|M - full block\| = (\S+)", out) < 1e-12
     # one Kv for every joint: the wrist's sampled loop is unstable and, under the URDF's
