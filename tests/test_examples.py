@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from test_your_robot_docs import shows_the_journey
 
 EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.py"))
 # elbow_screenshot.py needs Chromium and rewrites docs/; the browser tests cover its path
@@ -79,6 +80,7 @@ EXPECTATIONS = {
     "panda_identification": _identifies,
     "elbow_pid": _integrates,
     "ur5_realistic": _realistic,
+    "your_robot": shows_the_journey,
 }
 
 

@@ -72,7 +72,9 @@ def test_panda_under_a_strong_pd_passes_its_urdf_velocity_limit_and_says_so():
     goal = q0.copy()
     goal[:4] = [1.5, 0.5, -1.0, -2.5]
     inertia = np.diag(arm.M(q0))
-    law = rd.control.PDGravity(arm, 400.0 * inertia, 40.0 * inertia, goal)
+    # 400 / 40 x diag M passes every joint's Kv T / M_jj < 2 but not the coupled loop (a mode
+    # of M whose inertia is 1/73 of the diagonal's): it diverges holding q0
+    law = rd.control.PDGravity(arm, 200.0 * inertia, 20.0 * inertia, goal)
     with pytest.warns(RobodynWarning, match="velocity limits") as record:
         traj = rd.simulate(
             arm, q0, np.zeros(arm.n), 0.3, controller=law, control_dt=1e-3, limits=limits

@@ -7,17 +7,26 @@ the unit circle iff a/2 < b < 2 (the third condition, b < 2 + a/2, follows): wha
 the loop is unstable once Kv T / m >= 2, and then chatters between +-effort under limits.
 :func:`warn_unstable_gains` applies this per joint with m = M_jj(q0), the arm's own inertia
 (the coupling through M's off-diagonal terms and the arm's own damping are left out).
+
+Where every joint passes, :func:`loop_radius` checks the whole sampled loop: the arm
+linearized at rest at q0 (M(q0) with its coupling, the joints' damping, the slope of G for a
+law that does not cancel it), stepped exactly over a period with the torque held, the law
+seeing the measurement ``delay`` samples late and, by default, the velocity as the encoder's
+difference (y_k - y_(k-1)) / T (rd.Sensor), a PID's integral summed every period. Its spectral
+radius >= 1 warns too, with the largest factor on the gains that makes it stable.
 """
 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import NDArray
 
-from robodyn.control.joint import PD
+from robodyn.control.joint import PD, PDGravity
 from robodyn.control.pid import PID
 from robodyn.errors import RobodynWarning, user_stacklevel
 
@@ -36,15 +45,86 @@ def unstable_gains(Kv: Any, inertia: Array, period: float) -> tuple[Array, Array
     return gain * period / inertia, 2.0 * inertia / period
 
 
+def loop_radius(
+    M: Array,
+    damping: Array,
+    stiffness: Array,
+    gains: tuple[Array, Array, Array],
+    period: float,
+    delay: int = 0,
+    differenced: bool = False,
+) -> float:
+    """The spectral radius of the sampled loop x_(k+1) = Phi x_k + Gamma u_k (exact over the
+    period T, u held) of M qdd + D qd + K q = u, under u_k = -Kp y_k - Kv yd_k + Ki z_k with
+    y_k = q_(k-delay), yd_k its velocity (the true one, or the difference (y_k - y_(k-1)) / T
+    when ``differenced``) and z_(k+1) = z_k - T y_k. M, D, K: (n, n); gains (Kp, Kv, Ki), each
+    (n,). The loop is stable iff the radius is < 1."""
+    n = M.shape[0]
+    Minv = np.linalg.inv(M)
+    A = np.zeros((3 * n, 3 * n))  # d/dt (q, qd) = A (q, qd) + B u, u in the last block
+    A[:n, n : 2 * n] = np.eye(n)
+    A[n : 2 * n, :n] = -Minv @ stiffness
+    A[n : 2 * n, n : 2 * n] = -Minv @ damping
+    A[n : 2 * n, 2 * n :] = Minv
+    step = scipy.linalg.expm(A * period)
+    Phi, Gamma = step[: 2 * n, : 2 * n], step[: 2 * n, 2 * n :]
+    Kp, Kv, Ki = (np.diag(np.asarray(g, dtype=float)) for g in gains)
+    lag = delay + 1  # the states kept: x_k ... x_(k - lag), then z (for an integral gain)
+    integral = n if np.any(Ki) else 0
+    size = 2 * n * (lag + 1) + integral
+    T = np.zeros((size, size))
+
+    def x(i: int) -> slice:  # x_(k-i) in the stacked state
+        return slice(2 * n * i, 2 * n * (i + 1))
+
+    seen, before = 2 * n * delay, 2 * n * (delay + 1)  # where q_(k-delay), q_(k-delay-1) sit
+    law = np.zeros((n, size))  # u_k = law @ state
+    law[:, seen : seen + n] -= Kp
+    if differenced:
+        law[:, seen : seen + n] -= Kv / period
+        law[:, before : before + n] += Kv / period
+    else:
+        law[:, seen + n : seen + 2 * n] -= Kv
+    if integral:
+        law[:, -n:] += Ki
+    T[x(0), x(0)] = Phi
+    T[x(0), :] += Gamma @ law
+    for i in range(1, lag + 1):
+        T[x(i), x(i - 1)] = np.eye(2 * n)
+    if integral:
+        T[-n:, -n:] = np.eye(n)
+        T[-n:, seen : seen + n] -= period * np.eye(n)
+    return float(np.abs(np.linalg.eigvals(T)).max())
+
+
+def largest_stable_scale(radius: Any, low: float = 1e-4, steps: int = 40) -> float | None:
+    """The largest s in (0, 1] with radius(s) < 1 by bisection (radius: the loop's spectral
+    radius with the gains times s); None when even s = ``low`` is unstable."""
+    if radius(low) >= 1.0:
+        return None
+    stable, unstable = low, 1.0
+    for _ in range(steps):
+        middle = np.sqrt(stable * unstable)
+        stable, unstable = (middle, unstable) if radius(middle) < 1.0 else (stable, middle)
+    return float(stable)
+
+
 def warn_unstable_gains(
-    model: Any, controller: Any, Q0: Array, period: float | None, models: Any = None
+    model: Any,
+    controller: Any,
+    Q0: Array,
+    period: float | None,
+    models: Any = None,
+    sensor: Any = None,
 ) -> None:
     """Warn (RobodynWarning) before a sampled run whose PD-type law (rd.control.PD,
     PDGravity, PID) has Kv T / M_jj(q0) > 2 at some joint of a bare arm, naming the joints and
     the largest stable gain 2 M_jj / T, or Kp T >= 2 Kv there (a/2 >= b: the loop oscillates
     whatever the inertia); nothing for continuous control, other laws or a plant (its inputs
     are no torques). Q0: the start rows, shape (B, n); models: one arm per row (a batch of
-    variants), or None for ``model`` in every row."""
+    variants), or None for ``model`` in every row; sensor: the run's rd.Sensor (its delay and
+    velocity) or None. Where every joint passes, the whole sampled loop is checked
+    (:func:`loop_radius`) for the first distinct start rows."""
     if period is None or not isinstance(controller, SAMPLED_PD):
         return
     if getattr(model, "actuators", None) is not None or not hasattr(model, "M"):
@@ -63,6 +143,7 @@ def warn_unstable_gains(
     ratio, largest = unstable_gains(Kv, diagonal, period)
     unstable = ratio > 2.0
     if not unstable.any():
+        _warn_coupled(model, controller, Q0, period, models, sensor)
         return
     names = list(getattr(model, "joint_names", [f"joint {j}" for j in range(model.n)]))
     gain = np.broadcast_to(Kv, ratio.shape)
@@ -112,3 +193,83 @@ def _warn_oscillating(
         RobodynWarning,
         stacklevel=user_stacklevel(),
     )
+
+
+#: Most distinct start rows whose whole sampled loop is checked.
+MAX_LOOP_ROWS = 16
+
+
+def _warn_coupled(
+    model: Any, controller: Any, Q0: Array, period: float, models: Any, sensor: Any
+) -> None:
+    """Warn when the whole sampled loop (:func:`loop_radius`) is unstable at a start row."""
+    if not hasattr(model, "description") or not hasattr(model, "G"):
+        return
+    delay = int(getattr(sensor, "delay", 0)) if sensor is not None else 0
+    differenced = sensor is not None and not getattr(sensor, "true_velocity", False)
+    B, n = Q0.shape
+    Kp, Kv = (
+        np.broadcast_to(np.asarray(g, dtype=float), (B, n)) for g in (controller.Kp, controller.Kv)
+    )
+    Ki = np.broadcast_to(np.asarray(getattr(controller, "Ki", 0.0), dtype=float), (B, n))
+    seen: set[bytes] = set()
+    for b in range(B):
+        arm = models[b] if models is not None else model
+        key = Q0[b].tobytes() + Kp[b].tobytes() + Kv[b].tobytes() + Ki[b].tobytes()
+        if models is None and key in seen:
+            continue
+        seen.add(key)
+        if len(seen) > MAX_LOOP_ROWS:
+            return
+        M = np.asarray(arm.M(Q0[b]), dtype=float)
+        D = np.diag(np.asarray(arm.description.damping, dtype=float))
+        K = np.zeros((n, n)) if isinstance(controller, PDGravity) else _gravity_slope(arm, Q0[b])
+
+        gains = (Kp[b], Kv[b], Ki[b])
+        radius = _scaled(M, D, K, gains, period, delay, differenced)
+
+        rho = radius(1.0)
+        if rho < 1.0:
+            continue
+        scale = largest_stable_scale(radius)
+        where = f" (row {b})" if B > 1 else ""
+        late = f", seeing q {delay} samples late" if delay else ""
+        velocity = ", the velocity from encoder differences" if differenced else ""
+        fix = (
+            f"the gains times {scale:.3g} are stable there"
+            if scale is not None
+            else "no smaller gains make it stable"
+        )
+        warnings.warn(
+            f"{type(controller).__name__} sampled every T = {period:g} s{late}{velocity} is "
+            f"unstable on this arm at q0{where}: every joint passes Kv T / M_jj < 2, but the "
+            f"whole sampled loop (M(q0) with its coupling, the joints' damping) has spectral "
+            f"radius {rho:.4g} >= 1; {fix}. Lower the gains, cut the delay, or sample faster",
+            RobodynWarning,
+            stacklevel=user_stacklevel(),
+        )
+        return
+
+
+def _scaled(
+    M: Array,
+    D: Array,
+    K: Array,
+    gains: tuple[Array, Array, Array],
+    period: float,
+    delay: int,
+    differenced: bool,
+) -> Callable[[float], float]:
+    """s -> the loop's radius with every gain times s."""
+    return lambda s: loop_radius(M, D, K, tuple(s * g for g in gains), period, delay, differenced)  # type: ignore[arg-type]
+
+
+def _gravity_slope(arm: Any, q: Array, step: float = 1e-6) -> Array:
+    """dG/dq at q by central differences, (n, n) [N m/rad]."""
+    n = q.size
+    slope = np.empty((n, n))
+    for j in range(n):
+        dq = np.zeros(n)
+        dq[j] = step
+        slope[:, j] = (np.asarray(arm.G(q + dq)) - np.asarray(arm.G(q - dq))) / (2 * step)
+    return slope
