@@ -52,6 +52,9 @@ class Limited:
         self.side = np.zeros((rows, self.n) if rows is not None else self.n, dtype=np.int8)
         #: whether a joint rests on a stop now (kept by :meth:`sides_changed`)
         self.holding = [False]
+        #: the one batch row whose resting joints are held, or None for all: while
+        #: :class:`Stops` resolves one row's impacts the other rows' states are scratch
+        self.focus: int | None = None
         f = system.derivative
         low, high = -self.effort, self.effort
         clip, holding = self.clips, self.holding
@@ -103,7 +106,10 @@ class Limited:
             qdd, _ = resting(self.inverse_inertia(x[:n]), xd[n : 2 * n], self.side)
             xd[n : 2 * n] = qdd
             return xd
-        for r in np.flatnonzero(self.side.any(axis=1)):
+        rows = np.flatnonzero(self.side.any(axis=1))
+        if self.focus is not None:
+            rows = rows[rows == self.focus]
+        for r in rows:
             Minv = self.inverse_inertia(x[r, :n], int(r))
             qdd, _ = resting(Minv, xd[r, n : 2 * n], self.side[r])
             xd[r, n : 2 * n] = qdd

@@ -162,11 +162,19 @@ class Stops:
             if changed:
                 self._record(round((t + h) / self.dt))
             return after
+        if one:
+            out: Array = self._resolved(t, X0, X1, h, firsts[0], step, rate, one)[0]
+            self._record(round((t + h) / self.dt))
+            return out
         out = np.array(X1)
         for row, first in firsts.items():
-            out[row] = self._resolved(t, X0, X1, h, first, step, rate, one)[row]
+            self.limited.focus = row  # the other rows' states in its sub-steps are scratch
+            try:
+                out[row] = self._resolved(t, X0, X1, h, first, step, rate, one)[row]
+            finally:
+                self.limited.focus = None
         self._record(round((t + h) / self.dt))
-        return out[0] if one else out
+        return out
 
     def _resolved(
         self,
