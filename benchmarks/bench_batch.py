@@ -164,6 +164,38 @@ def variants_table(B: int, seconds: float) -> None:
     print()
 
 
+def variants_stops_table(B: int, seconds: float) -> None:
+    """B distinct payloads of ur5 against B rows of one model, both with joint stops on the
+    shoulder and elbow (a PD drives them into the stops: impacts, then resting), per
+    run-step, interleaved rounds (each row's impacts are solved with its own arm's M^-1)."""
+    arm = rd.load("ur5")
+    arms = [arm.with_payload(m) for m in np.linspace(0.0, 3.0, B)]
+    Q0 = np.random.default_rng(0).uniform(-0.1, 0.1, (B, arm.n))
+    lower = np.array([-np.inf, -0.16, -0.5, -np.inf, -np.inf, -np.inf])
+    upper = np.array([np.inf, 0.3, 0.5, np.inf, np.inf, np.inf])
+    limits = rd.Limits(lower=lower, upper=upper, restitution=0.3)
+    kp = np.array([100.0, 100.0, 50.0, 2.5, 2.5, 2.5])
+    law = rd.control.PD(kp, kp / 5, [0.5, -1.0, 1.2, 0.0, 0.0, 0.0])
+    steps = round(seconds / 1e-3) * B
+    cases = {
+        "one": lambda: rd.simulate_batch(arm, Q0, 0 * Q0, seconds, controller=law, limits=limits),
+        "each": lambda: rd.simulate_batch(arms, Q0, 0 * Q0, seconds, controller=law, limits=limits),
+        "free": lambda: rd.simulate_batch(arms, Q0, 0 * Q0, seconds, controller=law),
+    }
+    times: dict[str, list[float]] = {name: [] for name in cases}
+    for _ in range(3):
+        for name, run in cases.items():
+            times[name].append(best(run, 1) / steps * 1e6)
+    one, each, free = (min(times[k]) for k in ("one", "each", "free"))
+    print(
+        "| B | one model, stops [us per run-step] | B distinct payloads, stops [us per run-step] "
+        "| ratio | B payloads, no limits [us per run-step] |"
+    )
+    print("|---:|---:|---:|---:|---:|")
+    print(f"| {B} | {one:.2f} | {each:.2f} | {each / one:.2f} | {free:.2f} |")
+    print()
+
+
 def sweep_table(points: int) -> None:
     import dask.distributed as distributed
 
@@ -210,6 +242,7 @@ def main() -> None:
     rollout_table([1, 16, 256] if args.quick else [1, 16, 256, 1024], 0.2 if args.quick else 1.0)
     plant_table([1, 16, 256] if args.quick else [1, 16, 256, 1024], 0.2 if args.quick else 1.0)
     variants_table(64, 0.2 if args.quick else 1.0)
+    variants_stops_table(16, 0.2 if args.quick else 1.0)
     sweep_table(32 if args.quick else 256)
 
 
