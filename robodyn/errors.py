@@ -45,6 +45,18 @@ class RobodynWarning(UserWarning):
     """A warning about a model robodyn loads with a simplification (e.g. ``<mimic>`` ignored)."""
 
 
+class MimicWarning(RobodynWarning):
+    """A URDF's joints carry ``<mimic>``, which robodyn ignores (each is a joint of q).
+
+    Attributes:
+        joints: the joints that carry it.
+    """
+
+    def __init__(self, message: str, joints: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.joints = joints
+
+
 class URDFError(RobodynError):
     """The URDF cannot be used: unreadable XML, not a URDF, or an inconsistent model.
 

@@ -23,7 +23,7 @@ def example_robot_path(name: str) -> Path:
 
     subpath = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
     model_dir = loader.model_path or getModelPath(subpath)
-    return Path(model_dir, subpath)
+    return Path(model_dir, subpath).resolve()  # no ../.. of the wheel's layout in messages
 
 
 def _example_robot_loaders() -> dict[str, Any]:

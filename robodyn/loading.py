@@ -1,19 +1,21 @@
-"""Resolve a robot name or a URDF file to a :class:`Manipulator`.
+"""Resolve a robot name, a URDF file or a MuJoCo model (MJCF) to a :class:`Manipulator`.
 
 ``rd.load`` takes a textbook arm's name (read from models/<name>.urdf), a robot of the installed
-example-robot-data by its name there, or a path to a URDF file.
+example-robot-data by its name there, or a path to a URDF file or an MJCF file (an XML file
+whose root is ``<mujoco>``, read by :mod:`robodyn.mjcf`).
 """
 
 from __future__ import annotations
 
 import difflib
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from robodyn.arms import ARM_NAMES
 from robodyn.checks import check_scalar
-from robodyn.errors import UnknownRobotError, URDFError
+from robodyn.errors import MimicWarning, UnknownRobotError, URDFError, user_stacklevel
 from robodyn.manipulator import Manipulator
 from robodyn.mjcf import is_mjcf, read_mjcf
 from robodyn.urdf import example_robot_names, example_robot_path
@@ -46,14 +48,16 @@ def load(
     """Load a robot as a fixed-base manipulator.
 
     Args:
-        robot: a name from :func:`available` (``"elbow"``, ``"ur5"``, ...) or a path to a URDF
-            file (str or pathlib.Path).
+        robot: a name from :func:`available` (``"elbow"``, ``"ur5"``, ...) or a path (str or
+            pathlib.Path) to a URDF file or a MuJoCo MJCF file (``.xml`` with a ``<mujoco>``
+            root: joint ranges, armature, damping, friction loss and actuator effort limits
+            carried over; see :mod:`robodyn.mjcf`).
         gravity: gravitational acceleration g >= 0, [m/s^2], along the world's -z.
         validate_inertia: reject moving links whose inertia is not physical (some published
             URDFs have them); masses are always checked.
         package_dirs: folders searched first for ``package://NAME/...`` meshes (a package's
-            own folder or the folder holding it; one folder may be given alone); then ``ROS_PACKAGE_PATH``,
-            ``AMENT_PREFIX_PATH``'s share folders, the URDF's ancestors and the installed
+            own folder or the folder holding it; one folder may be given alone); then
+            ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``'s share folders, the URDF's ancestors and the installed
             example-robot-data (:mod:`robodyn.packages`). Meshes are looked up when something
             reads them (the viewer), not here.
         locked: joint name -> value [rad] or [m]: those joints fixed there (``arm.locked``).
@@ -61,14 +65,22 @@ def load(
     Raises:
         UnknownRobotError: ``robot`` is neither a known name nor a path.
         FileNotFoundError: the path names no file.
-        URDFError: the file cannot be read as a URDF.
+        URDFError: the file cannot be read as a URDF or MJCF model robodyn takes.
         InertiaError: a link's mass or inertia is not physical.
         InputError: a bad ``locked`` (see :meth:`Manipulator.locked`).
     """
-    if locked is not None:  # the arm as loaded, then locked
-        return load(
-            robot, gravity=gravity, validate_inertia=validate_inertia, package_dirs=package_dirs
-        ).locked(locked)
+    if locked is not None:  # the arm as loaded, then locked (no <mimic> warning for those)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            arm = load(
+                robot, gravity=gravity, validate_inertia=validate_inertia, package_dirs=package_dirs
+            )
+        names = set(locked) if isinstance(locked, Mapping) else set()
+        for warning in caught:
+            message = warning.message
+            if not (isinstance(message, MimicWarning) and set(message.joints) <= names):
+                warnings.warn(message, stacklevel=user_stacklevel())
+        return arm.locked(locked)
     if isinstance(robot, str) and "\x00" in robot:
         raise URDFError(f"rd.load got {robot!r:.80}, which holds a NUL byte: no name or path does")
     dirs = () if package_dirs is None else package_dirs
@@ -89,7 +101,9 @@ def load(
         )
     path = Path(robot)
     if not path.exists():
-        raise FileNotFoundError(f"no URDF file at {str(path)!r} (resolved: {path.resolve()})")
+        raise FileNotFoundError(
+            f"no URDF or MJCF file at {str(path)!r} (resolved: {path.resolve()})"
+        )
     return _load_file(path, None, gravity, validate_inertia, dirs)
 
 
@@ -127,9 +141,9 @@ def _load_file(
     package_dirs: Sequence[str | os.PathLike[str]] | str | os.PathLike[str],
 ) -> Manipulator:
     if path.is_dir():
-        raise URDFError(f"{str(path)!r} is a folder; expected a URDF file")
+        raise URDFError(f"{str(path)!r} is a folder; expected a URDF or MJCF file")
     if not path.is_file():  # a FIFO, socket or device: reading it could block forever
-        raise URDFError(f"{str(path)!r} is not a regular file; expected a URDF file")
+        raise URDFError(f"{str(path)!r} is not a regular file; expected a URDF or MJCF file")
     try:
         data = path.read_bytes()
     except PermissionError as err:

@@ -23,6 +23,9 @@ from robodyn.errors import PackageNotFoundError
 #: searched only by its own name and F/NAME)
 MAX_CHILDREN = 500
 
+#: ancestors of a URDF searched (Pinocchio looks at eight)
+MAX_ANCESTORS = 8
+
 _URI = re.compile(r"package://([^/\s\"'<>]+)/([^\"'<>]*)")
 
 
@@ -31,7 +34,8 @@ def search_folders(
 ) -> list[Path]:
     """The folders searched for packages, in order, without repeats: ``package_dirs``,
     ``ROS_PACKAGE_PATH``, ``<prefix>/share`` of each ``AMENT_PREFIX_PATH`` prefix, the
-    ancestors of the file ``urdf`` (when it is one) and example-robot-data's folder."""
+    nearest ancestors of the file ``urdf`` (when it is one; :data:`MAX_ANCESTORS`, not /)
+    and example-robot-data's folder."""
     folders = [Path(d).expanduser() for d in package_dirs]
     folders += [Path(d).expanduser() for d in _env_list("ROS_PACKAGE_PATH")]
     folders += [Path(d) / "share" for d in _env_list("AMENT_PREFIX_PATH")]
@@ -141,7 +145,9 @@ def _env_list(variable: str) -> list[str]:
 
 
 def _ancestors(urdf: Path) -> list[Path]:
-    return list(urdf.resolve().parents)
+    """The URDF's nearest :data:`MAX_ANCESTORS` folders, the filesystem's root left out (a
+    package lives in a workspace, not at /)."""
+    return [p for p in urdf.resolve().parents if p.parent != p][:MAX_ANCESTORS]
 
 
 def _packages(name: str, folders: Sequence[Path]) -> Iterator[Path]:

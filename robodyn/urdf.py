@@ -20,7 +20,7 @@ from lxml import etree
 from robodyn.cpp_messages import captured_stderr as captured_stderr
 from robodyn.cpp_messages import parser_reason as parser_reason
 from robodyn.cpp_messages import without_source_paths as without_source_paths
-from robodyn.errors import RobodynWarning, URDFError, user_stacklevel
+from robodyn.errors import MimicWarning, URDFError, user_stacklevel
 from robodyn.example_robots import example_robot_names as example_robot_names
 from robodyn.example_robots import example_robot_path as example_robot_path
 from robodyn.urdf_inertia import INERTIA_ATOL as INERTIA_ATOL
@@ -173,14 +173,14 @@ def parse_urdf(
         raise inertia_errors(faults, source)
     mimics = [el.get("name") for el in joint_elements if el.find("mimic") is not None]
     if mimics:
-        warnings.warn(
+        message = (
             f"{source}: joint{'s' if len(mimics) > 1 else ''} {', '.join(map(str, mimics))} "
             f"{'carry' if len(mimics) > 1 else 'carries'} <mimic>, which robodyn ignores: "
             "each is an independent joint of q; fix them with arm.locked({joint: value}) or "
-            "rd.load(..., locked=...) (docs/loading.md, Locking joints)",
-            RobodynWarning,
-            stacklevel=user_stacklevel(),
+            "rd.load(..., locked=...) (docs/loading.md, Locking joints)"
         )
+        mimicking = tuple(str(name) for name in mimics)
+        warnings.warn(MimicWarning(message, mimicking), stacklevel=user_stacklevel())
     radius = _radius_joints(root, joints)
     tool = _tool(root, links)
     xml = etree.tostring(root, encoding="unicode")

@@ -149,7 +149,7 @@ def test_one_arm_per_thread_computes_the_same_as_one_thread():
 
 
 def test_missing_file_raises_file_not_found(tmp_path):
-    with pytest.raises(FileNotFoundError, match="no URDF file at"):
+    with pytest.raises(FileNotFoundError, match="no URDF or MJCF file at"):
         rd.load(tmp_path / "nope.urdf")
 
 

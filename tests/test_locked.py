@@ -203,3 +203,16 @@ def test_the_sweeps_point_function_imports_from_its_module() -> None:
     from robodyn.sweep import robustness
 
     assert callable(robustness) and callable(rd.sweep)
+
+
+def test_locking_the_mimic_joints_at_load_says_nothing_of_mimic():
+    """rd.load(..., locked=) of panda's fingers: the <mimic> warning told to do just that, so
+    it is not given; locking one other joint leaves it."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", rd.MimicWarning)
+        hand = rd.load("panda", locked={"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02})
+    assert hand.n == 7
+    with pytest.warns(rd.MimicWarning, match="panda_finger_joint2") as record:
+        rd.load("panda", locked={"panda_joint1": 0.0})
+    assert record[0].message.joints == ("panda_finger_joint2",)
+    assert record[0].filename == __file__

@@ -18,7 +18,7 @@ import robodyn as rd
 from robodyn.cli import main
 from robodyn.errors import PackageNotFoundError
 from robodyn.example_robots import example_robot_path
-from robodyn.packages import example_robot_data_folder, search_folders
+from robodyn.packages import MAX_ANCESTORS, example_robot_data_folder, search_folders
 from robodyn.viz.browser import find_chromium, screenshot
 from robodyn.viz.viewer import Viewer, visual_urdf
 
@@ -122,7 +122,8 @@ def test_given_folders_come_before_ros_package_path(tmp_path, monkeypatch):
     folders = search_folders([tmp_path / "a"], urdf)
     expected = [tmp_path / "a", tmp_path / "b", tmp_path / "prefix" / "share"]
     assert folders[:3] == expected
-    assert folders[3:-1] == list(urdf.resolve().parents)
+    nearest = [p for p in urdf.resolve().parents if p != Path(p.anchor)][:MAX_ANCESTORS]
+    assert folders[3:-1] == nearest and Path("/") not in folders  # never the whole disk
     assert folders[-1] == example_robot_data_folder()
 
 

@@ -23,7 +23,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from robodyn.control.joint import PD, PDGravity
@@ -59,6 +58,8 @@ def loop_radius(
     y_k = q_(k-delay), yd_k its velocity (the true one, or the difference (y_k - y_(k-1)) / T
     when ``differenced``) and z_(k+1) = z_k - T y_k. M, D, K: (n, n); gains (Kp, Kv, Ki), each
     (n,). The loop is stable iff the radius is < 1."""
+    import scipy.linalg  # off the import of robodyn (tests/test_init.py)
+
     n = M.shape[0]
     Minv = np.linalg.inv(M)
     A = np.zeros((3 * n, 3 * n))  # d/dt (q, qd) = A (q, qd) + B u, u in the last block
