@@ -57,9 +57,9 @@ def load(
             URDFs have them); masses are always checked.
         package_dirs: folders searched first for ``package://NAME/...`` meshes (a package's
             own folder or the folder holding it; one folder may be given alone); then
-            ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``'s share folders, the URDF's ancestors and the installed
-            example-robot-data (:mod:`robodyn.packages`). Meshes are looked up when something
-            reads them (the viewer), not here.
+            ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``'s share folders, the URDF's ancestors
+            and the installed example-robot-data (:mod:`robodyn.packages`). Meshes are looked
+            up when something reads them (the viewer), not here.
         locked: joint name -> value [rad] or [m]: those joints fixed there (``arm.locked``).
 
     Raises:
