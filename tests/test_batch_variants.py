@@ -90,3 +90,18 @@ def test_effort_and_velocity_limits_apply_to_each_variant_row_as_to_its_single_r
         np.testing.assert_allclose(batch.tau[b], one.tau, rtol=0, atol=1e-9)
         np.testing.assert_allclose(batch.tau_command[b], one.tau_command, rtol=0, atol=1e-9)
         assert np.abs(one.tau[:, 0]).max() == pytest.approx(30.0)  # the clip acted
+
+
+def test_a_list_of_arms_takes_one_start_for_all_of_them():
+    """Q0 and QD0 of shape (n,) with a list of B arms: every row starts there (B from the
+    list), each row its own arm's single run; a wrong row count names B."""
+    arms = [rd.arms.elbow().with_payload(m) for m in (0.0, 0.5, 1.5)]
+    q0, qd0 = np.array([0.1, 0.2]), np.array([0.0, 0.3])
+    batch = rd.simulate_batch(arms, q0, qd0, 0.05)
+    for b, arm in enumerate(arms):
+        single = rd.simulate(arm, q0, qd0, 0.05)
+        np.testing.assert_allclose(batch.q[b], single.q, rtol=0, atol=1e-12)
+    with pytest.raises(rd.InputError, match="2 rows for 3 arms"):
+        rd.simulate_batch(arms, np.zeros((2, 2)), qd0, 0.05)
+    one = rd.simulate_batch(arms[0], np.zeros((2, 2)), qd0, 0.05)  # QD0 (n,) for every row
+    assert one.q.shape[0] == 2

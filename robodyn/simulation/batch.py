@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from robodyn.checks import check_arm, refused
@@ -50,7 +51,8 @@ def simulate_batch(
 
     Args:
         arm: an arm, or a plant (``rd.actuated``).
-        Q0, QD0: initial states, shape (B, n), B >= 1.
+        Q0, QD0: initial states, shape (B, n), B >= 1; QD0 of shape (n,) starts every run
+            so, and so does Q0 with a list of arms (B = their number).
         duration, dt: as for :func:`rd.simulate`.
         controller: ``controller(t, q, qd) -> (n,)`` called per row, or with ``takes_rows
             = True`` ``controller(t, Q, QD) -> (B, n)`` on stacked rows (None: no input), or an
@@ -71,7 +73,11 @@ def simulate_batch(
             continuous control).
     """
     model, variants = _models(arm)
+    if variants is not None and np.ndim(Q0) == 1:  # one start for every arm of the list
+        Q0 = np.tile(model.joints.vector(Q0, "Q0"), (len(variants), 1))
     Q = model.joints.rows(Q0, "Q0")
+    if np.ndim(QD0) == 1:  # one start velocity for every run
+        QD0 = np.tile(model.joints.vector(QD0, "QD0"), (len(Q), 1))
     QD = model.joints.rows(QD0, "QD0", len(Q))
     if variants is not None and len(Q) != len(variants):
         raise refused(
