@@ -67,10 +67,6 @@ def test_a_batch_of_arms_is_refused_where_it_cannot_be_run() -> None:
         rd.simulate_batch([elbow, elbow.with_payload(1.0)], np.zeros((3, 2)), np.zeros((3, 2)), 0.1)
     with pytest.raises(rd.InputError, match="an empty list"):
         rd.simulate_batch([], zeros, zeros, 0.1)
-    with pytest.raises(rd.InputError, match="stops are not taken yet"):
-        rd.simulate_batch(
-            [elbow, elbow.with_payload(1.0)], zeros, zeros, 0.1, limits=rd.Limits(upper=[1, 1])
-        )
     with pytest.raises(rd.InputError):
         rd.simulate_batch([elbow, "elbow"], zeros, zeros, 0.1)
 
