@@ -79,7 +79,7 @@ def run(
     names = [f"joint {j}" for j in range(n)]
     names = list(getattr(model, "joint_names", names))
     speeds = limits.velocities(n) if limits is not None else None  # refused here if too long
-    warn_unstable_gains(model, controller, Q0, period, variants)
+    warn_unstable_gains(model, controller, Q0, period, variants, sensor)
     x0 = np.hstack([Q0, QD0, S0])
     x0 = x0 if batch else x0[0]
     if stops is not None:
