@@ -85,7 +85,7 @@ def resting(Minv: Array, a0: Array, side: Array) -> tuple[Array, Array]:
 
 
 def impulse(
-    Minv: Array, qd: Array, joints: Array, away: Array, restitution: Array
+    Minv: Array, qd: Array, joints: NDArray[np.intp], away: Array, restitution: Array
 ) -> tuple[Array, Array]:
     """(qd+, impulses) of one impact: the velocities (n,) after the stops' impulses on the
     contacts ``joints`` (m,) with signs ``away`` (m,: +1 at a lower stop, -1 at an upper) and
