@@ -83,7 +83,7 @@ def test_dynamics_accepts_a_urdf_path_and_gravity(capsys, tmp_path):
         ),
         (["dynamics", "ur6", "--q", "1"], "unknown robot 'ur6': did you mean 'ur5'"),
         (["dynamics", "elbow", "--q", "nan", "0"], "q holds NaN or infinity at joint theta1"),
-        (["dynamics", "no/such.urdf", "--q", "0"], "no URDF file at"),
+        (["dynamics", "no/such.urdf", "--q", "0"], r"no URDF( or MJCF)? file at"),
         (["dynamics", "elbow", "--q", "0", "0", "--gravity", "-1"], "gravity must be"),
     ],
 )

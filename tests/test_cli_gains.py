@@ -16,6 +16,7 @@ from test_sweep_control import _serial_sweep
 
 import robodyn as rd
 from robodyn.cli import main
+from robodyn.trajectory import default_goal
 
 SWEEP = importlib.import_module("robodyn.sweep")  # the module (rd.sweep is its function)
 Q1 = np.array([1.0, -0.75])  # elbow's default goal (default_goal)
@@ -57,7 +58,8 @@ def test_pid_removes_the_error_pd_leaves(capsys, tmp_path):
 
 def test_pid_without_gains_takes_the_demo_gains(capsys, tmp_path):
     out, run = simulate(capsys, tmp_path, "--controller", "pid", "--duration", "0.2")
-    assert "pid regulating to q1 (the demo gains)" in out and len(run) == 201
+    assert "pid regulating to q1 (the demo gains, scaled by diag M(q0))" in out
+    assert len(run) == 201
 
 
 @pytest.mark.parametrize(
@@ -78,12 +80,36 @@ def test_the_demos_own_gains_given_reproduce_the_demo(capsys, tmp_path, controll
     np.testing.assert_array_equal(final_q(given), final_q(demo))
 
 
-def test_pd_gains_equal_to_the_demos_scaling_reproduce_the_demo(capsys, tmp_path):
-    scale = np.diag(rd.load("elbow").M(Q1))  # the demo: 100 and 20 times diag M(q1)
-    _, demo = simulate(capsys, tmp_path, "--controller", "pd", "--duration", "0.3")
-    flags = ["--Kp", *map(repr, (100 * scale).tolist()), "--Kv", *map(repr, (20 * scale).tolist())]
-    _, given = simulate(capsys, tmp_path, "--controller", "pd", "--duration", "0.3", *flags)
+@pytest.mark.parametrize(
+    ("controller", "gains"),
+    [("pd", {"Kp": 100, "Kv": 20}), ("pid", {"Ki": 100}), ("passivity", {"Kd": 20})],
+)
+def test_gains_equal_to_the_demos_scaling_at_q0_reproduce_the_demo(
+    capsys, tmp_path, controller, gains
+):
+    arm = rd.load("elbow")
+    q0, q1 = default_goal(arm)
+    assert not np.allclose(np.diag(arm.M(q0)), np.diag(arm.M(q1)))  # where it starts matters
+    scale = np.diag(arm.M(q0))  # the demo: its gains times each joint's inertia at the start
+    common = ["--controller", controller, "--duration", "0.3"]
+    _, demo = simulate(capsys, tmp_path, *common)
+    flags = [x for k, c in gains.items() for x in (f"--{k}", *map(repr, (c * scale).tolist()))]
+    _, given = simulate(capsys, tmp_path, *common, *flags)
     np.testing.assert_allclose(final_q(given), final_q(demo), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("period", [0.101, 0.12])
+def test_the_demo_gains_meet_the_sampled_check_at_the_inertia_they_are_scaled_by(capsys, period):
+    # Kv = 20 diag M(q0) makes Kv T / M_jj(q0), the check's ratio, 20 T on every joint: each
+    # joint is named with that ratio (scaled at q1, theta1's ratio would be 20 T M_11(q1) /
+    # M_11(q0), below 2 for elbow's default goal)
+    argv = ["simulate", "elbow", "--controller", "pd", "--control-dt", str(period)]
+    code = main([*argv, "--duration", "0.4"])  # before it diverges, as the warning says it will
+    err = capsys.readouterr().err
+    ratios = re.findall(r"(theta\d): Kv T / M_jj\(q0\) = [^;]*= ([\d.]+);", err)
+    assert code == 0 and [name for name, _ in ratios] == ["theta1", "theta2"], err
+    for _, ratio in ratios:
+        assert float(ratio) == pytest.approx(20 * period, rel=1e-3)
 
 
 @pytest.mark.parametrize(
@@ -111,7 +137,8 @@ def test_help_says_how_the_demo_scales_its_gains(capsys):
         main(["simulate", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "Given gains are used as they are (no scaling)" in text
-    assert "Kp = 100 diag M(q1)" in text and "pid" in text
+    assert "Kp = 100 diag M(q0)" in text and "pid" in text
+    assert "M(q1)" not in text  # the check and the run start at q0; so do the demo's gains
 
 
 # --- sweep --q0 --q1 --------------------------------------------------------------------------

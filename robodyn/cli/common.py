@@ -5,13 +5,17 @@ command needs (before its work), printing arrays, writing pages."""
 from __future__ import annotations
 
 import argparse
+import math
+import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robodyn.checks import check_path, check_writable
+from robodyn.checks import check_path, check_writable, refused
+from robodyn.errors import RobodynError
 from robodyn.optional import require
 
 if TYPE_CHECKING:
@@ -40,14 +44,16 @@ def register(commands: Any, module: ModuleType) -> None:
     parser.set_defaults(run=module.run)
 
 
+#: What ARM is, for the help of every command that takes one.
+ARM_HELP = (
+    "a name from 'robodyn list' (a textbook arm: polar, elbow, cylindrical; a robot of "
+    "example-robot-data: ur5, panda, ...), a URDF file or a MuJoCo MJCF .xml file"
+)
+
+
 def add_arm(parser: argparse.ArgumentParser) -> None:
-    """The ARM argument, --gravity and --no-validate-inertia."""
-    parser.add_argument(
-        "arm",
-        metavar="ARM",
-        help="a textbook arm (polar, elbow, cylindrical), a robot of "
-        "example-robot-data (ur5, panda, ...; see 'robodyn list') or a URDF file",
-    )
+    """The ARM argument, --gravity, --no-validate-inertia, --package-dir and --lock."""
+    parser.add_argument("arm", metavar="ARM", help=ARM_HELP)
     parser.add_argument(
         "--gravity",
         type=float,
@@ -59,15 +65,135 @@ def add_arm(parser: argparse.ArgumentParser) -> None:
         "--no-validate-inertia",
         dest="validate_inertia",
         action="store_false",
-        help="load moving links whose inertia is not physical (some published URDFs have them)",
+        help="load moving links whose inertia is not physical (some published URDFs have "
+        "them) (default: refuse them)",
+    )
+    parser.add_argument(
+        "--package-dir",
+        dest="package_dirs",
+        action="append",
+        metavar="DIR",
+        help="a folder searched first for package://NAME/... meshes (the package's own folder "
+        "or the folder holding it); repeat for more (default: none; then ROS_PACKAGE_PATH, "
+        "AMENT_PREFIX_PATH, the file's ancestors and example-robot-data)",
+    )
+    parser.add_argument(
+        "--lock",
+        dest="lock",
+        action="append",
+        metavar="NAME=VALUE",
+        help="hold joint NAME fixed at VALUE [rad] or [m]: the arm loses that joint, so q and "
+        "every per-joint list have one value fewer (e.g. --lock panda_finger_joint1=0.02); "
+        "repeat for more (default: none)",
     )
 
 
 def load_arm(args: argparse.Namespace) -> Manipulator:
-    """The arm named by ARM, with --gravity and --no-validate-inertia."""
+    """The arm named by ARM, with --gravity, --no-validate-inertia, --package-dir and --lock:
+    ``rd.load(ARM, ..., package_dirs=[DIR, ...], locked={NAME: VALUE, ...})``.
+
+    Raises:
+        InputError: a --package-dir that is no folder, a --lock that is no NAME=VALUE, names
+            a joint the arm does not have (or one twice), holds it outside its limits or
+            locks every joint.
+    """
     from robodyn.loading import load
 
-    return load(args.arm, gravity=args.gravity, validate_inertia=args.validate_inertia)
+    dirs = [package_dir(value) for value in getattr(args, "package_dirs", None) or ()]
+    options: dict[str, Any] = {
+        "gravity": args.gravity,
+        "validate_inertia": args.validate_inertia,
+        "package_dirs": dirs or None,
+    }
+    pairs = getattr(args, "lock", None) or ()
+    if not pairs:
+        return load(args.arm, **options)
+    try:  # rd.load's own locking (it keeps quiet about <mimic> on the joints locked)
+        return load(args.arm, **options, locked=locks(pairs))
+    except RobodynError:
+        with warnings.catch_warnings():  # said by the load above, if it got that far
+            warnings.simplefilter("ignore")
+            full = load(args.arm, **options)
+        locks(pairs, full)  # the pair at fault in the command's words, with the valid joints
+        raise
+
+
+def package_dir(value: str) -> Path:
+    """A --package-dir as a Path.
+
+    Raises:
+        InputError: empty, holding a NUL byte, or no folder there.
+    """
+    path = check_path(value, "--package-dir").expanduser()
+    if not path.is_dir():
+        raise refused(
+            "--package-dir",
+            "a folder",
+            repr(value),
+            f"--package-dir {value!r} is no folder (resolved: {path.absolute()}); expected a "
+            "folder holding ROS packages or a package's own folder",
+        )
+    return path
+
+
+def locks(pairs: Sequence[str], arm: Manipulator | None = None) -> dict[str, float]:
+    """The --lock NAME=VALUE pairs as joint name -> value; with ``arm``, each checked against
+    its joints and limits.
+
+    Raises:
+        InputError: a pair that is no NAME=VALUE with a finite number, a name given twice;
+            with ``arm``: a name none of its joints, a value outside the joint's limits, every
+            joint locked (each message lists the valid joints).
+    """
+    valid = "" if arm is None else f"; valid joints of {arm.name}: {', '.join(arm.joint_names)}"
+    example = arm.joint_names[0] if arm is not None and arm.n else "NAME"
+    out: dict[str, float] = {}
+    for pair in pairs:
+        name, sign, text = pair.partition("=")
+        name = name.strip()
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not sign or not name or not math.isfinite(value):
+            raise refused(
+                "--lock",
+                "NAME=VALUE",
+                repr(pair),
+                f"--lock expects NAME=VALUE, a joint's name and a finite value [rad] or [m] "
+                f"(e.g. --lock {example}=0), got {pair!r}{valid}",
+            )
+        if name in out:
+            raise refused("--lock", "each joint once", repr(name), f"--lock {name} is given twice")
+        out[name] = value
+        if arm is None:
+            continue
+        if name not in arm.joint_names:
+            raise refused(
+                "--lock",
+                "a joint of the arm",
+                repr(name),
+                f"--lock {pair}: {arm.name} has no joint {name!r}{valid}",
+            )
+        j = arm.joint_names.index(name)
+        low, high = arm.position_limits[0][j], arm.position_limits[1][j]
+        if not low <= value <= high:
+            raise refused(
+                "--lock",
+                f"a value within {name}'s limits [{low:g}, {high:g}]",
+                f"{value:g}",
+                f"--lock {pair}: {value:g} is outside {name}'s limits [{low:g}, {high:g}]; "
+                "expected a value within them",
+            )
+    if arm is not None and len(out) == arm.n:
+        raise refused(
+            "--lock",
+            "at least one joint left free",
+            f"all {arm.n}",
+            f"--lock locks every joint of {arm.name}, which leaves no arm; expected at least "
+            f"one joint left free{valid}",
+        )
+    return out
 
 
 def require_modules(args: argparse.Namespace, *modules: str, **by_flag: str) -> None:

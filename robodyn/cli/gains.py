@@ -1,6 +1,8 @@
 """The gain flags of ``robodyn simulate`` (--Kp --Ki --Kv --Lambda --Kd --gamma --rho
 --boundary-layer) and the law they build: the demonstration law of ``--controller`` with the
-given gains in place of its own, and PID (``--controller pid``, which the demo laws lack)."""
+given gains in place of its own, and PID (``--controller pid``, which the demo laws lack). The
+demo gains that scale with inertia are scaled by diag M(q0), each joint's inertia at the start,
+where the run begins and the sampled-gain check (robodyn.control.stability) looks."""
 
 from __future__ import annotations
 
@@ -39,15 +41,25 @@ USES = {
     "robust": ("Lambda", "Kd", "rho", "boundary_layer"),
     "none": (),
 }
+#: The laws whose demo gains are scaled by each joint's inertia at q0 (built here, not by
+#: robodyn.control.demo_controller, which scales them at the goal).
+SCALED = ("pd", "pd-gravity", "pid", "passivity", "slotine-li", "robust")
+#: How the summary names the passivity family.
+NAMES = {
+    "passivity": "passivity-based control",
+    "slotine-li": "Slotine-Li adaptive control",
+    "robust": "robust control",
+}
 HELP = (
     "Given gains are used as they are (no scaling); a gain not given keeps the demo's: "
     "computed-torque and task-space Kp = 100 1/s^2, Kv = 20 1/s (acceleration gains: "
-    "critically damped at 10 rad/s); pd, pd-gravity and pid Kp = 100 diag M(q1), "
-    "Ki = 100 diag M(q1), Kv = 20 diag M(q1) (scaled by each joint's inertia at the goal, "
-    "so every joint gets the same bandwidth; N m/rad, N m/(rad s), N m s/rad); passivity, "
-    "slotine-li and robust Lambda = 10 1/s, Kd = 20 diag M(q1), gamma = 10, "
-    "rho = ||G(q1)||, boundary layer 0.1 rad/s. Each gain: one value for every joint or "
-    "one per joint. A flag the chosen controller does not use is refused."
+    "critically damped at 10 rad/s); pd, pd-gravity and pid Kp = 100 diag M(q0), "
+    "Ki = 100 diag M(q0), Kv = 20 diag M(q0) (scaled by each joint's inertia at the start "
+    "q0, where the run begins and the sampled-gain check looks, so every joint gets the same "
+    "bandwidth; N m/rad, N m/(rad s), N m s/rad); passivity, slotine-li and robust "
+    "Lambda = 10 1/s, Kd = 20 diag M(q0), gamma = 10, rho = ||G(q1)||, boundary layer "
+    "0.1 rad/s. Each gain: one value for every joint or one per joint. A flag the chosen "
+    "controller does not use is refused."
 )
 
 
@@ -59,10 +71,10 @@ def add_gain_flags(parser: argparse.ArgumentParser) -> None:
         group.add_argument(flag, type=float, nargs="+", metavar="K", help=text)
 
     gain("--Kp", "proportional gain(s) (default: the demo's, see above)")
-    gain("--Ki", "with --controller pid: integral gain(s) (default: 100 diag M(q1))")
+    gain("--Ki", "with --controller pid: integral gain(s) (default: 100 diag M(q0))")
     gain("--Kv", "derivative gain(s) (default: the demo's, see above)")
     gain("--Lambda", "passivity family: the sliding surface's Lambda [1/s] (default 10)")
-    gain("--Kd", "passivity family: the gain on s (default: 20 diag M(q1))")
+    gain("--Kd", "passivity family: the gain on s (default: 20 diag M(q0))")
     gain("--gamma", "slotine-li: the adaptation gain Gamma (default 10)")
     gain("--rho", "robust: the model error bound rho [N m] (default: ||G(q1)||)")
     gain("--boundary-layer", "robust: the boundary layer [rad/s] (default 0.1)")
@@ -83,8 +95,9 @@ def build_controller(
     arm: Any, args: argparse.Namespace, q0: Any, q1: Any, period: float | None
 ) -> tuple[Any, Reference | None, str]:
     """(controller, joint reference or None, description) of ``args.controller``: the demo's
-    (robodyn.control.demo_controller) when no gain flag is given and the law is a demo law,
-    else the same law with the given gains.
+    (robodyn.control.demo_controller) when no gain flag is given and the law's demo gains are
+    not scaled by M (computed-torque, task-space, none), else the law built here with the
+    given gains and, for those not given, the demo's, scaled by diag M(q0) (:data:`HELP`).
 
     Raises:
         InputError: a gain flag the controller does not use, or a bad gain (the law's check).
@@ -100,11 +113,12 @@ def build_controller(
             flags,
             f"--controller {kind} does not use {flags}; it takes {uses}",
         )
-    if not gains and kind != "pid":
+    if not gains and kind not in SCALED:
         return demo_controller(arm, kind, q0, q1, args.duration, period=period)
-    scale = np.diag(arm.M(q1))
+    scale = np.diag(arm.M(q0))  # each joint's inertia where the run (and the gain check) starts
     duration = 0.75 * args.duration
     shown = ", ".join(f"{k} = {np.round(v, 6).tolist()}" for k, v in gains.items())
+    shown = shown or "the demo gains, scaled by diag M(q0)"
     if kind in ("pd", "pd-gravity", "pid"):
         Kp, Kv = gains.get("Kp", 100.0 * scale), gains.get("Kv", 20.0 * scale)
         if kind == "pd":
@@ -113,7 +127,7 @@ def build_controller(
             law = PDGravity(arm, Kp, Kv, q1)
         else:
             law = PID(arm, q1, Kp, gains.get("Ki", 100.0 * scale), Kv, period=period)
-        return law, None, f"{kind} regulating to q1 ({shown or 'the demo gains'})"
+        return law, None, f"{kind} regulating to q1 ({shown})"
     if kind == "computed-torque":
         reference = quintic(q0, q1, duration)
         law = ComputedTorque(arm, reference, gains.get("Kp", 100.0), gains.get("Kv", 20.0))
@@ -138,4 +152,5 @@ def build_controller(
         law = Robust(
             arm, reference, Lambda, Kd, rho, boundary_layer=gains.get("boundary_layer", 0.1)
         )
-    return law, reference, f"{kind} tracking a quintic to q1 in {duration:g} s ({shown})"
+    what = NAMES[kind]
+    return law, reference, f"{what} tracking a quintic to q1 in {duration:g} s ({shown})"

@@ -15,6 +15,7 @@ import contextlib
 import io
 import sys
 import time
+import warnings
 from collections.abc import Iterator
 from typing import Any
 
@@ -39,7 +40,7 @@ from robodyn.control import (
     TaskSpaceComputedTorque,
     Voltage,
 )
-from robodyn.errors import SimulationError
+from robodyn.errors import RobodynWarning, SimulationError
 from robodyn.limits import Limits, speeding
 from robodyn.manipulator import Manipulator
 from robodyn.sensor import MAX_DELAY, Sensor
@@ -213,19 +214,20 @@ def simulate_and_report(args: argparse.Namespace) -> int:
         what = f"{what}, carrying an unknown {payload:g} kg payload"
     start = time.perf_counter()
     try:
-        traj = simulate(
-            simulated,
-            q0,
-            np.zeros(arm.n),
-            args.duration,
-            dt=args.dt,
-            controller=controller,
-            control_dt=control_dt,
-            method=args.method,
-            progress=args.progress and sys.stderr.isatty(),
-            limits=limits,
-            sensor=sensor,
-        )
+        with summary_says_speeding():
+            traj = simulate(
+                simulated,
+                q0,
+                np.zeros(arm.n),
+                args.duration,
+                dt=args.dt,
+                controller=controller,
+                control_dt=control_dt,
+                method=args.method,
+                progress=args.progress and sys.stderr.isatty(),
+                limits=limits,
+                sensor=sensor,
+            )
     except SimulationError as err:
         if args.controller not in ("passivity", "slotine-li", "robust"):
             raise
@@ -274,6 +276,19 @@ def simulate_and_report(args: argparse.Namespace) -> int:
         tracker = law if args.controller == "task-space" else None
         write_arm_page(arm, args.html, traj, target_path(tracker, traj))
     return EXIT_OK
+
+
+#: The start of the RobodynWarning a run beyond its velocity limits gives
+#: (robodyn.limits.warn_speeding); the summary's ``velocity`` line says the same.
+SPEEDING = "the run exceeded the velocity limits"
+
+
+@contextlib.contextmanager
+def summary_says_speeding() -> Iterator[None]:
+    """Leave out the run's velocity-limit warning (its summary line says it), no other."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=SPEEDING, category=RobodynWarning)
+        yield
 
 
 def number(text: str) -> int | float | str:
@@ -356,7 +371,7 @@ def realism_summary(
             if rest or hits
         ]
         lines.append(f"{'stop contacts':<16}= {'; '.join(touched) or 'none'}")
-        if limits.has_velocity:  # said only when exceeded (a RobodynWarning says it too)
+        if limits.has_velocity:  # said only when exceeded (here, not as a warning too)
             fast = speeding(traj.t, traj.qd, limits.velocities(len(names)), names, False)
             if fast:
                 lines.append(
