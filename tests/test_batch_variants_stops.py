@@ -213,3 +213,29 @@ def test_a_batch_of_copies_of_one_arm_is_the_one_model_batch(restitution):
         )
     free = rd.simulate_batch(arm, Q0, QD0, 0.3, controller=law)
     _assert_stopped(shared, free, limits, [0, 1])
+
+
+def test_plant_variant_rows_with_stops_are_their_single_runs():
+    """Plants (a DC motor on the shoulder) of three payloads and joint dampings: each row's
+    stops act through its own plant's M^-1 (reflected inertia included)."""
+    motor = rd.actuators.DCMotor(Km=0.05, Kb=0.05, R=1.0, L=1e-3, Jm=1e-4, Bm=1e-5, gear=20)
+    arm = rd.load("elbow")
+    plants = [
+        rd.actuated(arm.with_payload(m).with_joint_dynamics(damping=[d, 0.0]), [motor, None])
+        for m, d in ((0.0, 0.0), (1.0, 0.2), (2.0, 0.5))
+    ]
+    volts = rd.control.PD([50.0, 200.0], [2.0, 10.0], [0.8, -0.7])
+    limits = rd.Limits(lower=[-0.3, -0.25], upper=[0.3, 0.25], restitution=0.4)
+    Q0, QD0 = np.array([[0.1, 0.0], [0.0, 0.2], [0.2, 0.1]]), np.zeros((3, 2))
+    batch = rd.simulate_batch(plants, Q0, QD0, 0.3, controller=volts, limits=limits)
+
+    def one(b, plant):  # noqa: ANN001, ANN202
+        return rd.simulate(plant, Q0[b], QD0[b], 0.3, controller=volts, limits=limits)
+
+    _assert_rows_are_single_runs(batch, plants, one)
+    for b, plant in enumerate(plants):
+        np.testing.assert_allclose(
+            batch.actuator_state[b], one(b, plant).actuator_state, rtol=0, atol=1e-10
+        )
+    free = rd.simulate_batch(plants, Q0, QD0, 0.3, controller=volts)
+    _assert_stopped(batch, free, limits, [0, 1])
