@@ -235,8 +235,8 @@ def sweep(
             core, closed after; a function carrying ``rows``: this process, no cluster), a
             ``dask.distributed.Client``, or a scheduler address ``"tcp://host:8786"``.
         chunk: points per task (or per ``rows`` call); None: on Dask, timed on the first
-            point so that a task runs about TASK_SECONDS (a function carrying ``rows``:
-            ROWS_CHUNK), and at most the points per worker; here, ROWS_CHUNK.
+            point (run here) so that a task runs about TASK_SECONDS (a function carrying
+            ``rows``: ROWS_CHUNK), and at most the points per worker; here, ROWS_CHUNK.
         progress: a progress bar over the points (tqdm, on stderr).
 
     Raises:
@@ -322,24 +322,25 @@ def _run(
     chunk: int | None,
     progress: bool,
 ) -> list[dict[str, Any]]:
-    first_start = time.perf_counter()
-    first = run_rows(function, todo[:1])  # timed here: it sizes the chunks
-    seconds = time.perf_counter() - first_start
-    rest = todo[1:]
+    batched = getattr(function, "rows", None) is not None
+    first: list[dict[str, Any]] = []
+    seconds = 0.0
+    if not batched:  # a plain function's first point, timed here: it sizes the chunks
+        first_start = time.perf_counter()
+        first = run_chunk(function, todo[:1])
+        seconds = time.perf_counter() - first_start
+    rest = todo[len(first) :]
     if not rest:
         return first
     workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
-    if chunk is None:
-        if getattr(function, "rows", None) is not None:  # one batch per worker, if not too large
-            chunk = ROWS_CHUNK
-        else:
-            chunk = max(1, math.ceil(TASK_SECONDS / max(seconds, 1e-6)))
+    if chunk is None:  # a batch per worker (at most ROWS_CHUNK points), or ~TASK_SECONDS
+        chunk = ROWS_CHUNK if batched else max(1, math.ceil(TASK_SECONDS / max(seconds, 1e-6)))
         chunk = min(chunk, math.ceil(len(rest) / workers))
     chunks = [rest[i : i + chunk] for i in range(0, len(rest), chunk)]
     futures = client.map(run_rows, [function] * len(chunks), chunks, pure=False)
     index = {future.key: k for k, future in enumerate(futures)}
     results: list[list[dict[str, Any]] | None] = [None] * len(futures)
-    bar = _bar(progress, len(todo), initial=1)
+    bar = _bar(progress, len(todo), initial=len(first))
     from dask.distributed import as_completed
 
     try:

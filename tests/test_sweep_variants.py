@@ -264,9 +264,9 @@ def test_on_a_client_each_chunk_of_a_function_carrying_rows_is_one_rows_call():
         table = rd.sweep(_batch_size, {"x": range(11)}, client=client, progress=False)
         given = rd.sweep(_batch_size, {"x": range(11)}, client=client, chunk=3, progress=False)
     cluster.close()
-    # the first point alone (it times the chunks), then the rest split over the 2 workers
-    assert table["batch"].tolist() == [1.0] + [5.0] * 10
-    assert given["batch"].tolist() == [1.0] + [3.0] * 9 + [1.0]
+    # a batch per worker (no point timed alone: a batch's cost is not a point's), or as given
+    assert table["batch"].tolist() == [6.0] * 6 + [5.0] * 5
+    assert given["batch"].tolist() == [3.0] * 9 + [2.0] * 2
 
 
 @pytest.mark.slow
