@@ -38,7 +38,7 @@ import sys
 import time
 import types
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -757,8 +757,7 @@ class SweepModule(types.ModuleType):
 def _callable_module() -> SweepModule:
     this = sys.modules[__name__]
     this.__class__ = SweepModule
-    assert isinstance(this, SweepModule)  # noqa: S101 - just set
-    return this
+    return cast(SweepModule, this)
 
 
 #: This module, callable (what ``rd.sweep`` is; typed as such for type checkers).
