@@ -50,6 +50,20 @@ _COMMANDS = (
 )
 
 
+#: What robodyn's messages tell a Python caller to do, and the flag that does it here.
+FLAGS = {
+    "rd.load(path, package_dirs=[...])": "--package-dir DIR",
+    "arm.locked({joint: value}) or rd.load(..., locked=...)": "--lock NAME=VALUE",
+}
+
+
+def in_flags(message: str) -> str:
+    """``message`` with the Python calls it suggests replaced by the command's flags."""
+    for call, flag in FLAGS.items():
+        message = message.replace(call, flag)
+    return message
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     try:
@@ -79,7 +93,7 @@ def _run(argv: Sequence[str] | None) -> int:
                 message = message.replace(
                     "pass validate_inertia=False", "pass --no-validate-inertia"
                 )
-            print(f"robodyn {args.command}: error: {message}", file=sys.stderr)
+            print(f"robodyn {args.command}: error: {in_flags(message)}", file=sys.stderr)
             return EXIT_BAD_INPUT
         except KeyboardInterrupt:
             return EXIT_INTERRUPTED
@@ -94,7 +108,7 @@ def _one_line_warnings(command: str, held: list[str]) -> Iterator[None]:
     RuntimeWarnings (numerical: an overflow, a 0/0) go to ``held``, to print on success."""
 
     def show(message: Any, category: type[Warning], *args: Any, **kwargs: Any) -> None:
-        line = f"robodyn {command}: warning: {' '.join(str(message).split())}"
+        line = f"robodyn {command}: warning: {in_flags(' '.join(str(message).split()))}"
         if issubclass(category, RuntimeWarning):
             held.append(line)
         else:
