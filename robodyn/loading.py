@@ -75,10 +75,10 @@ def load(
             arm = load(
                 robot, gravity=gravity, validate_inertia=validate_inertia, package_dirs=package_dirs
             )
-        names = set(locked) if isinstance(locked, Mapping) else set()
+        held: set[str] = set(locked) if isinstance(locked, Mapping) else set()
         for warning in caught:
             message = warning.message
-            if not (isinstance(message, MimicWarning) and set(message.joints) <= names):
+            if not (isinstance(message, MimicWarning) and set(message.joints) <= held):
                 warnings.warn(message, stacklevel=user_stacklevel())
         return arm.locked(locked)
     if isinstance(robot, str) and "\x00" in robot:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import robodyn as rd
-from robodyn.control.stability import largest_stable_scale, loop_radius
+from robodyn.control.stability import largest_stable_scale, loop_radius, rk4_radius
 
 ZERO = np.zeros((1, 1))
 
@@ -155,3 +155,43 @@ def test_stable_gains_and_computed_torque_say_nothing():
         rd.simulate(arm, q0, np.zeros(6), 0.05, controller=law, control_dt=T)
         law = rd.control.ComputedTorque(arm, q0 + 0.1, 100.0, 20.0)
         rd.simulate(arm, q0, np.zeros(6), 0.05, controller=law, control_dt=T)
+
+
+def test_rk4s_radius_is_its_stability_polynomial_on_a_scalar():
+    for z in (-0.5, -2.0, -2.78, -2.8, -3.5):
+        expected = abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+        assert rk4_radius(np.array([[z]]), 1.0) == pytest.approx(expected, rel=1e-12)
+    assert rk4_radius(np.array([[-2.78]]), 1.0) < 1.0 < rk4_radius(np.array([[-2.80]]), 1.0)
+
+
+def test_a_continuous_pid_too_stiff_for_rk4_warns_with_the_dt_that_integrates_it():
+    """panda under one flat PID gain (the docs' attack: it blew up at 3.5 ms with no
+    warning): the warning names a dt; a little below it the run goes through and settles,
+    a little above it blows up."""
+    arm = rd.load("panda", locked={"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02})
+    q0 = np.array([0.0, 0.0, 0.0, -1.5, 0.0, 1.5, 0.0])
+    law = rd.control.PID(arm, q0 + 0.05, 400.0, 100.0, 60.0)
+    with pytest.warns(rd.RobodynWarning, match="too stiff for RK4") as record:
+        with pytest.raises(rd.SimulationError):
+            rd.simulate(arm, q0, np.zeros(7), 0.2, controller=law)
+    (message,) = [str(w.message) for w in record if "too stiff" in str(w.message)]
+    dt = float(message.split("Take dt <= ")[1].split(" ")[0])
+    assert 1e-5 < dt < 1e-3
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", rd.RobodynWarning)
+        traj = rd.simulate(arm, q0, np.zeros(7), 0.2, dt=0.95 * dt, controller=law)
+    assert np.isfinite(traj.q).all() and np.abs(traj.q[-1] - q0).max() < 0.2
+    with pytest.warns(rd.RobodynWarning, match="too stiff"), pytest.raises(rd.SimulationError):
+        rd.simulate(arm, q0, np.zeros(7), 2.0, dt=1.1 * dt, controller=law)
+
+
+def test_gains_within_rk4s_reach_and_other_integrators_say_nothing():
+    arm = rd.load("ur5")
+    q0 = np.zeros(6)
+    m = np.diag(arm.M(q0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", rd.RobodynWarning)
+        law = rd.control.PDGravity(arm, 100.0 * m, 20.0 * m, q0 + 0.1)
+        rd.simulate(arm, q0, np.zeros(6), 0.05, controller=law)
+        stiff = rd.control.PDGravity(arm, 1e4, 3e3, q0 + 0.1)
+        rd.simulate(arm, q0, np.zeros(6), 0.01, controller=stiff, method="Radau")

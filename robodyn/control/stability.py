@@ -274,3 +274,82 @@ def _gravity_slope(arm: Any, q: Array, step: float = 1e-6) -> Array:
         dq[j] = step
         slope[:, j] = (np.asarray(arm.G(q + dq)) - np.asarray(arm.G(q - dq))) / (2 * step)
     return slope
+
+
+#: RK4's stability region reaches |h lambda| = 2.785 on the negative real axis.
+RK4_REAL_REACH = 2.785
+
+
+def rk4_radius(A: Array, dt: float) -> float:
+    """The spectral radius of RK4's step on x' = A x: R(dt A) with R(z) = 1 + z + z^2/2 +
+    z^3/6 + z^4/24 (the integration is stable iff it is <= 1 for a stable A)."""
+    Z = dt * A
+    step = np.eye(len(A))
+    term = np.eye(len(A))
+    for k in range(1, 5):
+        term = term @ Z / k
+        step = step + term
+    return float(np.abs(np.linalg.eigvals(step)).max())
+
+
+def continuous_loop(M: Array, damping: Array, stiffness: Array, gains: tuple[Array, ...]) -> Array:
+    """A of the linearized continuous loop x' = A x, x = (q, qd[, z]): M qdd + D qd + K q =
+    -Kp q - Kv qd + Ki z, z' = -q (an integral gain adds z)."""
+    n = M.shape[0]
+    Kp, Kv, Ki = (np.diag(np.asarray(g, dtype=float)) for g in gains)
+    Minv = np.linalg.inv(M)
+    size = 3 * n if np.any(Ki) else 2 * n
+    A = np.zeros((size, size))
+    A[:n, n : 2 * n] = np.eye(n)
+    A[n : 2 * n, :n] = -Minv @ (Kp + stiffness)
+    A[n : 2 * n, n : 2 * n] = -Minv @ (Kv + damping)
+    if size > 2 * n:
+        A[n : 2 * n, 2 * n :] = Minv @ Ki
+        A[2 * n :, :n] = -np.eye(n)
+    return A
+
+
+def warn_stiff_gains(
+    model: Any, controller: Any, Q0: Array, dt: float, method: str, period: float | None
+) -> None:
+    """Warn (RobodynWarning) before a run whose continuous PD-type law (PD, PDGravity, PID)
+    makes the loop, linearized at the first start row, too stiff for RK4 at ``dt`` (its step's
+    spectral radius > 1: the run would blow up), with the largest dt that integrates it."""
+    if period is not None or method != "rk4" or not isinstance(controller, SAMPLED_PD):
+        return
+    if getattr(model, "actuators", None) is not None or not hasattr(model, "description"):
+        return
+    q0 = np.asarray(Q0, dtype=float)[0]
+    n = q0.size
+    gains = []
+    for value in (controller.Kp, controller.Kv, getattr(controller, "Ki", 0.0)):
+        gain = np.asarray(value, dtype=float)
+        gains.append(np.broadcast_to(gain if gain.ndim < 2 else gain[0], (n,)))
+    M = np.asarray(model.M(q0), dtype=float)
+    D = np.diag(np.asarray(model.description.damping, dtype=float))
+    K = np.zeros((n, n)) if isinstance(controller, PDGravity) else _gravity_slope(model, q0)
+    A = continuous_loop(M, D, K, tuple(gains))
+    modes: NDArray[np.complex128] = np.linalg.eigvals(A).astype(np.complex128)
+    modes = modes[modes.real < 0.0]  # the loop's own growing modes are physics, not RK4's
+    if not modes.size or _rk4_growth(modes, dt) <= 1.0 + 1e-9:
+        return
+    fastest = float(np.abs(modes).max())
+    low, high = 0.0, dt
+    for _ in range(50):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if _rk4_growth(modes, middle) <= 1.0 + 1e-9 else (low, middle)
+    warnings.warn(
+        f"{type(controller).__name__} with these gains makes the loop too stiff for RK4 at "
+        f"dt = {dt:g} s: its fastest mode at q0 has |lambda| = {fastest:.4g} 1/s, |lambda| dt "
+        f"= {fastest * dt:.3g} (RK4 needs about < {RK4_REAL_REACH}); the run would blow up. "
+        f"Take dt <= {low:.3g} s, lower the gains (scale them by each joint's inertia), or "
+        'integrate with method="Radau"',
+        RobodynWarning,
+        stacklevel=user_stacklevel(),
+    )
+
+
+def _rk4_growth(modes: NDArray[np.complex128], dt: float) -> float:
+    """max |R(dt lambda)| over the modes lambda (R: RK4's stability polynomial)."""
+    z = dt * modes
+    return float(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24).max())

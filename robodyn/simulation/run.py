@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robodyn.checks import check_instance, check_time, refused
 from robodyn.control.base import controller_layout
-from robodyn.control.stability import warn_unstable_gains
+from robodyn.control.stability import warn_stiff_gains, warn_unstable_gains
 from robodyn.limits import Limits, warn_speeding
 from robodyn.simulation import integrators
 from robodyn.simulation.arguments import (
@@ -80,6 +80,7 @@ def run(
     names = list(getattr(model, "joint_names", names))
     speeds = limits.velocities(n) if limits is not None else None  # refused here if too long
     warn_unstable_gains(model, controller, Q0, period, variants, sensor)
+    warn_stiff_gains(model, controller, Q0, dt, method, period)
     x0 = np.hstack([Q0, QD0, S0])
     x0 = x0 if batch else x0[0]
     if stops is not None:
