@@ -275,6 +275,16 @@ def test_a_lock_outside_the_files_range_names_the_range(capsys, model):
     assert_one_line_error(code, err, r"outside elbow's limits \[-2, 2\]")
 
 
+@pytest.mark.parametrize(
+    ("verb", "flag"),
+    [("dynamics", "--q"), ("taskspace", "--q"), ("simulate", "--q0"), ("ik", "--q0")],
+)
+def test_q_of_the_full_arm_after_a_lock_names_the_joints_left(capsys, verb, flag):
+    target = ["--xyz", 1, 0, 1] if verb == "ik" else []
+    code, _, err = run(capsys, verb, "elbow", "--lock", "theta2=0", flag, 0, 0, *target)
+    assert_one_line_error(code, err, rf"{flag} has shape \(2,\), expected shape \(1,\) .*theta1\)")
+
+
 def test_simulate_with_a_lock_runs_the_arm_left(capsys, tmp_path):
     csv = tmp_path / "run.csv"
     out, _ = ok(

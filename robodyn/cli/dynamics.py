@@ -44,8 +44,8 @@ def arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     arm = load_arm(args)
-    q = np.array(args.q)
-    qd = np.array(args.qd) if args.qd is not None else np.zeros(arm.n)
+    q = arm.joints.vector(args.q, "--q")
+    qd = arm.joints.vector(args.qd, "--qd") if args.qd is not None else np.zeros(arm.n)
     terms: dict[str, np.ndarray] = {"q": q, "qd": qd}
     terms["M"] = arm.M(q)
     terms["V"] = arm.V(q, qd)
@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         terms["C"] = arm.C(q, qd)
         terms["F"] = arm.F(qd)
     if args.qdd is not None:
-        terms["qdd"] = np.array(args.qdd)
+        terms["qdd"] = arm.joints.vector(args.qdd, "--qdd")
         terms["tau"] = arm.inverse_dynamics(q, qd, terms["qdd"])
     if args.json:
         document = {"robot": arm.name, "joints": arm.joint_names, "joint_types": arm.joint_types}

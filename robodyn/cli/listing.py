@@ -1,8 +1,8 @@
 """robodyn list: list the robot names robodyn.load accepts.
 
-Print, one a line, the names ARM takes besides a URDF path: the textbook arms built into robodyn
-(polar, elbow, cylindrical, ...) and the robots of example-robot-data (ur5, panda, ...) when it
-is installed.
+Print, one a line, the names ARM takes besides a path to a URDF file or a MuJoCo MJCF .xml
+file: the textbook arms built into robodyn (polar, elbow, cylindrical, ...) and the robots of
+example-robot-data (ur5, panda, ...) when it is installed.
 """
 
 from __future__ import annotations
