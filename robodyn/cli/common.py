@@ -68,6 +68,12 @@ def add_arm(parser: argparse.ArgumentParser) -> None:
         help="load moving links whose inertia is not physical (some published URDFs have "
         "them) (default: refuse them)",
     )
+    add_package_dirs(parser)
+    add_lock(parser)
+
+
+def add_package_dirs(parser: argparse.ArgumentParser) -> None:
+    """--package-dir DIR (repeatable; ``args.package_dirs``, read by :func:`load_arm`)."""
     parser.add_argument(
         "--package-dir",
         dest="package_dirs",
@@ -77,6 +83,11 @@ def add_arm(parser: argparse.ArgumentParser) -> None:
         "or the folder holding it); repeat for more (default: none; then ROS_PACKAGE_PATH, "
         "AMENT_PREFIX_PATH, the file's ancestors and example-robot-data)",
     )
+
+
+def add_lock(parser: argparse.ArgumentParser) -> None:
+    """--lock NAME=VALUE (repeatable; ``args.lock``, read by :func:`load_arm` and checked by
+    :func:`locks`)."""
     parser.add_argument(
         "--lock",
         dest="lock",
@@ -90,7 +101,8 @@ def add_arm(parser: argparse.ArgumentParser) -> None:
 
 def load_arm(args: argparse.Namespace) -> Manipulator:
     """The arm named by ARM, with --gravity, --no-validate-inertia, --package-dir and --lock:
-    ``rd.load(ARM, ..., package_dirs=[DIR, ...], locked={NAME: VALUE, ...})``.
+    ``rd.load(ARM, ..., package_dirs=[DIR, ...], locked={NAME: VALUE, ...})`` (a flag the
+    command does not have: rd.load's default).
 
     Raises:
         InputError: a --package-dir that is no folder, a --lock that is no NAME=VALUE, names
@@ -101,8 +113,8 @@ def load_arm(args: argparse.Namespace) -> Manipulator:
 
     dirs = [package_dir(value) for value in getattr(args, "package_dirs", None) or ()]
     options: dict[str, Any] = {
-        "gravity": args.gravity,
-        "validate_inertia": args.validate_inertia,
+        "gravity": getattr(args, "gravity", 9.81),  # a command without these flags: the
+        "validate_inertia": getattr(args, "validate_inertia", True),  # defaults of rd.load
         "package_dirs": dirs or None,
     }
     pairs = getattr(args, "lock", None) or ()
