@@ -812,7 +812,9 @@ def _public_callables() -> set[str]:
     for prefix, (module, public) in modules.items():
         for attribute in public:
             value = getattr(module, attribute)
-            if isinstance(value, types.ModuleType) or not callable(value) or id(value) in seen:
+            # a module is no call, but rd.sweep is the callable module robodyn.sweep
+            module_only = isinstance(value, types.ModuleType) and value is not rd.sweep
+            if module_only or not callable(value) or id(value) in seen:
                 continue
             seen.add(id(value))
             if isinstance(value, type) and issubclass(value, BaseException):

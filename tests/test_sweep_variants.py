@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import robodyn as rd
+import robodyn.robustness
 from robodyn.cli import main
 from robodyn.sweep import robustness, robustness_rows, run_chunk, run_rows
 
@@ -145,7 +146,7 @@ def test_points_a_batch_cannot_take_record_the_error_of_their_single_run(batches
 
 
 def test_a_study_longer_than_a_batch_may_record_runs_as_several_batches(batches, monkeypatch):
-    monkeypatch.setattr(SWEEP, "BATCH_VALUES", 1)  # at least two rows per batch still
+    monkeypatch.setattr(robodyn.robustness, "BATCH_VALUES", 1)  # two rows per batch still
     base = {"robot": "elbow", "controller": "computed-torque", "Kp": 100.0, "Kv": 20.0}
     todo = [{**base, "payload": m, "duration": 0.1} for m in (0.0, 0.5, 1.0, 1.5, 2.0)]
     rows = robustness_rows(todo)

@@ -61,8 +61,8 @@ def simulate_batch(
         actuator_state0: a plant's initial actuator states, (k,) for every run or (B, k).
         disturbance: ``tau_d(t) -> (n,) or (B, n)`` added to the joint torques.
         limits: :class:`rd.Limits` for every run, as for :func:`rd.simulate` (torques clipped,
-            joints stopped; ``batch.tau_command``, ``batch.limit_torque``). An impact in one
-            run splits the step of all runs there (each row stays an RK4 solution).
+            joints stopped; ``batch.tau_command``, ``batch.limit_torque``). Each run's impacts
+            are resolved alone, so each row equals its single run.
         sensor: :class:`rd.Sensor` for every run (sampled control), with independent noise
             per run; what each saw in ``batch.q_measured``.
 
