@@ -111,7 +111,7 @@ def check_controller(controller: Any, Kp: float, Kv: float, gamma: float, flag: 
             f"> 0 for {controller}",
             f"{Kv:g}",
             f"{flag}Kv must be > 0 for {controller}: its sliding surface's slope is "
-            f"Lambda = Kp / Kv (and Kd = Kv diag M(q1)), got Kv = {Kv:g}",
+            f"Lambda = Kp / Kv (and Kd = Kv diag M(q0)), got Kv = {Kv:g}",
         )
     if controller == "robust" and not Kp > 0:
         raise refused(
@@ -156,7 +156,7 @@ def robustness(
     ``controller`` is one of CONTROLLERS. Kp [1/s^2] and Kv [1/s] are computed torque's
     acceleration gains (PD and PD plus gravity take them as they are); the passivity family
     gets the same PD on the tracking error, -Kd s = Kd (e_dot + Lambda e) with
-    Kd = Kv diag(M_nominal(q1)) and Lambda = Kp / Kv [1/s]. Slotine-Li adapts with
+    Kd = Kv diag(M_nominal(q0)) and Lambda = Kp / Kv [1/s]. Slotine-Li adapts with
     Gamma = ``gamma`` (> 0) and adds ``estimated_payload`` [kg], the tool mass its final
     estimate added; robust control bounds the model error by rho = ||G_nominal(q1)|| [N m]
     with a boundary layer of BOUNDARY_LAYER (as ``robodyn simulate``).
@@ -236,7 +236,7 @@ class Study:
         elif controller == "pd":
             law = rd.control.PD(Kp, Kv, reference)
         else:
-            Lambda, Kd = Kp / Kv, Kv * np.diag(nominal.M(q1))
+            Lambda, Kd = Kp / Kv, Kv * np.diag(nominal.M(q0))
             if controller == "passivity":
                 law = rd.control.PassivityBased(nominal, reference, Lambda, Kd)
             elif controller == "slotine-li":

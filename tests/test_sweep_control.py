@@ -51,7 +51,7 @@ def test_a_payload_grows_computed_torques_error_and_adaptation_removes_most_of_i
 
 
 def test_the_passivity_laws_get_the_same_pd_as_computed_torque(runs):
-    # Kd = Kv diag M(q1), Lambda = Kp / Kv: -Kd s = Kv diag M (e_dot + (Kp / Kv) e) is computed
+    # Kd = Kv diag M(q0), Lambda = Kp / Kv: -Kd s = Kv diag M (e_dot + (Kp / Kv) e) is computed
     # torque's M (Kv e_dot + Kp e) up to M's off-diagonal and the M Lambda e_dot feedforward,
     # so the fixed-model law errs like computed torque on the same payload (measured 0.1 %);
     # unscaled gains (Kd = Kv) measured 26 % off, Lambda = Kp 10x off

@@ -60,7 +60,7 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         nargs="+",
         default=[10.0, 20.0, 40.0],
         metavar="K",
-        help="velocity gains [1/s] (the passivity family: Kd = Kv diag M(q1)), one or more "
+        help="velocity gains [1/s] (the passivity family: Kd = Kv diag M(q0)), one or more "
         "(default 10 20 40)",
     )
     parser.add_argument(

@@ -34,10 +34,10 @@ def demo_controller(
     """(controller, joint reference or None, description) of a demonstration run from q0 to q1
     (shape (n,)) over ``duration`` [s]: computed torque (Kp = 100, Kv = 20: critically damped
     at 10 rad/s) tracking a quintic that arrives at 3/4 of the duration; PD or PD plus gravity
-    with gains 100 and 20 scaled by M(q1)'s diagonal (each joint's inertia), regulating to q1;
+    with gains 100 and 20 scaled by M(q0)'s diagonal (each joint's inertia), regulating to q1;
     task-space computed torque (the same gains) moving the tool along a straight-line quintic
     (a pose quintic with six axes) from its pose at q0 to its pose at q1; passivity-based,
-    Slotine-Li or robust control (Lambda = 10 1/s, Kd = 20 M(q1)'s diagonal: s decays at about
+    Slotine-Li or robust control (Lambda = 10 1/s, Kd = 20 M(q0)'s diagonal: s decays at about
     20 1/s; Slotine-Li's Gamma = 10, the robust bound rho = ||G(q1)|| with a boundary layer of
     0.1 rad/s) tracking the quintic; or no control. Every law uses the model ``arm``.
     ``period`` (None, or the run's control sample [s]) is given to the law with memory
@@ -69,7 +69,7 @@ def demo_controller(
         )
     if kind in ("passivity", "slotine-li", "robust"):
         reference = quintic(q0, q1, 0.75 * duration)
-        Lambda, Kd = 10.0, 20.0 * np.diag(arm.M(q1))
+        Lambda, Kd = 10.0, 20.0 * np.diag(arm.M(q0))  # at the start, where the gain check looks
         law: Any
         if kind == "passivity":
             law, what = PassivityBased(arm, reference, Lambda, Kd), "passivity-based control"
@@ -82,7 +82,7 @@ def demo_controller(
             what = "robust control"
         return law, reference, f"{what} tracking a quintic to q1 in {0.75 * duration:g} s"
     if kind in ("pd", "pd-gravity"):
-        scale = np.diag(arm.M(q1))  # gains sized to each joint's inertia
+        scale = np.diag(arm.M(q0))  # gains sized to each joint's inertia at the start
         if kind == "pd":
             return PD(100.0 * scale, 20.0 * scale, q1), None, "pd regulating to q1"
         return PDGravity(arm, 100.0 * scale, 20.0 * scale, q1), None, "pd-gravity regulating to q1"
