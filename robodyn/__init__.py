@@ -19,6 +19,7 @@ from robodyn.errors import (
     SingularJacobianError,
     UnknownRobotError,
     URDFError,
+    VelocityLimitWarning,
 )
 from robodyn.identification import Identification, identify
 from robodyn.limits import Limits
@@ -67,6 +68,7 @@ __all__ = [
     "Trajectory",
     "URDFError",
     "UnknownRobotError",
+    "VelocityLimitWarning",
     "Viewer",
     "__version__",
     "actuated",

@@ -45,6 +45,11 @@ class RobodynWarning(UserWarning):
     """A warning about a model robodyn loads with a simplification (e.g. ``<mimic>`` ignored)."""
 
 
+class VelocityLimitWarning(RobodynWarning):
+    """A run's |qd| went beyond its velocity limits (``rd.Limits(velocity=)``: reported, never
+    enforced)."""
+
+
 class MimicWarning(RobodynWarning):
     """A URDF's joints carry ``<mimic>``, which robodyn ignores (each is a joint of q).
 

@@ -25,7 +25,7 @@ from robodyn.checks import (
     check_scalar,
     refused,
 )
-from robodyn.errors import RobodynWarning, user_stacklevel
+from robodyn.errors import VelocityLimitWarning, user_stacklevel
 
 Array = NDArray[np.float64]
 
@@ -49,8 +49,8 @@ class Limits:
         velocity: the largest |qd| per joint, [rad/s] or [m/s], > 0, scalar or (n,); +inf (or
             None) for no limit. Never clipped (a real drive's speed limit is its controller's
             business): a run (``rd.simulate``, ``rd.simulate_batch``) whose |qd| exceeds it
-            warns once afterwards (a RobodynWarning naming the joints, the peak |qd| / limit,
-            the first time beyond it and, for a batch, the rows).
+            warns once afterwards (an rd.VelocityLimitWarning, a RobodynWarning, naming the
+            joints, the peak |qd| / limit, the first time beyond it and, for a batch, the rows).
 
     The joint count is checked when a run uses the limits (``check(n)``). The values are
     read-only (properties and read-only arrays): a run cannot meet limits changed past the
@@ -294,7 +294,7 @@ def speeding(t: Array, qd: Array, limit: Array, names: list[str], rows: bool) ->
 
 
 def warn_speeding(traj: Any, limits: Limits | None, names: list[str], rows: bool) -> None:
-    """Warn once (RobodynWarning) when a run's (or a batch's) |qd| exceeded ``limits``'
+    """Warn once (rd.VelocityLimitWarning) when a run's (or a batch's) |qd| exceeded ``limits``'
     velocity limits; nothing without them."""
     if limits is None or not limits.has_velocity:
         return
@@ -303,6 +303,6 @@ def warn_speeding(traj: Any, limits: Limits | None, names: list[str], rows: bool
         warnings.warn(
             "the run exceeded the velocity limits (Limits.velocity is never enforced, only "
             "reported): " + "; ".join(phrases),
-            RobodynWarning,
+            VelocityLimitWarning,
             stacklevel=user_stacklevel(),
         )

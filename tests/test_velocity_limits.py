@@ -266,3 +266,14 @@ def test_a_batch_of_variants_is_checked_with_each_rows_own_inertia() -> None:
             rd.simulate_batch(
                 arms, np.tile(q0, (2, 1)), np.zeros((2, 2)), 0.05, controller=law, control_dt=T
             )
+
+
+def test_the_warning_is_its_own_class_a_robodyn_warning():
+    """rd.VelocityLimitWarning: a filter can leave it out (the CLI does: its summary says it)
+    and keep the other RobodynWarnings."""
+    arm = rd.load("elbow")
+    limits = rd.Limits(velocity=[0.1, 0.1])
+    with pytest.warns(rd.VelocityLimitWarning) as record:
+        rd.simulate(arm, [0.0, 0.0], [0.0, 0.0], 0.3, limits=limits)
+    assert issubclass(rd.VelocityLimitWarning, rd.RobodynWarning)
+    assert "exceeded the velocity limits" in str(record[0].message)

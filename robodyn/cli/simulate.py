@@ -40,7 +40,7 @@ from robodyn.control import (
     TaskSpaceComputedTorque,
     Voltage,
 )
-from robodyn.errors import RobodynWarning, SimulationError
+from robodyn.errors import SimulationError, VelocityLimitWarning
 from robodyn.limits import Limits, speeding
 from robodyn.manipulator import Manipulator
 from robodyn.sensor import MAX_DELAY, Sensor
@@ -287,7 +287,7 @@ SPEEDING = "the run exceeded the velocity limits"
 def summary_says_speeding() -> Iterator[None]:
     """Leave out the run's velocity-limit warning (its summary line says it), no other."""
     with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=SPEEDING, category=RobodynWarning)
+        warnings.filterwarnings("ignore", category=VelocityLimitWarning)
         yield
 
 
