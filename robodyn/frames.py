@@ -1,14 +1,17 @@
 """The frames of a loaded arm: their names and Pinocchio indices, and which of them move.
 
 Frames are the Pinocchio model's frames (one per link and per joint of the URDF, by name);
-``frame=None`` is the tool: the model's last frame (the textbook arms' ``tool``, ur5's
-``tool0``).
+``frame=None`` is the tool, ``arm.tool``: the URDF's ``<robodyn:tool>`` (MJCF models), else the
+model's last frame (the textbook arms' ``tool``, ur5's ``tool0``). A name both a link and a
+joint carry means the link's frame.
 """
 
 from __future__ import annotations
 
 import difflib
 from typing import TYPE_CHECKING
+
+import pinocchio as pin
 
 from robodyn.checks import refused, shown
 
@@ -26,6 +29,21 @@ def frame_names(arm: Manipulator) -> list[str]:
     return [str(frame.name) for frame in arm.model.frames]
 
 
+#: The kinds of frame a name is looked up in, in order: a link's frame before a joint's of the
+#: same name (URDFs may name a joint and a link alike).
+_KINDS = ("BODY", "OP_FRAME", "FIXED_JOINT", "JOINT", "SENSOR")
+
+
+def find_frame(model: pin.Model, name: str) -> int | None:
+    """The index of ``model``'s frame called ``name`` (a body's before a joint's of the same
+    name), or None."""
+    for kind in _KINDS:
+        frame_type = getattr(pin.FrameType, kind)
+        if model.existFrame(name, frame_type):
+            return int(model.getFrameId(name, frame_type))
+    return None
+
+
 def frame_id(arm: Manipulator, frame: str | None) -> int:
     """Pinocchio's index of ``frame`` (None: the tool, ``arm.tool``).
 
@@ -35,8 +53,9 @@ def frame_id(arm: Manipulator, frame: str | None) -> int:
     model = arm.model
     if frame is None:
         return int(model.getFrameId(arm.tool))
-    if isinstance(frame, str) and model.existFrame(frame):
-        return int(model.getFrameId(frame))
+    found = find_frame(model, frame) if isinstance(frame, str) else None
+    if found is not None:
+        return found
     names = frame_names(arm)
     close = difflib.get_close_matches(str(frame), names, n=3, cutoff=0.5)
     hint = f"did you mean {', '.join(map(repr, close))}? " if close else ""

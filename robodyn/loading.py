@@ -15,7 +15,13 @@ from pathlib import Path
 
 from robodyn.arms import ARM_NAMES
 from robodyn.checks import check_scalar
-from robodyn.errors import MimicWarning, UnknownRobotError, URDFError, user_stacklevel
+from robodyn.errors import (
+    MimicWarning,
+    RobodynWarning,
+    UnknownRobotError,
+    URDFError,
+    user_stacklevel,
+)
 from robodyn.manipulator import Manipulator
 from robodyn.mjcf import is_mjcf, read_mjcf
 from robodyn.urdf import example_robot_names, example_robot_path
@@ -158,7 +164,17 @@ def _load_file(
             validate_inertia=validate_inertia,
             package_dirs=package_dirs,
         )
-        return arm.with_joint_dynamics(armature=mjcf.armature) if any(mjcf.armature) else arm
+        if list(mjcf.joint_names) != arm.joint_names:  # sibling branches: URDF's name order
+            warnings.warn(
+                f"{path}: robodyn's q orders the joints {', '.join(arm.joint_names)}; MuJoCo's "
+                f"qpos orders them {', '.join(mjcf.joint_names)} (robodyn builds the model as "
+                "URDF, whose parser takes sibling branches in name order): reorder q by name "
+                "(arm.joint_names) between the two",
+                RobodynWarning,
+                stacklevel=user_stacklevel(),
+            )
+        armature = mjcf.armature_of(arm.joint_names)
+        return arm.with_joint_dynamics(armature=armature) if any(armature) else arm
     # package://NAME/... meshes: the given folders, then (robodyn.packages) the environment's,
     # the file's ancestors (found from source) and example-robot-data's
     return Manipulator(

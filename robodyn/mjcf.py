@@ -32,6 +32,7 @@ from lxml import etree
 
 from robodyn.cpp_messages import captured_stderr, without_source_paths
 from robodyn.errors import RobodynWarning, URDFError, user_stacklevel
+from robodyn.mjcf_frames import flatten_frames
 from robodyn.urdf_writer import JointLimits, Visual, model_urdf, numbers
 
 _PARSER = etree.XMLParser(
@@ -49,11 +50,18 @@ class MJCFArm:
 
     Attributes:
         urdf: the URDF text written for it.
-        armature: reflected rotor inertia per joint (MJCF ``armature``), [kg m^2] or [kg].
+        joint_names: the joints in the file's (MuJoCo's qpos) order.
+        armature: reflected rotor inertia of each of them (MJCF ``armature``), [kg m^2] or [kg].
     """
 
     urdf: str
+    joint_names: tuple[str, ...]
     armature: tuple[float, ...]
+
+    def armature_of(self, names: list[str]) -> tuple[float, ...]:
+        """The armature of the joints ``names`` (the built arm's order)."""
+        by_name = dict(zip(self.joint_names, self.armature, strict=True))
+        return tuple(by_name[name] for name in names)
 
 
 def is_mjcf(data: bytes) -> bool:
@@ -78,7 +86,10 @@ def read_mjcf(path: Path, data: bytes, gravity: float) -> MJCFArm:
     source = str(path)
     root = _document(data, path, 0)
     xml = _Model(root, source)
-    with _for_pinocchio(path, root) as readable:
+    eulerseq = _last(root.findall("compiler"), "eulerseq", "xyz", lower=False)
+    flattened = flatten_frames(root, xml.degrees, eulerseq, source)
+    flattened |= _one_root_body(root)
+    with _for_pinocchio(path, root, flattened) as readable:
         model = _pin_model(readable, source)
         visuals = _visuals(model, readable, source)
     xml.check_gravity(gravity)
@@ -112,7 +123,8 @@ def read_mjcf(path: Path, data: bytes, gravity: float) -> MJCFArm:
         entries.append(entry)
     name = root.get("model") or path.stem
     urdf = model_urdf(model, name, entries, visuals=visuals, tool=model.nframes - 1)
-    return MJCFArm(urdf, tuple(float(a) for a in model.armature))
+    names = tuple(joint.name for joint in joints)
+    return MJCFArm(urdf, names, tuple(float(a) for a in model.armature))
 
 
 @dataclass(frozen=True)
@@ -348,9 +360,10 @@ def _bodies(
         yield from _bodies(body, inner)
 
 
-def _last(elements: list[etree._Element], attr: str, default: str) -> str:
+def _last(elements: list[etree._Element], attr: str, default: str, lower: bool = True) -> str:
     values = [e.get(attr) for e in elements if e.get(attr) is not None]
-    return str(values[-1]).lower() if values else default
+    value = str(values[-1]) if values else default
+    return value.lower() if lower else value
 
 
 def _document(data: bytes, path: Path, depth: int) -> etree._Element:
@@ -387,12 +400,32 @@ def _document(data: bytes, path: Path, depth: int) -> etree._Element:
     return root
 
 
+#: The body robodyn wraps a world's several root bodies in (Pinocchio's parser reads one).
+ROOT_BODY = "robodyn_root"
+
+
+def _one_root_body(root: etree._Element) -> bool:
+    """Put the bodies of ``<worldbody>`` into one body fixed to the world, when there are
+    several (Pinocchio's MJCF parser reads the first tree only); True when it did."""
+    worldbody = root.find("worldbody")
+    bodies = [] if worldbody is None else worldbody.findall("body")
+    if worldbody is None or len(bodies) < 2:
+        return False
+    wrapper = etree.Element("body", name=ROOT_BODY)
+    worldbody.insert(worldbody.index(bodies[0]), wrapper)
+    for body in bodies:
+        wrapper.append(body)
+    return True
+
+
 @contextmanager
-def _for_pinocchio(path: Path, root: etree._Element) -> Iterator[Path]:
+def _for_pinocchio(path: Path, root: etree._Element, changed: bool) -> Iterator[Path]:
     """A file of the document Pinocchio can read: ``path`` itself, or, when it includes
-    others (which Pinocchio's parser does not follow), the merged document in a temporary
-    folder, its asset folders made absolute (MuJoCo reads them relative to ``path``)."""
-    if not any(True for _ in etree.fromstring(path.read_bytes(), _PARSER).iter("include")):
+    others (which Pinocchio's parser does not follow) or was ``changed`` (its frames
+    flattened), the document in a temporary folder, its asset folders made absolute (MuJoCo
+    reads them relative to ``path``)."""
+    original = etree.fromstring(path.read_bytes(), _PARSER)
+    if not changed and not any(True for _ in original.iter("include")):
         yield path
         return
     merged = copy.deepcopy(root)

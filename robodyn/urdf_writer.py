@@ -9,8 +9,10 @@ from, is built from one URDF description.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -26,10 +28,14 @@ _ALIGNED = {
     "JointModelPX": ("prismatic", (1.0, 0.0, 0.0)),
     "JointModelPY": ("prismatic", (0.0, 1.0, 0.0)),
     "JointModelPZ": ("prismatic", (0.0, 0.0, 1.0)),
+    "JointModelRUBX": ("continuous", (1.0, 0.0, 0.0)),
+    "JointModelRUBY": ("continuous", (0.0, 1.0, 0.0)),
+    "JointModelRUBZ": ("continuous", (0.0, 0.0, 1.0)),
 }
 _UNALIGNED = {
     "JointModelRevoluteUnaligned": "revolute",
     "JointModelPrismaticUnaligned": "prismatic",
+    "JointModelRevoluteUnboundedUnaligned": "continuous",
 }
 
 
@@ -132,27 +138,37 @@ def model_urdf(
     for j in range(1, model.njoints):
         if j not in link_of:
             link_of[j] = links.take(f"{model.names[j]}_link")
-    body: dict[int, list[str]] = {j: [] for j in range(model.njoints)}
-    body[0].append(_link(root, None, [v for v in visuals if v.joint == 0]))
+    # each link's children, keyed by their frame's index in the model (the order the model's
+    # frames and joints come in): (key, child joint's XML for a parent link, the rest)
+    children: dict[str, list[tuple[int, Any, str]]] = {}
+    first_frame = {f.parentJoint: i for i, f in reversed(list(enumerate(model.frames)))}
     for j in range(1, model.njoints):
-        parent = link_of[model.parents[j]]
         parts = _parts(model.joints[j])
         entries = joints[j - 1]
         if len(entries) != len(parts):
             raise ValueError(
                 f"joint {model.names[j]}: {len(entries)} entries for {len(parts)} parts"
             )
-        placement = model.jointPlacements[j]
+        placement, chain, head, previous = model.jointPlacements[j], [], None, None
         for k, ((kind, axis, inner), limits) in enumerate(zip(parts, entries, strict=True)):
             last = k == len(parts) - 1
             child = link_of[j] if last else links.take(f"{limits.name}_link")
             mine = [v for v in visuals if v.joint == j] if last else []
             inertia = model.inertias[j] if last else None
-            body[j].append(_joint(limits, kind, axis, parent, child, placement * inner))
-            body[j].append(_link(child, inertia, mine))
-            parent, placement = child, pin.SE3.Identity()
+            joint = functools.partial(
+                _joint, limits, kind, axis, child=child, placement=placement * inner
+            )
+            if previous is None:
+                head = joint
+            else:
+                chain.append(joint(previous))
+            chain.append(_link(child, inertia, mine))
+            previous, placement = child, pin.SE3.Identity()
+        children.setdefault(link_of[model.parents[j]], []).append(
+            (first_frame.get(j, 0), head, "".join(chain))
+        )
     written = set(link_of.values())  # links carrying a frame's own name
-    for frame in model.frames:  # the other frames: fixed links
+    for index, frame in enumerate(model.frames):  # the other frames: fixed links
         if frame.type not in (pin.FrameType.BODY, pin.FrameType.OP_FRAME):
             continue
         j = frame.parentJoint
@@ -160,20 +176,36 @@ def model_urdf(
             continue
         child = links.take(frame.name)
         written.add(child)
-        joint = links.take(f"{frame.name}_fixed", joints=True)
-        body[j].append(
-            f'  <joint name={quoteattr(joint)} type="fixed">\n'
-            f"    <parent link={quoteattr(link_of[j])}/>\n    <child link={quoteattr(child)}/>\n"
-            f"    {origin(frame.placement)}\n  </joint>\n"
+        fixed = functools.partial(
+            _fixed, links.take(f"{frame.name}_fixed", joints=True), child, frame.placement
         )
-        body[j].append(f"  <link name={quoteattr(child)}/>\n")
-    text = "".join(part for j in range(model.njoints) for part in body[j])
+        children.setdefault(link_of[j], []).append(
+            (index, fixed, f"  <link name={quoteattr(child)}/>\n")
+        )
+    parts_of_text = [_link(root, None, [v for v in visuals if v.joint == 0])]
+    for parent, kids in children.items():
+        kids.sort(key=lambda kid: kid[0])
+        for k, (_, joint, rest) in enumerate(kids):
+            if len(kids) == 1:
+                parts_of_text += [joint(parent), rest]
+                continue
+            # siblings: Pinocchio's URDF parser takes a link's children in their joints' name
+            # order; a fixed branch link per child, named in the model's order, keeps it
+            branch = links.take(f"{parent}_branch{k:03d}")
+            branch_joint = links.take(f"{parent}_branch{k:03d}_joint", joints=True)
+            parts_of_text += [
+                _fixed(branch_joint, branch, pin.SE3.Identity(), parent),
+                f"  <link name={quoteattr(branch)}/>\n",
+                joint(branch),
+                rest,
+            ]
+    text = "".join(parts_of_text)
     if tool is not None:
         frame = model.frames[tool]
         link = frame.name if frame.name in written else link_of[frame.parentJoint]
         text += f"  <robodyn:tool link={quoteattr(link)}/>\n"
-    head = f"<robot name={quoteattr(name)} xmlns:robodyn={quoteattr(ROBODYN_NAMESPACE)}>"
-    return f'<?xml version="1.0"?>\n{head}\n{text}</robot>\n'
+    robot = f"<robot name={quoteattr(name)} xmlns:robodyn={quoteattr(ROBODYN_NAMESPACE)}>"
+    return f'<?xml version="1.0"?>\n{robot}\n{text}</robot>\n'
 
 
 def _parts(joint: pin.JointModel) -> list[tuple[str, np.ndarray, pin.SE3]]:
@@ -199,10 +231,16 @@ def _parts(joint: pin.JointModel) -> list[tuple[str, np.ndarray, pin.SE3]]:
 
 
 def _joint(
-    limits: JointLimits, kind: str, axis: np.ndarray, parent: str, child: str, placement: pin.SE3
+    limits: JointLimits,
+    kind: str,
+    axis: np.ndarray,
+    parent: str,
+    *,
+    child: str,
+    placement: pin.SE3,
 ) -> str:
-    bounded = limits.lower is not None and limits.upper is not None
-    urdf_kind = "continuous" if kind == "revolute" and not bounded else kind
+    bounded = kind != "continuous" and limits.lower is not None and limits.upper is not None
+    urdf_kind = "continuous" if kind in ("revolute", "continuous") and not bounded else kind
     limit = f'effort="{number(limits.effort)}" velocity="{number(limits.velocity)}"'
     if bounded:
         limit = f'lower="{number(limits.lower)}" upper="{number(limits.upper)}" ' + limit  # type: ignore[arg-type]
@@ -213,6 +251,14 @@ def _joint(
         f"    <limit {limit}/>\n"
         f'    <dynamics damping="{number(limits.damping)}" friction="{number(limits.friction)}"/>\n'
         "  </joint>\n"
+    )
+
+
+def _fixed(name: str, child: str, placement: pin.SE3, parent: str) -> str:
+    return (
+        f'  <joint name={quoteattr(name)} type="fixed">\n'
+        f"    <parent link={quoteattr(parent)}/>\n    <child link={quoteattr(child)}/>\n"
+        f"    {origin(placement)}\n  </joint>\n"
     )
 
 

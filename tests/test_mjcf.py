@@ -342,3 +342,74 @@ def test_includes_are_followed(tmp_path):
         warnings.simplefilter("error")
         arm = rd.load(path)
     assert arm.joint_names == ["j"]
+
+
+#: Frames as MuJoCo 3 writes and users nest them: every orientation kind, a frame's
+#: childclass, a geom's fromto inside a frame, a body after a frame at the world, and two
+#: root bodies (Pinocchio's parser reads one tree).
+FRAMES = """<mujoco model="framed">
+  <compiler angle="degree" eulerseq="zyX"/>
+  <default>
+    <default class="heavy"><geom density="3000"/><joint damping="0.4"/></default>
+  </default>
+  <worldbody>
+    <frame pos="0.1 0 0.2" euler="10 20 30">
+      <frame pos="0 0.1 0" axisangle="1 1 0 40" childclass="heavy">
+        <body name="a" pos="0.05 0 0" xyaxes="0 1 0 -1 0 0">
+          <joint name="ja" axis="0 0 1" range="-90 90"/>
+          <frame zaxis="1 0 1"><geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03"/></frame>
+          <frame pos="0.3 0 0" quat="0.9 0.1 -0.2 0.3">
+            <body name="b">
+              <joint name="jb" axis="0 1 0"/>
+              <geom type="box" size="0.1 0.02 0.02" pos="0.1 0 0"/>
+              <site name="tip" pos="0.2 0 0"/>
+            </body>
+          </frame>
+        </body>
+      </frame>
+    </frame>
+    <body name="other" pos="-0.5 0 0.1" zaxis="0 1 1">
+      <joint name="jc" type="slide" axis="1 0 0" range="-0.2 0.2"/>
+      <geom type="sphere" size="0.05" pos="0 0 0.1"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_frames_and_several_root_bodies_equal_mujoco(tmp_path):
+    """Pinocchio's MJCF parser skips what a <frame> holds and reads one root body: robodyn
+    flattens the frames (poses composed as MuJoCo reads them) and gathers the roots."""
+    path = tmp_path / "framed.xml"
+    path.write_text(FRAMES)
+    arm = rd.load(path)
+    model = mujoco_model(path)
+    data = mujoco.MjData(model)
+    names = [model.joint(j).name for j in range(model.njnt)]
+    assert arm.joint_names == names == ["ja", "jb", "jc"]
+    np.testing.assert_allclose(arm.description.damping, model.dof_damping)  # the childclass
+    for q, _, _ in states(arm, 10, seed=4):
+        data.qpos[:], data.qvel[:] = q, 0.0
+        mujoco.mj_forward(model, data)
+        M = np.zeros((arm.n, arm.n))
+        mujoco.mj_fullM(model, data, M)
+        np.testing.assert_allclose(arm.M(q), M, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(arm.G(q), data.qfrc_bias, rtol=0, atol=1e-11)
+        tip = model.site("tip").id
+        np.testing.assert_allclose(arm.frame_pose(q, "tip")[:3, 3], data.site_xpos[tip], atol=1e-13)
+        np.testing.assert_allclose(
+            arm.frame_pose(q, "tip")[:3, :3], data.site_xmat[tip].reshape(3, 3), atol=1e-13
+        )
+
+
+def test_a_bad_orientation_in_a_frame_is_refused(tmp_path):
+    path = tmp_path / "bad.xml"
+    body = '<body name="a"><joint name="j"/><geom size="0.1"/></body>'
+    for frame, match in (
+        ('<frame quat="0 0 0 0">', "zero-length"),
+        ('<frame euler="1 2">', "3 finite numbers"),
+        ('<frame quat="1 0 0 0" euler="0 0 0">', "one orientation"),
+    ):
+        path.write_text(f"<mujoco><worldbody>{frame}{body}</frame></worldbody></mujoco>")
+        with pytest.raises(rd.URDFError, match=match):
+            rd.load(path)

@@ -113,37 +113,9 @@ def body_poses(arm: rd.Manipulator, q: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-def has_continuous(name: str) -> bool:
-    return name in {
-        "bravo7_gripper",
-        "bravo7_no_ee",
-        "double_pendulum_continuous",
-        "kinova",
-        "tiago",
-        "tiago_dual",
-        "tiago_no_hand",
-        "tiago_pro",
-    }
-
-
-CONTINUOUS_FAULT = (
-    "model_urdf refuses Pinocchio's unbounded revolute joints (JointModelRUBX/Y/Z, "
-    "RevoluteUnboundedUnaligned), which is what a URDF continuous joint loads as: "
-    "ValueError 'a RUBZ joint, not a 1-dof revolute or prismatic one'"
-)
-
-
 @pytest.mark.parametrize(
     "name",
-    [
-        pytest.param(
-            name,
-            marks=pytest.mark.xfail(raises=ValueError, strict=True, reason=CONTINUOUS_FAULT),
-        )
-        if has_continuous(name)
-        else name
-        for name in FIXED_BASE + TEXTBOOK
-    ],
+    [name for name in FIXED_BASE + TEXTBOOK],
 )
 def test_model_urdf_round_trip(name):
     """The arm's Pinocchio model written by model_urdf and read back: the same joints,
@@ -196,12 +168,6 @@ BRANCHED = """<robot name="branched">
 </robot>"""
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="model_urdf writes a moving joint behind a fixed one as the world's child under "
-    "its own name, and Pinocchio's URDF parser orders siblings by joint name: the arm read "
-    "back has its joints permuted (['beta', 'zeta'] for ['zeta', 'beta']; tiago_pro too)",
-)
 def test_model_urdf_keeps_the_joint_order_of_a_branched_tree():
     arm = rd.from_urdf_string(BRANCHED)
     assert arm.joint_names == ["zeta", "beta"]
@@ -209,17 +175,19 @@ def test_model_urdf_keeps_the_joint_order_of_a_branched_tree():
     assert back.joint_names == arm.joint_names
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="z1 has a fixed joint and a link both named 'gripperStator': frame_pose leaks "
-    "Pinocchio's ValueError 'Several frames match the filter', not a RobodynError",
-)
-def test_an_ambiguous_frame_name_is_a_robodyn_error():
+def test_a_name_a_joint_and_a_link_share_is_the_links_frame():
+    """z1 has a fixed joint and a link both named 'gripperStator' (Pinocchio's lookup by
+    name alone raised 'Several frames match the filter'): frame= means the link."""
+    import pinocchio as pin
+
     arm = load("z1")
     names = [frame.name for frame in arm.model.frames]
     assert names.count("gripperStator") == 2
-    with pytest.raises(rd.RobodynError):
-        arm.frame_pose(np.zeros(arm.n), "gripperStator")
+    q = np.linspace(-0.3, 0.3, arm.n)
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, arm.to_pinocchio(q))
+    link = arm.model.getFrameId("gripperStator", pin.FrameType.BODY)
+    np.testing.assert_allclose(arm.frame_pose(q, "gripperStator"), data.oMf[link].homogeneous)
 
 
 # --- 2. MJCF written by MuJoCo from example-robot-data's URDFs ----------------------------
@@ -237,35 +205,9 @@ def mujoco_no_constraints(xml: str):
     return model
 
 
-FRAME_FAULT = (
-    "MuJoCo's saved MJCF puts bodies inside <frame> elements; Pinocchio's MJCF parser and "
-    "robodyn's own reading skip them without a word: the arm loads with fewer joints "
-    "(panda 7 of 9, baxter 1 of 19, talos_arm 6 of 7, z1 6 of 7, alex_sake_hands 19 of 23)"
-)
-ORDER_FAULT = (
-    "an MJCF tree's sibling branches come out in the order of their joint names, not "
-    "MuJoCo's (alex_nub_hands: NeckYaw after the left arm), and armature stays in MuJoCo's "
-    "order (test_mjcf_branches_keep_mujocos_joint_order_and_armature)"
-)
-MJCF_FAULTS = {
-    "alex_nub_hands": ORDER_FAULT,
-    "alex_sake_hands": FRAME_FAULT + "; " + ORDER_FAULT,
-    "baxter": FRAME_FAULT,
-    "panda": FRAME_FAULT,
-    "panda_collision": FRAME_FAULT,
-    "talos_arm": FRAME_FAULT,
-    "z1": FRAME_FAULT,
-}
-
-
 @pytest.mark.parametrize(
     "name",
-    [
-        pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=MJCF_FAULTS[name]))
-        if name in MJCF_FAULTS
-        else name
-        for name in FIXED_BASE
-    ],
+    [name for name in FIXED_BASE],
 )
 def test_mjcf_saved_by_mujoco_equals_mujoco(name, tmp_path):
     """MuJoCo reads the URDF and writes MJCF (mj_saveLastXML); rd.load of that file gives
@@ -338,12 +280,6 @@ BRANCHED_MJCF = """<mujoco model="order">
 """
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="rd.load of an MJCF tree orders sibling branches by joint name (['alpha', "
-    "'zeta'], MuJoCo ['zeta', 'alpha']) but takes armature in MuJoCo's order: alpha gets "
-    "zeta's 0.1, so M is wrong (alpha's M_jj 0.132 against MuJoCo's 0.532)",
-)
 def test_mjcf_branches_keep_mujocos_joint_order_and_armature(tmp_path):
     path = tmp_path / "order.xml"
     path.write_text(BRANCHED_MJCF)
@@ -379,16 +315,21 @@ FRAMED_MJCF = """<mujoco model="framed">
 """
 
 
-@pytest.mark.xfail(strict=True, reason=FRAME_FAULT)
-def test_mjcf_bodies_inside_a_frame_are_loaded_or_refused(tmp_path):
+def test_mjcf_bodies_inside_a_frame_are_loaded(tmp_path):
+    """A <frame> holding a body (Pinocchio's parser skips it; robodyn flattens the frame)."""
     path = tmp_path / "framed.xml"
     path.write_text(FRAMED_MJCF)
     model = mujoco_no_constraints(FRAMED_MJCF)
-    try:
-        arm = rd.load(path)
-    except rd.URDFError:
-        return  # refused: fine
+    arm = rd.load(path)
     assert arm.joint_names == [model.joint(j).name for j in range(model.njnt)]
+    data = mujoco.MjData(model)
+    for q, _, _, _ in states(arm, seed=2, count=5):
+        data.qpos[:] = q
+        mujoco.mj_forward(model, data)
+        M = np.zeros((arm.n, arm.n))
+        mujoco.mj_fullM(model, data, M)
+        close(arm.M(q), M, "M")
+        close(arm.G(q), data.qfrc_bias, "G")
 
 
 # --- 3. locked joints against MuJoCo --------------------------------------------------------

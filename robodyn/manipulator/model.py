@@ -14,6 +14,7 @@ import pinocchio as pin
 from robodyn.checks import check_path, refused
 from robodyn.description import ArmDescription
 from robodyn.errors import URDFError
+from robodyn.frames import find_frame
 from robodyn.urdf import ParsedURDF, captured_stderr, parse_urdf, parser_reason
 
 
@@ -85,13 +86,13 @@ def check_payload_frames(description: ArmDescription, model: pin.Model) -> None:
     """
     for payload in description.payloads:  # the fields are the description's own check
         frame = payload.frame
-        if frame is not None and not model.existFrame(frame):
+        if frame is not None and find_frame(model, frame) is None:
             message = (
                 f"a payload's frame: {description.name} has no frame {frame!r}; valid: "
                 f"{', '.join(f.name for f in model.frames)}"
             )
             raise refused("payloads", "frames of the model", repr(frame), message)
-        fid = tool_index(model, description) if frame is None else model.getFrameId(frame)
+        fid = tool_index(model, description) if frame is None else find_frame(model, frame)
         if model.frames[fid].parentJoint == 0:
             got = f"{frame!r} (welded to the world)"
             message = (
@@ -121,7 +122,7 @@ def configure(model: pin.Model, description: ArmDescription) -> None:
     tool = tool_index(model, description)
     for payload in description.payloads:
         # the tool (None): tool_index; a name is checked by check_payload_frames
-        fid = tool if payload.frame is None else model.getFrameId(payload.frame)
+        fid = tool if payload.frame is None else find_frame(model, payload.frame)
         frame = model.frames[fid]
         # the point mass, in its joint's axes (frame.placement: frame in its joint's axes)
         com = frame.placement.act(np.array(payload.com, dtype=np.float64))
