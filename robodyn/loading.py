@@ -71,7 +71,8 @@ def load(
     Raises:
         UnknownRobotError: ``robot`` is neither a known name nor a path.
         FileNotFoundError: the path names no file.
-        URDFError: the file cannot be read as a URDF or MJCF model robodyn takes.
+        URDFError: the file cannot be read as a URDF or MJCF model robodyn takes, or the
+            model has no moving joint (every joint fixed).
         InertiaError: a link's mass or inertia is not physical.
         InputError: a bad ``locked`` (see :meth:`Manipulator.locked`).
     """
@@ -164,6 +165,7 @@ def _load_file(
             validate_inertia=validate_inertia,
             package_dirs=package_dirs,
         )
+        _require_moving_joint(arm, path)
         if list(mjcf.joint_names) != arm.joint_names:  # sibling branches: URDF's name order
             warnings.warn(
                 f"{path}: robodyn's q orders the joints {', '.join(arm.joint_names)}; MuJoCo's "
@@ -177,7 +179,7 @@ def _load_file(
         return arm.with_joint_dynamics(armature=armature) if any(armature) else arm
     # package://NAME/... meshes: the given folders, then (robodyn.packages) the environment's,
     # the file's ancestors (found from source) and example-robot-data's
-    return Manipulator(
+    arm = Manipulator(
         data,
         name=name,
         gravity=gravity,
@@ -185,3 +187,22 @@ def _load_file(
         validate_inertia=validate_inertia,
         package_dirs=package_dirs,
     )
+    _require_moving_joint(arm, path)
+    return arm
+
+
+def _require_moving_joint(arm: Manipulator, path: Path) -> None:
+    """Refuse a loaded model without a moving joint (every joint fixed, or none at all).
+
+    ``rd.from_urdf_string`` and ``rd.Manipulator`` still build such an arm (n = 0), which what
+    needs joints refuses (``robodyn.checks.require_joints``); a file given to ``rd.load`` or the
+    command line is refused here, before anything runs on it.
+
+    Raises:
+        URDFError: ``arm.n == 0``.
+    """
+    if arm.n == 0:
+        raise URDFError(
+            f"{path}: {arm.name} has no moving joint: robodyn models manipulators; expected at "
+            "least one revolute, continuous or prismatic joint"
+        )

@@ -287,3 +287,15 @@ def test_help_piped_into_a_closed_pipe_ends_quietly():
     finally:
         os.close(write)
     assert done.returncode in (0, 141) and done.stderr == "", done.stderr  # argparse: 0
+
+
+@pytest.mark.parametrize("command", [["simulate"], ["simulate", "--controller", "none"], ["ik"]])
+def test_a_model_without_a_moving_joint_exits_2(capsys, tmp_path, command):
+    path = tmp_path / "statue.xml"
+    path.write_text(
+        '<mujoco><worldbody><body name="a"><geom type="sphere" size="0.05"/></body>'
+        "</worldbody></mujoco>"
+    )
+    extra = ["--xyz", "0", "0", "0"] if command == ["ik"] else []
+    code, _, err = run(capsys, command[0], str(path), *command[1:], *extra)
+    assert_one_line_error(code, err, r"statue.xml: \w+ has no moving joint: robodyn models")

@@ -190,3 +190,43 @@ def _in_threads(work, count: int) -> None:
         t.start()
     for t in threads:
         t.join(120)
+
+
+NO_MOVING_JOINT = {
+    "urdf": (
+        '<robot name="statue"><link name="base"/><link name="head"/><joint name="neck" '
+        'type="fixed"><parent link="base"/><child link="head"/></joint></robot>'
+    ),
+    "xml": (
+        '<mujoco model="statue"><worldbody><body name="head" pos="0 0 0.5">'
+        '<geom type="sphere" size="0.05"/></body></worldbody></mujoco>'
+    ),
+}
+
+
+@pytest.mark.parametrize("suffix", sorted(NO_MOVING_JOINT))
+def test_load_refuses_a_model_without_a_moving_joint(tmp_path, suffix):
+    """A URDF whose joints are all fixed, or an MJCF without joints: n = 0 is no manipulator
+    (simulate, Limits and the rest would fail on it later, unclearly)."""
+    path = tmp_path / f"statue.{suffix}"
+    path.write_text(NO_MOVING_JOINT[suffix])
+    expected = (
+        r"statue has no moving joint: robodyn models manipulators; expected at least one "
+        r"revolute, continuous or prismatic joint"
+    )
+    with pytest.raises(rd.URDFError, match=expected) as caught:
+        rd.load(path)
+    assert str(path) in str(caught.value)
+    with pytest.raises(rd.URDFError, match=expected):
+        rd.load(path, locked={})
+
+
+def test_load_takes_a_model_with_one_moving_joint_among_fixed_ones(tmp_path):
+    """The refusal counts moving joints, not joints: one revolute among fixed ones loads."""
+    path = tmp_path / "one.xml"
+    path.write_text(
+        '<mujoco><worldbody><body name="base"><geom type="sphere" size="0.05"/><body '
+        'name="link" pos="0 0 0.5"><joint name="hinge" axis="0 1 0"/><geom type="sphere" '
+        'size="0.05"/></body></body></worldbody></mujoco>'
+    )
+    assert rd.load(path).joint_names == ["hinge"]
