@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import re
 
 import numpy as np
@@ -149,3 +150,34 @@ def test_ik_refuses_in_one_line(capsys, monkeypatch, tmp_path, argv, content, me
         (tmp_path / "t.csv").write_text(content)
     code = main(["ik", "elbow", *argv])
     assert_one_line_error(code, capsys.readouterr().err, message)
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda path: path.mkdir(), r"--csv t.csv is a folder; expected a CSV file of targets"),
+        (os.mkfifo, r"--csv t.csv is not a regular file; expected a CSV file of targets"),
+        (lambda path: path.write_bytes(b"x,y,z\n\xff,0,1\n"), r"--csv t.csv is not UTF-8 text"),
+    ],
+    ids=["folder", "fifo", "not-utf8"],
+)
+def test_ik_refuses_a_csv_that_is_no_readable_file(capsys, monkeypatch, tmp_path, make, message):
+    """A FIFO is refused before it is opened (opening it would wait for a writer forever)."""
+    monkeypatch.chdir(tmp_path)
+    make(tmp_path / "t.csv")
+    code = main(["ik", "elbow", "--csv", "t.csv"])
+    assert_one_line_error(code, capsys.readouterr().err, message)
+
+
+def test_ik_reads_a_csv_with_a_byte_order_mark(capsys, tmp_path):
+    """A spreadsheet's UTF-8 CSV (a byte order mark, CRLF line ends) solves as the plain one."""
+    arm = rd.load("elbow")
+    target = arm.frame_pose([0.2, -0.5])[:3, 3]
+    plain, marked = tmp_path / "plain.csv", tmp_path / "marked.csv"
+    plain.write_text("x,y,z\n" + ",".join(text(target)) + "\n")
+    marked.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes().replace(b"\n", b"\r\n"))
+    code, out = ik(capsys, "elbow", "--csv", str(marked))
+    assert code == 0, out
+    assert ik(capsys, "elbow", "--csv", str(plain)) == (0, out)
+    q = np.array([float(rows_of(out)[0][j]) for j in arm.joint_names])
+    assert np.linalg.norm(arm.frame_pose(q)[:3, 3] - target) < 1e-9

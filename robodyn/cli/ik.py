@@ -121,12 +121,25 @@ def read_targets(value: str) -> NDArray[np.float64]:
     """The rows of a targets CSV, shape (N, 3) or (N, 6).
 
     Raises:
-        InputError: no header x,y,z[,roll,pitch,yaw], no rows, or a bad number.
+        InputError: a folder, FIFO or device rather than a file (a FIFO would block the read
+            forever), a file that cannot be read or is not UTF-8 text, no header
+            x,y,z[,roll,pitch,yaw], no rows, or a bad number.
         FileNotFoundError: no such file.
     """
     path = check_path(value, "--csv")
-    with path.open(newline="") as stream:
-        rows = [row for row in csv.reader(stream) if row]
+    if path.exists() and not path.is_file():  # checked before opening: a FIFO blocks open()
+        kind = "a folder" if path.is_dir() else "not a regular file"
+        message = f"--csv {value} is {kind}; expected a CSV file of targets"
+        raise refused("--csv", "a CSV file", kind, message)
+    try:  # utf-8-sig: a spreadsheet's byte order mark is no part of the header
+        with path.open(newline="", encoding="utf-8-sig") as stream:
+            rows = [row for row in csv.reader(stream) if row]
+    except UnicodeDecodeError as err:
+        message = f"--csv {value} is not UTF-8 text ({err.reason} at byte {err.start})"
+        raise refused("--csv", "a UTF-8 CSV file", "bytes that are not UTF-8", message) from err
+    except PermissionError as err:
+        message = f"--csv {value}: cannot read it (permission denied)"
+        raise refused("--csv", "a readable CSV file", "permission denied", message) from err
     header = tuple(name.strip().lower() for name in rows[0]) if rows else ()
     if header not in (POSITION, POSITION + ORIENTATION):
         raise refused(
