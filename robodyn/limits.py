@@ -155,14 +155,7 @@ class Limits:
             InputError: a per-joint value of another length.
         """
         n = check_int(n, "n", 1)
-        if self.velocity.ndim == 1 and self.velocity.shape != (n,):
-            raise refused(
-                "velocity",
-                f"a scalar or shape ({n},)",
-                f"shape {self.velocity.shape}",
-                f"Limits.velocity has {self.velocity.shape[0]} entries; the arm has {n} joints: "
-                "give one per joint or one value for all",
-            )
+        _check_count("velocity", self.velocity, n)
         return np.broadcast_to(self.velocity, (n,)).astype(float)
 
     @property
@@ -182,14 +175,7 @@ class Limits:
         out = []
         for name in ("lower", "upper", "effort"):
             value = getattr(self, name)
-            if value.ndim == 1 and value.shape != (n,):
-                raise refused(
-                    name,
-                    f"a scalar or shape ({n},)",
-                    f"shape {value.shape}",
-                    f"Limits.{name} has {value.shape[0]} entries; the arm has {n} joints: give "
-                    "one per joint or one value for all",
-                )
+            _check_count(name, value, n)
             out.append(np.broadcast_to(value, (n,)).astype(float))
         lower, upper, effort = out
         _check_room(lower, upper)
@@ -213,6 +199,24 @@ class Limits:
             f"effort={show(self.effort)}, restitution={self.restitution:g}"
             + (f", velocity={show(self.velocity)})" if self.has_velocity else ")")
         )
+
+
+def _check_count(name: str, value: Array, n: int) -> None:
+    """Refuse a per-joint limit (shape (m,)) whose count m is not the arm's n joints, saying
+    what was given and what is valid: one value as a scalar, or n values."""
+    if value.ndim != 1 or value.shape == (n,):
+        return
+    m = value.shape[0]
+    shown = np.array2string(value, precision=4, threshold=8)
+    scalar = f" ({name}={float(value[0]):g})" if m == 1 else ""
+    raise refused(
+        name,
+        f"a scalar or shape ({n},)",
+        f"shape ({m},)",
+        f"Limits.{name} = {shown:.80} has {m} {'entry' if m == 1 else 'entries'}; the arm has "
+        f"{n} joints: give one value for all joints as a scalar{scalar}, or {n} values, one "
+        "per joint",
+    )
 
 
 def _check_room(lower: Array, upper: Array) -> None:
@@ -295,10 +299,17 @@ def speeding(t: Array, qd: Array, limit: Array, names: list[str], rows: bool) ->
 
 def warn_speeding(traj: Any, limits: Limits | None, names: list[str], rows: bool) -> None:
     """Warn once (rd.VelocityLimitWarning) when a run's (or a batch's) |qd| exceeded ``limits``'
-    velocity limits; nothing without them."""
+    velocity limits; nothing without them. A failed row's samples from its failure on (the
+    diverged state, then held) are left out."""
     if limits is None or not limits.has_velocity:
         return
-    phrases = speeding(traj.t, traj.qd, limits.velocities(len(names)), names, rows)
+    qd = traj.qd
+    failed = getattr(traj, "failed", None) if rows else None
+    if failed:
+        qd = np.array(qd, dtype=float)
+        for b, (time, _) in failed.items():
+            qd[int(b), traj.t >= time] = np.nan  # NaN is never over a limit
+    phrases = speeding(traj.t, qd, limits.velocities(len(names)), names, rows)
     if phrases:
         warnings.warn(
             "the run exceeded the velocity limits (Limits.velocity is never enforced, only "

@@ -221,3 +221,28 @@ def test_batch_plot_of_a_batch_without_failures_marks_none():
     assert "failed" not in figure.get_suptitle()
     assert all(line.get_linestyle() == "-" for line in figure.axes[0].get_lines())
     assert figure.axes[0].get_legend() is None
+
+
+def test_a_diverged_row_does_not_set_the_y_axis_and_the_title_fits():
+    """Attack of issue 24: a row under Kp = 1e9 diverges in one step (|q| ~ 1e15); its values
+    flattened the healthy rows to a line at 0. The axes keep the healthy rows' range (plus a
+    margin), the failed row clipped there; the wrapped title lies inside the figure."""
+    arm = rd.load("elbow")
+    Kp = np.array([[100.0, 100.0], [1e9, 1e9], [100.0, 100.0]])
+    law = rd.control.PD(Kp, Kp / 10, [0.5, 0.5])
+    batch = rd.simulate_batch(arm, np.zeros((3, 2)), np.zeros((3, 2)), 0.5, controller=law)
+    assert list(batch.failed) == [1]
+    figure = batch.plot()
+    for j, ax in enumerate(ax for ax in figure.axes if ax.get_visible()):
+        healthy = batch.q[[0, 2], :, j]
+        low, high = healthy.min(), healthy.max()
+        span = high - low
+        assert span > 0.1
+        bottom, top = ax.get_ylim()
+        assert low - span <= bottom <= low and high <= top <= high + span
+        end = int(np.searchsorted(batch.t, batch.failed[1][0], "right"))
+        assert np.abs(batch.q[1, :end, j]).max() > 1e3 * span  # the premise: it diverged
+    figure.canvas.draw()
+    box = figure.get_suptitle() and figure._suptitle.get_window_extent()
+    width, height = pixels(figure)
+    assert 0 <= box.x0 and box.x1 <= width and box.y1 <= height

@@ -277,3 +277,39 @@ def test_the_warning_is_its_own_class_a_robodyn_warning():
         rd.simulate(arm, [0.0, 0.0], [0.0, 0.0], 0.3, limits=limits)
     assert issubclass(rd.VelocityLimitWarning, rd.RobodynWarning)
     assert "exceeded the velocity limits" in str(record[0].message)
+
+
+def test_a_failed_rows_diverged_state_is_not_reported_as_speeding():
+    """Attack of issue 24: a row under Kp = 1e9 diverges in its first step; the warning said
+    'peak |qd| / limit = 2.5e+30' for it. Its samples from the failure on are left out: the
+    healthy row within the limit says nothing, and beyond it the peak is the healthy row's."""
+    arm = rd.load("elbow")
+    Kp = np.array([[10.0, 10.0], [1e9, 1e9]])
+    law = rd.control.PD(Kp, Kp / 10, [0.2, 0.2])
+    start = (np.zeros((2, 2)), np.zeros((2, 2)), 0.5)
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        batch = rd.simulate_batch(arm, *start, controller=law, limits=rd.Limits(velocity=100.0))
+    assert list(batch.failed) == [1]
+    healthy = np.abs(batch.qd[0]).max(axis=0)
+    assert (healthy < 100.0).all() and np.abs(batch.qd[1]).max() > 1e3  # the premise
+    assert not speed_warnings(record)
+    limit = 0.5 * healthy.min()
+    with pytest.warns(RobodynWarning, match="velocity limits") as caught:
+        rd.simulate_batch(arm, *start, controller=law, limits=rd.Limits(velocity=limit))
+    (message,) = speed_warnings(caught.list)
+    for j, name in enumerate(arm.joint_names):
+        peak, _, _, _ = numbers(message, name)
+        assert peak == pytest.approx(healthy[j], rel=1e-3)
+    assert "(rows 0: 1 of 2)" in message
+
+
+def test_one_velocity_in_a_list_on_two_joints_says_what_was_given_and_what_is_valid():
+    arm = rd.load("elbow")
+    with pytest.raises(InputError) as caught:
+        rd.simulate(arm, [0, 0], [0, 0], 0.01, limits=rd.Limits(velocity=[1.0]))
+    message = str(caught.value)
+    assert "Limits.velocity = [1.] has 1 entry" in message and "2 joints" in message
+    assert "as a scalar (velocity=1)" in message and "or 2 values" in message
+    with pytest.raises(InputError, match=r"Limits.upper = \[1. 1. 1.\] has 3 entries"):
+        rd.simulate(arm, [0, 0], [0, 0], 0.01, limits=rd.Limits(upper=[1.0, 1.0, 1.0]))

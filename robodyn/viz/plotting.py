@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -184,6 +185,8 @@ def batch_figure(batch: BatchTrajectory, spread: bool | None = None) -> Any:
                 markevery=[end - 1],
                 label=f"row {b} failed at t = {batch.failed[b][0]:.4g} s",
             )
+        if ends and len(ends) < B:
+            healthy_range(ax, np.delete(q, list(ends), axis=0))
         if j == 0 and (spread or drawn):
             ax.legend(loc="best", fontsize="small")
         ax.set_title(names[j], fontsize="medium")
@@ -195,9 +198,23 @@ def batch_figure(batch: BatchTrajectory, spread: bool | None = None) -> Any:
         ax.set_xlabel("t [s]")
     how = "median and min-max band" if spread else "one line per row"
     failed = f"; {len(ends)} failed (dashed, x where they stopped)" if ends else ""
-    figure.suptitle(f"{batch.robot}: {B} runs over {t[-1] - t[0]:g} s ({how}{failed})")
+    title = f"{batch.robot}: {B} runs over {t[-1] - t[0]:g} s ({how}{failed})"
+    figure.suptitle("\n".join(textwrap.wrap(title, int(11 * 6.5 * columns))), fontsize="medium")
     figure.tight_layout()
     return figure
+
+
+def healthy_range(ax: Any, q: np.ndarray) -> None:
+    """Limit ``ax``'s y-axis to the range of the rows that did not fail (``q``: (rows, N)),
+    plus a margin: a failed row's diverged values (up to 1e300) would flatten the others; its
+    line is drawn up to its failure and clipped at the axes."""
+    finite = q[np.isfinite(q)]
+    if not finite.size:
+        return
+    low, high = float(finite.min()), float(finite.max())
+    span = high - low
+    margin = 0.1 * span if span > 0 else 0.05 * max(abs(high), 1.0)
+    ax.set_ylim(low - margin, high + margin)
 
 
 def failure_ends(batch: BatchTrajectory) -> dict[int, int]:
