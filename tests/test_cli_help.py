@@ -49,6 +49,22 @@ def test_every_option_has_help_and_shows_its_default(name):
         )
 
 
+def test_every_option_of_every_command_says_its_default_or_that_it_is_required():
+    """Also the options whose default is None (argparse's "not given"): the help says what
+    happens without them, as docs/cli.md promises; an on/off switch is off unless given."""
+    missing = []
+    for name, parser in commands().items():
+        formatter = parser._get_formatter()
+        for action in parser._actions:
+            if isinstance(action, (argparse._HelpAction, *FLAGS)) or not action.option_strings:
+                continue  # --help, a switch, or ARM (a positional argument: always given)
+            text = " ".join(formatter._expand_help(action).split())
+            said = ("required",) if action.required else ("default", "required")
+            if not any(word in text for word in said):
+                missing.append(f"robodyn {name} {'/'.join(action.option_strings)}: {text!r}")
+    assert not missing, "options whose help does not say its default:\n" + "\n".join(missing)
+
+
 def test_the_motors_help_points_at_the_format(capsys):
     with pytest.raises(SystemExit):
         main(["simulate", "--help"])

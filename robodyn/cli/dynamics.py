@@ -23,7 +23,7 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         nargs="+",
         required=True,
         metavar="Q",
-        help="joint positions, one per joint, [rad] or [m]",
+        help="joint positions, one per joint, [rad] or [m] (required)",
     )
     parser.add_argument(
         "--qd",
@@ -37,7 +37,7 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         nargs="+",
         metavar="QDD",
-        help="joint accelerations, [rad/s^2] or [m/s^2]; adds tau",
+        help="joint accelerations, [rad/s^2] or [m/s^2]; adds tau (default: none, no tau)",
     )
     parser.add_argument("--json", action="store_true", help="print JSON for scripts")
 

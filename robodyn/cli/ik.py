@@ -39,7 +39,7 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         nargs=3,
         metavar=("X", "Y", "Z"),
-        help="the frame's target position in the world [m] (this or --csv)",
+        help="the frame's target position in the world [m] (required: this or --csv)",
     )
     parser.add_argument(
         "--rpy",
@@ -60,7 +60,8 @@ def arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--csv",
         metavar="TARGETS.csv",
-        help="targets, one a row: columns x,y,z[,roll,pitch,yaw] under a header; prints a CSV",
+        help="targets, one a row: columns x,y,z[,roll,pitch,yaw] under a header; prints a CSV "
+        "(required: this or --xyz)",
     )
     parser.add_argument(
         "--follow",

@@ -23,9 +23,23 @@ from robodyn.cli.common import (
 def arguments(parser: argparse.ArgumentParser) -> None:
     """The arguments of robodyn show."""
     add_arm(parser)
-    parser.add_argument("--q", type=float, nargs="+", metavar="Q", help="joint positions")
-    parser.add_argument("--traj", metavar="RUN.npz", help="a trajectory saved by simulate --out")
-    parser.add_argument("--html", metavar="OUT.html", help="write a page instead of serving")
+    parser.add_argument(
+        "--q",
+        type=float,
+        nargs="+",
+        metavar="Q",
+        help="joint positions (default: 0 clipped to the limits)",
+    )
+    parser.add_argument(
+        "--traj",
+        metavar="RUN.npz",
+        help="a trajectory saved by simulate --out (default: none, the arm stands still)",
+    )
+    parser.add_argument(
+        "--html",
+        metavar="OUT.html",
+        help="write a page instead of serving (default: serve a live page)",
+    )
     parser.add_argument("--open", action="store_true", help="open the live page in a browser")
 
 

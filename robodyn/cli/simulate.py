@@ -111,7 +111,8 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         "--motors",
         metavar="SPEC.toml",
         help="drive the joints with actuators from a spec file (DC motors, hydraulics; the "
-        "format: docs/actuators.md): the controller's torques become voltages",
+        "format: docs/actuators.md): the controller's torques become voltages (default: none, "
+        "the torques act on the joints directly)",
     )
     add_gain_flags(parser)
     real = parser.add_argument_group(
@@ -132,20 +133,31 @@ def arguments(parser: argparse.ArgumentParser) -> None:
     real.add_argument(
         "--encoder-bits",
         metavar="B",
-        help="encoders of B bits (1..32): 2 pi / 2**B rad per step (prismatic: travel / 2**B)",
+        help="encoders of B bits (1..32): 2 pi / 2**B rad per step (prismatic: travel / 2**B) "
+        "(default: none, q exact)",
     )
     real.add_argument(
-        "--noise", metavar="S", help="Gaussian measurement noise, standard deviation [rad or m]"
+        "--noise",
+        metavar="S",
+        help="Gaussian measurement noise, standard deviation [rad or m] (default: none)",
     )
-    real.add_argument("--delay", metavar="K", help="the controller sees q K samples old")
+    real.add_argument(
+        "--delay", metavar="K", help="the controller sees q K samples old (default 0: none)"
+    )
     real.add_argument("--seed", metavar="N", help="with --noise: the noise's seed (default 0)")
-    parser.add_argument("--out", metavar="RUN.npz", help="write the trajectory (.npz)")
-    parser.add_argument("--csv", metavar="RUN.csv", help="write the trajectory as CSV")
-    parser.add_argument("--plot", metavar="RUN.png", help="plot q, tau and energy to a PNG")
+    parser.add_argument(
+        "--out", metavar="RUN.npz", help="write the trajectory (.npz) (default: not written)"
+    )
+    parser.add_argument(
+        "--csv", metavar="RUN.csv", help="write the trajectory as CSV (default: not written)"
+    )
+    parser.add_argument(
+        "--plot", metavar="RUN.png", help="plot q, tau and energy to a PNG (default: no plot)"
+    )
     parser.add_argument(
         "--html",
         metavar="RUN.html",
-        help="write the motion as a self-contained Meshcat page (opens offline)",
+        help="write the motion as a self-contained Meshcat page (opens offline) (default: no page)",
     )
     parser.add_argument(
         "--no-progress", dest="progress", action="store_false", help="no progress bar"

@@ -98,14 +98,15 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         nargs="+",
         metavar="B",
         help="encoders of B bits (integers in 1..32) in front of the controller, sampled at "
-        "1 kHz: 2 pi / 2**B rad per step (a prismatic joint: its travel / 2**B)",
+        "1 kHz: 2 pi / 2**B rad per step (a prismatic joint: its travel / 2**B) (default: none, "
+        "q exact)",
     )
     parser.add_argument(
         "--delay",
         nargs="+",
         metavar="K",
         help="the controller sees q K samples old, integers >= 0; sampled every step of the "
-        "run (1 ms, shortened to divide --duration)",
+        "run (1 ms, shortened to divide --duration) (default: none)",
     )
     parser.add_argument(
         "--limits",
@@ -126,12 +127,14 @@ def arguments(parser: argparse.ArgumentParser) -> None:
         "batches of payloads on its worker (default: none; this process runs the payloads of "
         "each point of the other axes as one batch)",
     )
-    parser.add_argument("--out", metavar="SWEEP.csv", help="write the table as CSV")
+    parser.add_argument(
+        "--out", metavar="SWEEP.csv", help="write the table as CSV (default: not written)"
+    )
     parser.add_argument(
         "--plot",
         metavar="SWEEP.png",
         help="RMS error against the one varied axis of Kp, Kv, payload (lines), or heat maps "
-        "over two",
+        "over two (default: no plot)",
     )
 
 

@@ -20,7 +20,7 @@ def arguments(parser: argparse.ArgumentParser) -> None:
     """The arguments of robodyn taskspace."""
     add_arm(parser)
     parser.add_argument(
-        "--q", type=float, nargs="+", required=True, metavar="Q", help="joint positions"
+        "--q", type=float, nargs="+", required=True, metavar="Q", help="joint positions (required)"
     )
     parser.add_argument(
         "--qd", type=float, nargs="+", metavar="QD", help="joint velocities (default 0)"
