@@ -9,6 +9,7 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 import robodyn as rd
@@ -299,3 +300,48 @@ def test_a_model_without_a_moving_joint_exits_2(capsys, tmp_path, command):
     extra = ["--xyz", "0", "0", "0"] if command == ["ik"] else []
     code, _, err = run(capsys, command[0], str(path), *command[1:], *extra)
     assert_one_line_error(code, err, r"statue.xml: \w+ has no moving joint: robodyn models")
+
+
+def failing_table():
+    """Two controllers over two payloads at one Kp, Kv: slotine-li fails at every point."""
+    import pandas
+
+    return pandas.DataFrame(
+        {
+            "controller": ["computed-torque", "slotine-li"] * 2,
+            "Kp": [100.0] * 4,
+            "Kv": [20.0] * 4,
+            "payload": [0.0, 0.0, 1.0, 1.0],
+            "rms_error": [1e-3, None, 2e-3, None],
+            "error": [None, "SimulationError: diverged", None, "SimulationError: diverged"],
+        }
+    )
+
+
+def test_sweep_lines_say_which_controller_failed_at_every_point():
+    """Its line draws nothing: the legend says why instead of showing an empty entry."""
+    import matplotlib
+
+    from robodyn.cli.sweep import line_figure
+
+    matplotlib.use("Agg")
+    (ax,) = line_figure(failing_table(), "payload").axes
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert legend == ["computed-torque", "slotine-li: failed at every point"]
+    drawn = [np.isfinite(line.get_ydata()).sum() for line in ax.get_lines()]
+    assert drawn == [2, 0]
+
+
+def test_sweep_heat_maps_say_which_controller_failed_at_every_point():
+    import matplotlib
+
+    from robodyn.cli.sweep import heat_map_figure
+
+    matplotlib.use("Agg")
+    table = failing_table().assign(payload=0.0, Kv=[20.0, 20.0, 40.0, 40.0])
+    figure = heat_map_figure(table)
+    titles = [ax.get_title() for ax in figure.axes if ax.images]
+    assert titles == [
+        "computed-torque, payload 0 kg",
+        "slotine-li, payload 0 kg (failed at every point)",
+    ]

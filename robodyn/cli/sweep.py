@@ -249,6 +249,8 @@ def heat_maps(table: Any, path: str) -> str:
 AXES = ("Kp", "Kv", "payload")
 #: Largest width and height of a sweep's figure [in] (2400 px at 100 dpi).
 MAX_INCHES = 24.0
+#: What a row of the figure that failed at every point (so drew nothing) says.
+FAILED_EVERYWHERE = "failed at every point"
 #: Most tick labels on a heat map's axis.
 MAX_TICKS = 10
 #: Each axis's label on a figure.
@@ -271,7 +273,8 @@ def sweep_figure(table: Any) -> Any:
 
 def line_figure(table: Any, axis: str) -> Any:
     """RMS error (log scale) against ``axis`` (a column of ``table``), one line per row label
-    of :func:`_row_labels`; failed points (NaN) leave a gap."""
+    of :func:`_row_labels`; failed points (NaN) leave a gap, and a row that failed at every
+    point, which draws nothing, says so in the legend."""
     from robodyn.viz.plotting import new_figure
 
     figure = new_figure("robodyn sweep --plot", 7, 4.5)
@@ -280,7 +283,10 @@ def line_figure(table: Any, axis: str) -> Any:
     for label in dict.fromkeys(labels):
         part = table[labels == label].sort_values(axis)
         errors = np.maximum(part["rms_error"].to_numpy(float), FLOOR)
-        ax.plot(part[axis].to_numpy(float), errors, "o-", markersize=3, label=label.rstrip(", "))
+        name = label.rstrip(", ")
+        if np.isnan(errors).all():
+            name = f"{name}: {FAILED_EVERYWHERE}"
+        ax.plot(part[axis].to_numpy(float), errors, "o-", markersize=3, label=name)
     ax.set_yscale("log")
     ax.set_xlabel(AXIS_LABELS[axis])
     ax.set_ylabel("RMS error [rad or m]")
@@ -297,8 +303,8 @@ def heat_map_figure(table: Any, x: str = "Kp", y: str = "Kv", across: str = "pay
     """Heat maps of log10 RMS error over (``x``, ``y``): one per value of ``across`` (payload
     by default), one row per controller (and Slotine-Li's gamma), encoder and delay when the
     table has several (a pandas DataFrame with columns Kp, Kv, payload, rms_error, and
-    optionally controller, gamma, encoder_bits, delay); failed points are blank, an exact track
-    is drawn at log10 FLOOR."""
+    optionally controller, gamma, encoder_bits, delay); failed points are blank (a map blank
+    everywhere says so in its title), an exact track is drawn at log10 FLOOR."""
     from robodyn.viz.plotting import new_figure
 
     values_across = sorted(table[across].unique())
@@ -318,6 +324,7 @@ def heat_map_figure(table: Any, x: str = "Kp", y: str = "Kv", across: str = "pay
         drawn = [v.compressed() for _, _, v in maps if v.count()]
         low, high = (min(d.min() for d in drawn), max(d.max() for d in drawn)) if drawn else (0, 1)
         for ax, (label, grid, values) in zip(axes[:, column], maps):
+            failed = f" ({FAILED_EVERYWHERE})" if values.count() == 0 else ""
             image = ax.imshow(
                 values, origin="lower", cmap="viridis", aspect="auto", vmin=low, vmax=high
             )
@@ -328,7 +335,7 @@ def heat_map_figure(table: Any, x: str = "Kp", y: str = "Kv", across: str = "pay
             ax.set_xlabel(AXIS_LABELS[x])
             ax.set_ylabel(AXIS_LABELS[y])
             where = f"payload {value:g} kg" if across == "payload" else f"{across} {value:g}"
-            ax.set_title(f"{label}{where}")
+            ax.set_title(f"{label}{where}{failed}")
             figure.colorbar(image, ax=ax, label="log10 RMS error")
     figure.tight_layout()
     return figure
