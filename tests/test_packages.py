@@ -129,6 +129,7 @@ def test_given_folders_come_before_ros_package_path(tmp_path, monkeypatch):
 
 def test_a_urdf_outside_any_package_is_a_clear_error(tmp_path):
     urdf = copied_urdf(tmp_path / "elsewhere" / "panda.urdf")
+    (tmp_path / "ws").mkdir()  # a folder given must exist; the package is nowhere
     arm = rd.load(urdf, package_dirs=[tmp_path / "ws"])  # loading needs no meshes
     with pytest.raises(PackageNotFoundError) as info:
         Viewer(arm, live=False)
@@ -230,3 +231,26 @@ def test_a_relative_path_inside_its_package(tmp_path, monkeypatch):
     packaged(package)
     monkeypatch.chdir(package)
     assert_meshes_in(rd.load("urdf/panda.urdf"), package)
+
+
+@pytest.mark.parametrize("given", ["missing", ["missing"], ["ws", "missing"], ["ws", "file"]])
+def test_package_dirs_that_are_no_folder_are_refused(tmp_path, monkeypatch, given):
+    """As the CLI's --package-dir: a typo says so at load, not when the viewer needs a mesh."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "ws").mkdir()
+    (tmp_path / "file").write_text("")
+    bad = given if isinstance(given, str) else given[-1]
+    there = "a file" if bad == "file" else "nothing"
+    message = rf"package_dirs: '{bad}' is no folder \({there} there, resolved: {tmp_path / bad}\)"
+    with pytest.raises(rd.InputError, match=message):
+        rd.load("elbow", package_dirs=given)  # type: ignore[arg-type]
+    with pytest.raises(rd.InputError, match=message):
+        rd.Manipulator(rd.arms.elbow_urdf(), package_dirs=given)  # type: ignore[arg-type]
+
+
+def test_package_dirs_expand_the_home_folder(tmp_path, monkeypatch):
+    monkeypatch.setenv("HOME", str(tmp_path))
+    (tmp_path / "ws").mkdir()
+    assert rd.load("elbow", package_dirs=["~/ws"]).package_dirs == [Path("~/ws")]
+    with pytest.raises(rd.InputError, match=rf"'~/nope' is no folder .*{tmp_path / 'nope'}"):
+        rd.load("elbow", package_dirs=["~/nope"])

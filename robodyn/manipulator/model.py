@@ -138,10 +138,12 @@ def _geometry_only(complaint: str) -> bool:
 
 def package_dirs(value: Any) -> tuple[os.PathLike[str], ...]:
     """The folders ``package://`` URIs resolve against: a sequence of paths, or one path (a
-    str or pathlib.Path: one folder, as Pinocchio takes it).
+    str or pathlib.Path: one folder, as Pinocchio takes it), each an existing folder (``~``
+    expanded, as :mod:`robodyn.packages` reads them; kept as given).
 
     Raises:
-        InputError: anything else.
+        InputError: anything else, or a path that is no folder (a typo would otherwise show
+            only when the viewer looks for a mesh).
     """
     if isinstance(value, (str, os.PathLike)):
         value = (value,)
@@ -152,4 +154,14 @@ def package_dirs(value: Any) -> tuple[os.PathLike[str], ...]:
             type(value).__name__,
             f"package_dirs must be a list of folders, got {type(value).__name__}",
         )
-    return tuple(check_path(d, "package_dirs entry") for d in value)
+    folders = tuple(check_path(d, "package_dirs entry") for d in value)
+    for folder in folders:
+        if not folder.expanduser().is_dir():
+            there = "a file" if folder.expanduser().exists() else "nothing"
+            message = (
+                f"package_dirs: {str(folder)!r} is no folder ({there} there, resolved: "
+                f"{folder.expanduser().absolute()}); expected a folder holding ROS packages or "
+                "a package's own folder"
+            )
+            raise refused("package_dirs", "existing folders", repr(str(folder)), message)
+    return folders
