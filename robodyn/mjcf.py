@@ -16,12 +16,8 @@ which robodyn does not model, and a ``<option gravity>`` other than rd.load's.
 
 from __future__ import annotations
 
-import copy
 import math
-import tempfile
 import warnings
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -32,16 +28,17 @@ from lxml import etree
 
 from robodyn.cpp_messages import captured_stderr, without_source_paths
 from robodyn.errors import RobodynWarning, URDFError, user_stacklevel
-from robodyn.mjcf_frames import flatten_frames
-from robodyn.urdf_writer import JointLimits, Visual, model_urdf, numbers
-
-_PARSER = etree.XMLParser(
-    resolve_entities=False, no_network=True, load_dtd=False, remove_comments=True, remove_pis=True
+from robodyn.mjcf_actuators import joint_efforts, limited
+from robodyn.mjcf_document import (
+    bodies,
+    document,
+    for_pinocchio,
+    name_bodies_and_joints,
+    one_root_body,
 )
-#: Most nested ``<include>`` files followed.
-_MAX_INCLUDES = 16
-#: MuJoCo's actuator elements and what their force depends on.
-_ACTUATORS = ("general", "motor", "position", "velocity", "intvelocity", "damper", "cylinder")
+from robodyn.mjcf_frames import explicit_poses, flatten_frames
+from robodyn.mjcf_inertia import mass_options, total_mass_scale
+from robodyn.urdf_writer import JointLimits, Visual, model_urdf, numbers
 
 
 @dataclass(frozen=True)
@@ -84,14 +81,24 @@ def read_mjcf(path: Path, data: bytes, gravity: float) -> MJCFArm:
         URDFError: the file is no MJCF model robodyn can take (saying why).
     """
     source = str(path)
-    root = _document(data, path, 0)
+    root = document(data, path, 0)
     xml = _Model(root, source)
+    xml.check_classes()
     eulerseq = _last(root.findall("compiler"), "eulerseq", "xyz", lower=False)
-    flattened = flatten_frames(root, xml.degrees, eulerseq, source)
-    flattened |= _one_root_body(root)
-    with _for_pinocchio(path, root, flattened) as readable:
+    flatten_frames(root, xml.degrees, eulerseq, source)  # checks eulerseq first
+    explicit_poses(root, xml.chain, xml.degrees, eulerseq, source)
+    name_bodies_and_joints(root)
+    total = mass_options(root, xml.attribute, source)
+    one_root_body(root)
+    with for_pinocchio(path, root) as readable:
         model = _pin_model(readable, source)
         visuals = _visuals(model, readable, source)
+    scale = total_mass_scale(model, total)
+    for i in range(model.njoints):
+        inertia = model.inertias[i]
+        model.inertias[i] = pin.Inertia(
+            scale * inertia.mass, inertia.lever, scale * inertia.inertia
+        )
     xml.check_gravity(gravity)
     joints = xml.joints()
     parts = [_part_count(model.joints[j], model.names[j], source) for j in range(1, model.njoints)]
@@ -143,31 +150,58 @@ class _Model:
         self.autolimits = _last(compilers, "autolimits", "true") == "true"
         self._defaults: dict[str, etree._Element] = {}
         self._parents: dict[str, str | None] = {}
+        if root.find("default") is None:
+            root.insert(0, etree.Element("default"))
         for top in root.findall("default"):
-            self._read_defaults(top, top.get("class", "main"), None)
+            top.set("class", "main")  # Pinocchio's parser knows "main" only when it is named
+            self._read_defaults(top, "main", None)
 
     def _read_defaults(self, element: etree._Element, name: str, parent: str | None) -> None:
         self._defaults[name], self._parents[name] = element, parent
         for child in element.findall("default"):
             self._read_defaults(child, child.get("class", ""), name)
 
-    def attribute(
-        self, element: etree._Element, attr: str, childclass: str | None = None
-    ) -> str | None:
-        """``element``'s attribute, else its default class's (its class, the body's
-        childclass, then "main", each with the classes it nests in)."""
-        if attr in element.attrib:
-            return str(element.get(attr))
+    def check_classes(self) -> None:
+        """Refuse, as MuJoCo does, an element of an undeclared default class.
+
+        Raises:
+            URDFError: the class, the element and the classes declared.
+        """
+        for element in self.root.iter():
+            if not isinstance(element.tag, str) or element.tag == "default":
+                continue
+            for key in ("class", "childclass"):
+                name = element.get(key)
+                if name is not None and name not in self._defaults and name != "main":
+                    known = ", ".join(sorted(self._defaults)) or "none"
+                    raise URDFError(
+                        f"{self.source}: <{element.tag} {key}={name!r}> names no default class "
+                        f"(declared: {known}); MuJoCo refuses it too",
+                        element=element.tag,
+                    )
+
+    def chain(self, element: etree._Element, childclass: str | None = None) -> list[etree._Element]:
+        """The default elements of ``element``'s tag that apply to it, most specific first
+        (its class, the body's childclass, then "main", each with the classes it nests in;
+        an actuator's one default per class whichever shortcut gave it is read elsewhere)."""
         name: str | None = element.get("class") or childclass or "main"
-        tags = [element.tag] + (["general"] if element.tag in _ACTUATORS else [])
+        found = []
         while name is not None:
             default = self._defaults.get(name)
             if default is not None:
-                for tag in tags:
-                    found = default.find(tag)
-                    if found is not None and attr in found.attrib:
-                        return str(found.get(attr))
+                found.extend(default.findall(element.tag))
             name = self._parents.get(name)
+        return found
+
+    def attribute(
+        self, element: etree._Element, attr: str, childclass: str | None = None
+    ) -> str | None:
+        """``element``'s attribute, else its default class's (:meth:`chain`)."""
+        if attr in element.attrib:
+            return str(element.get(attr))
+        for default in self.chain(element, childclass):
+            if attr in default.attrib:
+                return str(default.get(attr))
         return None
 
     def _floats(
@@ -184,12 +218,6 @@ class _Model:
                 element=element.tag,
             ) from None
 
-    def _limited(
-        self, element: etree._Element, attr: str, given: bool, childclass: str | None
-    ) -> bool:
-        value = self.attribute(element, attr, childclass) or "auto"
-        return value == "true" or (value == "auto" and self.autolimits and given)
-
     def joints(self) -> list[_Joint]:
         """The joints in MuJoCo's order (bodies depth first, a body's joints in order).
 
@@ -201,7 +229,7 @@ class _Model:
         if worldbody is None:
             raise URDFError(f"{self.source}: the MJCF model has no <worldbody>", element="mujoco")
         from_geoms = _last(self.root.findall("compiler"), "inertiafromgeom", "auto")
-        for body, childclass in _bodies(worldbody, None):
+        for body, childclass in bodies(worldbody, None):
             if from_geoms == "true" or (from_geoms == "auto" and body.find("inertial") is None):
                 self._check_mesh_inertia(body, childclass)
             joints = [e for e in body if e.tag in ("joint", "freejoint")]
@@ -273,7 +301,11 @@ class _Model:
                 stacklevel=user_stacklevel(),
             )
         values = self._floats(element, "range", childclass)
-        if not self._limited(element, "limited", values is not None, childclass) or values is None:
+        flag = self.attribute(element, "limited", childclass)
+        if (
+            not limited(flag, self.autolimits, values, f"{self.source}: {where} range")
+            or not values
+        ):
             return _Joint(name, None)
         if len(values) != 2 or not values[0] < values[1]:
             raise URDFError(
@@ -284,42 +316,26 @@ class _Model:
         return _Joint(name, (values[0] * scale, values[1] * scale))
 
     def efforts(self) -> dict[str, float]:
-        """Largest |generalized force| per joint from its actuators and actuatorfrcrange
-        (a joint absent: none, or one actuator of it unlimited)."""
-        limits: dict[str, float] = {}
-        unlimited: set[str] = set()
-        for block in self.root.findall("actuator"):
-            for actuator in block:
-                joint = actuator.get("joint")
-                if actuator.tag not in _ACTUATORS or joint is None:
-                    continue
-                gear = abs((self._floats(actuator, "gear") or [1.0])[0])
-                caps = []
-                ctrl = self._floats(actuator, "ctrlrange")
-                if (
-                    actuator.tag in ("general", "motor")
-                    and ctrl
-                    and self._limited(actuator, "ctrllimited", True, None)
-                ):
-                    caps.append(max(abs(c) for c in ctrl))
-                force = self._floats(actuator, "forcerange")
-                if force and self._limited(actuator, "forcelimited", True, None):
-                    caps.append(max(abs(f) for f in force))
-                if caps:
-                    limits[joint] = limits.get(joint, 0.0) + gear * min(caps)
-                else:
-                    unlimited.add(joint)
-        for name in unlimited:
-            limits.pop(name, None)
+        """Largest |generalized force| per joint from its actuators
+        (:mod:`robodyn.mjcf_actuators`), clamped to the joint's ``actuatorfrcrange`` (a joint
+        absent: none, or its actuators unbounded)."""
+        found = joint_efforts(
+            self.root, self._defaults, self._parents, self.autolimits, self.source
+        )
         worldbody = self.root.find("worldbody")
-        for body, childclass in _bodies(worldbody, None) if worldbody is not None else ():
+        for body, childclass in bodies(worldbody, None) if worldbody is not None else ():
             for element in body.findall("joint"):
+                name = element.get("name") or ""
                 frc = self._floats(element, "actuatorfrcrange", childclass)
-                if frc and self._limited(element, "actuatorfrclimited", True, childclass):
-                    name = element.get("name") or ""
-                    cap = max(abs(f) for f in frc)
-                    limits[name] = min(limits.get(name, math.inf), cap)
-        return {name: value for name, value in limits.items() if math.isfinite(value)}
+                flag = self.attribute(element, "actuatorfrclimited", childclass)
+                if limited(
+                    flag, self.autolimits, frc, f"{self.source}: joint {name!r} actuatorfrcrange"
+                ):
+                    assert frc is not None
+                    lo, hi = found.get(name, (-math.inf, math.inf))
+                    found[name] = (min(max(lo, frc[0]), frc[1]), max(min(hi, frc[1]), frc[0]))
+        efforts = {name: max(abs(lo), abs(hi)) for name, (lo, hi) in found.items()}
+        return {name: value for name, value in efforts.items() if math.isfinite(value)}
 
     def check_gravity(self, gravity: float) -> None:
         """Warn when the model's ``<option gravity>`` is not rd.load's (0, 0, -gravity)."""
@@ -350,95 +366,10 @@ class _Model:
                 )
 
 
-def _bodies(
-    parent: etree._Element, childclass: str | None
-) -> Iterator[tuple[etree._Element, str | None]]:
-    """Bodies below ``parent``, depth first, each with the childclass in force inside it."""
-    for body in parent.findall("body"):
-        inner = body.get("childclass") or childclass
-        yield body, inner
-        yield from _bodies(body, inner)
-
-
 def _last(elements: list[etree._Element], attr: str, default: str, lower: bool = True) -> str:
     values = [e.get(attr) for e in elements if e.get(attr) is not None]
     value = str(values[-1]) if values else default
     return value.lower() if lower else value
-
-
-def _document(data: bytes, path: Path, depth: int) -> etree._Element:
-    """The MJCF document with its ``<include file=...>`` elements replaced by the included
-    files' contents.
-
-    Raises:
-        URDFError: unreadable XML, an include missing or nested too deep.
-    """
-    try:
-        root = etree.fromstring(data, _PARSER)
-    except etree.XMLSyntaxError as err:
-        raise URDFError(f"{path}: not readable as XML: {err}", element="mujoco") from None
-    if depth == 0 and root.tag != "mujoco":
-        raise URDFError(f"{path}: the root element is <{root.tag}>, not <mujoco>", element="mujoco")
-    for include in list(root.iter("include")):
-        name = include.get("file")
-        if depth >= _MAX_INCLUDES or not name:
-            raise URDFError(
-                f"{path}: an <include> without a file or nested too deep", element="include"
-            )
-        target = path.parent / name
-        if not target.is_file():
-            raise URDFError(
-                f"{path}: <include file={name!r}>: no file at {target}", element="include"
-            )
-        included = _document(target.read_bytes(), target, depth + 1)
-        parent = include.getparent()
-        assert parent is not None  # the root is <mujoco>, never an <include>
-        index = parent.index(include)
-        parent.remove(include)
-        for offset, child in enumerate(included if included.tag == "mujoco" else [included]):
-            parent.insert(index + offset, child)
-    return root
-
-
-#: The body robodyn wraps a world's several root bodies in (Pinocchio's parser reads one).
-ROOT_BODY = "robodyn_root"
-
-
-def _one_root_body(root: etree._Element) -> bool:
-    """Put the bodies of ``<worldbody>`` into one body fixed to the world, when there are
-    several (Pinocchio's MJCF parser reads the first tree only); True when it did."""
-    worldbody = root.find("worldbody")
-    bodies = [] if worldbody is None else worldbody.findall("body")
-    if worldbody is None or len(bodies) < 2:
-        return False
-    wrapper = etree.Element("body", name=ROOT_BODY)
-    worldbody.insert(worldbody.index(bodies[0]), wrapper)
-    for body in bodies:
-        wrapper.append(body)
-    return True
-
-
-@contextmanager
-def _for_pinocchio(path: Path, root: etree._Element, changed: bool) -> Iterator[Path]:
-    """A file of the document Pinocchio can read: ``path`` itself, or, when it includes
-    others (which Pinocchio's parser does not follow) or was ``changed`` (its frames
-    flattened), the document in a temporary folder, its asset folders made absolute (MuJoCo
-    reads them relative to ``path``)."""
-    original = etree.fromstring(path.read_bytes(), _PARSER)
-    if not changed and not any(True for _ in original.iter("include")):
-        yield path
-        return
-    merged = copy.deepcopy(root)
-    compilers = merged.findall("compiler") or [etree.SubElement(merged, "compiler")]
-    for compiler in compilers:
-        for attr in ("meshdir", "texturedir", "assetdir"):
-            folder = compiler.get(attr)
-            if folder is not None or attr == "meshdir":
-                compiler.set(attr, str((path.parent / (folder or "")).resolve()))
-    with tempfile.TemporaryDirectory(prefix="robodyn-mjcf-") as folder:
-        target = Path(folder) / path.name
-        target.write_bytes(etree.tostring(merged))
-        yield target
 
 
 def _pin_model(path: Path, source: str) -> pin.Model:

@@ -11,6 +11,7 @@ compiler's angle unit.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from lxml import etree
@@ -22,6 +23,75 @@ Matrix = NDArray[np.float64]
 
 #: The attributes that say an element's orientation, one at a time.
 ORIENTATIONS = ("quat", "axisangle", "euler", "xyaxes", "zaxis")
+#: Elements with a pose in their parent body, and whether default classes give them one.
+POSED = {
+    "body": False,
+    "frame": False,
+    "inertial": False,
+    "geom": True,
+    "site": True,
+    "camera": True,
+}
+
+#: The default elements that apply to an element, most specific first (its class chain).
+Chain = Callable[[etree._Element, "str | None"], list[etree._Element]]
+
+
+def explicit_poses(
+    root: etree._Element, chain: Chain, degrees: bool, eulerseq: str, source: str
+) -> None:
+    """Write every pose in ``<worldbody>`` as an explicit ``pos`` and unit ``quat`` (w x y z),
+    read with MuJoCo's rules (the default classes' pos and orientation where the element gives
+    none, the compiler's angle unit and ``eulerseq``), and drop the orientations of the default
+    classes: Pinocchio's MJCF parser reads a non-unit ``axisangle``, an upper-case (extrinsic)
+    ``eulerseq`` and a compiler given after the bodies otherwise than MuJoCo.
+
+    Raises:
+        URDFError: a pose that cannot be read (what was expected).
+    """
+    worldbody = root.find("worldbody")
+    if worldbody is not None:
+        _explicit(worldbody, None, chain, degrees, eulerseq, source)
+    for default in root.iter("default"):
+        for element in default:
+            if element.tag in POSED:
+                for key in ("pos", "fromto", *ORIENTATIONS):
+                    element.attrib.pop(key, None)
+
+
+def _explicit(
+    parent: etree._Element,
+    childclass: str | None,
+    chain: Chain,
+    degrees: bool,
+    eulerseq: str,
+    source: str,
+) -> None:
+    for element in parent:
+        if not isinstance(element.tag, str) or element.tag not in POSED:
+            continue
+        merged = etree.Element(element.tag, dict(element.attrib))
+        if POSED[element.tag]:
+            for default in chain(element, childclass):
+                for key in ("pos", "fromto"):
+                    if key not in merged.attrib and key in default.attrib:
+                        merged.set(key, str(default.get(key)))
+                if not any(key in merged.attrib for key in ORIENTATIONS):
+                    for key in ORIENTATIONS:
+                        if key in default.attrib:
+                            merged.set(key, str(default.get(key)))
+        for key in ("pos", "fromto", *ORIENTATIONS):
+            element.attrib.pop(key, None)
+        if element.tag == "geom" and "fromto" in merged.attrib:
+            element.set("fromto", str(merged.get("fromto")))
+        else:
+            position, rotation = pose(merged, degrees, eulerseq, source)
+            element.set("pos", " ".join(repr(float(v)) for v in position))
+            element.set("quat", " ".join(repr(float(v)) for v in _matrix_quaternion(rotation)))
+        if element.tag in ("body", "frame"):
+            _explicit(
+                element, element.get("childclass") or childclass, chain, degrees, eulerseq, source
+            )
 
 
 def flatten_frames(root: etree._Element, degrees: bool, eulerseq: str, source: str) -> bool:

@@ -202,21 +202,42 @@ def test_autolimits_off_and_limited_false_follow_mujoco(tmp_path):
     assert (limits.lower[1], limits.upper[1]) == (-0.5, 0.7)
 
 
-def test_the_tool_is_the_files_last_frame_and_frames_match_pinocchios(arm_file):
-    import pinocchio as pin
+def mujoco_poses(model, q):
+    """MuJoCo's world poses (4 x 4) of the bodies and sites at q, by name."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    poses = {}
+    for kind, count, xpos, xmat in (
+        (mujoco.mjtObj.mjOBJ_BODY, model.nbody, data.xpos, data.xmat),
+        (mujoco.mjtObj.mjOBJ_SITE, model.nsite, data.site_xpos, data.site_xmat),
+    ):
+        for i in range(count):
+            name = mujoco.mj_id2name(model, kind, i)
+            if name and name != "world":
+                pose = np.eye(4)
+                pose[:3, :3], pose[:3, 3] = xmat[i].reshape(3, 3), xpos[i]
+                poses[name] = pose
+    return poses
 
+
+def assert_poses_equal_mujocos(arm, path, count=5, seed=1, atol=1e-12):
+    """Every body and site of the file: robodyn's frame pose equals MuJoCo's."""
+    model = mujoco_model(path)
+    for q, _, _ in states(arm, count, seed=seed):
+        poses = mujoco_poses(model, q)
+        assert poses
+        for name, pose in poses.items():
+            np.testing.assert_allclose(arm.frame_pose(q, frame=name), pose, atol=atol, err_msg=name)
+
+
+def test_the_tool_is_the_files_last_frame_and_frames_are_mujocos(arm_file):
     arm = rd.load(arm_file)
     assert arm.tool == "tip"
-    reference = pin.buildModelFromMJCF(str(arm_file))
-    data = reference.createData()
-    for q, _, _ in states(arm, 5, seed=1):
-        pin.framesForwardKinematics(reference, data, q)
-        for name in ("link1", "link2", "link3", "hand", "tip"):
-            pose = data.oMf[reference.getFrameId(name)].homogeneous
-            np.testing.assert_allclose(arm.frame_pose(q, frame=name), pose, atol=1e-14)
-        np.testing.assert_allclose(
-            arm.frame_pose(q), data.oMf[reference.getFrameId("tip")].homogeneous, atol=1e-14
-        )
+    assert_poses_equal_mujocos(arm, arm_file)
+    model = mujoco_model(arm_file)
+    for q, _, _ in states(arm, 3, seed=2):
+        np.testing.assert_allclose(arm.frame_pose(q), mujoco_poses(model, q)["tip"], atol=1e-12)
     # variants keep the tool: a payload at the tool sits at the site
     heavy = arm.with_payload(2.0)
     assert heavy.tool == "tip" and arm.locked({"j3": 0.1}).tool == "tip"
