@@ -21,6 +21,13 @@ A :class:`Sensor` only holds the settings; :meth:`Sensor.reading` makes the per-
 :class:`Reading`, which draws all the noise of the run at once from
 ``numpy.random.default_rng(seed)`` (so the same seed gives the same run bit for bit, however
 often the controller is called) and keeps the history of what was seen.
+
+In a batch (``rd.simulate_batch``) row b draws its noise as the single run through
+``sensor.row(b)`` would: row 0 from ``default_rng(seed)`` (the sensor's own single run), row
+b >= 1 from ``default_rng(numpy.random.SeedSequence(seed).spawn(b + 1)[b])``, numpy's
+independent child stream b. So row b is reproduced by ``rd.simulate(arm_b, q0_b, qd0_b, ...,
+sensor=sensor.row(b))``, whatever the batch's size B > b; the rows' noises are independent of
+each other and of any other seed's runs and rows.
 """
 
 from __future__ import annotations
@@ -92,7 +99,9 @@ class Sensor:
             each >= 0; None (or all zero): no noise.
         delay: samples between a measurement and the control sample that sees it, an int in
             [0, 10**6] (an integral float such as 2.0 passes; a bool does not).
-        seed: seed of ``numpy.random.default_rng``, an int >= 0.
+        seed: seed of ``numpy.random.default_rng``, an int >= 0. A batch's row b draws as the
+            single run through :meth:`row` ``(b)`` (row 0: this sensor itself), so
+            ``rd.simulate(arm_b, ..., sensor=sensor.row(b))`` reproduces row b of any batch.
         true_velocity: pass the true qd (delayed like q) instead of the difference of
             successive seen q over the sample period.
 
@@ -100,7 +109,7 @@ class Sensor:
         InputError: any argument out of these.
     """
 
-    __slots__ = ("_delay", "_noise", "_resolution", "_seed", "_true_velocity")
+    __slots__ = ("_delay", "_noise", "_resolution", "_seed", "_spawn_key", "_true_velocity")
 
     def __init__(
         self,
@@ -116,6 +125,7 @@ class Sensor:
         self._delay = check_int(delay, "delay", 0, MAX_DELAY)
         self._seed = check_int(seed, "seed", 0)
         self._true_velocity = check_bool(true_velocity, "true_velocity")
+        self._spawn_key: tuple[int, ...] = ()  # the rows of batches this sensor is (row)
 
     @property
     def resolution(self) -> _Setting:
@@ -141,6 +151,35 @@ class Sensor:
     def true_velocity(self) -> bool:
         """Whether the controller sees the true qd (delayed) rather than encoder differences."""
         return self._true_velocity
+
+    def row(self, b: Any) -> Sensor:
+        """The sensor of row ``b`` of a batch run through this sensor: the same settings, and
+        the noise row b draws, so ``rd.simulate(arm_b, q0_b, qd0_b, ..., sensor=sensor.row(b))``
+        equals row b of ``rd.simulate_batch(..., sensor=sensor)`` for any batch of more than b
+        rows (one arm or a list of arms).
+
+        ``row(0)`` is this sensor itself; row b >= 1 draws from
+        ``numpy.random.default_rng(numpy.random.SeedSequence(seed).spawn(b + 1)[b])`` (spawn
+        key (b,) appended to this sensor's own: ``sensor.row(2).row(3)`` is row 3 of a batch
+        run through ``sensor.row(2)``). Its repr shows it: ``Sensor(..., seed=5).row(2)``.
+
+        Raises:
+            InputError: b not an int >= 0.
+        """
+        b = check_int(b, "b", 0)
+        if b == 0:
+            return self
+        other = Sensor.__new__(Sensor)
+        for name in Sensor.__slots__:
+            setattr(other, name, getattr(self, name))
+        other._spawn_key = (*self._spawn_key, b)
+        return other
+
+    def _normals(self, shape: tuple[int, ...]) -> NDArray[np.float64]:
+        """Standard normal draws of shape ``shape`` from this sensor's noise stream."""
+        source = np.random.SeedSequence(self._seed, spawn_key=self._spawn_key)
+        normals: NDArray[np.float64] = np.random.default_rng(source).standard_normal(shape)
+        return normals
 
     def quantize(self, q: Any) -> NDArray[np.float64]:
         """``resolution * rint(q / resolution)`` per joint (a copy of q without a resolution),
@@ -175,7 +214,8 @@ class Sensor:
     def reading(self, n: Any, period: Any, samples: Any, rows: Any = None) -> Reading:
         """A fresh per-run :class:`Reading` for ``n`` joints, control sample period
         ``period`` [s] and ``samples`` control samples (k = 0 .. samples - 1), of one run
-        (``rows`` None) or of a batch of ``rows`` runs (independent noise per row).
+        (``rows`` None) or of a batch of ``rows`` runs (row b's noise that of the single run
+        through :meth:`row` ``(b)``: independent per row, and not depending on ``rows``).
 
         Raises:
             InputError: n, samples or rows not an int >= 1, period not a time >= 1 ns, or a
@@ -195,9 +235,10 @@ class Sensor:
             return repr(value) if not isinstance(value, np.ndarray) else str(value.tolist())
 
         extra = ", true_velocity=True" if self._true_velocity else ""
+        rows = "".join(f".row({b})" for b in self._spawn_key)
         return (
             f"Sensor(resolution={text(self._resolution)}, noise={text(self._noise)}, "
-            f"delay={self._delay}, seed={self._seed}{extra})"
+            f"delay={self._delay}, seed={self._seed}{extra}){rows}"
         )
 
 
@@ -229,8 +270,13 @@ class Reading:
         noise = sensor.noise
         if noise is None or not np.any(noise):
             self._m = np.zeros(shape)
-        else:
-            self._m = np.random.default_rng(sensor.seed).standard_normal(shape)
+        elif rows is None:
+            self._m = sensor._normals(shape)
+            self._m *= noise
+        else:  # row b as the single run through sensor.row(b)
+            self._m = np.empty(shape)
+            for b in range(rows):
+                self._m[:, b] = sensor.row(b)._normals((samples, n))
             self._m *= noise
         self._qd = np.zeros(shape) if self._true_velocity else None
         self._zero = np.zeros(self._shape)
