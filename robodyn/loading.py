@@ -74,7 +74,8 @@ def load(
         URDFError: the file cannot be read as a URDF or MJCF model robodyn takes, or the
             model has no moving joint (every joint fixed).
         InertiaError: a link's mass or inertia is not physical.
-        InputError: a bad ``locked`` (see :meth:`Manipulator.locked`).
+        InputError: a bad ``locked`` (see :meth:`Manipulator.locked`), or ``package_dirs``
+            naming no folder.
     """
     if locked is not None:  # the arm as loaded, then locked (no <mimic> warning for those)
         with warnings.catch_warnings(record=True) as caught:

@@ -230,13 +230,22 @@ def test_parsed_urdf_keeps_joint_friction():
 
 
 def test_every_example_robot_loads_or_names_its_non_physical_link():
-    """Published URDFs: each loads; those with non-physical moving inertias say which link."""
+    """Published URDFs: each loads; those with non-physical moving inertias say which link;
+    those without a moving joint (a quadrotor's body: no manipulator) say so, and are indeed
+    built with n = 0 by rd.Manipulator, which does not refuse them."""
+    refused = []
     for name in example_robot_names():
         try:
             rd.load(name)
         except rd.InertiaError as err:
             assert err.link in str(err)
             assert rd.load(name, validate_inertia=False).name == name
+        except rd.URDFError as err:
+            assert f"{name} has no moving joint: robodyn models manipulators" in str(err)
+            text = rd.urdf.example_robot_path(name).read_bytes()
+            assert rd.Manipulator(text, validate_inertia=False).n == 0
+            refused.append(name)
+    assert len(refused) < len(example_robot_names()) / 10, refused
 
 
 # --- fuzz ----------------------------------------------------------------------------------
