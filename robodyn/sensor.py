@@ -125,7 +125,7 @@ class Sensor:
         self._delay = check_int(delay, "delay", 0, MAX_DELAY)
         self._seed = check_int(seed, "seed", 0)
         self._true_velocity = check_bool(true_velocity, "true_velocity")
-        self._spawn_key: tuple[int, ...] = ()  # the rows of batches this sensor is (row)
+        self._spawn_key: tuple[int, ...] = ()  # numpy spawn key: the batch rows it is (row)
 
     @property
     def resolution(self) -> _Setting:
