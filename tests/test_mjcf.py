@@ -4,6 +4,7 @@ model, the viewer's geoms, the tool frame and what is refused or warned."""
 
 from __future__ import annotations
 
+import math
 import re
 import struct
 import warnings
@@ -434,3 +435,427 @@ def test_a_bad_orientation_in_a_frame_is_refused(tmp_path):
         path.write_text(f"<mujoco><worldbody>{frame}{body}</frame></worldbody></mujoco>")
         with pytest.raises(rd.URDFError, match=match):
             rd.load(path)
+
+
+def assert_dynamics_equal_mujocos(arm, path, count=8, seed=5):
+    """M, G on seeded states and every body's and site's pose: robodyn's equal MuJoCo's."""
+    model = mujoco_model(path)
+    data = mujoco.MjData(model)
+    assert arm.n == model.nv
+    for q, _, _ in states(arm, count, seed=seed):
+        data.qpos[:], data.qvel[:] = q, 0.0
+        mujoco.mj_forward(model, data)
+        M = np.zeros((arm.n, arm.n))
+        mujoco.mj_fullM(model, data, M)
+        np.testing.assert_allclose(arm.M(q), M, rtol=0, atol=1e-12 * max(1.0, np.abs(M).max()))
+        G = data.qfrc_bias
+        np.testing.assert_allclose(arm.G(q), G, rtol=0, atol=1e-11 * max(1.0, np.abs(G).max()))
+    assert_poses_equal_mujocos(arm, path, count=3, seed=seed)
+
+
+def load_quietly(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return rd.load(path)
+
+
+#: Two links on a base; {base} is the root body's pose (no joint in it), {extra} more roots.
+BASED = """<mujoco><compiler angle="radian"/><worldbody>
+  <body name="base" {base}>
+    <geom type="box" size="0.1 0.1 0.05"/>
+    <body name="a" pos="0 0.1 0.2"><joint name="j1" axis="0 0 1"/>
+      <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.04"/>
+      <body name="b" pos="0.4 0 0"><joint name="j2" axis="0 1 0"/>
+        <geom type="sphere" size="0.05" pos="0.3 0 0"/><site name="tip" pos="0.3 0 0"/>
+      </body>
+    </body>
+  </body>{extra}
+</worldbody></mujoco>"""
+
+
+@pytest.mark.parametrize(
+    "base, extra",
+    [
+        ('pos="0.3 0.2 0.1" euler="0 0 0.4"', ""),
+        ('pos="0 0 1" euler="1.5707963267948966 0 0"', ""),  # wall-mounted
+        ('pos="0 0 1" quat="0.5 0.5 -0.5 0.1"', ""),
+        (
+            'pos="0 -0.5 0.3" euler="1.5707963 0 0"',
+            '<body name="L" pos="0 0.5 0.3" euler="0 0.3 0"><joint name="l1" axis="0 1 0"/>'
+            '<geom type="sphere" size="0.05" pos="0.3 0 0"/></body>',
+        ),
+    ],
+)
+def test_a_root_body_without_a_joint_keeps_its_pose(tmp_path, base, extra):
+    """Pinocchio's parser places a jointless root body at the origin: robodyn keeps its pose
+    (a tilted base tilts gravity in the joints' frames)."""
+    path = tmp_path / "based.xml"
+    path.write_text(BASED.format(base=base, extra=extra))
+    arm = load_quietly(path)
+    assert_dynamics_equal_mujocos(arm, path)
+
+
+#: An arm whose body, geoms, inertial and site carry an orientation {o1} ... {o4}.
+ORIENTED = """<mujoco><compiler {compiler}/>
+  <default><site pos="0 0.01 0" {o4}/><default class="g"><geom {o4}/></default></default>
+  <worldbody>
+  <body name="a" pos="0 0 0.5" {o1}><joint name="j1" axis="0 1 0"/>
+    <geom type="capsule" size="0.03 0.2" pos="0.2 0.1 0" {o2}/>
+    <geom class="g" type="box" size="0.1 0.02 0.05" pos="0.1 0 0.1"/>
+    <site name="sa" pos="0.1 0 0"/>
+    <body name="b" pos="0.4 0 0" {o2}><joint name="j2" axis="1 0 0"/>
+      <inertial pos="0.2 0.1 0" mass="2" diaginertia="0.03 0.02 0.04" {o3}/>
+      <site name="sb" pos="0.1 0 0" {o1}/>
+      <body name="c" pos="0.2 0 0" {o3}><joint name="j3" axis="0 0 1"/>
+        <geom type="box" size="0.1 0.02 0.05" pos="0.1 0 0" {o4}/>
+        <site name="sc" pos="0.1 0 0" {o3}/>
+      </body>
+    </body>
+  </body>
+  </worldbody></mujoco>"""
+
+
+@pytest.mark.parametrize(
+    "compiler",
+    [
+        'angle="radian"',
+        'angle="degree"',
+        'angle="radian" eulerseq="XYZ"',
+        'eulerseq="ZYX"',
+        'angle="radian" eulerseq="zxZ"',
+    ],
+)
+@pytest.mark.parametrize(
+    "kinds",
+    [
+        (
+            'axisangle="1 1 0 0.5"',
+            'axisangle="0 2 1 -0.7"',
+            'axisangle="3 0 0 0.3"',
+            'axisangle="1 1 1 0.9"',
+        ),
+        (
+            'euler="0.5 0.3 0.2"',
+            'euler="-0.2 0.6 0.1"',
+            'euler="0.4 0 -0.3"',
+            'euler="0.3 0.5 0.1"',
+        ),
+        ('quat="2 1 0 0"', 'xyaxes="0 1 0 -1 0 0.5"', 'zaxis="1 0 1"', 'quat="3 0 1 1"'),
+    ],
+)
+def test_every_orientation_on_every_element_is_mujocos(tmp_path, compiler, kinds):
+    """Bodies, geoms, an inertial and sites (their own and their default class's
+    orientations): a non-unit axisangle, an upper-case (extrinsic) eulerseq, the degree unit."""
+    o1, o2, o3, o4 = kinds
+    if "degree" in compiler or "angle" not in compiler:  # degrees: the same turns, in degrees
+
+        def degrees(text):
+            key, values = text.split("=")
+            numbers = [float(v) for v in values.strip('"').split()]
+            if key == "euler":
+                numbers = [math.degrees(v) for v in numbers]
+            elif key == "axisangle":
+                numbers[3] = math.degrees(numbers[3])
+            return f'{key}="{" ".join(map(str, numbers))}"'
+
+        o1, o2, o3, o4 = (degrees(o) for o in kinds)
+    path = tmp_path / "oriented.xml"
+    path.write_text(ORIENTED.format(compiler=compiler, o1=o1, o2=o2, o3=o3, o4=o4))
+    arm = load_quietly(path)
+    assert_dynamics_equal_mujocos(arm, path)
+
+
+def test_a_compiler_after_the_bodies_still_sets_the_angle_unit(tmp_path):
+    path = tmp_path / "late.xml"
+    text = BASED.format(base='pos="0 0 1" euler="1.5707963 0 0.3"', extra="")
+    path.write_text(text.replace('<compiler angle="radian"/>', "") + "")
+    path.write_text(path.read_text().replace("</mujoco>", '<compiler angle="radian"/></mujoco>'))
+    assert_dynamics_equal_mujocos(load_quietly(path), path)
+
+
+def two_links(actuators, defaults="", joint1="", joint2=""):
+    return f"""<mujoco><compiler angle="radian"/>{defaults}<worldbody>
+  <body name="a" pos="0 0 0.5"><joint name="j1" axis="0 1 0" {joint1}/>
+    <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.04"/>
+    <body name="b" pos="0.4 0 0"><joint name="j2" axis="0 1 0" {joint2}/>
+      <geom type="sphere" size="0.05" pos="0.3 0 0"/>
+    </body>
+  </body>
+</worldbody><actuator>{actuators}</actuator></mujoco>"""
+
+
+def mujoco_peak_force(model, qs=(0.0,), speeds=(0.0,), reach=1e3):
+    """max |qfrc_actuator| per joint MuJoCo applies: every corner of the controls' (and the
+    activations') ranges (+-reach where unlimited), at the positions qs and velocities speeds
+    of both joints."""
+    import itertools
+
+    data = mujoco.MjData(model)
+    corners = []
+    for i in range(model.nu):
+        lo, hi = model.actuator_ctrlrange[i] if model.actuator_ctrllimited[i] else (-reach, reach)
+        corners.append((lo, hi))
+    peak = np.zeros(model.nv)
+    for ctrl in itertools.product(*corners):
+        for q, qd in itertools.product(qs, speeds):
+            data.qpos[:], data.qvel[:], data.ctrl[:] = q, qd, ctrl
+            # a filtered activation follows the control from 0: its range's corners
+            data.act[:] = [ctrl[i] for i in range(model.nu) if model.actuator_dyntype[i]]
+            mujoco.mj_forward(model, data)
+            peak = np.maximum(peak, np.abs(data.qfrc_actuator))
+    return peak
+
+
+#: Actuators whose force the file bounds: robodyn's effort is MuJoCo's largest force.
+BOUNDED = {
+    "general gains": '<general joint="j1" gainprm="50" ctrlrange="-1 1"/>'
+    '<general joint="j2" gear="2" gainprm="10" ctrlrange="-1 0.5"/>',
+    "servo with forcerange (menagerie)": (
+        '<general class="servo" joint="j1" gainprm="4500" biasprm="0 -4500 -450"/>'
+        '<general class="servo" joint="j2" gainprm="4500" biasprm="0 -4500 -450"'
+        ' ctrlrange="-1.7 1.7" forcerange="-12 12"/>',
+        '<default><default class="servo"><general dyntype="none" biastype="affine"'
+        ' ctrlrange="-2.9 2.9" forcerange="-87 87"/></default></default>',
+    ),
+    "position default's forcerange on a motor": (
+        '<motor class="c" joint="j1" gear="10"/><motor class="c" joint="j2"/>',
+        '<default><default class="c"><motor ctrlrange="-1 1"/>'
+        '<position forcerange="-0.3 0.3"/></default></default>',
+    ),
+    "the class's last shortcut wins": (
+        '<motor class="c" joint="j1" gear="10"/><general class="c" joint="j2" gainprm="4"/>',
+        '<default><motor ctrlrange="-3 3" gear="2"/><default class="c"><motor ctrlrange="-2 2"/>'
+        '<general ctrlrange="-0.5 0.5"/></default></default>',
+    ),
+    "position servo with forcerange": '<position joint="j1" kp="100" forcerange="-7 7"'
+    ' ctrlrange="-1 1"/><position joint="j2" kp="20" kv="3" forcerange="-2 5" gear="3"/>',
+    "cylinder (filtered)": '<cylinder joint="j1" area="0.5" ctrlrange="0.2 1" timeconst="0.1"/>'
+    '<cylinder joint="j2" diameter="0.2" bias="3 0 0" ctrlrange="-2 4"/>',
+    "two on one joint, jointinparent": '<motor joint="j1" gear="10" ctrlrange="-1 1"/>'
+    '<motor jointinparent="j1" gear="-5" ctrlrange="-1 0.2"/>'
+    '<motor joint="j2" forcerange="-3 0.5" ctrlrange="-10 10"/>',
+}
+
+
+@pytest.mark.parametrize("case", list(BOUNDED))
+def test_actuator_efforts_are_the_largest_forces_mujoco_applies(tmp_path, case):
+    spec = BOUNDED[case]
+    actuators, defaults = spec if isinstance(spec, tuple) else (spec, "")
+    path = tmp_path / "act.xml"
+    path.write_text(two_links(actuators, defaults))
+    effort = rd.Limits.from_arm(load_quietly(path)).effort
+    peak = mujoco_peak_force(mujoco_model(path), qs=(-2.0, 0.0, 2.0), speeds=(-3.0, 0.0, 3.0))
+    assert (peak > 0).all()
+    np.testing.assert_allclose(effort, peak, rtol=1e-12)
+
+
+def test_an_actuators_joint_force_range_clamps_its_effort(tmp_path):
+    path = tmp_path / "frc.xml"
+    actuators = '<motor joint="j1" gear="30" ctrlrange="-1 1"/><motor joint="j2" gear="15"/>'
+    path.write_text(
+        two_links(actuators, joint1='actuatorfrcrange="-12 12"', joint2='actuatorfrcrange="-4 3"')
+    )
+    effort = rd.Limits.from_arm(load_quietly(path)).effort
+    np.testing.assert_allclose(effort, mujoco_peak_force(mujoco_model(path)), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "actuators",
+    [
+        '<position joint="j1" kp="100" ctrlrange="-1 1"/>',  # kp (ctrl - q): no bound
+        '<velocity joint="j1" kv="5" ctrlrange="-1 1"/>',  # kv (ctrl - qd)
+        '<general joint="j1" gainprm="100" biastype="affine" biasprm="0 -100 -10"'
+        ' ctrlrange="-1 1"/>',
+        '<motor joint="j1" gear="30" ctrlrange="-1 1" ctrllimited="false"/>',
+        '<motor joint="j1" ctrlrange="-1 1"/><position joint="j1" kp="3"/>',
+    ],
+)
+def test_an_actuator_the_file_does_not_bound_leaves_its_joint_unlimited(tmp_path, actuators):
+    path = tmp_path / "free.xml"
+    path.write_text(two_links(actuators + '<motor joint="j2" ctrlrange="-1 1"/>'))
+    effort = rd.Limits.from_arm(load_quietly(path)).effort
+    model = mujoco_model(path)
+    near = mujoco_peak_force(model, qs=(0.0,), speeds=(0.0,))
+    far = mujoco_peak_force(model, qs=(-30.0, 30.0), speeds=(-30.0, 30.0), reach=1e4)
+    assert far[0] > 2 * near[0]  # MuJoCo's force grows past any bound
+    assert effort[0] == np.inf and effort[1] == far[1] == 1.0
+
+
+#: Two links; {compiler} and {extra} (geoms of link a) set the masses MuJoCo compiles.
+MASSES = """<mujoco><compiler angle="radian" {compiler}/><worldbody>
+  <body name="base" pos="0 0 0.2"><geom type="box" size="0.1 0.1 0.05"/>
+  <body name="a" pos="0 0 0.5"><joint name="j1" axis="0 1 0"/>
+    <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.04"/>{extra}
+    <body name="b" pos="0.4 0 0" {body}><joint name="j2" axis="0 1 0"/>
+      <geom type="sphere" size="0.05" pos="0.3 0 0" group="2"/>
+    </body>
+  </body></body>
+</worldbody></mujoco>"""
+
+
+@pytest.mark.parametrize(
+    "compiler, extra",
+    [
+        ('settotalmass="5"', ""),
+        ('inertiagrouprange="0 3"', '<geom type="sphere" size="0.1" pos="0.4 0 0" group="4"/>'),
+        (
+            'inertiagrouprange="2 5" settotalmass="7"',
+            '<geom type="box" size="0.1 0.1 0.1" group="4"/>',
+        ),
+    ],
+)
+def test_settotalmass_and_inertiagrouprange_are_mujocos(tmp_path, compiler, extra):
+    path = tmp_path / "masses.xml"
+    path.write_text(MASSES.format(compiler=compiler, extra=extra, body=""))
+    arm = load_quietly(path)
+    assert_dynamics_equal_mujocos(arm, path)  # the base's mass counts in the total
+
+
+@pytest.mark.parametrize(
+    "compiler, body, match",
+    [
+        ("", 'gravcomp="1"', "gravcomp=1: robodyn leaves out"),
+        ('boundmass="0.5"', "", "boundmass.*robodyn leaves it out"),
+        ('boundinertia="0.01"', "", "boundinertia.*robodyn leaves it out"),
+    ],
+)
+def test_mass_options_robodyn_leaves_out_are_warned(tmp_path, compiler, body, match):
+    path = tmp_path / "warned.xml"
+    path.write_text(MASSES.format(compiler=compiler, extra="", body=body))
+    mujoco_model(path)  # MuJoCo takes the file
+    with pytest.warns(rd.RobodynWarning, match=match):
+        rd.load(path)
+
+
+@pytest.mark.parametrize(
+    "joint1, actuators, what",
+    [
+        ('range="-1 1"', "", "joint 'j1' range"),
+        ("", '<motor joint="j1" ctrlrange="-1 1"/>', "ctrlrange"),
+        ("", '<motor name="m" joint="j1" forcerange="-1 1"/>', "actuator 'm' forcerange"),
+        ('actuatorfrcrange="-1 1"', "", "actuatorfrcrange"),
+    ],
+)
+def test_a_range_without_its_limited_flag_and_autolimits_off_is_refused_as_mujoco_does(
+    tmp_path, joint1, actuators, what
+):
+    path = tmp_path / "nolimits.xml"
+    text = two_links(actuators, joint1=joint1)
+    path.write_text(text.replace('angle="radian"', 'angle="radian" autolimits="false"'))
+    with pytest.raises(ValueError, match="limited"):
+        mujoco_model(path)
+    with pytest.raises(rd.URDFError, match=f"{what} is given without its limited flag"):
+        rd.load(path)
+    # limited given: MuJoCo and robodyn take it
+    text = path.read_text()
+    for attr, flag in (
+        ("range", "limited"),
+        ("ctrlrange", "ctrllimited"),
+        ("forcerange", "forcelimited"),
+        ("actuatorfrcrange", "actuatorfrclimited"),
+    ):
+        text = re.sub(rf'\b{attr}="', f'{flag}="true" {attr}="', text)
+    path.write_text(text)
+    mujoco_model(path)
+    assert rd.load(path).n == 2
+
+
+UNNAMED = """<mujoco><compiler angle="radian"/><worldbody>
+  <body pos="0 0 0.5"><joint axis="0 1 0"/><joint axis="1 0 0"/>
+    <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.04"/>
+    <body pos="0.4 0 0"><joint axis="0 1 0"/><geom type="sphere" size="0.05" pos="0.3 0 0"/>
+      <body name="body_2" pos="0.3 0 0"><joint name="body_1_joint1" axis="0 0 1"/>
+        <geom type="box" size="0.1 0.02 0.02" pos="0.1 0 0"/>
+      </body>
+    </body>
+  </body>
+</worldbody></mujoco>"""
+
+
+def test_unnamed_bodies_and_joints_get_unique_stable_names(tmp_path):
+    path = tmp_path / "unnamed.xml"
+    path.write_text(UNNAMED)
+    arm = load_quietly(path)
+    model = mujoco_model(path)
+    assert arm.n == model.nv == 4
+    names = arm.joint_names
+    assert len(set(names)) == 4 and names[3] == "body_1_joint1"  # the file's name kept
+    # body_<MuJoCo id>, <body>_joint<k>, a suffix where the file took the name
+    assert names[:3] == ["body_1_joint0", "body_1_joint1_2", "body_2_2_joint0"]
+    assert load_quietly(path).joint_names == names  # stable
+    assert_dynamics_equal_mujocos(arm, path)  # the named bodies' and sites' poses
+    data = mujoco.MjData(model)
+    q = np.array([0.3, -0.2, 0.5, 0.1])
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    for k, frame in enumerate(("body_1", "body_2_2", "body_2"), start=1):
+        np.testing.assert_allclose(arm.frame_pose(q, frame)[:3, 3], data.xpos[k], atol=1e-12)
+
+
+def test_included_files_with_a_mujocoinclude_root(tmp_path):
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "parts" / "defaults.xml").write_text(
+        '<mujocoinclude><default><default class="arm">'
+        '<joint axis="0 1 0" damping="0.3" range="-1 1"/></default></default></mujocoinclude>'
+    )
+    (tmp_path / "parts" / "arm.xml").write_text(
+        '<mujocoinclude><body name="a" pos="0 0 0.5" childclass="arm" euler="0.3 0 0">'
+        '<joint name="j1"/><geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.04"/>'
+        '<body name="b" pos="0.4 0 0"><joint name="j2" damping="0.1"/>'
+        '<geom type="sphere" size="0.05" pos="0.3 0 0"/></body></body></mujocoinclude>'
+    )
+    path = tmp_path / "main.xml"
+    path.write_text(
+        '<mujoco><compiler angle="radian"/><include file="parts/defaults.xml"/>'
+        '<worldbody><include file="parts/arm.xml"/></worldbody></mujoco>'
+    )
+    arm = load_quietly(path)
+    model = mujoco_model(path)
+    np.testing.assert_allclose(arm.description.damping, model.dof_damping)
+    np.testing.assert_allclose(rd.Limits.from_arm(arm).upper, model.jnt_range[:, 1])
+    assert_dynamics_equal_mujocos(arm, path)
+
+
+#: A joint of class "main" in a body whose childclass is "k"; {top} the top <default>.
+MAIN = """<mujoco>{top}<worldbody>
+  <body name="a" {childclass}><joint name="j1" class="main" axis="0 1 0"/>
+    <joint name="j2" axis="1 0 0"/><geom type="sphere" size="0.05" pos="0.3 0 0"/>
+  </body>
+</worldbody></mujoco>"""
+
+
+@pytest.mark.parametrize(
+    "top, childclass",
+    [
+        ("", ""),
+        ("<default/>", ""),
+        (
+            '<default><joint damping="0.2"/><default class="k"><joint damping="0.7"/></default>'
+            "</default>",
+            'childclass="k"',
+        ),
+        (
+            '<default class="main"><joint damping="0.2"/><default class="k">'
+            '<joint damping="0.7"/></default></default>',
+            'childclass="k"',
+        ),
+    ],
+)
+def test_class_main_is_the_top_default(tmp_path, top, childclass):
+    """class="main" names the top <default> (with or without its class attribute), even
+    inside a body whose childclass says otherwise."""
+    path = tmp_path / "main.xml"
+    path.write_text(MAIN.format(top=top, childclass=childclass))
+    arm = load_quietly(path)
+    model = mujoco_model(path)
+    np.testing.assert_allclose(arm.description.damping, model.dof_damping)
+    assert_dynamics_equal_mujocos(arm, path)
+
+
+def test_an_unknown_default_class_is_refused_as_mujoco_does(tmp_path):
+    path = tmp_path / "nope.xml"
+    path.write_text(MAIN.format(top="", childclass="").replace('class="main"', 'class="nope"'))
+    with pytest.raises(ValueError, match="nope"):
+        mujoco_model(path)
+    with pytest.raises(rd.URDFError, match="'nope'> names no default class"):
+        rd.load(path)
