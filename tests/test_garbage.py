@@ -434,6 +434,7 @@ def _simulation_calls() -> dict[str, Call]:
         "Sensor": Call(rd.Sensor, 4),
         "Sensor.quantize": Call(rd.Sensor(resolution=1e-3).quantize, 1),
         "Sensor.reading": Call(rd.Sensor(noise=0.1).reading, 4),
+        "Sensor.row": Call(rd.Sensor(noise=0.1).row, 1),
         "simulate(sensor)": Call(
             lambda q0, cdt, sensor: rd.simulate(
                 _ELBOW,
