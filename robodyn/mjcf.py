@@ -1,17 +1,23 @@
 """MuJoCo models (MJCF files) as robodyn arms.
 
-Pinocchio's MJCF parser builds the kinematic tree and the inertias (given by ``<inertial>`` or
-computed from the geoms, as MuJoCo does), the joints' armature, damping and friction loss, and
-the visual geoms. What it reads otherwise than MuJoCo, robodyn reads from the XML itself with
-MuJoCo's rules (default classes, ``childclass``, ``autolimits``, the compiler's angle unit):
-the joint ranges and whether they are limited, and the effort limits of the actuators
-(``gear`` times the control or force range) and of ``actuatorfrcrange``. The model is then
-written as URDF (:mod:`robodyn.urdf_writer`) and built as any arm: an MJCF arm is a URDF arm
-whose :attr:`~robodyn.Manipulator.urdf` robodyn wrote.
+robodyn reads the document (:mod:`robodyn.mjcf_document`: includes, unnamed bodies and joints
+named), writes every pose as MuJoCo reads it (:mod:`robodyn.mjcf_frames`: default classes,
+``<frame>`` elements, every orientation kind, the compiler's angle unit and ``eulerseq``) and
+gathers the root bodies in one body at the world's origin; Pinocchio's MJCF parser builds from
+that rewritten file the kinematic tree and the inertias (given by ``<inertial>`` or computed
+from the geoms, as MuJoCo does; :mod:`robodyn.mjcf_inertia` applies ``settotalmass`` and
+``inertiagrouprange``), the joints' armature, damping and friction loss, and the visual geoms.
+robodyn reads itself, with MuJoCo's rules (default classes, ``childclass``, ``autolimits``):
+the joint ranges and whether they are limited, and the effort limits
+(:mod:`robodyn.mjcf_actuators`: what the actuators can apply, times ``gear``, clamped by
+``actuatorfrcrange``). The model is then written as URDF (:mod:`robodyn.urdf_writer`) and built
+as any arm: an MJCF arm is a URDF arm whose :attr:`~robodyn.Manipulator.urdf` robodyn wrote.
 
-Refused: free and ball joints, joints with a ``ref`` (robodyn's q = 0 is the model's pose).
-Warned: joint springs (``stiffness``), ``<equality>`` constraints and ``<tendon>`` elements,
-which robodyn does not model, and a ``<option gravity>`` other than rd.load's.
+Refused: free and ball joints, joints with a ``ref`` (robodyn's q = 0 is the model's pose), and
+what MuJoCo refuses (an unknown default class, a range without its ``limited`` flag while
+``autolimits`` is off). Warned: joint springs (``stiffness``), ``<equality>`` constraints and
+``<tendon>`` elements, a body's ``gravcomp``, ``boundmass`` and ``boundinertia``, which robodyn
+does not model, and a ``<option gravity>`` other than rd.load's.
 """
 
 from __future__ import annotations
@@ -85,8 +91,8 @@ def read_mjcf(path: Path, data: bytes, gravity: float) -> MJCFArm:
     xml = _Model(root, source)
     xml.check_classes()
     eulerseq = _last(root.findall("compiler"), "eulerseq", "xyz", lower=False)
-    flatten_frames(root, xml.degrees, eulerseq, source)  # checks eulerseq first
-    explicit_poses(root, xml.chain, xml.degrees, eulerseq, source)
+    explicit_poses(root, xml.chain, xml.degrees, eulerseq, source)  # before frames go
+    flatten_frames(root, xml.degrees, eulerseq, source)
     name_bodies_and_joints(root)
     total = mass_options(root, xml.attribute, source)
     one_root_body(root)

@@ -81,7 +81,12 @@ def one_root_body(root: etree._Element) -> None:
     bodies = [] if worldbody is None else worldbody.findall("body")
     if worldbody is None or not bodies:
         return
-    wrapper = etree.Element("body", name=ROOT_BODY)
+    taken = {e.get("name") for e in worldbody.iter("body")}
+    name, k = ROOT_BODY, 1
+    while name in taken:
+        k += 1
+        name = f"{ROOT_BODY}_{k}"
+    wrapper = etree.Element("body", name=name)
     worldbody.insert(worldbody.index(bodies[0]), wrapper)
     for body in bodies:
         wrapper.append(body)

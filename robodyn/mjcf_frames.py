@@ -49,6 +49,7 @@ def explicit_poses(
     Raises:
         URDFError: a pose that cannot be read (what was expected).
     """
+    check_eulerseq(eulerseq, source)
     worldbody = root.find("worldbody")
     if worldbody is not None:
         _explicit(worldbody, None, chain, degrees, eulerseq, source)
@@ -94,6 +95,19 @@ def _explicit(
             )
 
 
+def check_eulerseq(eulerseq: str, source: str) -> None:
+    """Refuse a ``<compiler eulerseq>`` MuJoCo refuses.
+
+    Raises:
+        URDFError: not three of x, y, z, X, Y, Z.
+    """
+    if len(eulerseq) != 3 or any(c not in "xyzXYZ" for c in eulerseq):
+        raise URDFError(
+            f"{source}: <compiler eulerseq={eulerseq!r}>: expected 3 of x, y, z, X, Y, Z",
+            element="compiler",
+        )
+
+
 def flatten_frames(root: etree._Element, degrees: bool, eulerseq: str, source: str) -> bool:
     """Replace every ``<frame>`` of ``root`` by its children, their poses composed (innermost
     frames first); True when there was one.
@@ -101,11 +115,7 @@ def flatten_frames(root: etree._Element, degrees: bool, eulerseq: str, source: s
     Raises:
         URDFError: a pose that cannot be read (what was expected).
     """
-    if len(eulerseq) != 3 or any(c not in "xyzXYZ" for c in eulerseq):
-        raise URDFError(
-            f"{source}: <compiler eulerseq={eulerseq!r}>: expected 3 of x, y, z, X, Y, Z",
-            element="compiler",
-        )
+    check_eulerseq(eulerseq, source)
     frames = [f for f in root.iter("frame") if f.getparent() is not None]
     for frame in reversed(frames):  # document order reversed: inner frames first
         parent = frame.getparent()

@@ -859,3 +859,39 @@ def test_an_unknown_default_class_is_refused_as_mujoco_does(tmp_path):
         mujoco_model(path)
     with pytest.raises(rd.URDFError, match="'nope'> names no default class"):
         rd.load(path)
+
+
+def test_a_frames_childclass_gives_its_geoms_and_sites_their_default_orientation(tmp_path):
+    path = tmp_path / "framed_defaults.xml"
+    path.write_text(
+        '<mujoco><compiler angle="radian" eulerseq="XYZ"/><default><default class="g">'
+        '<geom type="box" size="0.1 0.02 0.05" euler="0.3 0.2 0.1" pos="0.1 0 0"/>'
+        '<site axisangle="1 2 0 0.4" pos="0 0.1 0"/></default></default><worldbody>'
+        '<body name="a" pos="0 0 0.5"><joint name="j1" axis="0 1 0"/>'
+        '<geom type="sphere" size="0.03"/>'
+        '<frame pos="0.2 0 0" euler="0.1 0.5 0" childclass="g"><geom/><site name="s"/>'
+        '<body name="b"><joint name="j2" axis="1 0 0"/><geom/><site name="t"/></body></frame>'
+        "</body></worldbody></mujoco>"
+    )
+    assert_dynamics_equal_mujocos(load_quietly(path), path)
+
+
+@pytest.mark.parametrize(
+    ("compiler", "actuator", "match"),
+    [
+        ('settotalmass="heavy"', "", "settotalmass"),
+        ('inertiagrouprange="0"', "", "inertiagrouprange"),
+        ("", '<motor joint="j1" gear="ten"/>', "gear='ten'"),
+        ("", '<general joint="j1" gainprm="1 x"/>', "gainprm='1 x'"),
+    ],
+)
+def test_options_and_actuators_that_are_not_numbers_are_refused(
+    tmp_path, compiler, actuator, match
+):
+    path = tmp_path / "bad.xml"
+    text = two_links(actuator).replace('angle="radian"', f'angle="radian" {compiler}')
+    path.write_text(text)
+    with pytest.raises(ValueError):
+        mujoco_model(path)
+    with pytest.raises(rd.URDFError, match=match):
+        rd.load(path)
