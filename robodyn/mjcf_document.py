@@ -21,6 +21,8 @@ from robodyn.errors import URDFError
 PARSER = etree.XMLParser(
     resolve_entities=False, no_network=True, load_dtd=False, remove_comments=True, remove_pis=True
 )
+#: The compiler's asset folders (relative to the model's file).
+ASSET_FOLDERS = ("meshdir", "texturedir", "assetdir")
 #: Most nested ``<include>`` files followed.
 MAX_INCLUDES = 16
 
@@ -127,11 +129,12 @@ def for_pinocchio(path: Path, root: etree._Element) -> Iterator[Path]:
     compilers = merged.findall("compiler") or [etree.Element("compiler")]
     for compiler in reversed(compilers):  # first: Pinocchio's parser reads in document order
         merged.insert(0, compiler)
+    given = {k: str(c.get(k)) for c in compilers for k in ASSET_FOLDERS if c.get(k) is not None}
+    base = given.get("assetdir", "")  # meshdir and texturedir, where given, override it
     for compiler in compilers:
-        for attr in ("meshdir", "texturedir", "assetdir"):
-            folder = compiler.get(attr)
-            if folder is not None or attr == "meshdir":
-                compiler.set(attr, str((path.parent / (folder or "")).resolve()))
+        for attr in ASSET_FOLDERS:
+            folder = base if attr == "assetdir" else given.get(attr, base)
+            compiler.set(attr, str((path.parent / folder).resolve()))
     with tempfile.TemporaryDirectory(prefix="robodyn-mjcf-") as folder:
         target = Path(folder) / path.name
         target.write_bytes(etree.tostring(merged))

@@ -895,3 +895,19 @@ def test_options_and_actuators_that_are_not_numbers_are_refused(
         mujoco_model(path)
     with pytest.raises(rd.URDFError, match=match):
         rd.load(path)
+
+
+@pytest.mark.parametrize(
+    "compiler", ['assetdir="parts"', 'meshdir="parts"', 'assetdir="x" meshdir="parts"']
+)
+def test_meshes_are_found_in_the_compilers_asset_folders(tmp_path, compiler):
+    """MuJoCo reads a mesh file in meshdir, else assetdir, relative to the model's file."""
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "parts" / "tet.stl").write_bytes(tetrahedron_stl())
+    path = tmp_path / "meshes.xml"
+    path.write_text(
+        ARM.replace('<compiler angle="degree"/>', f'<compiler angle="degree" {compiler}/>')
+    )
+    mujoco_model(path)  # MuJoCo finds the mesh
+    arm = load_quietly(path)  # no "no geometry" warning
+    assert str((tmp_path / "parts" / "tet.stl").resolve()) in arm.urdf
