@@ -295,9 +295,10 @@ def test_a_failed_rows_diverged_state_is_not_reported_as_speeding():
     assert (healthy < 100.0).all() and np.abs(batch.qd[1]).max() > 1e3  # the premise
     assert not speed_warnings(record)
     limit = 0.5 * healthy.min()
-    with pytest.warns(RobodynWarning, match="velocity limits") as caught:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         rd.simulate_batch(arm, *start, controller=law, limits=rd.Limits(velocity=limit))
-    (message,) = speed_warnings(caught.list)
+    (message,) = speed_warnings(caught)
     for j, name in enumerate(arm.joint_names):
         peak, _, _, _ = numbers(message, name)
         assert peak == pytest.approx(healthy[j], rel=1e-3)

@@ -30,6 +30,8 @@ from robodyn.control.pid import PID
 from robodyn.errors import RobodynWarning, user_stacklevel
 
 Array = NDArray[np.float64]
+Gains = tuple[Array, Array, Array]
+Radius = Callable[[Gains], float]
 
 #: The laws whose Kv multiplies -qd straight into the torque (computed torque scales it by M).
 SAMPLED_PD = (PD, PID)
@@ -58,6 +60,14 @@ def loop_radius(
     y_k = q_(k-delay), yd_k its velocity (the true one, or the difference (y_k - y_(k-1)) / T
     when ``differenced``) and z_(k+1) = z_k - T y_k. M, D, K: (n, n); gains (Kp, Kv, Ki), each
     (n,). The loop is stable iff the radius is < 1."""
+    return _sampled_loop(M, damping, stiffness, period, delay, differenced)(gains)
+
+
+def _sampled_loop(
+    M: Array, damping: Array, stiffness: Array, period: float, delay: int, differenced: bool
+) -> Callable[[tuple[Array, Array, Array]], float]:
+    """gains -> :func:`loop_radius` of the plant (M, D, K) sampled every ``period`` (the
+    plant's step, one matrix exponential, computed once)."""
     import scipy.linalg  # off the import of robodyn (tests/test_init.py)
 
     n = M.shape[0]
@@ -69,33 +79,43 @@ def loop_radius(
     A[n : 2 * n, 2 * n :] = Minv
     step = scipy.linalg.expm(A * period)
     Phi, Gamma = step[: 2 * n, : 2 * n], step[: 2 * n, 2 * n :]
-    Kp, Kv, Ki = (np.diag(np.asarray(g, dtype=float)) for g in gains)
     lag = delay + 1  # the states kept: x_k ... x_(k - lag), then z (for an integral gain)
-    integral = n if np.any(Ki) else 0
-    size = 2 * n * (lag + 1) + integral
-    T = np.zeros((size, size))
 
     def x(i: int) -> slice:  # x_(k-i) in the stacked state
         return slice(2 * n * i, 2 * n * (i + 1))
 
     seen, before = 2 * n * delay, 2 * n * (delay + 1)  # where q_(k-delay), q_(k-delay-1) sit
-    law = np.zeros((n, size))  # u_k = law @ state
-    law[:, seen : seen + n] -= Kp
-    if differenced:
-        law[:, seen : seen + n] -= Kv / period
-        law[:, before : before + n] += Kv / period
-    else:
-        law[:, seen + n : seen + 2 * n] -= Kv
-    if integral:
-        law[:, -n:] += Ki
-    T[x(0), x(0)] = Phi
-    T[x(0), :] += Gamma @ law
-    for i in range(1, lag + 1):
-        T[x(i), x(i - 1)] = np.eye(2 * n)
-    if integral:
-        T[-n:, -n:] = np.eye(n)
-        T[-n:, seen : seen + n] -= period * np.eye(n)
-    return float(np.abs(np.linalg.eigvals(T)).max())
+
+    def radius(gains: tuple[Array, Array, Array]) -> float:
+        Kp, Kv, Ki = (np.diag(np.broadcast_to(np.asarray(g, dtype=float), (n,))) for g in gains)
+        integral = n if np.any(Ki) else 0
+        size = 2 * n * (lag + 1) + integral
+        T = np.zeros((size, size))
+        law = np.zeros((n, size))  # u_k = law @ state
+        law[:, seen : seen + n] -= Kp
+        if differenced:
+            law[:, seen : seen + n] -= Kv / period
+            law[:, before : before + n] += Kv / period
+        else:
+            law[:, seen + n : seen + 2 * n] -= Kv
+        if integral:
+            law[:, -n:] += Ki
+        T[x(0), x(0)] = Phi
+        T[x(0), :] += Gamma @ law
+        for i in range(1, lag + 1):
+            T[x(i), x(i - 1)] = np.eye(2 * n)
+        if integral:
+            T[-n:, -n:] = np.eye(n)
+            T[-n:, seen : seen + n] -= period * np.eye(n)
+        if not np.isfinite(T).all():
+            return float("inf")
+        return float(np.abs(np.linalg.eigvals(T)).max())
+
+    return radius
+
+
+#: A loop whose radius passes 1 by less is marginal (a pole at z = 1: Kp = 0), not unstable.
+MARGINAL = 1e-9
 
 
 def largest_stable_scale(radius: Any, low: float = 1e-4, steps: int = 40) -> float | None:
@@ -110,6 +130,56 @@ def largest_stable_scale(radius: Any, low: float = 1e-4, steps: int = 40) -> flo
     return float(stable)
 
 
+def stable_scale(
+    radius: Callable[[float], float], low: float = 1e-4, points: int = 25
+) -> float | None:
+    """The largest s in [low, 1) with radius(s) < 1 found on a log grid from 1 down to ``low``
+    and refined by bisection towards the unstable grid point above it: the stable scales of
+    one gain alone are an interval (too little Kv against Kp is unstable too), not all of
+    (0, s]; None where no grid point is stable."""
+    grid = np.geomspace(1.0, low, points)
+    for above, s in zip(grid, grid[1:]):
+        if radius(s) < 1.0:
+            stable, unstable = float(s), float(above)
+            for _ in range(30):
+                middle = float(np.sqrt(stable * unstable))
+                stable, unstable = (middle, unstable) if radius(middle) < 1.0 else (stable, middle)
+            return stable
+    return None
+
+
+def joint_bounds(
+    inertia: Array, damping: Array, Kp: Array, Kv: Array, period: float
+) -> tuple[Array, Array]:
+    """Per joint (arrays of one shape), the sampled PD on m qdd + c qd = u (m = M_jj, c the
+    joint's damping, u held over T): (the largest stable Kv at its Kp, the largest stable Kp
+    at its Kv). With x = c T / m, e = exp(-x), f1 = (1 - e) / x, f2 = (x - 1 + e) / x^2 the
+    step is Phi = [[1, T f1], [0, e]], Gamma = [T^2 f2, T f1] / m; the closed loop's trace and
+    determinant are linear in (Kp, Kv), and Jury's test gives 1 + tr + det > 0 (the Kv bound)
+    and det < 1 (the Kp bound); at c = 0 they are 2 m / T and 2 Kv / T."""
+    m, c = np.asarray(inertia, dtype=float), np.asarray(damping, dtype=float)
+    x = c * period / m
+    e = np.exp(-x)
+    small = x < 1e-4
+    safe = np.where(small, 1.0, x)
+    f1 = np.where(small, 1.0 - x / 2 + x**2 / 6, -np.expm1(-safe) / safe)
+    f2 = np.where(small, 0.5 - x / 6 + x**2 / 24, (safe + np.expm1(-safe)) / safe**2)
+    phi12, gamma1, gamma2 = period * f1, period**2 * f2 / m, period * f1 / m
+    c3 = phi12 * gamma2 - gamma1 * (1.0 + e)  # det + tr's Kp coefficient (<= 0)
+    c4 = phi12 * gamma2 - gamma1 * e  # det's Kp coefficient (> 0)
+    kv = (2.0 * (1.0 + e) + Kp * c3) / (2.0 * gamma2)
+    kp = (1.0 - e + gamma2 * Kv) / c4
+    return kv, kp
+
+
+#: Most distinct start rows whose whole sampled loop is checked; the others get the
+#: per-joint rule (each joint's own M_jj and damping).
+MAX_LOOP_ROWS = 16
+
+#: A damped joint's bound within this fraction of the undamped one is named by its formula.
+_NEGLIGIBLE = 1e-2
+
+
 def warn_unstable_gains(
     model: Any,
     controller: Any,
@@ -119,76 +189,156 @@ def warn_unstable_gains(
     sensor: Any = None,
 ) -> None:
     """Warn (RobodynWarning) before a sampled run whose PD-type law (rd.control.PD,
-    PDGravity, PID) has Kv T / M_jj(q0) > 2 at some joint of a bare arm, naming the joints and
-    the largest stable gain 2 M_jj / T, or Kp T >= 2 Kv there (a/2 >= b: the loop oscillates
-    whatever the inertia); nothing for continuous control, other laws or a plant (its inputs
-    are no torques). Q0: the start rows, shape (B, n); models: one arm per row (a batch of
-    variants), or None for ``model`` in every row; sensor: the run's rd.Sensor (its delay and
-    velocity) or None. Where every joint passes, the whole sampled loop is checked
-    (:func:`loop_radius`) for the first distinct start rows."""
+    PDGravity, PID) on a bare arm makes the loop unstable; nothing for continuous control,
+    other laws or a plant (its inputs are no torques).
+
+    The whole sampled loop (:func:`loop_radius`: M(q0) with its coupling, the joints'
+    damping, the slope of G for a law that does not cancel it, the sensor's delay and
+    differenced velocity, a PID's integral) is the authority for the first
+    :data:`MAX_LOOP_ROWS` distinct start rows; the rows beyond them get the per-joint rule
+    (:func:`joint_bounds`: each joint's M_jj(q0) and damping). An unstable row's joints that
+    fail the per-joint rule are named with the largest stable gain there (Kv T / M_jj < 2, or
+    Kp T < 2 Kv, without damping); an unstable row whose joints all pass gets the whole loop's
+    radius and the scales of the gains that make it stable. Q0: the start rows, shape (B, n);
+    models: one arm per row (a batch of variants), or None for ``model`` in every row; sensor:
+    the run's rd.Sensor (its delay and velocity) or None."""
     if period is None or not isinstance(controller, SAMPLED_PD):
         return
     if getattr(model, "actuators", None) is not None or not hasattr(model, "M"):
         return
     Q0 = np.asarray(Q0, dtype=float)
+    B, n = Q0.shape
+    arms = list(models) if models is not None else [model] * B
     if models is not None:
-        diagonal = np.array([np.diag(arm.M(q)) for arm, q in zip(models, Q0)])
+        diagonal = np.array([np.diag(arm.M(q)) for arm, q in zip(arms, Q0)])
     else:
         starts, index = np.unique(Q0, axis=0, return_inverse=True)
         diagonal = np.array([np.diag(model.M(q)) for q in starts])[np.ravel(index)]  # (B, n)
-    Kv = np.asarray(controller.Kv, dtype=float)
-    Kp = np.asarray(controller.Kp, dtype=float)
-    if any(K.ndim == 2 and K.shape[0] != diagonal.shape[0] for K in (Kv, Kp)):
+    damping = np.array([_damping(arm, n) for arm in arms])  # (B, n)
+    raw = [np.asarray(g, dtype=float) for g in (controller.Kp, controller.Kv)]
+    if any(K.ndim == 2 and K.shape[0] != B for K in raw):
         return  # per-run gains for another row count: the run refuses them itself
-    _warn_oscillating(controller, Kp, Kv, diagonal.shape, period, model)
-    ratio, largest = unstable_gains(Kv, diagonal, period)
-    unstable = ratio > 2.0
-    if not unstable.any():
-        _warn_coupled(model, controller, Q0, period, models, sensor)
-        return
-    names = list(getattr(model, "joint_names", [f"joint {j}" for j in range(model.n)]))
-    gain = np.broadcast_to(Kv, ratio.shape)
-    phrases = []
-    for j in np.flatnonzero(unstable.any(axis=0)):
-        b = int(np.argmax(ratio[:, j]))
-        rows = np.flatnonzero(unstable[:, j])
-        shown = ", ".join(str(r) for r in rows[:10]) + (", ..." if rows.size > 10 else "")
-        where = f" (rows {shown}: {rows.size} of {ratio.shape[0]})" if ratio.shape[0] > 1 else ""
-        phrases.append(
-            f"{names[j]}{where}: Kv T / M_jj(q0) = {gain[b, j]:.4g} x {period:g} / "
-            f"{diagonal[b, j]:.4g} = {ratio[b, j]:.3g}; the largest stable Kv there is "
-            f"2 M_jj / T = {largest[:, j].min():.4g}"
+    Kp, Kv = (np.broadcast_to(K, (B, n)) for K in raw)
+    Ki = np.broadcast_to(np.asarray(getattr(controller, "Ki", 0.0), dtype=float), (B, n))
+    kv_bound, kp_bound = joint_bounds(diagonal, damping, Kp, Kv, period)
+    kv_bad: NDArray[np.bool_] = np.asarray(Kv > kv_bound)
+    kp_bad: NDArray[np.bool_] = np.asarray((Kp >= kp_bound) & (Kp > 0.0))
+    unstable: NDArray[np.bool_] = np.asarray(
+        (kv_bad | kp_bad).any(axis=1)
+    )  # the per-joint rule: rows beyond the checked
+    coupled = _whole_loops(model, controller, arms, Q0, (Kp, Kv, Ki), damping, period, sensor)
+    for rows, (rho, _, _) in coupled:
+        unstable[rows] = rho > 1.0 + MARGINAL
+    kv_bad &= unstable[:, None]
+    kp_bad &= unstable[:, None]
+    names = list(getattr(model, "joint_names", [f"joint {j}" for j in range(n)]))
+    kind, where_rows = type(controller).__name__, B > 1
+    if kp_bad.any():
+        _warn_joints(
+            kind,
+            period,
+            names,
+            kp_bad,
+            Kp,
+            Kp * period,
+            kp_bound,
+            2.0 * Kv / period,
+            damping,
+            where_rows,
+            "Kp",
         )
-    warnings.warn(
-        f"{type(controller).__name__} sampled every T = {period:g} s is unstable on this arm "
-        "(a sampled PD needs Kv T / M_jj < 2 on every joint, or it chatters: between "
-        "+-effort under limits): " + "; ".join(phrases) + ". Scale the gains by each joint's "
-        "inertia (Kv = c * np.diag(arm.M(q0)) with c T < 2), or sample faster",
-        RobodynWarning,
-        stacklevel=user_stacklevel(),
-    )
+    if kv_bad.any():
+        _warn_joints(
+            kind,
+            period,
+            names,
+            kv_bad,
+            Kv,
+            Kv * period / diagonal,
+            kv_bound,
+            2.0 * diagonal / period,
+            damping,
+            where_rows,
+            "Kv",
+            diagonal,
+        )
+    for rows, (rho, radius, gains) in coupled:
+        if rho > 1.0 + MARGINAL and not (kv_bad[rows].any() or kp_bad[rows].any()):
+            _warn_coupled(kind, period, sensor, int(rows[0]), B, rho, radius, gains)
+            return
 
 
-def _warn_oscillating(
-    controller: Any, Kp: Array, Kv: Array, shape: tuple[int, ...], period: float, model: Any
+def _damping(arm: Any, n: int) -> Array:
+    """The arm's joint damping (n,) [N m s/rad], zeros where it has no description."""
+    description = getattr(arm, "description", None)
+    values = getattr(description, "damping", None)
+    if values is None:
+        return np.zeros(n)
+    return np.array(np.broadcast_to(np.asarray(values, dtype=float), (n,)))
+
+
+def _warn_joints(
+    kind: str,
+    period: float,
+    names: list[str],
+    bad: NDArray[np.bool_],
+    gain: Array,
+    ratio: Array,
+    bound: Array,
+    undamped: Array,
+    damping: Array,
+    rows: bool,
+    which: str,
+    inertia: Array | None = None,
 ) -> None:
-    """Warn where Kp T >= 2 Kv (a/2 >= b): the sampled loop is unstable at any inertia."""
-    kp, kv = np.broadcast_to(Kp, shape), np.broadcast_to(Kv, shape)
-    bad = (kp * period >= 2.0 * kv) & (kp > 0.0)
-    if not bad.any():
-        return
-    names = list(getattr(model, "joint_names", [f"joint {j}" for j in range(shape[1])]))
+    """One warning naming the joints (and rows) ``bad`` (B, n) fails: Kv T / M_jj and the
+    largest stable Kv (``which`` "Kv"), or Kp T against 2 Kv and the largest stable Kp
+    ("Kp"); ``bound`` the damped joint's largest stable gain, ``undamped`` its formula's."""
     phrases = []
+    damped = False
     for j in np.flatnonzero(bad.any(axis=0)):
-        b = int(np.argmax(bad[:, j]))
-        phrases.append(
-            f"{names[j]}: Kp T = {kp[b, j]:.4g} x {period:g} = {kp[b, j] * period:.4g} >= "
-            f"2 Kv = {2 * kv[b, j]:.4g}; the largest stable Kp there is 2 Kv / T = "
-            f"{2 * kv[b, j] / period:.4g}"
+        hit = np.flatnonzero(bad[:, j])
+        b = int(hit[np.argmax(ratio[hit, j])]) if which == "Kv" else int(hit[0])
+        shown = ", ".join(str(r) for r in hit[:10]) + (", ..." if hit.size > 10 else "")
+        where = f" (rows {shown}: {hit.size} of {bad.shape[0]})" if rows else ""
+        largest, formula = float(bound[hit, j].min()), float(undamped[hit, j].min())
+        if which == "Kv":
+            assert inertia is not None
+            head = (
+                f"{names[j]}{where}: Kv T / M_jj(q0) = {gain[b, j]:.4g} x {period:g} / "
+                f"{inertia[b, j]:.4g} = {ratio[b, j]:.3g}"
+            )
+            rule = "2 M_jj / T"
+        else:
+            head = (
+                f"{names[j]}{where}: Kp T = {gain[b, j]:.4g} x {period:g} = "
+                f"{ratio[b, j]:.4g} >= 2 Kv = {undamped[b, j] * period:.4g}"
+            )
+            rule = "2 Kv / T"
+        if abs(largest - formula) <= _NEGLIGIBLE * abs(formula) or not damping[b, j]:
+            phrases.append(f"{head}; the largest stable {which} there is {rule} = {formula:.4g}")
+        else:
+            damped = True
+            phrases.append(
+                f"{head}; with its damping {damping[b, j]:.4g} N m s/rad the largest stable "
+                f"{which} there is {largest:.4g} ({rule} = {formula:.4g} without it)"
+            )
+    if which == "Kv":
+        need = "a sampled PD needs Kv T / M_jj < 2 on every joint"
+        need += ", a little more with its damping" if damped else ""
+        warnings.warn(
+            f"{kind} sampled every T = {period:g} s is unstable on this arm ({need}, or it "
+            "chatters: between +-effort under limits): " + "; ".join(phrases) + ". Scale the "
+            "gains by each joint's inertia (Kv = c * np.diag(arm.M(q0)) with c T < 2), or "
+            "sample faster",
+            RobodynWarning,
+            stacklevel=user_stacklevel(),
         )
+        return
+    need = "a sampled PD needs Kp T < 2 Kv on every joint, whatever its inertia"
+    need += ", more with its damping" if damped else ""
     warnings.warn(
-        f"{type(controller).__name__} sampled every T = {period:g} s is unstable on this arm "
-        "(a sampled PD needs Kp T < 2 Kv on every joint, whatever its inertia): "
+        f"{kind} sampled every T = {period:g} s is unstable on this arm ({need}): "
         + "; ".join(phrases)
         + ". Raise Kv, lower Kp, or sample faster",
         RobodynWarning,
@@ -196,73 +346,97 @@ def _warn_oscillating(
     )
 
 
-#: Most distinct start rows whose whole sampled loop is checked.
-MAX_LOOP_ROWS = 16
-
-
-def _warn_coupled(
-    model: Any, controller: Any, Q0: Array, period: float, models: Any, sensor: Any
-) -> None:
-    """Warn when the whole sampled loop (:func:`loop_radius`) is unstable at a start row."""
-    if not hasattr(model, "description") or not hasattr(model, "G"):
-        return
+def _whole_loops(
+    model: Any,
+    controller: Any,
+    arms: list[Any],
+    Q0: Array,
+    gains: tuple[Array, Array, Array],
+    damping: Array,
+    period: float,
+    sensor: Any,
+) -> list[tuple[NDArray[np.intp], tuple[float, Radius, Gains]]]:
+    """For the first :data:`MAX_LOOP_ROWS` distinct rows (start, gains; each variant its own):
+    (the rows alike, (the whole loop's radius, gains -> its radius))."""
+    if not hasattr(model, "G"):
+        return []
     delay = int(getattr(sensor, "delay", 0)) if sensor is not None else 0
     differenced = sensor is not None and not getattr(sensor, "true_velocity", False)
     B, n = Q0.shape
-    Kp, Kv = (
-        np.broadcast_to(np.asarray(g, dtype=float), (B, n)) for g in (controller.Kp, controller.Kv)
-    )
-    Ki = np.broadcast_to(np.asarray(getattr(controller, "Ki", 0.0), dtype=float), (B, n))
-    seen: set[bytes] = set()
+    Kp, Kv, Ki = gains
+    groups: dict[bytes, list[int]] = {}
     for b in range(B):
-        arm = models[b] if models is not None else model
         key = Q0[b].tobytes() + Kp[b].tobytes() + Kv[b].tobytes() + Ki[b].tobytes()
-        if models is None and key in seen:
-            continue
-        seen.add(key)
-        if len(seen) > MAX_LOOP_ROWS:
-            return
+        key = key if arms[b] is model else key + str(b).encode()
+        if key in groups:
+            groups[key].append(b)
+        elif len(groups) < MAX_LOOP_ROWS:
+            groups[key] = [b]
+    out = []
+    for rows in groups.values():
+        b = rows[0]
+        arm = arms[b]
         M = np.asarray(arm.M(Q0[b]), dtype=float)
-        D = np.diag(np.asarray(arm.description.damping, dtype=float))
         K = np.zeros((n, n)) if isinstance(controller, PDGravity) else _gravity_slope(arm, Q0[b])
-
-        gains = (Kp[b], Kv[b], Ki[b])
-        radius = _scaled(M, D, K, gains, period, delay, differenced)
-
-        rho = radius(1.0)
-        if rho < 1.0:
-            continue
-        scale = largest_stable_scale(radius)
-        where = f" (row {b})" if B > 1 else ""
-        late = f", seeing q {delay} samples late" if delay else ""
-        velocity = ", the velocity from encoder differences" if differenced else ""
-        fix = (
-            f"the gains times {scale:.3g} are stable there"
-            if scale is not None
-            else "no smaller gains make it stable"
-        )
-        warnings.warn(
-            f"{type(controller).__name__} sampled every T = {period:g} s{late}{velocity} is "
-            f"unstable on this arm at q0{where}: every joint passes Kv T / M_jj < 2, but the "
-            f"whole sampled loop (M(q0) with its coupling, the joints' damping) has spectral "
-            f"radius {rho:.4g} >= 1; {fix}. Lower the gains, cut the delay, or sample faster",
-            RobodynWarning,
-            stacklevel=user_stacklevel(),
-        )
-        return
+        radius = _sampled_loop(M, np.diag(damping[b]), K, period, delay, differenced)
+        gains_b = (Kp[b], Kv[b], Ki[b])
+        out.append((np.array(rows, dtype=np.intp), (radius(gains_b), radius, gains_b)))
+    return out
 
 
-def _scaled(
-    M: Array,
-    D: Array,
-    K: Array,
-    gains: tuple[Array, Array, Array],
+def _warn_coupled(
+    kind: str,
     period: float,
-    delay: int,
-    differenced: bool,
-) -> Callable[[float], float]:
-    """s -> the loop's radius with every gain times s."""
-    return lambda s: loop_radius(M, D, K, tuple(s * g for g in gains), period, delay, differenced)  # type: ignore[arg-type]
+    sensor: Any,
+    b: int,
+    B: int,
+    rho: float,
+    radius: Radius,
+    gains: Gains,
+) -> None:
+    """Warn that the whole sampled loop of row b is unstable though every joint passes, with
+    the scales of the gains (together, or one of them alone) that make it stable."""
+    delay = int(getattr(sensor, "delay", 0)) if sensor is not None else 0
+    differenced = sensor is not None and not getattr(sensor, "true_velocity", False)
+    where = f" (row {b})" if B > 1 else ""
+    late = f", seeing q {delay} samples late" if delay else ""
+    velocity = ", the velocity from encoder differences" if differenced else ""
+    fix = _stable_scales(radius, gains)
+    warnings.warn(
+        f"{kind} sampled every T = {period:g} s{late}{velocity} is unstable on this arm at "
+        f"q0{where}: every joint passes Kv T / M_jj < 2, but the whole sampled loop (M(q0) "
+        f"with its coupling, the joints' damping) has spectral radius {rho:.4g} >= 1; {fix}. "
+        "Lower the gains, cut the delay, or sample faster",
+        RobodynWarning,
+        stacklevel=user_stacklevel(),
+    )
+
+
+def _stable_scales(radius: Radius, gains: Gains) -> str:
+    """The advice: the largest stable scale (:func:`stable_scale`) of the gains together and
+    of each alone (radius: gains -> the loop's radius; gains: the run's (Kp, Kv, Ki))."""
+    found = []
+    names = ("Kp", "Kv", "Ki") if np.any(gains[2]) else ("Kp", "Kv")
+    together = stable_scale(lambda s: radius((s * gains[0], s * gains[1], s * gains[2])))
+    for i, name in enumerate(names):
+
+        def alone(s: float, i: int = i) -> float:
+            scaled = list(gains)
+            scaled[i] = s * gains[i]
+            return radius((scaled[0], scaled[1], scaled[2]))
+
+        scale = stable_scale(alone)
+        if scale is not None:
+            found.append(f"{name} alone times {scale:.3g}")
+    if together is not None:
+        alone_too = f" (or {', or '.join(found)}, the others kept)" if found else ""
+        return f"the gains times {together:.3g} are stable there{alone_too}"
+    if found:
+        return f"{', or '.join(found)} (the others kept) is stable there"
+    return (
+        "no scale of the gains, together or of Kp, Kv or Ki alone, down to 1e-4 makes it "
+        "stable (other gains may)"
+    )
 
 
 def _gravity_slope(arm: Any, q: Array, step: float = 1e-6) -> Array:
@@ -309,47 +483,165 @@ def continuous_loop(M: Array, damping: Array, stiffness: Array, gains: tuple[Arr
     return A
 
 
+#: A largest RK4 step below this is no practical step [s].
+PRACTICAL_DT = 1e-9
+
+
 def warn_stiff_gains(
-    model: Any, controller: Any, Q0: Array, dt: float, method: str, period: float | None
+    model: Any,
+    controller: Any,
+    Q0: Array,
+    dt: float,
+    method: str,
+    period: float | None,
+    models: Any = None,
 ) -> None:
-    """Warn (RobodynWarning) before a run whose continuous PD-type law (PD, PDGravity, PID)
-    makes the loop, linearized at the first start row, too stiff for RK4 at ``dt`` (its step's
-    spectral radius > 1: the run would blow up), with the largest dt that integrates it."""
-    if period is not None or method != "rk4" or not isinstance(controller, SAMPLED_PD):
+    """Warn (RobodynWarning) before an RK4 run of a bare arm whose loop, linearized at a start
+    row, is too stiff for RK4 at ``dt`` (its step's spectral radius > 1 on a decaying mode:
+    the run would blow up), naming the cause and the largest dt that integrates it.
+
+    The loop is the arm's own (its joints' damping, the slope of G) under a continuous
+    PD-type law's gains (PD, PDGravity, PID), or alone: without a controller, and with a
+    sampled one (its torque is held over each step). The cause: the joints' damping where the
+    loop without the gains is already too stiff, else the gains (the fastest mode with and
+    without them). A continuous law of another kind is not checked. One eigenvalue problem
+    (O(n^3)) per distinct start row, the first :data:`MAX_LOOP_ROWS` of them, before the run.
+    """
+    if method != "rk4" or getattr(model, "actuators", None) is not None:
         return
-    if getattr(model, "actuators", None) is not None or not hasattr(model, "description"):
+    if not hasattr(model, "M") or not hasattr(model, "G"):
         return
-    q0 = np.asarray(Q0, dtype=float)[0]
-    n = q0.size
-    gains = []
-    for value in (controller.Kp, controller.Kv, getattr(controller, "Ki", 0.0)):
-        gain = np.asarray(value, dtype=float)
-        gains.append(np.broadcast_to(gain if gain.ndim < 2 else gain[0], (n,)))
-    M = np.asarray(model.M(q0), dtype=float)
-    D = np.diag(np.asarray(model.description.damping, dtype=float))
-    K = np.zeros((n, n)) if isinstance(controller, PDGravity) else _gravity_slope(model, q0)
-    A = continuous_loop(M, D, K, tuple(gains))
-    modes: NDArray[np.complex128] = np.linalg.eigvals(A).astype(np.complex128)
-    modes = modes[modes.real < 0.0]  # the loop's own growing modes are physics, not RK4's
-    if not modes.size or _rk4_growth(modes, dt) <= 1.0 + 1e-9:
+    continuous = period is None and controller is not None
+    if continuous and not isinstance(controller, SAMPLED_PD):
         return
-    fastest = float(np.abs(modes).max())
-    low, high = 0.0, dt
-    for _ in range(50):
-        middle = 0.5 * (low + high)
-        low, high = (middle, high) if _rk4_growth(modes, middle) <= 1.0 + 1e-9 else (low, middle)
+    Q0 = np.asarray(Q0, dtype=float)
+    B, n = Q0.shape
+    arms = list(models) if models is not None else [model] * B
+    gains = np.zeros((3, B, n))
+    if continuous:
+        for i, value in enumerate((controller.Kp, controller.Kv, getattr(controller, "Ki", 0))):
+            gain = np.asarray(value, dtype=float)
+            if gain.ndim == 2 and gain.shape[0] != B:
+                return  # per-run gains for another row count: the run refuses them itself
+            gains[i] = np.broadcast_to(gain, (B, n))
+    seen: set[bytes] = set()
+    worst: tuple[float, int, Any] | None = None
+    for b in range(B):
+        key = (
+            Q0[b].tobytes() + gains[:, b].tobytes() + (b"" if arms[b] is model else str(b).encode())
+        )
+        if key in seen:
+            continue
+        seen.add(key)
+        if len(seen) > MAX_LOOP_ROWS:
+            break
+        verdict = _rk4_verdict(arms[b], controller, Q0[b], gains[:, b], dt, continuous)
+        if verdict is not None and (worst is None or verdict[0] < worst[0]):
+            worst = (verdict[0], b, verdict)
+    if worst is None:
+        return
+    _, b, (largest, fastest, passive, joint) = worst
+    names = list(getattr(model, "joint_names", [f"joint {j}" for j in range(n)]))
+    where = f" (row {b})" if B > 1 else ""
+    damping = _damping(arms[b], n)
+    inertia = float(np.asarray(arms[b].M(Q0[b]), dtype=float)[joint, joint])
+    own = (
+        f"{names[joint]}'s damping {damping[joint]:.4g} N m s/rad on M_jj(q0) = {inertia:.4g} "
+        f"(D / M_jj = {damping[joint] / inertia:.4g} 1/s)"
+    )
+    kind = type(controller).__name__ if controller is not None else "the free arm"
+    if passive[1]:  # the loop without the gains is already too stiff
+        cause = (
+            f"the joints' damping makes it so: without any gains its fastest mode has |lambda| "
+            f"= {passive[0]:.4g} 1/s ({own})"
+        )
+        subject = f"The arm's joint damping makes the run{where} ({kind})"
+        lower = 'integrate damping this stiff implicitly: method="Radau" (MuJoCo\'s implicit'
+        lower += " integrators do)"
+    else:
+        cause = (
+            f"the gains make it so: without them its fastest mode has |lambda| = "
+            f"{passive[0]:.4g} 1/s, which RK4 takes at this dt"
+        )
+        subject = f"{kind} with these gains makes the loop{where}"
+        lower = (
+            "lower the gains (scale them by each joint's inertia), or integrate with "
+            'method="Radau"'
+        )
+    if not np.isfinite(largest) or largest < PRACTICAL_DT:
+        step = (
+            "no step is small enough: the rates overflow"
+            if not np.isfinite(fastest)
+            else f"no practical step is small enough (RK4 would need dt <= {largest:.3g} s): "
+            "these gains are beyond RK4 at any practical dt"
+        )
+        advice = f"{step}; {lower}"
+    else:
+        advice = f"Take dt <= {largest:.4g} s, or {lower}"
     warnings.warn(
-        f"{type(controller).__name__} with these gains makes the loop too stiff for RK4 at "
-        f"dt = {dt:g} s: its fastest mode at q0 has |lambda| = {fastest:.4g} 1/s, |lambda| dt "
-        f"= {fastest * dt:.3g} (RK4 needs about < {RK4_REAL_REACH}); the run would blow up. "
-        f"Take dt <= {low:.3g} s, lower the gains (scale them by each joint's inertia), or "
-        'integrate with method="Radau"',
+        f"{subject} too stiff for RK4 at dt = {dt:g} s: its fastest mode at q0 has |lambda| = "
+        f"{fastest:.4g} 1/s, |lambda| dt = {fastest * dt:.3g} (RK4 needs about < "
+        f"{RK4_REAL_REACH}); {cause}; the run would blow up. {advice}",
         RobodynWarning,
         stacklevel=user_stacklevel(),
     )
 
 
+def _rk4_verdict(
+    arm: Any, controller: Any, q0: Array, gains: Array, dt: float, continuous: bool
+) -> tuple[float, float, tuple[float, bool], int] | None:
+    """None where RK4 takes the loop at q0 at ``dt``, else (the largest dt that takes it, its
+    fastest decaying mode's |lambda|, (the loop without the gains' fastest |lambda|, whether
+    that is too stiff alone), the joint that mode moves most)."""
+    n = q0.size
+    M = np.asarray(arm.M(q0), dtype=float)
+    D = np.diag(_damping(arm, n))
+    slope = _gravity_slope(arm, q0)
+    law_K = np.zeros((n, n)) if isinstance(controller, PDGravity) and continuous else slope
+    with np.errstate(all="ignore"):
+        loop = continuous_loop(M, D, law_K, (gains[0], gains[1], gains[2]))
+        alone = continuous_loop(M, D, slope, (np.zeros(n),) * 3)
+    if not np.isfinite(loop).all():
+        return 0.0, float("inf"), (float(np.abs(np.linalg.eigvals(alone)).max()), False), 0
+    modes, vectors = _decaying(loop)
+    if not modes.size or _rk4_growth(modes, dt) <= 1.0 + 1e-9:
+        return None
+    fastest = float(np.abs(modes).max())
+    free, free_vectors = _decaying(alone)
+    stiff_alone = bool(free.size) and _rk4_growth(free, dt) > 1.0 + 1e-9
+    which = free_vectors if stiff_alone else vectors
+    rates = free if stiff_alone else modes
+    joint = int(np.argmax(np.abs(which[:n, int(np.argmax(np.abs(rates)))])))
+    speed = float(np.abs(np.linalg.eigvals(alone)).max())
+    return _largest_rk4_dt(modes), fastest, (speed, stiff_alone), joint
+
+
+def _decaying(A: Array) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """The decaying modes of x' = A x (Re lambda < 0) and their eigenvectors (columns): the
+    loop's own growing modes are physics, not RK4's."""
+    values, vectors = np.linalg.eig(A)
+    keep = values.real < 0.0
+    return values[keep].astype(np.complex128), vectors[:, keep].astype(np.complex128)
+
+
+def _largest_rk4_dt(modes: NDArray[np.complex128]) -> float:
+    """The largest h with |R(h lambda)| <= 1 on every mode: per mode the reach r of RK4's
+    stability region along lambda's direction (bisection on r in [0, 3]: the region lies
+    inside |z| < 3), over |lambda| (no underflow for huge rates)."""
+    size = np.abs(modes)
+    direction = modes / size
+    low, high = np.zeros(size.shape), np.full(size.shape, 3.0)
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        z = middle * direction
+        inside = np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0 + 1e-12
+        low, high = np.where(inside, middle, low), np.where(inside, high, middle)
+    return float((low / size).min())
+
+
 def _rk4_growth(modes: NDArray[np.complex128], dt: float) -> float:
     """max |R(dt lambda)| over the modes lambda (R: RK4's stability polynomial)."""
     z = dt * modes
-    return float(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24).max())
+    with np.errstate(all="ignore"):  # a huge rate: inf (or NaN), both beyond RK4
+        growth = np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+    return float(np.nan_to_num(growth, nan=np.inf).max())

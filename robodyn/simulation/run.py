@@ -79,8 +79,6 @@ def run(
     names = [f"joint {j}" for j in range(n)]
     names = list(getattr(model, "joint_names", names))
     speeds = limits.velocities(n) if limits is not None else None  # refused here if too long
-    warn_unstable_gains(model, controller, Q0, period, variants, sensor)
-    warn_stiff_gains(model, controller, Q0, dt, method, period)
     x0 = np.hstack([Q0, QD0, S0])
     x0 = x0 if batch else x0[0]
     if stops is not None:
@@ -88,6 +86,9 @@ def run(
     runs = Runs(B) if batch else None
     loop = started(close_loop(limited or system, controller, x0, hold, runs), stops)
     loop, reading = sensed(loop, sensor, dt, steps, rows=B if batch else None)
+    # the warnings once every refusal is behind (no warning for a run that is refused)
+    warn_unstable_gains(model, controller, Q0, period, variants, sensor)
+    warn_stiff_gains(model, controller, Q0, dt, method, period, variants)
     if method == "rk4":
         guard = runs.guard(system) if runs is not None else None
         t, X, U, XD = integrators.rk4(
