@@ -84,8 +84,14 @@ def _explicit(
         for key in ("pos", "fromto", *ORIENTATIONS):
             element.attrib.pop(key, None)
         if element.tag == "geom" and "fromto" in merged.attrib:
-            element.set("fromto", str(merged.get("fromto")))
+            element.set("fromto", str(merged.get("fromto")))  # its length too: kept
         else:
+            if "fromto" in merged.attrib:  # a site: at the middle, z from "to" to "from"
+                ends = _numbers(merged, "fromto", 6, source).reshape(2, 3)
+                for key in ORIENTATIONS:
+                    merged.attrib.pop(key, None)
+                merged.set("pos", " ".join(repr(float(v)) for v in ends.mean(axis=0)))
+                merged.set("zaxis", " ".join(repr(float(v)) for v in ends[0] - ends[1]))
             position, rotation = pose(merged, degrees, eulerseq, source)
             element.set("pos", " ".join(repr(float(v)) for v in position))
             element.set("quat", " ".join(repr(float(v)) for v in _matrix_quaternion(rotation)))

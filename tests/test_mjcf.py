@@ -871,6 +871,7 @@ def test_a_frames_childclass_gives_its_geoms_and_sites_their_default_orientation
         '<geom type="sphere" size="0.03"/>'
         '<frame pos="0.2 0 0" euler="0.1 0.5 0" childclass="g"><geom/><site name="s"/>'
         '<body name="b"><joint name="j2" axis="1 0 0"/><geom/><site name="t"/></body></frame>'
+        '<site name="u" type="capsule" size="0.01" fromto="0 0 0 0.3 0.1 0.2"/>'
         "</body></worldbody></mujoco>"
     )
     assert_dynamics_equal_mujocos(load_quietly(path), path)
