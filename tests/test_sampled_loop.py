@@ -379,3 +379,16 @@ def test_gains_too_stiff_are_blamed_on_the_gains_and_absurd_ones_get_no_dt():
             rd.simulate(arm, q0, np.zeros(2), 0.01, controller=absurd)
     (message,) = [str(w.message) for w in record if "too stiff" in str(w.message)]
     assert "Take dt" not in message and "beyond RK4 at any practical dt" in message
+
+
+def test_a_batch_of_variants_names_the_rows_too_stiff_for_rk4():
+    """Each variant's own loop: the damped slide in row 1 alone is too stiff at dt = 10 ms (D /
+    M = 500 1/s), whichever row the undamped arm is in."""
+    stiff, soft = (rd.arms.polar(m=0.01, g=0.0, damping=[0.0, d]) for d in (5.0, 0.0))
+    Q0, QD0 = np.tile([0.0, 1.0], (2, 1)), np.tile([0.5, 0.5], (2, 1))
+    for arms, row in (([soft, stiff], 1), ([stiff, soft], 0)):
+        with pytest.warns(rd.RobodynWarning, match="too stiff for RK4") as record:
+            batch = rd.simulate_batch(arms, Q0, QD0, 1.0, dt=0.01)
+        message, _ = stiff_dt(record.list)
+        assert f"makes the free run (row {row}) too stiff" in message
+        assert list(batch.failed) == [row]

@@ -524,30 +524,35 @@ def warn_stiff_gains(
             if gain.ndim == 2 and gain.shape[0] != B:
                 return  # per-run gains for another row count: the run refuses them itself
             gains[i] = np.broadcast_to(gain, (B, n))
-    seen: set[bytes] = set()
+    verdicts: dict[bytes, Any] = {}
+    stiff: list[int] = []  # the rows too stiff, of the first MAX_LOOP_ROWS distinct ones
     worst: tuple[float, int, Any] | None = None
     for b in range(B):
-        key = (
-            Q0[b].tobytes() + gains[:, b].tobytes() + (b"" if arms[b] is model else str(b).encode())
-        )
-        if key in seen:
+        key = Q0[b].tobytes() + gains[:, b].tobytes()
+        key += b"" if arms[b] is model else str(b).encode()
+        if key not in verdicts:
+            if len(verdicts) >= MAX_LOOP_ROWS:
+                continue
+            verdicts[key] = _rk4_verdict(arms[b], controller, Q0[b], gains[:, b], dt, continuous)
+        verdict = verdicts[key]
+        if verdict is None:
             continue
-        seen.add(key)
-        if len(seen) > MAX_LOOP_ROWS:
-            break
-        verdict = _rk4_verdict(arms[b], controller, Q0[b], gains[:, b], dt, continuous)
-        if verdict is not None and (worst is None or verdict[0] < worst[0]):
+        stiff.append(b)
+        if worst is None or verdict[0] < worst[0]:
             worst = (verdict[0], b, verdict)
     if worst is None:
         return
     _, b, (largest, fastest, passive, joint) = worst
     names = list(getattr(model, "joint_names", [f"joint {j}" for j in range(n)]))
+    shown = ", ".join(str(r) for r in stiff[:10]) + (", ..." if len(stiff) > 10 else "")
     where = f" (row {b})" if B > 1 else ""
+    if len(stiff) > 1:
+        where = f" (rows {shown}: {len(stiff)} of {B}; the numbers of row {b}, the stiffest)"
     damping = _damping(arms[b], n)
     inertia = float(np.asarray(arms[b].M(Q0[b]), dtype=float)[joint, joint])
     own = (
         f"{names[joint]}'s damping {damping[joint]:.4g} N m s/rad on M_jj(q0) = {inertia:.4g} "
-        f"(D / M_jj = {damping[joint] / inertia:.4g} 1/s)"
+        f"kg m^2, D / M_jj = {damping[joint] / inertia:.4g} 1/s"
     )
     kind = type(controller).__name__ if controller is not None else "the free arm"
     if passive[1]:  # the loop without the gains is already too stiff
@@ -555,7 +560,9 @@ def warn_stiff_gains(
             f"the joints' damping makes it so: without any gains its fastest mode has |lambda| "
             f"= {passive[0]:.4g} 1/s ({own})"
         )
-        subject = f"The arm's joint damping makes the run{where} ({kind})"
+        free = "free " if controller is None else ""
+        under = f" under {kind}" if controller is not None else ""
+        subject = f"The arm's joint damping makes the {free}run{where}{under}"
         lower = 'integrate damping this stiff implicitly: method="Radau" (MuJoCo\'s implicit'
         lower += " integrators do)"
     else:
@@ -570,9 +577,9 @@ def warn_stiff_gains(
         )
     if not np.isfinite(largest) or largest < PRACTICAL_DT:
         step = (
-            "no step is small enough: the rates overflow"
+            "No step is small enough: the rates overflow"
             if not np.isfinite(fastest)
-            else f"no practical step is small enough (RK4 would need dt <= {largest:.3g} s): "
+            else f"No practical step is small enough (RK4 would need dt <= {largest:.3g} s): "
             "these gains are beyond RK4 at any practical dt"
         )
         advice = f"{step}; {lower}"
