@@ -1,9 +1,10 @@
 """The compiler's and the bodies' mass options of an MJCF model, as MuJoCo applies them.
 
 Applied exactly: ``inertiagrouprange`` (geoms of other groups give no mass: written with
-``mass="0"`` before Pinocchio weighs them) and ``settotalmass`` (every mass and inertia scaled
-by one factor: :func:`total_mass_scale`). Warned, left out: ``boundmass``, ``boundinertia``
-(floors on each body's mass and inertia) and a body's ``gravcomp`` (a force that cancels gravity).
+``mass="0" contype="0" conaffinity="0"``, which Pinocchio weighs as nothing, meshes included)
+and ``settotalmass`` (every mass and inertia scaled by one factor: :func:`total_mass_scale`).
+Warned, left out: ``boundmass``, ``boundinertia`` (floors on each body's mass and inertia) and
+a body's ``gravcomp`` (a force that cancels gravity).
 """
 
 from __future__ import annotations
@@ -50,8 +51,9 @@ def mass_options(root: etree._Element, attribute: Attribute, source: str) -> flo
         for body, childclass in bodies(worldbody, None) if worldbody is not None else ():
             for geom in body.findall("geom"):
                 group = _number(attribute(geom, "group", childclass) or "0", "group", source)[0]
-                if not low <= group <= high:
-                    geom.set("mass", "0")
+                if not low <= group <= high:  # what Pinocchio's parser weighs as nothing
+                    for key in ("mass", "contype", "conaffinity"):
+                        geom.set(key, "0")
     for attr in ("boundmass", "boundinertia"):
         text = last(attr)
         if text is not None and _number(text, f"<compiler {attr}>", source)[0] > 0.0:

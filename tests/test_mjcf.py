@@ -912,3 +912,26 @@ def test_meshes_are_found_in_the_compilers_asset_folders(tmp_path, compiler):
     mujoco_model(path)  # MuJoCo finds the mesh
     arm = load_quietly(path)  # no "no geometry" warning
     assert str((tmp_path / "parts" / "tet.stl").resolve()) in arm.urdf
+
+
+def test_a_mesh_geom_outside_the_inertia_groups_weighs_nothing(arm_file):
+    """inertiagrouprange leaves a (collidable) mesh geom out of the inertia, as MuJoCo does."""
+    text = ARM.replace(
+        '<compiler angle="degree"/>', '<compiler angle="degree" inertiagrouprange="0 3"/>'
+    )
+    mesh = '<geom type="mesh" mesh="tet" group="4"/>'
+    arm_file.write_text(
+        text.replace(
+            '<geom type="sphere" size="0.04" mass="0.5"/>',
+            '<geom type="sphere" size="0.04" mass="0.5"/>' + mesh,
+        )
+    )
+    assert_dynamics_equal_mujocos(load_quietly(arm_file), arm_file)
+    arm_file.write_text(
+        ARM.replace(
+            '<geom type="sphere" size="0.04" mass="0.5"/>',
+            '<geom type="sphere" size="0.04" mass="0.5"/>' + mesh,
+        )
+    )
+    with pytest.raises(rd.URDFError, match="inertia from a mesh geom"):
+        rd.load(arm_file)  # in the inertia groups: Pinocchio would weigh it otherwise
