@@ -64,10 +64,18 @@ def loop_radius(
 
 
 def _sampled_loop(
-    M: Array, damping: Array, stiffness: Array, period: float, delay: int, differenced: bool
+    M: Array,
+    damping: Array,
+    stiffness: Array,
+    period: float,
+    delay: int,
+    differenced: bool,
+    drift: bool = False,
 ) -> Callable[[tuple[Array, Array, Array]], float]:
     """gains -> :func:`loop_radius` of the plant (M, D, K) sampled every ``period`` (the
-    plant's step, one matrix exponential, computed once)."""
+    plant's step, one matrix exponential, computed once); with ``drift``, of the poles other
+    than z = 1 (within :data:`DRIFT`): a joint without a restoring force (Kp = 0, no
+    stiffness) drifts, it does not oscillate or grow."""
     import scipy.linalg  # off the import of robodyn (tests/test_init.py)
 
     n = M.shape[0]
@@ -109,13 +117,16 @@ def _sampled_loop(
             T[-n:, seen : seen + n] -= period * np.eye(n)
         if not np.isfinite(T).all():
             return float("inf")
-        return float(np.abs(np.linalg.eigvals(T)).max())
+        poles = np.linalg.eigvals(T)
+        if drift:
+            poles = poles[np.abs(poles - 1.0) > DRIFT]
+        return float(np.abs(poles).max()) if poles.size else 0.0
 
     return radius
 
 
-#: A loop whose radius passes 1 by less is marginal (a pole at z = 1: Kp = 0), not unstable.
-MARGINAL = 1e-9
+#: Poles this close to z = 1 are a joint's drift (no restoring force), not instability.
+DRIFT = 1e-7
 
 
 def largest_stable_scale(radius: Any, low: float = 1e-4, steps: int = 40) -> float | None:
@@ -220,7 +231,8 @@ def warn_unstable_gains(
         return  # per-run gains for another row count: the run refuses them itself
     Kp, Kv = (np.broadcast_to(K, (B, n)) for K in raw)
     Ki = np.broadcast_to(np.asarray(getattr(controller, "Ki", 0.0), dtype=float), (B, n))
-    kv_bound, kp_bound = joint_bounds(diagonal, damping, Kp, Kv, period)
+    with np.errstate(all="ignore"):  # M_jj = 0 (a singular start: the run refuses it)
+        kv_bound, kp_bound = joint_bounds(diagonal, damping, Kp, Kv, period)
     kv_bad: NDArray[np.bool_] = np.asarray(Kv > kv_bound)
     kp_bad: NDArray[np.bool_] = np.asarray((Kp >= kp_bound) & (Kp > 0.0))
     unstable: NDArray[np.bool_] = np.asarray(
@@ -228,7 +240,7 @@ def warn_unstable_gains(
     )  # the per-joint rule: rows beyond the checked
     coupled = _whole_loops(model, controller, arms, Q0, (Kp, Kv, Ki), damping, period, sensor)
     for rows, (rho, _, _) in coupled:
-        unstable[rows] = rho > 1.0 + MARGINAL
+        unstable[rows] = rho >= 1.0
     kv_bad &= unstable[:, None]
     kp_bad &= unstable[:, None]
     names = list(getattr(model, "joint_names", [f"joint {j}" for j in range(n)]))
@@ -263,7 +275,7 @@ def warn_unstable_gains(
             diagonal,
         )
     for rows, (rho, radius, gains) in coupled:
-        if rho > 1.0 + MARGINAL and not (kv_bad[rows].any() or kp_bad[rows].any()):
+        if rho >= 1.0 and not (kv_bad[rows].any() or kp_bad[rows].any()):
             _warn_coupled(kind, period, sensor, int(rows[0]), B, rho, radius, gains)
             return
 
@@ -378,7 +390,10 @@ def _whole_loops(
         arm = arms[b]
         M = np.asarray(arm.M(Q0[b]), dtype=float)
         K = np.zeros((n, n)) if isinstance(controller, PDGravity) else _gravity_slope(arm, Q0[b])
-        radius = _sampled_loop(M, np.diag(damping[b]), K, period, delay, differenced)
+        try:
+            radius = _sampled_loop(M, np.diag(damping[b]), K, period, delay, differenced, True)
+        except np.linalg.LinAlgError:
+            continue  # M(q0) singular: the run stops that row itself
         gains_b = (Kp[b], Kv[b], Ki[b])
         out.append((np.array(rows, dtype=np.intp), (radius(gains_b), radius, gains_b)))
     return out
@@ -533,7 +548,11 @@ def warn_stiff_gains(
         if key not in verdicts:
             if len(verdicts) >= MAX_LOOP_ROWS:
                 continue
-            verdicts[key] = _rk4_verdict(arms[b], controller, Q0[b], gains[:, b], dt, continuous)
+            try:
+                verdict = _rk4_verdict(arms[b], controller, Q0[b], gains[:, b], dt, continuous)
+            except np.linalg.LinAlgError:
+                verdict = None  # M(q0) singular: the run stops that row itself
+            verdicts[key] = verdict
         verdict = verdicts[key]
         if verdict is None:
             continue
