@@ -5,15 +5,19 @@ hold), steps x = (q, qd) by A = [[1 - a/2, T (1 - b/2)], [-a/T, 1 - b]] with a =
 b = Kv T / m: trace 2 - a/2 - b, determinant 1 - b + a/2. Jury's test puts both poles inside
 the unit circle iff a/2 < b < 2 (the third condition, b < 2 + a/2, follows): whatever Kp,
 the loop is unstable once Kv T / m >= 2, and then chatters between +-effort under limits.
-:func:`warn_unstable_gains` applies this per joint with m = M_jj(q0), the arm's own inertia
-(the coupling through M's off-diagonal terms and the arm's own damping are left out).
+:func:`joint_bounds` gives the same per joint with the joint's damping (m qdd + c qd = u).
 
-Where every joint passes, :func:`loop_radius` checks the whole sampled loop: the arm
-linearized at rest at q0 (M(q0) with its coupling, the joints' damping, the slope of G for a
-law that does not cancel it), stepped exactly over a period with the torque held, the law
-seeing the measurement ``delay`` samples late and, by default, the velocity as the encoder's
-difference (y_k - y_(k-1)) / T (rd.Sensor), a PID's integral summed every period. Its spectral
-radius >= 1 warns too, with the largest factor on the gains that makes it stable.
+:func:`warn_unstable_gains` takes the whole sampled loop as the authority, :func:`loop_radius`:
+the arm linearized at rest at q0 (M(q0) with its coupling, the joints' damping, the slope of
+G for a law that does not cancel it), stepped exactly over a period with the torque held, the
+law seeing the measurement ``delay`` samples late and, by default, the velocity as the
+encoder's difference (y_k - y_(k-1)) / T (rd.Sensor), a PID's integral summed every period.
+It warns only where that radius is >= 1 (beyond :data:`MAX_LOOP_ROWS` distinct start rows, by
+the per-joint rule with damping), naming the joints that fail the per-joint rule with their
+largest stable gain, else the radius and the scales of the gains (together, or one alone)
+that make it stable. :func:`warn_stiff_gains` warns before an RK4 run whose loop (the arm's
+own, or under a continuous PD-type law's gains) is too stiff for RK4 at dt, naming the cause
+(the joints' damping or the gains) and the largest dt.
 """
 
 from __future__ import annotations
