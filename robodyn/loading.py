@@ -156,32 +156,13 @@ def _load_file(
         data = path.read_bytes()
     except PermissionError as err:
         raise URDFError(f"cannot read {str(path)!r}: permission denied") from err
-    if is_mjcf(data):  # a MuJoCo model: written as URDF (robodyn.mjcf), built as any arm
+    mjcf = None  # a MuJoCo model is written as URDF (robodyn.mjcf), built as any arm
+    if is_mjcf(data):
         mjcf = read_mjcf(path, data, check_scalar(gravity, "gravity", minimum=0.0))
-        arm = Manipulator(
-            mjcf.urdf,
-            name=name,
-            gravity=gravity,
-            source=str(path),
-            validate_inertia=validate_inertia,
-            package_dirs=package_dirs,
-        )
-        _require_moving_joint(arm, path)
-        if list(mjcf.joint_names) != arm.joint_names:  # sibling branches: URDF's name order
-            warnings.warn(
-                f"{path}: robodyn's q orders the joints {', '.join(arm.joint_names)}; MuJoCo's "
-                f"qpos orders them {', '.join(mjcf.joint_names)} (robodyn builds the model as "
-                "URDF, whose parser takes sibling branches in name order): reorder q by name "
-                "(arm.joint_names) between the two",
-                RobodynWarning,
-                stacklevel=user_stacklevel(),
-            )
-        armature = mjcf.armature_of(arm.joint_names)
-        return arm.with_joint_dynamics(armature=armature) if any(armature) else arm
     # package://NAME/... meshes: the given folders, then (robodyn.packages) the environment's,
     # the file's ancestors (found from source) and example-robot-data's
     arm = Manipulator(
-        data,
+        data if mjcf is None else mjcf.urdf,
         name=name,
         gravity=gravity,
         source=str(path),
@@ -189,7 +170,18 @@ def _load_file(
         package_dirs=package_dirs,
     )
     _require_moving_joint(arm, path)
-    return arm
+    if mjcf is None:
+        return arm
+    if list(mjcf.joint_names) != arm.joint_names:  # guard: the writer keeps MuJoCo's order
+        warnings.warn(
+            f"{path}: robodyn's q orders the joints {', '.join(arm.joint_names)}; MuJoCo's "
+            f"qpos orders them {', '.join(mjcf.joint_names)}: reorder q by name "
+            "(arm.joint_names) between the two",
+            RobodynWarning,
+            stacklevel=user_stacklevel(),
+        )
+    armature = mjcf.armature_of(arm.joint_names)
+    return arm.with_joint_dynamics(armature=armature) if any(armature) else arm
 
 
 def _require_moving_joint(arm: Manipulator, path: Path) -> None:

@@ -34,7 +34,7 @@ from lxml import etree
 
 from robodyn.cpp_messages import captured_stderr, without_source_paths
 from robodyn.errors import RobodynWarning, URDFError, user_stacklevel
-from robodyn.mjcf_actuators import joint_efforts, limited
+from robodyn.mjcf_actuators import joint_efforts, limited, numbers_of
 from robodyn.mjcf_document import (
     bodies,
     document,
@@ -214,15 +214,7 @@ class _Model:
         self, element: etree._Element, attr: str, childclass: str | None = None
     ) -> list[float] | None:
         text = self.attribute(element, attr, childclass)
-        if text is None:
-            return None
-        try:
-            return [float(x) for x in text.split()]
-        except ValueError:
-            raise URDFError(
-                f"{self.source}: <{element.tag} {attr}={text!r}> is not a list of numbers",
-                element=element.tag,
-            ) from None
+        return None if text is None else numbers_of(element, attr, self.source, text)
 
     def joints(self) -> list[_Joint]:
         """The joints in MuJoCo's order (bodies depth first, a body's joints in order).

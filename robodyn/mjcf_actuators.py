@@ -66,8 +66,16 @@ def limited(value: str | None, autolimits: bool, given: list[float] | None, what
     return value == "true" or (value == "auto" and has_range)
 
 
-def _numbers(element: etree._Element, attr: str, source: str) -> list[float] | None:
-    text = element.get(attr)
+def numbers_of(
+    element: etree._Element, attr: str, source: str, text: str | None = None
+) -> list[float] | None:
+    """The numbers of ``element``'s attribute (or of ``text``, its value found elsewhere, a
+    default class say); None when there is none.
+
+    Raises:
+        URDFError: a value that is not a list of numbers.
+    """
+    text = element.get(attr) if text is None else text
     if text is None:
         return None
     try:
@@ -90,7 +98,7 @@ def _apply(spec: _Spec, element: etree._Element, source: str) -> _Spec:
     get = element.get
     ranges, flags = dict(spec.ranges), dict(spec.limited)
     for key in ("ctrl", "force", "act"):
-        values = _numbers(element, f"{key}range", source)
+        values = numbers_of(element, f"{key}range", source)
         if values is not None:
             ranges[key] = tuple(values)
         if get(f"{key}limited") is not None:
@@ -99,12 +107,12 @@ def _apply(spec: _Spec, element: etree._Element, source: str) -> _Spec:
         spec,
         ranges=ranges,
         limited=flags,
-        gear=_patch(spec.gear, _numbers(element, "gear", source)),
+        gear=_patch(spec.gear, numbers_of(element, "gear", source)),
     )
     gain, bias = list(spec.gainprm), list(spec.biasprm)
 
     def number(attr: str, default: float) -> float:
-        values = _numbers(element, attr, source)
+        values = numbers_of(element, attr, source)
         return values[0] if values else default
 
     tag = element.tag
@@ -114,8 +122,8 @@ def _apply(spec: _Spec, element: etree._Element, source: str) -> _Spec:
             gaintype=get("gaintype", spec.gaintype),
             biastype=get("biastype", spec.biastype),
             dyntype=get("dyntype", spec.dyntype),
-            gainprm=_patch(spec.gainprm, _numbers(element, "gainprm", source)),
-            biasprm=_patch(spec.biasprm, _numbers(element, "biasprm", source)),
+            gainprm=_patch(spec.gainprm, numbers_of(element, "gainprm", source)),
+            biasprm=_patch(spec.biasprm, numbers_of(element, "biasprm", source)),
         )
     if tag == "motor":
         gain[0] = 1.0
@@ -165,7 +173,7 @@ def _apply(spec: _Spec, element: etree._Element, source: str) -> _Spec:
             biastype="affine",
             dyntype="filter",
             gainprm=tuple(gain),
-            biasprm=_patch(spec.biasprm, _numbers(element, "bias", source)),
+            biasprm=_patch(spec.biasprm, numbers_of(element, "bias", source)),
         )
     return replace(spec, gaintype="muscle", biastype="muscle", dyntype="muscle")
 
