@@ -101,3 +101,14 @@ def test_a_list_of_arms_takes_one_start_for_all_of_them():
         rd.simulate_batch(arms, np.zeros((2, 2)), qd0, 0.05)
     one = rd.simulate_batch(arms[0], np.zeros((2, 2)), qd0, 0.05)  # QD0 (n,) for every row
     assert one.q.shape[0] == 2
+
+
+@pytest.mark.parametrize("ragged", [[[], [0]], [[0.0, 0.1], [0.2]]])
+def test_ragged_starts_are_an_input_error(ragged):
+    """CI's garbage replay: np.ndim of a ragged list raises ValueError in numpy 2."""
+    arms = [rd.arms.elbow(), rd.arms.elbow().with_payload(1.0)]
+    for Q0, QD0 in ((ragged, np.zeros((2, 2))), (np.zeros((2, 2)), ragged)):
+        with pytest.raises(rd.InputError):
+            rd.simulate_batch(arms, Q0, QD0, 0.05)
+        with pytest.raises(rd.InputError):
+            rd.simulate_batch(arms[0], Q0, QD0, 0.05)

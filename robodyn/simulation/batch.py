@@ -73,10 +73,10 @@ def simulate_batch(
             continuous control).
     """
     model, variants = _models(arm)
-    if variants is not None and np.ndim(Q0) == 1:  # one start for every arm of the list
+    if variants is not None and _ndim(Q0) == 1:  # one start for every arm of the list
         Q0 = np.tile(model.joints.vector(Q0, "Q0"), (len(variants), 1))
     Q = model.joints.rows(Q0, "Q0")
-    if np.ndim(QD0) == 1:  # one start velocity for every run
+    if _ndim(QD0) == 1:  # one start velocity for every run
         QD0 = np.tile(model.joints.vector(QD0, "QD0"), (len(Q), 1))
     QD = model.joints.rows(QD0, "QD0", len(Q))
     if variants is not None and len(Q) != len(variants):
@@ -110,6 +110,15 @@ def simulate_batch(
     )
     assert isinstance(batch, BatchTrajectory)
     return batch
+
+
+def _ndim(value: Any) -> int:
+    """``value``'s number of dimensions, or -1 when it is no array (ragged lists, say: the
+    joint space's checks refuse it clearly)."""
+    try:
+        return int(np.ndim(value))
+    except (ValueError, TypeError):
+        return -1
 
 
 def _models(given: Any) -> tuple[Any, list[Any] | None]:
