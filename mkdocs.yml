@@ -25,6 +25,7 @@ nav:
   - Errors: errors.md
   - Command line: cli.md
   - Speed: speed.md
+  - Compiled dynamics: compiled.md
   - Development: development.md
   - API reference: api.md
 plugins:

@@ -5,6 +5,7 @@ tau = M(q) qdd + V(q, qd) + F(qd) + G(q)
 
 from robodyn import actuators, arms, control, trajectory
 from robodyn.actuators import actuated
+from robodyn.compiled import Compiled, compile
 from robodyn.errors import (
     InertiaError,
     InputError,
@@ -47,6 +48,7 @@ def __getattr__(name: str) -> object:
 
 __all__ = [
     "BatchTrajectory",
+    "Compiled",
     "Identification",
     "InertiaError",
     "InputError",
@@ -76,6 +78,7 @@ __all__ = [
     "arms",
     "available",
     "check_properties",
+    "compile",
     "control",
     "from_urdf_string",
     "identify",

@@ -10,6 +10,7 @@ from robodyn.errors import MissingDependencyError
 
 #: The extra that installs each optional module (its top-level package name).
 EXTRAS = {
+    "casadi": "compiled",
     "sympy": "symbolic",
     "dask": "distributed",
     "distributed": "distributed",
