@@ -200,3 +200,99 @@ def test_without_casadi_the_message_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "casadi", None)  # import casadi raises ImportError
     with pytest.raises(rd.MissingDependencyError, match="compiled"):
         rd.compile(load("elbow"))
+
+
+# --- the compiled code and its cache --------------------------------------------------------
+
+
+@pytest.fixture(autouse=True)
+def own_cache(tmp_path_factory, monkeypatch):
+    """Each test module's compiled code in a folder of its own (not the user's cache)."""
+    monkeypatch.setenv("ROBODYN_CACHE", str(tmp_path_factory.getbasetemp() / "robodyn-cache"))
+
+
+SECOND_PROCESS = """
+import json, sys, warnings
+import numpy as np
+import robodyn as rd
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    arm = rd.load("ur5").with_payload(float(sys.argv[1]))
+    fast = rd.compile(arm)
+q = np.full(6, 0.3)
+print(json.dumps({
+    "shared": str(fast.shared_object),
+    "warned": [str(w.message) for w in caught if "compiler" in str(w.message)],
+    "error": float(np.abs(fast.M(q) - arm.M(q)).max()),
+}))
+"""
+
+
+def run_second_process(tmp_path, payload: float, path: str | None) -> dict:
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ)
+    env.pop("CC", None)
+    if path is not None:
+        env["PATH"] = path
+    script = tmp_path / "second.py"
+    script.write_text(SECOND_PROCESS)
+    done = subprocess.run(
+        [sys.executable, str(script), str(payload)],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_the_code_is_cached_for_another_process_and_a_new_payload_is_new_code(tmp_path):
+    import shutil
+
+    from robodyn.compiled.cache import find_compiler
+
+    if find_compiler() is None:
+        pytest.skip("no C compiler here")
+    arm = load("ur5").with_payload(0.7)
+    fast = rd.compile(arm)
+    assert fast.shared_object is not None and fast.shared_object.is_file()
+    # a second process with no compiler on its PATH loads the cached code, says nothing
+    bare = tmp_path / "bin"
+    bare.mkdir()
+    (bare / "python").symlink_to(shutil.which("python") or "/usr/bin/python3")
+    second = run_second_process(tmp_path, 0.7, str(bare))
+    assert second["shared"] == str(fast.shared_object) and not second["warned"]
+    assert second["error"] < 1e-12
+    # another payload is other code: compiled anew, a file of its own
+    other = rd.compile(load("ur5").with_payload(0.9))
+    assert other.shared_object is not None and other.shared_object != fast.shared_object
+    np.testing.assert_allclose(
+        other.M(np.zeros(6)), load("ur5").with_payload(0.9).M(np.zeros(6)), atol=1e-12
+    )
+
+
+def test_without_a_compiler_the_virtual_machine_runs_with_one_warning(tmp_path, monkeypatch):
+    import robodyn.compiled.cache as cache
+
+    monkeypatch.setenv("ROBODYN_CACHE", str(tmp_path / "empty-cache"))
+    monkeypatch.setattr(cache, "find_compiler", lambda: None)
+    monkeypatch.setattr(cache, "_warned", False)
+    arm = load("elbow").with_payload(0.3)
+    with pytest.warns(rd.RobodynWarning, match="no C compiler"):
+        fast = rd.compile(arm)
+    assert fast.shared_object is None
+    agree(arm)  # the same numbers on the virtual machine
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", rd.RobodynWarning)
+        rd.compile(load("polar"))  # warned once a process
+
+
+def test_a_failing_compiler_is_a_robodyn_error(tmp_path, monkeypatch):
+    monkeypatch.setenv("ROBODYN_CACHE", str(tmp_path / "fresh-cache"))
+    monkeypatch.setenv("CC", "false")  # exits 1
+    with pytest.raises(rd.RobodynError, match="failed"):
+        rd.compile(load("elbow").with_payload(0.11))

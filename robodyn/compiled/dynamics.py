@@ -7,8 +7,8 @@ states (N, n), equal to the arm's own to round-off. ``fast.functions`` hands the
 functions to users' own optimization (their inputs and outputs are column vectors).
 
 Needs the ``compiled`` extra (``pip install robodyn[compiled]``: casadi), imported only here.
-Generated C code and compiled runs come with issue 25's next steps; these functions run on
-CasADi's virtual machine.
+The methods evaluate the functions as generated C, compiled once and cached
+(:mod:`robodyn.compiled.cache`); without a C compiler, on CasADi's virtual machine.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robodyn.checks import check_arm
+from robodyn.compiled.cache import compiled
 from robodyn.compiled.expressions import aba, rnea, tree
 from robodyn.errors import RobodynError, SingularInertiaError
 from robodyn.optional import require
@@ -33,7 +34,11 @@ class Compiled:
         arm: the arm it was generated from.
         n: its number of joints.
         functions: {"M", "V", "G", "inverse_dynamics", "forward_dynamics", "linearize"}:
-            casadi.Function of column vectors (q), (q, qd), (q, qd, qdd) or (q, qd, tau).
+            casadi.Function of column vectors (q), (q, qd), (q, qd, qdd) or (q, qd, tau),
+            symbolic (they take CasADi symbols and differentiate).
+        shared_object: the compiled C the methods evaluate (robodyn.compiled.cache: cached
+            by a hash of the code), or None without a C compiler (then CasADi's virtual
+            machine evaluates them).
     """
 
     def __init__(self, arm: Any) -> None:
@@ -78,6 +83,11 @@ class Compiled:
                 ["A", "B"],
             ),
         }
+        #: The functions as compiled C (robodyn.compiled.cache), what the methods evaluate;
+        #: the symbolic ``functions`` when there is no compiler.
+        core = {k: f for k, f in self.functions.items() if k != "linearize"}
+        self._numeric, self.shared_object = compiled(ca, core, arm.name)
+        self._ca = ca
         self._maps: dict[tuple[str, int], Any] = {}
 
     def __repr__(self) -> str:
@@ -120,7 +130,10 @@ class Compiled:
         checked = [
             self.arm.joints.vector(x, name) for x, name in zip((q, qd, tau), ("q", "qd", "tau"))
         ]
-        A, B = self.functions["linearize"](*checked)
+        if "linearize" not in self._numeric:  # its code is the largest: compiled when asked
+            lazy = {"linearize": self.functions["linearize"]}
+            self._numeric.update(compiled(self._ca, lazy, f"{self.arm.name}_linearize")[0])
+        A, B = self._numeric["linearize"](*checked)
         return np.array(A, dtype=np.float64), np.array(B, dtype=np.float64)
 
     def _call(
@@ -129,14 +142,14 @@ class Compiled:
         joints = self.arm.joints
         single = joints.all_single(values, names)
         if single is not None:
-            out = np.array(self.functions[name](*single), dtype=np.float64)
+            out = np.array(self._numeric[name](*single), dtype=np.float64)
             return out if square else out.ravel()
         rows = [joints.rows(x, label) for x, label in zip(values, names)]
         count = len(rows[0])
         rows = [rows[0]] + [joints.rows(x, label, count) for x, label in zip(values[1:], names[1:])]
         mapped = self._maps.get((name, count))
         if mapped is None:
-            mapped = self._maps[(name, count)] = self.functions[name].map(count)
+            mapped = self._maps[(name, count)] = self._numeric[name].map(count)
         out = np.array(mapped(*(r.T for r in rows)), dtype=np.float64)
         if square:
             n = self.n
