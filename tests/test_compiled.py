@@ -77,7 +77,12 @@ def test_the_compiled_dynamics_are_the_arms(name):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", FIXED_BASE)
-def test_every_fixed_base_arm_of_example_robot_data(name):
+def test_every_fixed_base_arm_of_example_robot_data(name, monkeypatch):
+    """The expressions on every arm, evaluated by CasADi's virtual machine (the generated C
+    of the same expressions is checked on the quick arms: compiling 40 arms costs minutes)."""
+    import robodyn.compiled.dynamics as dynamics
+
+    monkeypatch.setattr(dynamics, "compiled", lambda ca, functions, label: (functions, None))
     agree(load(name), seed=1, count=5)
 
 
