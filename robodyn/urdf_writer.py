@@ -20,8 +20,9 @@ import pinocchio as pin
 
 from robodyn.urdf import ROBODYN_NAMESPACE
 
-#: Pinocchio's 1-dof joints as (URDF kind, axis in the joint's frame) by short name.
-_ALIGNED = {
+#: Pinocchio's 1-dof joints as (URDF kind, axis in the joint's frame) by short name (an
+#: unaligned joint's axis is its own); robodyn.compiled reads them too.
+ALIGNED = {
     "JointModelRX": ("revolute", (1.0, 0.0, 0.0)),
     "JointModelRY": ("revolute", (0.0, 1.0, 0.0)),
     "JointModelRZ": ("revolute", (0.0, 0.0, 1.0)),
@@ -32,7 +33,7 @@ _ALIGNED = {
     "JointModelRUBY": ("continuous", (0.0, 1.0, 0.0)),
     "JointModelRUBZ": ("continuous", (0.0, 0.0, 1.0)),
 }
-_UNALIGNED = {
+UNALIGNED = {
     "JointModelRevoluteUnaligned": "revolute",
     "JointModelPrismaticUnaligned": "prismatic",
     "JointModelRevoluteUnboundedUnaligned": "continuous",
@@ -218,13 +219,11 @@ def _parts(joint: pin.JointModel) -> list[tuple[str, np.ndarray, pin.SE3]]:
             ((kind, axis, _),) = _parts(inner)
             parts.append((kind, axis, placement))
         return parts
-    if short in _ALIGNED:
-        kind, aligned = _ALIGNED[short]
+    if short in ALIGNED:
+        kind, aligned = ALIGNED[short]
         return [(kind, np.array(aligned), pin.SE3.Identity())]
-    if short in _UNALIGNED:
-        return [
-            (_UNALIGNED[short], np.array(joint.extract().axis, dtype=float), pin.SE3.Identity())
-        ]
+    if short in UNALIGNED:
+        return [(UNALIGNED[short], np.array(joint.extract().axis, dtype=float), pin.SE3.Identity())]
     raise ValueError(
         f"a {short.removeprefix('JointModel')} joint, not a 1-dof revolute or prismatic one"
     )

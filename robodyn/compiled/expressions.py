@@ -15,23 +15,7 @@ from typing import Any
 
 import numpy as np
 
-#: Pinocchio's 1-dof joints: (kind, axis in the joint's frame) by short name.
-_ALIGNED = {
-    "JointModelRX": ("revolute", (1.0, 0.0, 0.0)),
-    "JointModelRY": ("revolute", (0.0, 1.0, 0.0)),
-    "JointModelRZ": ("revolute", (0.0, 0.0, 1.0)),
-    "JointModelRUBX": ("revolute", (1.0, 0.0, 0.0)),
-    "JointModelRUBY": ("revolute", (0.0, 1.0, 0.0)),
-    "JointModelRUBZ": ("revolute", (0.0, 0.0, 1.0)),
-    "JointModelPX": ("prismatic", (1.0, 0.0, 0.0)),
-    "JointModelPY": ("prismatic", (0.0, 1.0, 0.0)),
-    "JointModelPZ": ("prismatic", (0.0, 0.0, 1.0)),
-}
-_UNALIGNED = {
-    "JointModelRevoluteUnaligned": "revolute",
-    "JointModelRevoluteUnboundedUnaligned": "revolute",
-    "JointModelPrismaticUnaligned": "prismatic",
-}
+from robodyn.urdf_writer import ALIGNED, UNALIGNED
 
 
 @dataclass(frozen=True)
@@ -66,13 +50,14 @@ def tree(model: Any) -> list[Joint]:
     joints = []
     for j in range(1, model.njoints):
         short = model.joints[j].shortname()
-        if short in _ALIGNED:
-            kind, axis = _ALIGNED[short]
+        if short in ALIGNED:
+            kind, axis = ALIGNED[short]
             direction = np.array(axis)
-        elif short in _UNALIGNED:
-            kind, direction = _UNALIGNED[short], np.array(model.joints[j].extract().axis)
+        elif short in UNALIGNED:
+            kind, direction = UNALIGNED[short], np.array(model.joints[j].extract().axis)
         else:
             raise ValueError(f"a {short.removeprefix('JointModel')} joint is not 1-dof")
+        kind = "prismatic" if kind == "prismatic" else "revolute"  # a continuous one turns
         placement, body = model.jointPlacements[j], model.inertias[j]
         joints.append(
             Joint(
