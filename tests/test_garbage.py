@@ -516,6 +516,17 @@ def _symbolic_calls() -> dict[str, Call]:
     return calls
 
 
+def _fast() -> rd.Compiled:
+    """The elbow arm compiled once (rd.compile caches its code)."""
+    global _FAST
+    if _FAST is None:
+        _FAST = rd.compile(_ELBOW)
+    return _FAST
+
+
+_FAST: rd.Compiled | None = None
+
+
 def _calls() -> dict[str, Call]:
     """name -> Call: 'module.function', 'Class.method', and '(variant)' forms of either."""
     calls: dict[str, Call] = {
@@ -525,6 +536,14 @@ def _calls() -> dict[str, Call]:
         "from_urdf_string": Call(rd.from_urdf_string, 1),
         "from_urdf_string(name)": Call(lambda x: rd.from_urdf_string(_ELBOW.urdf, name=x), 1),
         "Manipulator": Call(rd.Manipulator, 1),
+        "compile": Call(rd.compile, 1),
+        "Compiled": Call(rd.Compiled, 1),
+        "Compiled.M": Call(_fast().M, 1),
+        "Compiled.V": Call(_fast().V, 2),
+        "Compiled.G": Call(_fast().G, 1),
+        "Compiled.inverse_dynamics": Call(_fast().inverse_dynamics, 3),
+        "Compiled.forward_dynamics": Call(_fast().forward_dynamics, 3),
+        "Compiled.linearize": Call(_fast().linearize, 3),
         "Manipulator(options)": Call(
             lambda *a: rd.Manipulator(_ELBOW.urdf, name=a[0], gravity=a[1], package_dirs=a[2]), 3
         ),
