@@ -435,6 +435,9 @@ def _simulation_calls() -> dict[str, Call]:
         "Sensor.quantize": Call(rd.Sensor(resolution=1e-3).quantize, 1),
         "Sensor.reading": Call(rd.Sensor(noise=0.1).reading, 4),
         "Sensor.row": Call(rd.Sensor(noise=0.1).row, 1),
+        "simulate(compiled)": Call(
+            lambda x: rd.simulate(_ELBOW, [0.1, 0.2], [0.0, 0.0], 0.01, compiled=x), 1
+        ),
         "simulate(sensor)": Call(
             lambda q0, cdt, sensor: rd.simulate(
                 _ELBOW,

@@ -57,10 +57,12 @@ def run(
     limits: Limits | None = None,
     sensor: Any = None,
     variants: list[Any] | None = None,
+    compiled: bool = False,
 ) -> Trajectory | BatchTrajectory:
     """Run ``model`` (an arm or a plant) from the checked rows Q0, QD0 (B, n) (one run: B = 1,
     ``batch=False``); the other arguments as :func:`rd.simulate` takes them; ``variants``: one
-    model per row (of the structure of ``model``, checked by the caller), or None."""
+    model per row (of the structure of ``model``, checked by the caller), or None;
+    ``compiled``: the step loop as generated code (robodyn.compiled.runs), what it takes."""
     drive = model.drive()
     drives = [variant.drive() for variant in variants] if variants is not None else None
     B, n = Q0.shape
@@ -89,7 +91,12 @@ def run(
     # the warnings once every refusal is behind (no warning for a run that is refused)
     warn_unstable_gains(model, controller, Q0, period, variants, sensor)
     warn_stiff_gains(model, controller, Q0, dt, method, period, variants)
-    if method == "rk4":
+    if compiled:
+        _check_compiled(model, batch, method, hold, limits, sensor, disturbance)
+        from robodyn.compiled.runs import compiled_run
+
+        t, X, U, XD = compiled_run(model, controller, loop.x0, steps, dt, loop.system)
+    elif method == "rk4":
         guard = runs.guard(system) if runs is not None else None
         t, X, U, XD = integrators.rk4(
             loop.system, loop.x0, steps, dt, loop.law, hold, progress, loop.update, guard, stops
@@ -120,6 +127,30 @@ def run(
     if speeds is not None:
         warn_speeding(traj, limits, names, batch)
     return traj
+
+
+def _check_compiled(
+    model: Any, batch: bool, method: str, hold: Any, limits: Any, sensor: Any, push: Any
+) -> None:
+    """Refuse, for compiled=True, what the generated loop does not take yet.
+
+    Raises:
+        RobodynError: naming it and what compiles.
+    """
+    from robodyn.compiled.runs import refusal
+
+    if getattr(model, "actuators", None) is not None:
+        raise refusal("an actuated plant")
+    for present, what in (
+        (batch, "a batch (simulate_batch)"),
+        (method != "rk4", f"method={method!r}"),
+        (hold is not None, "sampled control (control_dt or a controller's period)"),
+        (limits is not None, "limits"),
+        (sensor is not None, "a sensor"),
+        (push is not None, "a disturbance"),
+    ):
+        if present:
+            raise refusal(what)
 
 
 def limited_system(

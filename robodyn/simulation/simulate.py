@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from numpy.typing import ArrayLike
 
-from robodyn.checks import check_arm
+from robodyn.checks import check_arm, check_bool
 from robodyn.limits import Limits
 from robodyn.simulation import integrators
 from robodyn.simulation.arguments import MAX_STEPS, step_count
@@ -50,6 +50,7 @@ def simulate(
     actuator_state0: ArrayLike | None = None,
     limits: Limits | None = None,
     sensor: Any = None,
+    compiled: bool = False,
 ) -> Trajectory:
     """Simulate ``arm`` (or an actuated plant) from (q0, qd0) for ``duration`` seconds.
 
@@ -82,6 +83,11 @@ def simulate(
             there while pushed in: the reaction in ``traj.limit_torque``). None: no limits.
         sensor: :class:`rd.Sensor`: what a sampled controller sees (quantized, noisy, delayed
             q; qd from differences), recorded in ``traj.q_measured``. None: the true state.
+        compiled: run the RK4 step loop as generated code (``rd.compile``'s expressions, the
+            law inside; the compiled extra): the same Trajectory; for now a bare arm under no
+            controller or rd.control.PD, PDGravity or ComputedTorque holding a set point,
+            continuous, without limits, sensor or disturbance (anything else: a RobodynError
+            naming what compiles).
 
     Raises:
         InputError: a bad argument (shapes, times, method, tolerances, a period that is not a
@@ -111,6 +117,7 @@ def simulate(
         actuator_state0=actuator_state0,
         limits=limits,
         sensor=sensor,
+        compiled=check_bool(compiled, "compiled"),
     )
     assert isinstance(traj, Trajectory)
     return traj
