@@ -109,6 +109,16 @@ def test_what_does_not_compile_yet_is_refused_naming_what_does():
             rd.simulate(arm, goal, np.zeros(2), 0.1, compiled=True, **extra)
     with pytest.raises(rd.InputError, match="compiled"):
         rd.simulate(arm, goal, np.zeros(2), 0.1, compiled="yes")
+    nominal = rd.control.ComputedTorque(arm, goal, 10.0, 2.0)
+    with pytest.raises(rd.RobodynError, match="another arm"):
+        rd.simulate(
+            arm.with_payload(1.0), goal, np.zeros(2), 0.1, controller=nominal, compiled=True
+        )
+    with pytest.raises(rd.RobodynError, match="tracking a reference"):
+        ramp = rd.trajectory.quintic(goal, goal + 0.1, 0.5)
+        rd.simulate(
+            arm, goal, np.zeros(2), 0.1, controller=rd.control.PD(1.0, 1.0, ramp), compiled=True
+        )
 
 
 def test_a_diverging_compiled_run_stops_as_the_python_run():

@@ -50,11 +50,11 @@ def law_kind(arm: Any, controller: Any) -> str:
     for cls, name in kinds:
         if type(controller) is cls:
             if not isinstance(controller.reference, Hold):
-                break
+                raise refusal(f"a {cls.__name__} tracking a reference (only a held set point)")
             if getattr(controller, "arm", arm) is not arm:
-                break
+                raise refusal(f"a {cls.__name__} built on another arm than the one simulated")
             return name
-    raise refusal(f"the controller {type(controller).__name__} (or its reference)")
+    raise refusal(f"the controller {type(controller).__name__}")
 
 
 def refusal(what: str) -> RobodynError:
