@@ -52,7 +52,7 @@ def frame_id(arm: Manipulator, frame: str | None) -> int:
     """
     model = arm.model
     if frame is None:
-        return int(model.getFrameId(arm.tool))
+        return arm.frame_index(None)
     found = find_frame(model, frame) if isinstance(frame, str) else None
     if found is not None:
         return found

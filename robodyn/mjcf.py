@@ -105,7 +105,7 @@ def read_mjcf(path: Path, data: bytes, gravity: float) -> MJCFArm:
         model.inertias[i] = pin.Inertia(
             scale * inertia.mass, inertia.lever, scale * inertia.inertia
         )
-    xml.check_gravity(gravity)
+    xml.warn_unmodeled(gravity)
     joints = xml.joints()
     parts = [_part_count(model.joints[j], model.names[j], source) for j in range(1, model.njoints)]
     if sum(parts) != len(joints):
@@ -335,8 +335,9 @@ class _Model:
         efforts = {name: max(abs(lo), abs(hi)) for name, (lo, hi) in found.items()}
         return {name: value for name, value in efforts.items() if math.isfinite(value)}
 
-    def check_gravity(self, gravity: float) -> None:
-        """Warn when the model's ``<option gravity>`` is not rd.load's (0, 0, -gravity)."""
+    def warn_unmodeled(self, gravity: float) -> None:
+        """Warn of what robodyn leaves out: an ``<option gravity>`` other than rd.load's
+        (0, 0, -gravity), ``<equality>`` and ``<tendon>`` elements."""
         for option in self.root.findall("option"):
             text = option.get("gravity")
             if text is None:

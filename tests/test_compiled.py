@@ -9,28 +9,13 @@ import warnings
 
 import numpy as np
 import pytest
+from example_arms import FIXED_BASE, load
 
 import robodyn as rd
 
 casadi = pytest.importorskip("casadi")
-robots_loader = pytest.importorskip("example_robot_data.robots_loader")
-
-FIXED_BASE = sorted(
-    name
-    for name in rd.available()
-    if name in robots_loader.ROBOTS and not robots_loader.ROBOTS[name].free_flyer
-)
 QUICK = ["elbow", "polar", "cylindrical", "ur5", "panda", "double_pendulum_continuous"]
 REL = 1e-10
-
-
-def load(name: str) -> rd.Manipulator:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", rd.RobodynWarning)
-        try:
-            return rd.load(name)
-        except rd.RobodynError as err:
-            pytest.skip(f"rd.load refuses {name}: {type(err).__name__}")
 
 
 def states(arm: rd.Manipulator, seed: int, count: int = 10):

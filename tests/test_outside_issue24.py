@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import scipy.signal
+from example_arms import FIXED_BASE, load
 
 import robodyn as rd
 from robodyn.control.stability import loop_radius
@@ -25,28 +26,9 @@ from robodyn.urdf import example_robot_path
 from robodyn.urdf_writer import JointLimits, model_urdf
 
 mujoco = pytest.importorskip("mujoco")
-robots_loader = pytest.importorskip("example_robot_data.robots_loader")
-
-#: example-robot-data's robots fixed to the world there (free_flyer False), named as rd.load
-#: names them.
-FIXED_BASE = sorted(
-    name
-    for name in rd.available()
-    if name in robots_loader.ROBOTS and not robots_loader.ROBOTS[name].free_flyer
-)
 TEXTBOOK = ["elbow", "polar", "cylindrical"]
 STATES = 20
 REL = 1e-10
-
-
-def load(name: str) -> rd.Manipulator:
-    """rd.load(name), the <mimic>/<equality> warnings silenced; a refusal skips."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", rd.RobodynWarning)
-        try:
-            return rd.load(name)
-        except rd.RobodynError as err:
-            pytest.skip(f"rd.load refuses {name}: {type(err).__name__}")
 
 
 def states(arm: rd.Manipulator, seed: int, count: int = STATES):

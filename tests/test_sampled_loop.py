@@ -12,13 +12,8 @@ import numpy as np
 import pytest
 
 import robodyn as rd
-from robodyn.control.stability import (
-    MAX_LOOP_ROWS,
-    RK4_REAL_REACH,
-    largest_stable_scale,
-    loop_radius,
-    rk4_radius,
-)
+from robodyn.control.stability import MAX_LOOP_ROWS, largest_stable_scale, loop_radius
+from robodyn.control.stiffness import RK4_REAL_REACH, rk4_radius
 
 ZERO = np.zeros((1, 1))
 

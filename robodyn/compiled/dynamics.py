@@ -144,9 +144,9 @@ class Compiled:
         if single is not None:
             out = np.array(self._numeric[name](*single), dtype=np.float64)
             return out if square else out.ravel()
-        rows = [joints.rows(x, label) for x, label in zip(values, names)]
-        count = len(rows[0])
-        rows = [rows[0]] + [joints.rows(x, label, count) for x, label in zip(values[1:], names[1:])]
+        first = joints.rows(values[0], names[0])
+        count = len(first)
+        rows = [first] + [joints.rows(x, label, count) for x, label in zip(values[1:], names[1:])]
         mapped = self._maps.get((name, count))
         if mapped is None:
             mapped = self._maps[(name, count)] = self._numeric[name].map(count)

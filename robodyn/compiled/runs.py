@@ -21,6 +21,7 @@ from robodyn.compiled.cache import compiled
 from robodyn.compiled.expressions import aba, rnea, tree
 from robodyn.errors import RobodynError
 from robodyn.optional import require
+from robodyn.simulation.integrators import rk4_step
 
 Array = NDArray[np.float64]
 
@@ -105,13 +106,8 @@ class CompiledLoop:
         h = float(dt)
         u1 = law(x)
         k1 = rate(x, u1)
-        x2 = x + 0.5 * h * k1
-        k2 = rate(x2, law(x2))
-        x3 = x + 0.5 * h * k2
-        k3 = rate(x3, law(x3))
-        x4 = x + h * k3
-        k4 = rate(x4, law(x4))
-        after = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        # the law at every stage, as the one core's RK4 takes it
+        after = rk4_step(lambda state: rate(state, law(state)), x, h, k1)
         step = ca.Function("step", [x, p], [after, p, u1, k1])
         sample = ca.Function("sample", [x, p], [u1, k1])
         chunk = step.mapaccum("chunk", CHUNK, 2)

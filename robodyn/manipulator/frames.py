@@ -68,7 +68,7 @@ class Frames(ArmCore):
         return np.concatenate([acceleration.linear, acceleration.angular])
 
     def frame_index(self, frame: str | None) -> int:
-        """Pinocchio's index of ``frame`` (None: the tool, the model's last frame).
+        """Pinocchio's index of ``frame`` (None: the tool, :attr:`tool`).
 
         Raises:
             InputError: no frame of that name (the message lists close matches).

@@ -90,6 +90,18 @@ def frozen(x: Array) -> Array:
     return x
 
 
+def rk4_step(derivative: Callable[[Any], Any], x: Any, h: float, k1: Any = None) -> Any:
+    """x after one classic RK4 step h of x' = derivative(x) (k1: derivative(x), when known),
+    for any values with + and * (the generated loop of robodyn.compiled.runs writes it on
+    CasADi expressions; :func:`rk4` below is the same step on NumPy arrays, its law at each
+    stage and its arrays made once)."""
+    k1 = derivative(x) if k1 is None else k1
+    k2 = derivative(x + 0.5 * h * k1)
+    k3 = derivative(x + 0.5 * h * k2)
+    k4 = derivative(x + h * k3)
+    return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
 def _combined(x: Array, h: float, k1: Array, k2: Array, k3: Array, k4: Array) -> Array:
     """x + h/6 (k1 + 2 k2 + 2 k3 + k4), read-only, in place on one new array (on the few
     entries of an arm's state numpy's allocations cost more than its arithmetic)."""

@@ -17,7 +17,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from robodyn.checks import check_instance, check_time, refused
 from robodyn.control.base import controller_layout
-from robodyn.control.stability import warn_stiff_gains, warn_unstable_gains
+from robodyn.control.stability import warn_unstable_gains
+from robodyn.control.stiffness import warn_stiff_gains
 from robodyn.limits import Limits, warn_speeding
 from robodyn.simulation import integrators
 from robodyn.simulation.arguments import (
